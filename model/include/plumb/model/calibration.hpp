@@ -95,6 +95,8 @@ struct CalibrationSession {
   std::optional<double> measured_roll_std_deg;
   std::optional<double> geodetic_pitch_sigma_deg;
   std::optional<double> geodetic_roll_sigma_deg;
+  // Mean sensor temperature during the session (deg C), for the temperature coefficients.
+  std::optional<double> temperature_c;
 };
 
 struct EstimatorOptions {
@@ -102,6 +104,9 @@ struct EstimatorOptions {
   std::size_t min_sessions_for_screening = 5;  // fewer sessions: no screening (said so)
   double significance_level = 0.05;            // yaw F-test
   double yaw_spread_factor = 3.0;              // estimability: spread_min > factor * noise
+  // Temperature coefficients are estimated only when the sessions' temperatures span at
+  // least this (deg C); docs/calibration.md §8.
+  double min_temp_span_c = 5.0;
 };
 
 // Per-axis statistics of geodetic - measured (additive model), outliers excluded.
@@ -167,9 +172,37 @@ constexpr const char* to_string(CalibrationModelKind k) noexcept {
   return k == CalibrationModelKind::additive ? "additive" : "mounting";
 }
 
+// Temperature coefficients of the zero offsets (docs/calibration.md §8), in the form the
+// daemon applies before the calibration: X' = X - temp_coeff_x (T - temp_ref_c), Y' likewise.
+// Fitted jointly with the recommended model's offsets (and yaw when it is estimable), in sine
+// space, on the sessions the mounting fit kept:
+//     t = R2(psi) (s - c (T - T_ref) + k),
+// with T_ref the mean temperature of those sessions. Significance: nested-model F-test of this
+// fit against the same model without c (2 parameters fewer, same sessions and weights):
+//     F = ((RSS_0 - RSS_1) / 2) / (RSS_1 / (2N - p)),  p-value = 1 - F_cdf(F; 2, 2N - p),
+// p = 5 with the yaw, 4 without. Not estimated (and said why) when a session has no
+// temperature, the span is below min_temp_span_c, fewer than 2N - p = 2 degrees of freedom
+// remain, or the temperature is collinear with the tilt.
+struct TemperatureFit {
+  bool estimated = false;
+  std::string not_estimated_reason;   // empty when estimated
+  std::optional<double> temp_ref_c;   // mean temperature of the sessions used
+  std::optional<double> temp_span_c;  // max - min
+  std::optional<double> coeff_x_deg_per_c;
+  std::optional<double> coeff_y_deg_per_c;
+  std::optional<double> coeff_x_se_deg_per_c;
+  std::optional<double> coeff_y_se_deg_per_c;
+  std::optional<double> f_statistic;
+  std::optional<double> p_value;
+  bool significant = false;  // p < significance_level
+  int dof = 0;
+  bool with_yaw = false;  // fitted together with the yaw
+};
+
 struct CalibrationReport {
   AdditiveFit additive;
   MountingFit mounting;
+  TemperatureFit temperature;
   std::vector<SessionResidual> residuals;  // one per input session, input order
   CalibrationModelKind recommended = CalibrationModelKind::additive;
   std::string recommendation;  // for a technician: what to do and why

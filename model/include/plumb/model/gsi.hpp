@@ -1,29 +1,30 @@
 // Leica GSI-8 / GSI-16 observation import (text in, Observations out; no file I/O here).
 //
-// Follows /work/shared/reference/gsi.md ("GSI facts for the observation importer"):
-// - one block per line, words separated by a blank; GSI-8 words are 16 characters
-//   (WI 1-2, info 3-6, sign 7, data 8-15, blank 16), GSI-16 words 24 (data 8-23); the block
-//   may start with '*'; the word length is detected per block from the position of the
-//   first blank (16 or 24), not from the '*';
-// - three-digit WIs (531, 538, 560-562, ...) use positions 1-3; WI 11 and 41 hold the
-//   block number in positions 3-6;
-// - units are read per word from position 6 (table "Unit codes"): 0 m/1 mm, 1 ft/0.001,
-//   2 gon, 3 deg, 4 DDD.MMSSs (integer arithmetic), 5 mil, 6 m/0.1 mm, 7 ft/0.0001, 8 m/0.01 mm;
-//   feet are 0.3048 m; 6400 mil = 360 deg;
-// - pitfalls: CR, LF or CRLF endings, blank lines, '!' comment lines, ETX (0x03); a missing
-//   final blank is padded; '-----' placeholders in numeric words read as "no value"; point
-//   ids lose their zero padding but '0' stays '0'; heights (87, 88) optional; faces: GSI
-//   has no face flag, V > 180 deg (200 gon) is face II — the observation keeps its face-II
-//   values (Observation::v_deg in [180, 360)) and model::reduce_observations reduces and
-//   averages the faces (conventions.md §2);
-// - plain polar blocks carry no time: Observation::utc_ns stays empty and the caller may
-//   attach a time per pointing from another source (assign_pointing_times), saying so.
+// Every rule and constant is written down in docs/gsi.md (the project's GSI notes):
+// - one block per line; a block is split into words on runs of blanks and each word is
+//   decoded by its own length (docs/gsi.md "Words"): WI in positions 1-2 (1-3 for three-digit
+//   WIs such as 531, 538, 560-562), information up to the sign, the data after the sign
+//   (8 characters GSI-8, 16 GSI-16). WI 11 and 41 hold the block number in positions 3-6.
+//   A word whose information positions are short (real instruments write `86..+0000...`)
+//   has no unit: a warning where the word is not needed, an error where it is;
+// - units are read per word from position 6 ("Unit codes"); feet are 0.3048 m; 6400 mil;
+//   DMS with integer arithmetic; seconds rounded up to 60.0 are carried into the minutes
+//   with one warning per file ("Real-file pitfalls");
+// - CR, LF or CRLF endings, blank lines, '!' comment lines, ETX; '-----' placeholders read as
+//   "no value"; a '.' inside numeric data is not GSI and is named in the error; point ids
+//   lose their zero padding but '0' stays '0'; heights (87, 88) optional;
+// - faces: V > 180 deg (200 gon) is face II; the observation keeps its face-II values;
+// - station blocks (WI 16 or 84-88 without angles) start a new setup once observations were
+//   seen; code (41-49) and remark (71-79) blocks are counted and skipped;
+// - block times: WI 19 (MMDDhhmm), 17 (DDMMYYYY), 560 (hhmmss), 561 (DDMM), 562 (YYYY),
+//   docs/gsi.md "Block times": a date persists until the next date word; the time of a block
+//   is in that block. Observation::utc_ns holds it (the instrument clock, read as UTC).
 //
 // A polar observation is a block with WI 11, 21, 22 and 31 (or 32, then s = HD / sin V).
-// Blocks without 21/22 (station, code blocks) are counted, not observations. A block with
-// an angle but a missing or placeholder distance is not an observation either and is listed
-// in GsiImport::skipped with the reason. Anything malformed is a parse_error
-// "line L, word W (WI nn): ...".
+// A block with an angle but a missing, zero or placeholder distance is skipped and listed in
+// GsiImport::skipped with the reason. In an observation block (one with WI 21 or 22) every
+// malformed word is a parse_error "line L, word W (WI nn): ..."; in any other block (station,
+// code, remark) it is a warning (GsiImport::warnings) and the word or block is skipped.
 #pragma once
 
 #include <cstddef>
@@ -52,6 +53,7 @@ struct GsiObservation {
   std::optional<double> prism_constant_mm;     // WI 58
   std::optional<double> ppm;                   // WI 51 (first value)
   std::optional<double> addition_constant_mm;  // WI 51 (second value)
+  std::size_t setup = 0;                       // 0-based instrument setup
 };
 
 struct GsiSkipped {
@@ -59,12 +61,20 @@ struct GsiSkipped {
   std::string reason;
 };
 
+struct GsiWarning {
+  std::size_t line = 0;
+  std::string message;
+};
+
 struct GsiImport {
   std::vector<GsiObservation> observations;
   std::vector<GsiSkipped> skipped;          // blocks with measurement words but unusable
   std::size_t blocks = 0;                   // data blocks read (comments/blank lines excluded)
   std::size_t other_blocks = 0;             // blocks without 21/22 (station, codes, ...)
-  bool has_time_words = false;              // WI 17/19/560-562 seen (not decoded)
+  std::vector<GsiWarning> warnings;         // malformed words outside observations, DMS 60 s, ...
+  std::size_t setups = 0;                   // instrument setups (station blocks), >= 1 if any
+  bool has_time_words = false;              // WI 17/19/560-562 seen
+  bool times_decoded = false;               // every observation got a time from the file
   bool times_from_external_source = false;  // set by assign_pointing_times
 };
 

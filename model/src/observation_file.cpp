@@ -1,0 +1,383 @@
+// Observation files: GSI (gsi.hpp) or the observation CSV (docs/calibration.md
+// "Observation CSV") to FileObservation lists (field_session.hpp).
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <string>
+
+#include "plumb/model/field_session.hpp"
+#include "plumb/model/geometry.hpp"
+#include "plumb/model/gsi.hpp"
+#include "plumb/units.hpp"
+
+namespace plumb::model {
+namespace {
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return s;
+}
+
+std::string lower(std::string_view s) {
+  std::string out(s);
+  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+struct Row {
+  std::size_t line = 0;
+  std::vector<std::string> cells;
+};
+
+// One CSV line into cells (double quotes, "" inside; blanks trimmed). Empty string = ok.
+std::string split_line(std::string_view line, std::vector<std::string>* cells) {
+  std::size_t i = 0;
+  const std::size_t n = line.size();
+  while (true) {
+    while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
+    std::string cell;
+    if (i < n && line[i] == '"') {
+      ++i;
+      bool closed = false;
+      while (i < n) {
+        if (line[i] == '"') {
+          if (i + 1 < n && line[i + 1] == '"') {
+            cell.push_back('"');
+            i += 2;
+          } else {
+            ++i;
+            closed = true;
+            break;
+          }
+        } else {
+          cell.push_back(line[i++]);
+        }
+      }
+      if (!closed) return "unterminated quoted cell";
+      while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
+      if (i < n && line[i] != ',') return "text after a quoted cell";
+    } else {
+      const std::size_t end = line.find(',', i);
+      const std::size_t stop = end == std::string_view::npos ? n : end;
+      cell = std::string(trim(line.substr(i, stop - i)));
+      i = stop;
+    }
+    cells->push_back(std::move(cell));
+    if (i >= n) break;
+    ++i;
+  }
+  return {};
+}
+
+bool parse_double(const std::string& s, double* v) {
+  const char* first = s.data();
+  const char* last = s.data() + s.size();
+  if (first != last && *first == '+') ++first;
+  const auto [p, ec] = std::from_chars(first, last, *v);
+  return ec == std::errc{} && p == last && std::isfinite(*v);
+}
+
+// ISO 8601 UTC "YYYY-MM-DDTHH:MM:SS[.f]Z" (a blank for the T allowed) to ns.
+std::optional<std::int64_t> parse_iso_utc_ns(std::string_view s) {
+  int f[6] = {};
+  const char seps[6] = {'-', '-', 'T', ':', ':', '\0'};
+  const int widths[6] = {4, 2, 2, 2, 2, 2};
+  std::size_t pos = 0;
+  for (int i = 0; i < 6; ++i) {
+    const auto w = static_cast<std::size_t>(widths[i]);
+    if (pos + w > s.size()) return std::nullopt;
+    for (std::size_t k = pos; k < pos + w; ++k)
+      if (!std::isdigit(static_cast<unsigned char>(s[k]))) return std::nullopt;
+    std::from_chars(s.data() + pos, s.data() + pos + w, f[i]);
+    pos += w;
+    if (seps[i] != '\0') {
+      if (pos >= s.size() || (s[pos] != seps[i] && !(seps[i] == 'T' && s[pos] == ' ')))
+        return std::nullopt;
+      ++pos;
+    }
+  }
+  std::int64_t frac_ns = 0;
+  if (pos < s.size() && s[pos] == '.') {
+    ++pos;
+    std::int64_t scale = 100'000'000;
+    const std::size_t start = pos;
+    while (pos < s.size() && std::isdigit(static_cast<unsigned char>(s[pos]))) {
+      frac_ns += (s[pos] - '0') * scale;
+      scale /= 10;
+      ++pos;
+    }
+    if (pos == start) return std::nullopt;
+  }
+  if (pos + 1 != s.size() || s[pos] != 'Z') return std::nullopt;
+  if (f[1] < 1 || f[1] > 12 || f[2] < 1 || f[2] > 31 || f[3] > 23 || f[4] > 59 || f[5] > 59)
+    return std::nullopt;
+  // days_from_civil (H. Hinnant)
+  std::int64_t y = f[0];
+  const auto m = static_cast<unsigned>(f[1]), d = static_cast<unsigned>(f[2]);
+  y -= m <= 2;
+  const std::int64_t era = (y >= 0 ? y : y - 399) / 400;
+  const auto yoe = static_cast<unsigned>(y - era * 400);
+  const unsigned doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
+  const unsigned doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+  const std::int64_t days = era * 146097 + static_cast<std::int64_t>(doe) - 719468;
+  return ((days * 24 + f[3]) * 60 + f[4]) * 60'000'000'000LL +
+         static_cast<std::int64_t>(f[5]) * 1'000'000'000LL + frac_ns;
+}
+
+bool ends_with_gsi(std::string_view name) {
+  if (name.size() < 4) return false;
+  const std::string ext = lower(name.substr(name.size() - 4));
+  return ext == ".gsi";
+}
+
+// First data line looks like a GSI word: optional '*', two digits, and a sign at position 7.
+bool looks_like_gsi(std::string_view bytes) {
+  std::size_t i = 0;
+  if (bytes.size() >= 3 && bytes.substr(0, 3) == "\xEF\xBB\xBF") return false;  // BOM: CSV
+  while (i < bytes.size()) {
+    std::size_t eol = bytes.find_first_of("\r\n", i);
+    if (eol == std::string_view::npos) eol = bytes.size();
+    std::string_view l = trim(bytes.substr(i, eol - i));
+    i = eol + 1;
+    if (l.empty() || l.front() == '!' || l.front() == '#' || l.front() == '\x03') continue;
+    if (l.front() == '*') l.remove_prefix(1);
+    return l.size() >= 7 && std::isdigit(static_cast<unsigned char>(l[0])) &&
+           std::isdigit(static_cast<unsigned char>(l[1])) &&
+           l.substr(0, 7).find_first_of("+-") != std::string_view::npos &&
+           l.find(',') == std::string_view::npos;
+  }
+  return false;
+}
+
+Result<ObservationFile> from_gsi(std::string_view bytes, std::string_view name) {
+  auto g = parse_gsi(bytes);
+  if (!g) return fail(Errc::parse_error, std::string(name) + ": " + g.error().message);
+  ObservationFile f;
+  f.format = ObservationFormat::gsi;
+  f.setups = g->setups;
+  for (const auto& w : g->warnings) f.warnings.push_back({w.line, w.message});
+  for (const auto& s : g->skipped) f.warnings.push_back({s.line, "block not used: " + s.reason});
+  std::sort(f.warnings.begin(), f.warnings.end(),
+            [](const FileWarning& a, const FileWarning& b) { return a.line < b.line; });
+  for (const auto& o : g->observations) {
+    FileObservation fo;
+    fo.line = o.line;
+    fo.point = o.observation.prism;
+    fo.hz_deg = o.observation.hz_deg;
+    fo.v_deg = o.observation.v_deg;
+    fo.s_m = o.observation.s_m;
+    fo.face = o.face_two ? 2 : 1;
+    fo.utc_ns = o.observation.utc_ns;
+    fo.setup = o.setup;
+    f.observations.push_back(std::move(fo));
+  }
+  f.times_in_file = g->times_decoded;
+  if (g->has_time_words && !g->times_decoded && !f.observations.empty())
+    f.warnings.push_back({0,
+                          "the file has time words but not every observation has a "
+                          "complete time (time and date): block times not used"});
+  return f;
+}
+
+}  // namespace
+
+const char* to_string(ObservationFormat f) noexcept {
+  switch (f) {
+    case ObservationFormat::auto_detect:
+      return "auto";
+    case ObservationFormat::gsi:
+      return "gsi";
+    case ObservationFormat::csv:
+      return "csv";
+  }
+  return "auto";
+}
+
+std::optional<ObservationFormat> observation_format_from_string(std::string_view s) noexcept {
+  if (s == "auto") return ObservationFormat::auto_detect;
+  if (s == "gsi") return ObservationFormat::gsi;
+  if (s == "csv") return ObservationFormat::csv;
+  return std::nullopt;
+}
+
+Result<ObservationFile> parse_observation_csv(std::string_view text, std::string_view name_v) {
+  const std::string name(name_v);
+  if (text.size() >= 3 && text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  std::vector<std::string> header;
+  std::size_t header_line = 0;
+  std::vector<Row> rows;
+  std::size_t line_no = 0, pos = 0;
+  while (pos < text.size()) {
+    const std::size_t eol = text.find_first_of("\r\n", pos);
+    const std::string_view line =
+        text.substr(pos, eol == std::string_view::npos ? text.size() - pos : eol - pos);
+    ++line_no;
+    if (eol == std::string_view::npos) {
+      pos = text.size();
+    } else {
+      pos = eol + 1;
+      if (text[eol] == '\r' && pos < text.size() && text[pos] == '\n') ++pos;
+    }
+    const std::string_view content = trim(line);
+    if (content.empty() || content.front() == '#') continue;
+    Row row;
+    row.line = line_no;
+    if (std::string err = split_line(line, &row.cells); !err.empty())
+      return fail(Errc::parse_error, name + ":" + std::to_string(line_no) + ": " + err);
+    if (header.empty()) {
+      for (const auto& c : row.cells) {
+        if (c.empty())
+          return fail(Errc::parse_error,
+                      name + ":" + std::to_string(line_no) + ": empty column name in the header");
+        header.push_back(lower(c));
+      }
+      header_line = line_no;
+      continue;
+    }
+    rows.push_back(std::move(row));
+  }
+  if (header.empty()) return fail(Errc::parse_error, name + ": no header line (the file is empty)");
+  auto col = [&](std::string_view n) -> std::optional<std::size_t> {
+    for (std::size_t k = 0; k < header.size(); ++k)
+      if (header[k] == n) return k;
+    return std::nullopt;
+  };
+  const std::string where_header = name + ":" + std::to_string(header_line) + ": ";
+  auto point_col = col("prism");
+  if (!point_col) point_col = col("point");
+  if (!point_col)
+    return fail(Errc::parse_error, where_header + "the header has no column 'prism' or 'point'");
+  struct AngleCol {
+    std::size_t index;
+    AngleUnit unit;
+  };
+  auto angle_col = [&](const std::string& base) -> std::optional<AngleCol> {
+    if (auto k = col(base + "_deg")) return AngleCol{*k, AngleUnit::deg};
+    if (auto k = col(base + "_gon")) return AngleCol{*k, AngleUnit::gon};
+    if (auto k = col(base + "_dms")) return AngleCol{*k, AngleUnit::dms};
+    if (auto k = col(base)) return AngleCol{*k, AngleUnit::deg};
+    return std::nullopt;
+  };
+  const auto hz_col = angle_col("hz");
+  const auto v_col = angle_col("v");
+  if (!hz_col || !v_col)
+    return fail(Errc::parse_error, where_header + "the header has no column '" +
+                                       std::string(hz_col ? "v" : "hz") + "_deg', '_gon', " +
+                                       "'_dms' or plain");
+  auto s_col = col("s_m");
+  if (!s_col) s_col = col("s");
+  if (!s_col)
+    return fail(Errc::parse_error, where_header + "the header has no column 's_m' or 's'");
+  const auto utc_col = col("utc_ns");
+  const auto time_col = col("time_utc");
+  const auto setup_col = col("setup");
+
+  ObservationFile f;
+  f.format = ObservationFormat::csv;
+  std::size_t max_setup = 0;
+  bool all_times = true;
+  for (const Row& row : rows) {
+    const std::string at = name + ":" + std::to_string(row.line) + ": ";
+    auto cell = [&](std::size_t k) -> std::string {
+      return k < row.cells.size() ? row.cells[k] : std::string();
+    };
+    auto number = [&](std::size_t k, double* v) -> Status {
+      const std::string c = cell(k);
+      if (c.empty())
+        return fail(Errc::parse_error, at + "column '" + header[k] + "': missing value");
+      if (!parse_double(c, v))
+        return fail(Errc::parse_error,
+                    at + "column '" + header[k] + "': expected a number, got '" + c + "'");
+      return {};
+    };
+    FileObservation o;
+    o.line = row.line;
+    o.point = cell(*point_col);
+    if (o.point.empty())
+      return fail(Errc::parse_error, at + "column '" + header[*point_col] + "': missing value");
+    double angles[2] = {};
+    const AngleCol cols[2] = {*hz_col, *v_col};
+    for (int k = 0; k < 2; ++k) {
+      double raw = 0;
+      if (auto st = number(cols[k].index, &raw); !st) return unexpected(st.error());
+      if (cols[k].unit == AngleUnit::dms) {
+        // DDD.MMSS: minutes and seconds below 60 (seconds of exactly 60 are carried, as GSI).
+        const double a = std::fabs(raw);
+        const double deg = std::floor(a + 1e-12);
+        const double rest = (a - deg) * 100.0;
+        const double min = std::floor(rest + 1e-9);
+        const double sec = (rest - min) * 100.0;
+        if (min >= 60.0 || sec > 60.0 + 1e-6)
+          return fail(Errc::parse_error, at + "column '" + header[cols[k].index] +
+                                             "': " + cell(cols[k].index) +
+                                             " is not DDD.MMSS (minutes and seconds < 60)");
+      }
+      angles[k] = angle_to_deg(raw, cols[k].unit);
+      if (!(angles[k] >= 0.0 && angles[k] < 360.0))
+        return fail(Errc::parse_error, at + "column '" + header[cols[k].index] +
+                                           "': " + cell(cols[k].index) +
+                                           " is outside [0, 360) deg (400 gon)");
+    }
+    o.hz_deg = angles[0];
+    o.v_deg = angles[1];
+    if (!(o.v_deg > 0.0))
+      return fail(Errc::parse_error, at + "zenith angle of 0: not a polar observation");
+    if (auto st = number(*s_col, &o.s_m); !st) return unexpected(st.error());
+    if (!(o.s_m > 0.0)) {
+      f.warnings.push_back({row.line, "observation of " + o.point + " not used: slope distance " +
+                                          cell(*s_col) + " m (an angle-only pointing)"});
+      continue;
+    }
+    o.face = o.v_deg > 180.0 ? 2 : 1;
+    if (utc_col && !cell(*utc_col).empty()) {
+      const std::string c = cell(*utc_col);
+      std::int64_t ns = 0;
+      const auto [p, ec] = std::from_chars(c.data(), c.data() + c.size(), ns);
+      if (ec != std::errc{} || p != c.data() + c.size())
+        return fail(Errc::parse_error,
+                    at + "column 'utc_ns': expected an integer, got '" + c + "'");
+      o.utc_ns = ns;
+    } else if (time_col && !cell(*time_col).empty()) {
+      const auto ns = parse_iso_utc_ns(cell(*time_col));
+      if (!ns)
+        return fail(Errc::parse_error,
+                    at + "column 'time_utc': expected YYYY-MM-DDTHH:MM:SS[.f]Z, " + "got '" +
+                        cell(*time_col) + "'");
+      o.utc_ns = *ns;
+    }
+    if (!o.utc_ns) all_times = false;
+    if (setup_col && !cell(*setup_col).empty()) {
+      double sv = 0;
+      if (auto st = number(*setup_col, &sv); !st) return unexpected(st.error());
+      if (sv < 0 || sv > 1e6 || sv != std::floor(sv))
+        return fail(Errc::parse_error, at + "column 'setup': expected 0, 1, 2, ...");
+      o.setup = static_cast<std::size_t>(sv);
+      max_setup = std::max(max_setup, o.setup);
+    }
+    f.observations.push_back(std::move(o));
+  }
+  f.setups = f.observations.empty() ? 0 : max_setup + 1;
+  f.times_in_file = all_times && !f.observations.empty();
+  return f;
+}
+
+Result<ObservationFile> parse_observation_file(std::string_view bytes, std::string_view name,
+                                               ObservationFormat format) {
+  if (format == ObservationFormat::auto_detect)
+    format = ends_with_gsi(name) || looks_like_gsi(bytes) ? ObservationFormat::gsi
+                                                          : ObservationFormat::csv;
+  if (format == ObservationFormat::gsi) return from_gsi(bytes, name);
+  return parse_observation_csv(bytes, name);
+}
+
+std::vector<Observation> to_observations(std::span<const FileObservation> obs) {
+  std::vector<Observation> out;
+  out.reserve(obs.size());
+  for (const auto& o : obs) out.push_back({o.point, o.hz_deg, o.v_deg, o.s_m, o.utc_ns});
+  return out;
+}
+
+}  // namespace plumb::model

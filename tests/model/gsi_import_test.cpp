@@ -243,20 +243,22 @@ TEST(GsiImport, MalformedWordsGiveLineAndWord) {
       {ok1 + "11....+00000002 21.003+0100A000 22.003+09000000 \n", "line 2, word 2 (WI 21)",
        "non-numeric"},
       {ok1 + "11....+00000002 21.003*01000000 \n", "line 2, word 2, column 23", "'+' or '-'"},
-      {ok1 + "11....+00000002 2X.003+01000000 \n", "line 2, word 2, column 17", "word index"},
+      {ok1 + "11....+00000002 2X.003+01000000 22.003+09000000 \n", "line 2, word 2, column 17",
+       "word index"},
       {"11....+00000002 21.000+01000000 22.003+09000000 31..00+00010000 \n",
        "line 1, word 2 (WI 21)", "not an angle unit"},
       {"11....+00000002 21.003+01000000 22.003+09000000 31..03+00010000 \n",
        "line 1, word 4 (WI 31)", "not a length unit"},
       {"11....+00000002 21.004+01061000 22.003+09000000 31..00+00010000 \n",
        "line 1, word 2 (WI 21)", "minutes or seconds"},
-      {"11....+00000002 21.004+01059600 22.003+09000000 31..00+00010000 \n",
+      {"11....+00000002 21.004+01059700 22.003+09000000 31..00+00010000 \n",
        "line 1, word 2 (WI 21)", "minutes or seconds"},
       {"11....+00000002 21.003+01000000 22.003+0900 \n", "line 1, word 3", "incomplete word"},
       {"\n\n11....+00000002 21.003+01000000 21.003+01000000 22.003+09000000 \n",
        "line 3, word 3 (WI 21)", "repeated"},
       {"*110002+00000000000000P1X21.003+0000000001000000 \n", "line 1, word 1", "blank"},
-      {"11....+00000002 51....+0000x000 \n", "line 1, word 2 (WI 51)", "ppm"},
+      {"11....+00000002 21.003+01000000 22.003+09000000 51....+0000x000 \n",
+       "line 1, word 4 (WI 51)", "ppm"},
       {"11....+00000002 21.003-01000000 22.003+09000000 31..00+00010000 \n",
        "line 1, word 2 (WI 21)", "outside"},
       {"11....+00000002 21.002+10000000 22.002+40000000 31..00+00010000 \n", "line 1", "V of 360"},
@@ -267,6 +269,119 @@ TEST(GsiImport, MalformedWordsGiveLineAndWord) {
     EXPECT_NE(msg.find(c.where), std::string::npos) << msg;
     EXPECT_NE(msg.find(c.what), std::string::npos) << msg;
   }
+}
+
+// docs/gsi.md "Real-file pitfalls": a real-job-shaped file with code and remark blocks, a
+// station block whose height word is short (two information characters missing, then two
+// blanks), DMS seconds rounded to 60, an angle-only pointing and two setups with repeated ids.
+TEST(GsiImport, RealJobPitfalls) {
+  const GsiImport g = parse_ok(read_fixture("real_job_pitfalls.gsi"));
+  ASSERT_EQ(g.observations.size(), 6u);
+  EXPECT_EQ(g.setups, 2u);
+  EXPECT_EQ(g.other_blocks, 5u);  // code, station, date, remark, station
+  const char* ids[] = {"P1", "P2", "P3", "P1", "P2", "P3"};
+  for (std::size_t k = 0; k < 6; ++k) {
+    EXPECT_EQ(g.observations[k].observation.prism, ids[k]);
+    EXPECT_EQ(g.observations[k].setup, k < 3 ? 0u : 1u);
+    EXPECT_TRUE(g.observations[k].gsi16);
+  }
+  // 090°18'60.0" carried to 090°19'00.0", with one warning for the file.
+  EXPECT_NEAR(g.observations[1].observation.v_deg, 90.0 + 19.0 / 60.0, 1e-12);
+  EXPECT_NEAR(g.observations[0].observation.hz_deg, 10.0 + 5.0 / 60.0, 1e-12);
+  std::size_t dms_warnings = 0, short_warnings = 0;
+  for (const auto& w : g.warnings) {
+    if (w.message.find("60.0") != std::string::npos) ++dms_warnings;
+    if (w.message.find("shorter than its fixed width") != std::string::npos) {
+      ++short_warnings;
+      EXPECT_EQ(w.line, 3u);
+      EXPECT_NE(w.message.find("WI 86"), std::string::npos) << w.message;
+    }
+  }
+  EXPECT_EQ(dms_warnings, 1u);
+  EXPECT_EQ(short_warnings, 1u);
+  // The angle-only pointing (zero distance) is skipped with its reason.
+  ASSERT_EQ(g.skipped.size(), 1u);
+  EXPECT_EQ(g.skipped[0].line, 9u);
+  EXPECT_NE(g.skipped[0].reason.find("angle-only"), std::string::npos);
+  // Block times: date 18.12 from WI 561, year 2026 from WI 562, time per block (WI 560).
+  EXPECT_TRUE(g.has_time_words);
+  EXPECT_TRUE(g.times_decoded);
+  const std::int64_t day_ns = 1'797'552'000LL * 1'000'000'000LL;  // 2026-12-18T00:00:00Z
+  EXPECT_EQ(*g.observations[0].observation.utc_ns,
+            day_ns + ((10 * 60 + 15) * 60) * 1'000'000'000LL);
+  EXPECT_EQ(*g.observations[5].observation.utc_ns,
+            day_ns + ((10 * 60 + 31) * 60) * 1'000'000'000LL);
+}
+
+TEST(GsiImport, BrokenFixedWidthInAnObservationBlockIsAnError) {
+  // The same short word in a block with angles is needed data without a unit: an error.
+  const std::string msg = parse_error(
+      "*110003+00000000000000P1 21.324+0000000001005000 22.324+0000000009018300 "
+      "31..+0000000001000000 \n");
+  EXPECT_NE(msg.find("line 1, word 4 (WI 31)"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("shorter"), std::string::npos) << msg;
+}
+
+TEST(GsiImport, WordsSplitOnRunsOfBlanksAndMixedWidths) {
+  // Two blanks between words and a GSI-8 word inside a GSI-16 block still decode.
+  const GsiImport g = parse_ok(
+      "*110001+00000000000000P1  21.003+0000000001000000   22.003+09000000 "
+      "31..00+0000000000010000\n");
+  ASSERT_EQ(g.observations.size(), 1u);
+  EXPECT_NEAR(g.observations[0].observation.hz_deg, 10.0, 1e-12);
+  EXPECT_NEAR(g.observations[0].observation.v_deg, 90.0, 1e-12);
+  EXPECT_NEAR(g.observations[0].observation.s_m, 10.0, 1e-12);
+}
+
+TEST(GsiImport, MalformedStationCodeAndRemarkBlocksAreWarnings) {
+  const GsiImport g = parse_ok(
+      "*41....+0000000000000X1 \n"                           // code block: data of 15 characters
+      "*84..10+00000000001.0000 85..10+0000000000002000 \n"  // '.' inside numeric data
+      "*71....+REMARK WITH BLANKS \n"                        // remark text with blanks
+      "*110001+00000000000000P1 21.003+0000000001000000 22.003+0000000009000000 "
+      "31..08+0000000001000000 \n");
+  ASSERT_EQ(g.observations.size(), 1u);
+  EXPECT_EQ(g.other_blocks, 3u);
+  ASSERT_GE(g.warnings.size(), 3u);
+  EXPECT_EQ(g.warnings[0].line, 1u);
+  EXPECT_EQ(g.warnings[1].line, 2u);
+  EXPECT_NE(g.warnings[1].message.find("decimal point"), std::string::npos)
+      << g.warnings[1].message;
+  EXPECT_EQ(g.warnings[2].line, 3u);
+}
+
+TEST(GsiImport, DecimalPointInAnObservationIsNamed) {
+  const std::string msg = parse_error(
+      "*110001+00000000000000P1 21.003+0000000001000000 22.003+0000000009000000 "
+      "31..08+00000000010.0000 \n");
+  EXPECT_NE(msg.find("line 1, word 4 (WI 31)"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("decimal point inside numeric data '00000000010.0000'"), std::string::npos)
+      << msg;
+}
+
+TEST(GsiImport, DmsSecondsOfSixtyCarryIntoDegrees) {
+  // 089°59'60.0" -> 090°00'00.0"; a second such word gives no second warning.
+  const GsiImport g = parse_ok(
+      "*110001+00000000000000P1 21.004+0000000001959600 22.004+0000000008959600 "
+      "31..08+0000000001000000 \n");
+  ASSERT_EQ(g.observations.size(), 1u);
+  EXPECT_NEAR(g.observations[0].observation.hz_deg, 20.0, 1e-12);
+  EXPECT_NEAR(g.observations[0].observation.v_deg, 90.0, 1e-12);
+  std::size_t n = 0;
+  for (const auto& w : g.warnings) n += w.message.find("60.0") != std::string::npos;
+  EXPECT_EQ(n, 1u);
+}
+
+TEST(GsiImport, Wi19TimeWithWi17Date) {
+  // WI 17 DDMMYYYY in the station block, WI 19 MMDDhhmm per observation.
+  const GsiImport g = parse_ok(
+      "*110001+000000000000STN1 17....+0000000018122026 84..10+0000000000001000 \n"
+      "*110002+00000000000000P1 19....+0000000012181015 21.003+0000000001000000 "
+      "22.003+0000000009000000 31..08+0000000001000000 \n");
+  ASSERT_EQ(g.observations.size(), 1u);
+  ASSERT_TRUE(g.observations[0].observation.utc_ns.has_value());
+  EXPECT_EQ(*g.observations[0].observation.utc_ns,
+            (1'797'552'000LL + (10 * 60 + 15) * 60) * 1'000'000'000LL);
 }
 
 }  // namespace

@@ -105,6 +105,9 @@ struct ModbusSensor {
   ModbusSensorConfig config;
   std::vector<modbus::ReadBlock> reads;
   bool failing = false;
+  // The mode/unit registers (RegisterMap::checks) were read and right since the port opened
+  // and since the last failed poll; false makes the next poll check them first.
+  bool setup_checked = false;
   std::string who;  // "id (slave N)" for messages
 };
 
@@ -165,8 +168,8 @@ class ModbusBus final : public Bus {
   DriverResult<std::size_t> add_sensor(const SensorOptions& o) override {
     auto c = resolve_modbus_sensor(o);
     if (!c) return unexpected(c.error());
-    sensors_.push_back(
-        {o, *c, modbus::plan_reads(c->map), false, fmt::format("{} (slave {})", o.id, c->address)});
+    sensors_.push_back({o, *c, modbus::plan_reads(c->map), false, false,
+                        fmt::format("{} (slave {})", o.id, c->address)});
     return sensors_.size() - 1;
   }
   std::size_t sensor_count() const noexcept override { return sensors_.size(); }
@@ -216,6 +219,8 @@ class ModbusBus final : public Bus {
     // (read_reply), so libmodbus's response and byte timeouts are not used.
     modbus_set_error_recovery(ctx.get(), MODBUS_ERROR_RECOVERY_NONE);
     ctx_ = std::move(ctx);
+    // A (re)connected port may lead to other devices, or to the same ones set up anew.
+    for (auto& sensor : sensors_) sensor.setup_checked = false;
     return {};
   }
 
@@ -241,6 +246,11 @@ class ModbusBus final : public Bus {
   DriverResult<RawReading> poll_once(ModbusSensor& sensor, std::int64_t deadline) {
     if (!ctx_) {
       if (auto o = open(); !o) return unexpected(o.error());
+    }
+    if (!sensor.setup_checked || sensor.failing) {
+      // At start, after a reconnect and after a failure (the device may have been power
+      // cycled or swapped): its mode and unit registers first (docs/devices.md).
+      if (auto c = check_setup(sensor, deadline); !c) return unexpected(std::move(c).error());
     }
     detail::sleep_until_mono(std::min(next_request_ns_, deadline));
     const std::string& who = sensor.who;  // built once in add_sensor
@@ -283,6 +293,31 @@ class ModbusBus final : public Bus {
     reading.temperature_c = axes->temperature_c;
     if (reading.time.utc_unsynced) reading.quality |= kQualityClockUnsynced;
     return reading;
+  }
+
+  // Reads the sensor's checked registers (RegisterMap::checks) in one transaction and
+  // compares them: device_setup when the device is in another mode or unit, so that its
+  // registers are never read as the map's counts.
+  DriverStatus check_setup(ModbusSensor& sensor, std::int64_t deadline) {
+    const auto blk = modbus::plan_checks(sensor.config.map);
+    if (!blk) {
+      sensor.setup_checked = true;
+      return {};
+    }
+    detail::sleep_until_mono(std::min(next_request_ns_, deadline));
+    auto regs = transact(sensor, *blk, deadline);
+    next_request_ns_ = monotonic_ns() + opt_.inter_request_pause_ms * kNsPerMs;
+    if (!regs) {
+      recover(regs.error().code, deadline);
+      return unexpected(std::move(regs).error());
+    }
+    if (auto v = modbus::verify_checks(sensor.config.map, blk->start, *regs); !v) {
+      DriverError err = std::move(v).error();
+      err.message = fmt::format("{}: {}", sensor.who, err.message);
+      return unexpected(std::move(err));
+    }
+    sensor.setup_checked = true;
+    return {};
   }
 
   // One read: the request through libmodbus (so its custom-RTS DE/RE hook frames it), the

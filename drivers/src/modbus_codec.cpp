@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 
@@ -323,6 +324,46 @@ DriverResult<DecodedAxes> decode_axes(const RegisterMap& map, std::uint16_t bloc
                                                                v, map.min_deg, map.max_deg));
   }
   return out;
+}
+
+std::optional<ReadBlock> plan_checks(const RegisterMap& map) {
+  if (map.checks.empty()) return std::nullopt;
+  std::uint32_t a = 0xFFFFFFFF;
+  std::uint32_t b = 0;
+  for (const auto& c : map.checks) {
+    a = std::min<std::uint32_t>(a, c.reg);
+    b = std::max<std::uint32_t>(b, std::uint32_t{c.reg} + 1);
+  }
+  if (b - a > kMaxReadRegisters) return std::nullopt;
+  return ReadBlock{static_cast<std::uint16_t>(a), static_cast<std::uint16_t>(b - a)};
+}
+
+namespace {
+std::string describe(const RegisterCheck& c, std::uint16_t v) {
+  for (const auto& n : c.values)
+    if (n.value == v) return fmt::format("{} ({})", v, n.meaning);
+  return fmt::format("{} (undocumented)", v);
+}
+}  // namespace
+
+DriverStatus verify_checks(const RegisterMap& map, std::uint16_t block_start,
+                           std::span<const std::uint16_t> regs) {
+  std::string wrong;
+  for (const auto& c : map.checks) {
+    const long index = long{c.reg} - block_start;
+    if (index < 0 || static_cast<std::size_t>(index) >= regs.size())
+      return driver_fail(DriverErrc::framing, "checked register outside the registers read");
+    const std::uint16_t v = regs[static_cast<std::size_t>(index)];
+    if (v == c.expected) continue;
+    if (!wrong.empty()) wrong += "; ";
+    wrong += fmt::format("register {:#06x} ({}) = {}, expected {}", c.reg, c.name, describe(c, v),
+                         describe(c, c.expected));
+  }
+  if (wrong.empty()) return {};
+  return driver_fail(DriverErrc::device_setup,
+                     fmt::format("{}: the device is not set up as the driver reads it, its axes "
+                                 "are not read; set the device up (docs/devices.md)",
+                                 wrong));
 }
 
 }  // namespace plumb::drivers::modbus

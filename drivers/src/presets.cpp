@@ -30,11 +30,17 @@ RegisterMap witmotion_map() {
   return m;
 }
 
-// JingYan TLL90S (devices.md §1): X int32 in 0x0066/0x0067 high word first, Y in
-// 0x0068/0x0069, 1 count = 0.001 deg; no temperature register is documented. Its measuring
-// range is not in devices.md: +-90 deg (the limit of an axis tilt) by default, configurable.
+// JingYan TLL90S (docs/devices.md, "JingYan TLL90S"): X int32 in 0x0066/0x0067 high word
+// first, Y in 0x0068/0x0069, 1 count = 0.001 deg; no temperature register is documented. Its
+// measuring range is not documented: +-90 deg (the limit of an axis tilt) by default,
+// configurable. The counts are 0.001 deg only in dual-axis mode (0x0064 = 1) with the unit
+// degrees (0x0065 = 0): both are checked before the axes are read.
 RegisterMap jingyan_map() {
   RegisterMap m;
+  m.checks = {
+      {0x64, 1, "tilt mode", {{0, "single axis"}, {1, "dual axis"}}},
+      {0x65, 0, "unit", {{0, "deg"}, {1, "mm/m"}, {2, "slope"}}},
+  };
   m.function = modbus::kReadHoldingRegisters;
   m.start_register = 0x66;
   m.x = {0, ValueType::int32, WordOrder::abcd, 0.001, 0.0};
@@ -283,6 +289,9 @@ DriverResult<ModbusSensorConfig> resolve_modbus_sensor(const SensorOptions& o) {
                        fmt::format("sensor {}: min_deg >= max_deg", o.id));
   if (m.x.scale == 0.0)
     return driver_fail(DriverErrc::invalid_config, fmt::format("sensor {}: scale 0", o.id));
+  if (!m.checks.empty() && !modbus::plan_checks(m))
+    return driver_fail(DriverErrc::invalid_config,
+                       fmt::format("sensor {}: checked registers do not fit one read", o.id));
   for (const auto& b : modbus::plan_reads(m)) {
     if (b.count > modbus::kMaxReadRegisters || std::uint32_t{b.start} + b.count > 0x10000u)
       return driver_fail(DriverErrc::invalid_config,

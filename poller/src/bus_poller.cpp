@@ -329,7 +329,10 @@ void BusPoller::on_failure(Sensor& s, const drivers::DriverError& e, std::int64_
   ++s.st.failures;
   s.st.last_error = fmt::format("{}: {}", drivers::to_string(e.code), e.message);
   SensorState to = s.st.state;
-  if (s.st.consecutive_failures >= opt_.faulted_after)
+  // A device set up otherwise than its driver reads it (device_setup: mode/unit registers)
+  // is no transient: faulted at once, retried with the back-off until someone fixes it.
+  if (s.st.consecutive_failures >= opt_.faulted_after ||
+      e.code == drivers::DriverErrc::device_setup)
     to = SensorState::faulted;
   else if (s.st.consecutive_failures >= opt_.degraded_after)
     to = SensorState::degraded;

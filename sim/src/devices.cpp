@@ -110,9 +110,9 @@ std::uint16_t jingyan_register(std::uint16_t reg, const DeviceValues& v) {
   const std::uint32_t y = clamp_i32(v.y_deg * 1000.0);
   switch (reg) {
     case 0x64:
-      return 1;  // dual-axis mode
+      return static_cast<std::uint16_t>(v.jingyan_mode);  // 0 single, 1 dual axis
     case 0x65:
-      return 0;  // unit: degrees
+      return static_cast<std::uint16_t>(v.jingyan_unit);  // 0 deg, 1 mm/m, 2 slope
     case 0x66:
       return static_cast<std::uint16_t>(x >> 16);
     case 0x67:

@@ -59,7 +59,7 @@ SensorSpec sensor(const json& j, const std::string& w) {
   check_keys(j, w,
              {"id", "preset", "address", "tilt", "temperature", "mount", "noise_deg", "device_x",
               "device_y", "faults", "random_faults", "late_ms", "disconnect_ms", "turnaround_ms",
-              "generic"});
+              "generic", "jingyan"});
   SensorSpec s;
   s.id = j.at("id").get<std::string>();
   s.preset = j.at("preset").get<std::string>();
@@ -127,6 +127,15 @@ SensorSpec sensor(const json& j, const std::string& w) {
     get(g, "type", s.generic_type);
     get(g, "word_order", s.generic_word_order);
     get(g, "scale", s.generic_scale);
+  }
+  if (j.contains("jingyan")) {
+    const auto& g = j.at("jingyan");
+    check_keys(g, w + ".jingyan", {"mode", "unit"});
+    get(g, "mode", s.jingyan_mode);
+    get(g, "unit", s.jingyan_unit);
+    if (s.jingyan_mode < 0 || s.jingyan_mode > 0xFFFF || s.jingyan_unit < 0 ||
+        s.jingyan_unit > 0xFFFF)
+      throw Bad{w + ".jingyan: mode and unit are register values 0..65535"};
   }
   return s;
 }

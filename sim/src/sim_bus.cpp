@@ -138,6 +138,18 @@ std::string SimBus::slave_path() const {
   return slave_path_;
 }
 
+bool SimBus::set_jingyan_setup(int address, int mode, int unit) {
+  std::lock_guard lock(mu_);
+  for (auto& s : sensors_) {
+    if (s.address == address && s.spec.preset == "jingyan-tll90s") {
+      s.spec.jingyan_mode = mode;
+      s.spec.jingyan_unit = unit;
+      return true;
+    }
+  }
+  return false;
+}
+
 void SimBus::inject(int address, FaultKind kind, long count) {
   std::lock_guard lock(mu_);
   for (auto& s : sensors_) {
@@ -383,6 +395,11 @@ void SimBus::answer(Sensor& s, std::size_t request_bytes, std::uint8_t cmd, std:
   std::normal_distribution<double> noise(0.0, sigma > 0 ? sigma : 1e-300);
   DeviceValues v{ex.truth.device_x_deg + (sigma > 0 ? noise(s.rng) : 0.0),
                  ex.truth.device_y_deg + (sigma > 0 ? noise(s.rng) : 0.0), ex.truth.temperature_c};
+  {
+    std::lock_guard lock(mu_);  // set_jingyan_setup changes them from another thread
+    v.jingyan_mode = s.spec.jingyan_mode;
+    v.jingyan_unit = s.spec.jingyan_unit;
+  }
   if (fault == FaultKind::stuck_value) {
     if (!s.stuck) s.stuck_values = v;
     s.stuck = true;

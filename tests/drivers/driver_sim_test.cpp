@@ -9,6 +9,7 @@
 
 #include "plumb/drivers/driver.hpp"
 #include "plumb/drivers/presets.hpp"
+#include "plumb/poller/bus_poller.hpp"
 #include "plumb/sim/sim_bus.hpp"
 #include "plumb/time.hpp"
 
@@ -249,7 +250,8 @@ TEST(DriverSim, SeveralSensorsShareOneBus) {
       EXPECT_NEAR(r->x_deg, 1.2345, 0.006);
     }
   EXPECT_EQ(rig.sim->requests_to(0x50), 2);
-  EXPECT_EQ(rig.sim->requests_to(1), 2);
+  // The JingYan's first poll reads its mode and unit registers first (docs/devices.md).
+  EXPECT_EQ(rig.sim->requests_to(1), 3);
   EXPECT_EQ(rig.sim->requests_to(7), 2);
 }
 
@@ -502,6 +504,150 @@ TEST(DriverSimDirection, DeReHookWrapsEveryRequest) {
     EXPECT_EQ(tail, (std::vector<bool>{true, false, true, false, true, false}));
     bus->close();
   }
+}
+
+}  // namespace
+}  // namespace plumb
+
+namespace plumb {
+namespace {
+
+// JingYan mode (0x0064) and unit (0x0065) registers (docs/devices.md): a device in another
+// mode or unit is refused with device_setup, naming the registers, and its axes are not read.
+sim::SensorSpec jingyan(int mode, int unit) {
+  auto s = sensor_spec("jingyan-tll90s", 1);
+  s.jingyan_mode = mode;
+  s.jingyan_unit = unit;
+  return s;
+}
+
+TEST(DriverSimJingYan, RightModeAndUnitAreCheckedOnceThenRead) {
+  auto rig = make_rig({jingyan(1, 0)}, "modbus-rtu");
+  for (int k = 0; k < 3; ++k) {
+    auto r = timed_poll(*rig.bus, 0);
+    ASSERT_TRUE(r) << r.error().message;
+    EXPECT_NEAR(r->x_deg, 1.2345, 0.0005 + 1e-9);
+  }
+  EXPECT_EQ(rig.sim->requests_to(1), 4);  // one check, three reads
+  EXPECT_EQ(rig.sim->config_commands(), 0);
+}
+
+TEST(DriverSimJingYan, SingleAxisModeIsRefusedNamingTheRegister) {
+  auto rig = make_rig({jingyan(0, 0)}, "modbus-rtu");
+  for (int k = 0; k < 3; ++k) {
+    auto r = timed_poll(*rig.bus, 0);
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error().code, DriverErrc::device_setup) << r.error().message;
+    const auto& m = r.error().message;
+    EXPECT_NE(m.find("register 0x0064 (tilt mode) = 0 (single axis), expected 1 (dual axis)"),
+              std::string::npos)
+        << m;
+    EXPECT_EQ(m.find("0x0065"), std::string::npos) << m;  // the unit is right
+    EXPECT_NE(m.find("jingyan-tll90s (slave 1)"), std::string::npos) << m;
+  }
+  // Every poll was the check alone: the axis registers were never read as counts.
+  EXPECT_EQ(rig.sim->requests_to(1), 3);
+}
+
+TEST(DriverSimJingYan, OtherUnitsAreRefusedNamingTheRegister) {
+  for (const auto& [unit, meaning] :
+       {std::pair{1, "1 (mm/m)"}, std::pair{2, "2 (slope)"}, std::pair{7, "7 (undocumented)"}}) {
+    SCOPED_TRACE(unit);
+    auto rig = make_rig({jingyan(1, unit)}, "modbus-rtu");
+    auto r = timed_poll(*rig.bus, 0);
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error().code, DriverErrc::device_setup);
+    EXPECT_NE(r.error().message.find(std::string("register 0x0065 (unit) = ") + meaning +
+                                     ", expected 0 (deg)"),
+              std::string::npos)
+        << r.error().message;
+  }
+  auto both = make_rig({jingyan(0, 1)}, "modbus-rtu");
+  auto r = timed_poll(*both.bus, 0);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("0x0064"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("0x0065"), std::string::npos) << r.error().message;
+}
+
+TEST(DriverSimJingYan, CheckedAgainOnReconnectAndAfterAFailure) {
+  auto rig = make_rig({jingyan(1, 0)}, "modbus-rtu");
+  ASSERT_TRUE(timed_poll(*rig.bus, 0));
+  // Set up otherwise while the port stays open and every poll succeeds: not re-read.
+  ASSERT_TRUE(rig.sim->set_jingyan_setup(1, 1, 1));
+  ASSERT_TRUE(timed_poll(*rig.bus, 0));
+  // A failed poll (the device silent, e.g. power cycled) makes the next poll check again.
+  rig.sim->inject(1, FaultKind::no_reply, 1);
+  ASSERT_FALSE(timed_poll(*rig.bus, 0));
+  auto after_failure = timed_poll(*rig.bus, 0);
+  ASSERT_FALSE(after_failure);
+  EXPECT_EQ(after_failure.error().code, DriverErrc::device_setup);
+  // Set up right again: readings resume (and are marked recovered).
+  ASSERT_TRUE(rig.sim->set_jingyan_setup(1, 1, 0));
+  auto back = timed_poll(*rig.bus, 0);
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_TRUE(back->quality & kQualityRecovered);
+
+  // Reconnect: the port goes away and comes back with the device in single-axis mode.
+  ASSERT_TRUE(rig.sim->set_jingyan_setup(1, 0, 0));
+  rig.sim->disconnect_for(200);
+  const std::int64_t give_up = monotonic_ns() + 3 * kNsPerS;
+  bool refused = false;
+  while (!refused && monotonic_ns() < give_up) {
+    auto r = rig.bus->poll(0, monotonic_ns() + kNsPerS);
+    ASSERT_FALSE(r) << "read a device in single-axis mode";
+    refused = r.error().code == DriverErrc::device_setup;
+    if (!refused) {
+      timespec ts{0, 20'000'000};
+      nanosleep(&ts, nullptr);
+    }
+  }
+  EXPECT_TRUE(refused);
+}
+
+TEST(DriverSimJingYan, ThePollerFaultsTheSensorAtOnceWithTheMessage) {
+  // The real driver and poller against plumbsim: a wrong mode is no transient failure.
+  sim::BusSpec spec;
+  spec.name = "poller";
+  spec.sensors = {jingyan(1, 2)};
+  LinkDir dir;
+  auto sb = sim::SimBus::create(spec, 9, dir.path + "/bus").value();
+  sb->start();
+  drivers::BusOptions o;
+  o.protocol = "modbus-rtu";
+  o.serial.device = sb->path();
+  o.response_timeout_ms = kResponseTimeoutMs;
+  o.byte_timeout_ms = kByteTimeoutMs;
+  auto bus = drivers::make_bus(o).value();
+  ASSERT_TRUE(bus->add_sensor({"jy", "jingyan-tll90s", 1, {}}));
+  poller::PollerOptions po;
+  po.faulted_after = 5;
+  po.backoff_initial_ms = 50;
+  poller::SensorPlan plan;
+  plan.interval_ms = 20;
+  auto p = poller::BusPoller::create(std::move(bus), po, {plan}).value();
+  p->start();
+  const std::int64_t give_up = monotonic_ns() + 3 * kNsPerS;
+  while (p->status()[0].attempts < 1 && monotonic_ns() < give_up) {
+    timespec ts{0, 5'000'000};
+    nanosleep(&ts, nullptr);
+  }
+  p->stop();
+  const auto st = p->status()[0];
+  ASSERT_GE(st.attempts, 1u);
+  EXPECT_EQ(st.state, poller::SensorState::faulted);
+  EXPECT_EQ(st.readings, 0u);
+  EXPECT_NE(st.last_error.find("device_setup"), std::string::npos) << st.last_error;
+  EXPECT_NE(st.last_error.find("register 0x0065 (unit) = 2 (slope)"), std::string::npos)
+      << st.last_error;
+  std::vector<poller::PollerEvent> events;
+  p->events().drain(events);
+  ASSERT_FALSE(events.empty());
+  EXPECT_EQ(events[0].kind, poller::EventKind::state_change);
+  EXPECT_EQ(events[0].from, poller::SensorState::ok);
+  EXPECT_EQ(events[0].to, poller::SensorState::faulted);  // not via degraded
+  std::vector<RawReading> readings;
+  p->readings().drain(readings);
+  EXPECT_TRUE(readings.empty());
 }
 
 }  // namespace

@@ -38,6 +38,10 @@ enum class DriverErrc : std::uint16_t {
   port_busy,         // another process holds the port (flock / TIOCEXCL)
   invalid_config,    // unknown driver name or option, bad option value
   io_error,          // any other system-call failure (errno in the message)
+  // The device answers, but a mode or unit register says its axes are not what the driver
+  // reads (JingYan 0x64/0x65, docs/devices.md): not transient, the sensor is faulted until
+  // someone sets the device up again.
+  device_setup,
 };
 
 constexpr const char* to_string(DriverErrc e) noexcept {
@@ -62,6 +66,8 @@ constexpr const char* to_string(DriverErrc e) noexcept {
       return "invalid_config";
     case DriverErrc::io_error:
       return "io_error";
+    case DriverErrc::device_setup:
+      return "device_setup";
   }
   return "unknown";
 }

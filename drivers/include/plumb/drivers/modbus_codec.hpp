@@ -75,6 +75,20 @@ struct ValueField {
   double offset = 0.0;
 };
 
+// A setting register the device must hold a given value in for its axes to mean what the map
+// says (a tilt mode, a unit). Read with the map's function before the first reading after
+// the port opens and after a failed poll (docs/devices.md, "Mode and unit registers").
+struct ValueName {
+  std::uint16_t value = 0;
+  std::string_view meaning;  // "dual axis", "deg"
+};
+struct RegisterCheck {
+  std::uint16_t reg = 0;          // absolute register address
+  std::uint16_t expected = 0;     // the value the map needs
+  std::string_view name;          // "tilt mode"
+  std::vector<ValueName> values;  // known values and their meaning, for messages
+};
+
 struct RegisterMap {
   std::uint8_t function = kReadHoldingRegisters;
   std::uint16_t start_register = 0;
@@ -83,6 +97,7 @@ struct RegisterMap {
   std::optional<ValueField> temperature;
   double min_deg = -180.0;  // the device's measuring range; outside it: out_of_range
   double max_deg = 180.0;
+  std::vector<RegisterCheck> checks;  // empty: nothing to check
 };
 
 // Raw value of one field out of registers (regs[0] is register field.register_offset).
@@ -98,6 +113,15 @@ struct ReadBlock {
 };
 // The reads a map needs: one if every field fits in 125 registers, else axes + temperature.
 std::vector<ReadBlock> plan_reads(const RegisterMap& map);
+
+// The one read covering every checked register, or nothing when the map has no checks (or
+// they do not fit one read: resolve_modbus_sensor refuses such a map).
+std::optional<ReadBlock> plan_checks(const RegisterMap& map);
+// device_setup when a checked register read at `block_start` holds another value than the
+// map needs; the message names every such register, its value and meaning, and the value
+// expected. framing when the registers do not cover the checks.
+DriverStatus verify_checks(const RegisterMap& map, std::uint16_t block_start,
+                           std::span<const std::uint16_t> regs);
 
 struct DecodedAxes {
   double x_deg = 0.0;

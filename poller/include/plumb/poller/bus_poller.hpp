@@ -14,6 +14,8 @@
 //   sensor therefore delays a healthy neighbour by at most one deadline per cycle;
 // - consecutive failures move a sensor ok -> degraded -> faulted; a faulted sensor is tried
 //   only after an exponential, bounded back-off, and one good reading makes it ok again;
+//   a device_setup failure (a device in another mode or unit, docs/devices.md) faults the
+//   sensor at once;
 // - after power_cycle_after consecutive failures the sensor's power switch (if any) is
 //   cycled: off, off_ms, on, settle_ms, then the sensor is polled again; cycles of one switch
 //   are at least min_interval_ms apart. The bus keeps serving the other sensors meanwhile.

@@ -47,6 +47,8 @@ struct DeviceValues {
   double x_deg = 0.0;
   double y_deg = 0.0;
   double temperature_c = 0.0;
+  int jingyan_mode = 1;  // SensorSpec::jingyan_mode / jingyan_unit at this instant
+  int jingyan_unit = 0;
 };
 
 // The reply of a simulated Modbus device to a read request (function, start, count);

@@ -94,6 +94,12 @@ struct SensorSpec {
   std::string generic_type = "int16";
   std::string generic_word_order = "ABCD";
   double generic_scale = 0.01;
+  // jingyan-tll90s only: its tilt mode (0x0064: 0 single, 1 dual axis) and unit (0x0065:
+  // 0 deg, 1 mm/m, 2 slope) registers (docs/devices.md). The X/Y registers carry 0.001 deg
+  // counts whatever these say: plumbsim does not model the other modes, it lets a test
+  // show that the driver refuses a device in them instead of reading it.
+  int jingyan_mode = 1;
+  int jingyan_unit = 0;
 };
 
 struct BusSpec {

@@ -71,6 +71,9 @@ class SimBus {
 
   // Test hooks: the next `count` requests to `address` get `kind`.
   void inject(int address, FaultKind kind, long count);
+  // Sets the tilt mode and unit registers of the JingYan device at `address` (a technician
+  // reconfiguring it, or a replacement set up otherwise); false when there is none.
+  bool set_jingyan_setup(int address, int mode, int unit);
   // Pulls the plug for duration_ms (the pty disappears, then a new one is linked).
   void disconnect_for(double duration_ms);
 

@@ -57,6 +57,7 @@ struct BusPoller::Sensor {
   int retries_left = 0;
   bool retry_pending = false;
   int failures_since_cycle = 0;
+  bool carried_schedule = false;  // next_due_mono_ns came from the previous poller (reload)
 };
 
 struct BusPoller::Switch {
@@ -112,7 +113,8 @@ BusPoller::BusPoller(std::unique_ptr<drivers::Bus> bus, PollerOptions options,
     : bus_(std::move(bus)),
       opt_(std::move(options)),
       readings_(opt_.reading_queue_capacity),
-      events_(opt_.event_queue_capacity) {
+      events_(opt_.event_queue_capacity),
+      clock_(opt_.clock != nullptr ? opt_.clock : &real_clock()) {
   for (auto& plan : sensors) {
     Sensor s;
     s.st.id = bus_->sensor(plan.bus_index).id;
@@ -136,22 +138,55 @@ void BusPoller::start() {
   thread_ = std::thread([this] { run_thread(); });
 }
 
-void BusPoller::stop() {
+void BusPoller::request_stop() {
   stop_ = true;
-  { std::lock_guard lock(wake_mu_); }
-  wake_.notify_all();
+  wake_.notify();
+}
+
+void BusPoller::stop() {
+  request_stop();
   if (thread_.joinable()) thread_.join();
+}
+
+void BusPoller::carry_over(const std::vector<SensorCarry>& previous) {
+  std::lock_guard lock(mu_);
+  for (auto& s : sensors_) {
+    const auto it = std::find_if(previous.begin(), previous.end(),
+                                 [&](const SensorCarry& c) { return c.status.id == s.st.id; });
+    if (it == previous.end()) continue;
+    const SensorStatus& old = it->status;
+    s.st.attempts = old.attempts;
+    s.st.failures = old.failures;
+    s.st.readings = old.readings;
+    s.st.flagged = old.flagged;
+    s.st.power_cycles = old.power_cycles;
+    if (!it->keep_schedule || old.next_due_mono_ns == 0) continue;
+    s.st.next_due_mono_ns = old.next_due_mono_ns;
+    s.st.state = old.state;
+    s.st.consecutive_failures = old.consecutive_failures;
+    s.st.last_error = old.last_error;
+    s.st.backoff_ms = old.backoff_ms;
+    s.backoff_ns = old.backoff_ms * kNsPerMs;
+    s.carried_schedule = true;
+  }
 }
 
 void BusPoller::run_thread() {
   while (!stop_) {
-    const std::int64_t next = run_once(monotonic_ns());
-    if (next <= monotonic_ns()) continue;
-    std::unique_lock lock(wake_mu_);
-    const std::chrono::steady_clock::time_point until{
-        std::chrono::nanoseconds(std::min<std::int64_t>(next, monotonic_ns() + 3600 * kNsPerS))};
-    wake_.wait_until(lock, until, [this] { return stop_.load(); });
+    const std::int64_t next = run_once(clock_->now_ns());
+    if (next <= clock_->now_ns()) continue;
+    if (opt_.output_ready != nullptr) {
+      // Going to sleep: the consumer is told once about everything this burst queued.
+      const std::uint64_t out = readings_.pushed() + events_.pushed();
+      if (out != output_notified_) {
+        output_notified_ = out;
+        opt_.output_ready->notify();
+      }
+    }
+    if (stop_) break;
+    clock_->wait_until(std::min<std::int64_t>(next, clock_->now_ns() + 3600 * kNsPerS), wake_);
   }
+  if (opt_.output_ready != nullptr) opt_.output_ready->notify();
 }
 
 std::int64_t BusPoller::earliest_due(std::size_t except) const {
@@ -171,8 +206,10 @@ std::int64_t BusPoller::earliest_due(std::size_t except) const {
 std::int64_t BusPoller::run_once(std::int64_t now) {
   std::unique_lock lock(mu_);
   if (!scheduled_) {
-    // The schedule starts at the first run: every sensor is due at once, in order.
-    for (auto& s : sensors_) s.st.next_due_mono_ns = now;
+    // The schedule starts at the first run: every sensor is due at once, in order, except
+    // one whose schedule a reload carried over (carry_over).
+    for (auto& s : sensors_)
+      if (!s.carried_schedule) s.st.next_due_mono_ns = now;
     scheduled_ = true;
   }
   if (run_power(now)) return now;
@@ -189,7 +226,7 @@ std::int64_t BusPoller::run_once(std::int64_t now) {
   if (best && sensors_[*best].st.next_due_mono_ns <= now) {
     lock.unlock();
     attempt(*best, now, false);
-    return monotonic_ns();
+    return clock_->now_ns();
   }
   // End of the cycle: a retry only in a slot where it cannot delay anyone.
   const std::int64_t deadline_ns = opt_.transaction_deadline_ms * kNsPerMs;
@@ -200,7 +237,7 @@ std::int64_t BusPoller::run_once(std::int64_t now) {
     if (now + deadline_ns <= next) {
       lock.unlock();
       attempt(i, now, true);
-      return monotonic_ns();
+      return clock_->now_ns();
     }
   }
   return next;
@@ -219,7 +256,7 @@ bool BusPoller::run_power(std::int64_t now) {
         return true;
       }
       w.phase = Switch::Phase::settling;
-      w.phase_end = monotonic_ns() + w.plan.settle_ms * kNsPerMs;
+      w.phase_end = clock_->now_ns() + w.plan.settle_ms * kNsPerMs;
       emit(EventKind::power_cycle, name, SensorState::ok, SensorState::ok,
            fmt::format("power on; settling {} ms", w.plan.settle_ms));
       return true;
@@ -259,7 +296,7 @@ void BusPoller::attempt(std::size_t index, std::int64_t now, bool retry) {
   }
   // The bus is used by this thread only; the lock is not held across the transaction.
   auto r = bus_->poll(bus_index, deadline);
-  const std::int64_t end = monotonic_ns();
+  const std::int64_t end = clock_->now_ns();
 
   std::lock_guard lock(mu_);
   Sensor& s = sensors_[index];
@@ -391,7 +428,7 @@ void BusPoller::maybe_power_cycle(Sensor& s, std::int64_t now) {
   ++s.st.power_cycles;
   w.phase = Switch::Phase::off;
   // Timed from the change itself, so the line is off for at least off_ms.
-  w.phase_end = monotonic_ns() + w.plan.off_ms * kNsPerMs;
+  w.phase_end = clock_->now_ns() + w.plan.off_ms * kNsPerMs;
   spdlog::warn("{}: power-cycling {} for {} after {} consecutive failures", opt_.name, name,
                s.st.id, failures);
   emit(EventKind::power_cycle, name, s.st.state, s.st.state,
@@ -422,7 +459,7 @@ void BusPoller::push_reading(RawReading r) {
 
 void BusPoller::emit(EventKind kind, const std::string& source, SensorState from, SensorState to,
                      std::string reason) {
-  PollerEvent e{kind, source, now(), from, to, std::move(reason)};
+  PollerEvent e{kind, source, clock_->stamp(), from, to, std::move(reason)};
   if (!events_.try_push(std::move(e))) stats_.events_dropped = events_.dropped();
 }
 

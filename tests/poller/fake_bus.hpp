@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "plumb/clock.hpp"
 #include "plumb/drivers/driver.hpp"
 #include "plumb/time.hpp"
 
@@ -34,9 +35,12 @@ inline void sleep_until_mono(std::int64_t t) {
 }
 
 // Every sensor answers after latency_us unless its mode says otherwise. A timeout sleeps
-// until the deadline, as a real driver waiting for a silent slave does.
+// until the deadline, as a real driver waiting for a silent slave does. Time is the given
+// clock's (the poller's): with a VirtualClock a transaction takes virtual time only.
 class FakeBus final : public drivers::Bus {
  public:
+  explicit FakeBus(Clock* clock = nullptr) : clock_(clock != nullptr ? clock : &real_clock()) {}
+
   struct Sensor {
     drivers::SensorOptions options;
     std::atomic<Mode> mode{Mode::answer};
@@ -68,26 +72,26 @@ class FakeBus final : public drivers::Bus {
   bool is_open() const noexcept override { return open_; }
 
   drivers::DriverResult<RawReading> poll(std::size_t i, std::int64_t deadline) override {
-    Call c{i, monotonic_ns(), 0, deadline, false};
+    Call c{i, clock_->now_ns(), 0, deadline, false};
     auto& s = sensors_.at(i);
     const Mode m = s.mode.load();
     drivers::DriverResult<RawReading> out =
         drivers::driver_fail(drivers::DriverErrc::timeout, "no reply (scripted)");
     if (m == Mode::timeout) {
-      sleep_until_mono(deadline);
+      sleep_until(deadline);
     } else if (m == Mode::error) {
       out = drivers::driver_fail(drivers::DriverErrc::checksum, "CRC mismatch (scripted)");
     } else {
-      sleep_until_mono(std::min(deadline, c.start_ns + s.latency_us.load() * 1000));
+      sleep_until(std::min(deadline, c.start_ns + s.latency_us.load() * 1000));
       RawReading r;
       r.sensor_id = s.options.id;
-      r.time = now();
+      r.time = clock_->stamp();
       r.x_deg = m == Mode::nan ? std::nan("") : m == Mode::out_of_range ? 200.0 : s.x_deg.load();
       r.y_deg = s.y_deg.load();
       out = r;
       c.ok = true;
     }
-    c.end_ns = monotonic_ns();
+    c.end_ns = clock_->now_ns();
     std::lock_guard lock(mu_);
     calls_.push_back(c);
     return out;
@@ -106,6 +110,11 @@ class FakeBus final : public drivers::Bus {
   }
 
  private:
+  void sleep_until(std::int64_t t) {
+    while (clock_->now_ns() < t) clock_->wait_until(t, sleep_);
+  }
+  Clock* clock_;
+  Wakeup sleep_;
   std::deque<Sensor> sensors_;  // stable addresses (atomics are not movable)
   bool open_ = false;
   mutable std::mutex mu_;
@@ -127,6 +136,26 @@ inline std::int64_t slack_ns(const std::vector<Call>& calls, std::int64_t floor_
   std::int64_t late = 0;
   for (const auto& c : calls) late = std::max(late, c.end_ns - c.deadline_ns);
   return std::max(floor_ms * kNsPerMs, 10 * kNsPerMs + 2 * late);
+}
+
+// Stops a poller that runs in virtual time: a transaction in flight (the fake bus waiting on
+// the clock) is let run to its end, since stop() joins the poller's thread. Nothing else
+// moves the clock, so what the test measured before is unchanged.
+template <class Poller>
+void stop_in_virtual_time(Poller& poller, VirtualClock& clock) {
+  poller.request_stop();  // the poller's own sleep ends now; only transactions wait on time
+  std::atomic<bool> done{false};
+  std::thread stopper([&] {
+    poller.stop();
+    done = true;
+  });
+  while (!done.load()) {
+    if (clock.blocked() > 0 && clock.next_deadline() != Clock::kForever)
+      clock.advance_to(clock.next_deadline());
+    else
+      std::this_thread::yield();
+  }
+  stopper.join();
 }
 
 inline void sleep_ms(std::int64_t ms) { sleep_until_mono(monotonic_ns() + ms * kNsPerMs); }

@@ -12,8 +12,10 @@ namespace {
 using test::FakeBus;
 using test::Mode;
 
-// Slack for a loaded 2-core machine (and ASan): scheduling noise, not protocol time.
-constexpr std::int64_t kSlackMs = 25;
+// The schedules run in virtual time (plumb/clock.hpp): the poller's thread and the fake bus
+// wait on one VirtualClock, which jumps ahead whenever the poller sleeps. The bounds are the
+// schedule's own, with no allowance for a loaded machine.
+constexpr std::size_t kPollerThread = 1;
 
 struct Rig {
   FakeBus* bus = nullptr;
@@ -21,8 +23,9 @@ struct Rig {
 };
 
 Rig make_rig(const std::vector<std::string>& ids, std::vector<std::int64_t> intervals_ms,
-             PollerOptions opt) {
-  auto bus = std::make_unique<FakeBus>();
+             PollerOptions opt, Clock* clock = nullptr) {
+  auto bus = std::make_unique<FakeBus>(clock);
+  opt.clock = clock;
   Rig rig;
   rig.bus = bus.get();
   std::vector<SensorPlan> plans;
@@ -51,27 +54,30 @@ TEST(PollerSchedule, HealthySensorsKeepTheirRateBesideATimingOutNeighbour) {
   const std::int64_t interval_ms = 50;
   // The failing sensor first (it is polled before the others when due together) and with
   // another interval, so that the delay it causes varies from cycle to cycle.
-  auto rig = make_rig({"bad", "a", "b"}, {70, interval_ms, interval_ms}, opt);
+  VirtualClock clock;
+  auto rig = make_rig({"bad", "a", "b"}, {70, interval_ms, interval_ms}, opt, &clock);
   rig.bus->at(0).mode = Mode::timeout;
   rig.poller->start();
-  test::sleep_ms(1500);
-  rig.poller->stop();
+  ASSERT_TRUE(clock.run_for(1500 * kNsPerMs, kPollerThread));
+  test::stop_in_virtual_time(*rig.poller, clock);
 
-  const auto slack = test::slack_ns(rig.bus->calls(), kSlackMs);
-  const auto bound_ns = (interval_ms + opt.transaction_deadline_ms) * kNsPerMs + slack;
+  const auto bound_ns = (interval_ms + opt.transaction_deadline_ms) * kNsPerMs;
   for (std::size_t i : {1u, 2u}) {
     const auto calls = rig.bus->calls_of(i);
     ASSERT_GE(calls.size(), 25u) << "sensor " << i;
     const auto worst = test::worst_gap_ns(calls);
     std::cout << "[ measure ] sensor " << i << ": " << calls.size() << " polls, worst gap "
               << static_cast<double>(worst) / 1e6 << " ms (bound interval " << interval_ms
-              << " + deadline " << opt.transaction_deadline_ms << " ms, slack "
-              << static_cast<double>(slack) / 1e6 << " ms)\n";
+              << " + deadline " << opt.transaction_deadline_ms << " ms)\n";
     EXPECT_LE(worst, bound_ns) << "sensor " << i;
-    // Anchored schedule: the mean rate is the configured one.
-    const double mean_ms = static_cast<double>(calls.back().start_ns - calls.front().start_ns) /
-                           1e6 / static_cast<double>(calls.size() - 1);
-    EXPECT_NEAR(mean_ms, static_cast<double>(interval_ms), 5.0);
+    // Anchored schedule: the mean rate is the configured one; only the first and last polls'
+    // delays (a deadline of the failing sensor plus the other healthy one's 0.5 ms answer)
+    // move the mean, by at most (deadline + 1 ms) / (polls - 1).
+    const double n = static_cast<double>(calls.size() - 1);
+    const double mean_ms =
+        static_cast<double>(calls.back().start_ns - calls.front().start_ns) / 1e6 / n;
+    EXPECT_NEAR(mean_ms, static_cast<double>(interval_ms),
+                static_cast<double>(opt.transaction_deadline_ms + 1) / n);
   }
   const auto bad = rig.bus->calls_of(0);
   ASSERT_FALSE(bad.empty());
@@ -90,17 +96,19 @@ TEST(PollerSchedule, RetriesRunAtTheEndOfTheCycle) {
   opt.transaction_deadline_ms = 10;
   opt.retries_per_cycle = 2;
   opt.faulted_after = 1000;
-  auto rig = make_rig({"bad", "good"}, {200, 200}, opt);
+  VirtualClock clock;
+  auto rig = make_rig({"bad", "good"}, {200, 200}, opt, &clock);
   rig.bus->at(0).mode = Mode::error;  // fails fast
   rig.poller->start();
-  test::sleep_ms(450);  // three cycles: t = 0, 200, 400
-  rig.poller->stop();
+  ASSERT_TRUE(clock.run_for(450 * kNsPerMs, kPollerThread));  // three cycles: 0, 200, 400
+  test::stop_in_virtual_time(*rig.poller, clock);
   const auto calls = rig.bus->calls();
-  ASSERT_GE(calls.size(), 8u);
+  ASSERT_EQ(calls.size(), 12u);
   // Each cycle: bad (primary), good, then bad's two retries.
   const std::vector<std::size_t> cycle = {0, 1, 0, 0};
-  for (std::size_t k = 0; k < 8; ++k) EXPECT_EQ(calls[k].index, cycle[k % 4]) << "call " << k;
-  EXPECT_EQ(rig.poller->stats().retries, calls.size() >= 12 ? 6u : 4u);
+  for (std::size_t k = 0; k < calls.size(); ++k)
+    EXPECT_EQ(calls[k].index, cycle[k % 4]) << "call " << k;
+  EXPECT_EQ(rig.poller->stats().retries, 6u);
 }
 
 TEST(PollerSchedule, ARetryNeverDelaysADueSensor) {
@@ -109,15 +117,15 @@ TEST(PollerSchedule, ARetryNeverDelaysADueSensor) {
   opt.retries_per_cycle = 3;
   opt.faulted_after = 1000;
   // good falls due every 50 ms; a 40 ms retry fits only when the cycle left >= 40 ms idle.
-  auto rig = make_rig({"bad", "good"}, {50, 50}, opt);
+  VirtualClock clock;
+  auto rig = make_rig({"bad", "good"}, {50, 50}, opt, &clock);
   rig.bus->at(0).mode = Mode::timeout;
   rig.poller->start();
-  test::sleep_ms(600);
-  rig.poller->stop();
+  ASSERT_TRUE(clock.run_for(600 * kNsPerMs, kPollerThread));
+  test::stop_in_virtual_time(*rig.poller, clock);
   const auto good = rig.bus->calls_of(1);
-  ASSERT_GE(good.size(), 8u);
-  EXPECT_LE(test::worst_gap_ns(good),
-            (50 + 40) * kNsPerMs + test::slack_ns(rig.bus->calls(), kSlackMs));
+  ASSERT_GE(good.size(), 11u);
+  EXPECT_LE(test::worst_gap_ns(good), (50 + 40) * kNsPerMs);
   // After bad's primary (40 ms) only ~10 ms are idle before the next cycle: no retry fits.
   EXPECT_EQ(rig.poller->stats().retries, 0u);
 }

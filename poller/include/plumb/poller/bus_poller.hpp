@@ -23,7 +23,6 @@
 #pragma once
 
 #include <atomic>
-#include <condition_variable>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -33,6 +32,7 @@
 #include <thread>
 #include <vector>
 
+#include "plumb/clock.hpp"
 #include "plumb/drivers/driver.hpp"
 #include "plumb/drivers/gpio.hpp"
 #include "plumb/poller/bounded_queue.hpp"
@@ -91,6 +91,13 @@ struct PollerOptions {
   std::size_t reading_queue_capacity = 1024;
   std::size_t event_queue_capacity = 256;
   std::vector<PowerSwitchPlan> power_switches;
+  // Time and the thread's sleep (plumb/clock.hpp); null: the real CLOCK_MONOTONIC clock.
+  // Tests pass a VirtualClock, which the bus driver then has to use as well.
+  Clock* clock = nullptr;
+  // Notified when the poller has queued readings or events and is about to sleep, so that
+  // a consumer can wait for output instead of polling the queues: one wake-up per burst of
+  // transactions, not one per reading. Borrowed; outlives the poller.
+  Wakeup* output_ready = nullptr;
 };
 
 struct SensorStatus {
@@ -105,6 +112,15 @@ struct SensorStatus {
   std::uint64_t flagged = 0;
   std::uint64_t power_cycles = 0;
   std::string last_error;
+};
+
+// What a sensor keeps across a reload (the daemon rebuilds its pollers on SIGHUP): its
+// counters always; its schedule (next due time), state, failure count and back-off only when
+// its own settings did not change (keep_schedule), so that a reload does not make every
+// sensor due at once (issue 17 item 8).
+struct SensorCarry {
+  SensorStatus status;
+  bool keep_schedule = false;
 };
 
 struct PollerStats {
@@ -126,8 +142,15 @@ class BusPoller {
   BusPoller(const BusPoller&) = delete;
   BusPoller& operator=(const BusPoller&) = delete;
 
+  // Before start(): takes over what the previous poller of a reload knew about sensors of the
+  // same id (SensorCarry). Sensors without an entry start due at once.
+  void carry_over(const std::vector<SensorCarry>& previous);
+
   // Runs the schedule on an own thread until stop().
   void start();
+  // Tells the thread to stop after its current transaction, without waiting for it (to stop
+  // several pollers at once); stop() also joins the thread.
+  void request_stop();
   void stop();
 
   // Single-threaded use (tests, benchmarks): does at most one transaction or power action
@@ -172,9 +195,10 @@ class BusPoller {
   mutable std::mutex mu_;  // guards status snapshots and stats against the reader
   PollerStats stats_;
 
-  std::mutex wake_mu_;
-  std::condition_variable wake_;
+  Clock* clock_;
+  Wakeup wake_;
   std::atomic<bool> stop_{false};
+  std::uint64_t output_notified_ = 0;  // readings + events pushed when output_ready was told
   std::thread thread_;
 };
 

@@ -14,6 +14,8 @@
 //   sensor therefore delays a healthy neighbour by at most one deadline per cycle;
 // - consecutive failures move a sensor ok -> degraded -> faulted; a faulted sensor is tried
 //   only after an exponential, bounded back-off, and one good reading makes it ok again;
+//   a device_setup failure (a device in another mode or unit, docs/devices.md) faults the
+//   sensor at once;
 // - after power_cycle_after consecutive failures the sensor's power switch (if any) is
 //   cycled: off, off_ms, on, settle_ms, then the sensor is polled again; cycles of one switch
 //   are at least min_interval_ms apart. The bus keeps serving the other sensors meanwhile.
@@ -23,7 +25,6 @@
 #pragma once
 
 #include <atomic>
-#include <condition_variable>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -33,6 +34,7 @@
 #include <thread>
 #include <vector>
 
+#include "plumb/clock.hpp"
 #include "plumb/drivers/driver.hpp"
 #include "plumb/drivers/gpio.hpp"
 #include "plumb/poller/bounded_queue.hpp"
@@ -91,6 +93,13 @@ struct PollerOptions {
   std::size_t reading_queue_capacity = 1024;
   std::size_t event_queue_capacity = 256;
   std::vector<PowerSwitchPlan> power_switches;
+  // Time and the thread's sleep (plumb/clock.hpp); null: the real CLOCK_MONOTONIC clock.
+  // Tests pass a VirtualClock, which the bus driver then has to use as well.
+  Clock* clock = nullptr;
+  // Notified when the poller has queued readings or events and is about to sleep, so that
+  // a consumer can wait for output instead of polling the queues: one wake-up per burst of
+  // transactions, not one per reading. Borrowed; outlives the poller.
+  Wakeup* output_ready = nullptr;
 };
 
 struct SensorStatus {
@@ -105,6 +114,15 @@ struct SensorStatus {
   std::uint64_t flagged = 0;
   std::uint64_t power_cycles = 0;
   std::string last_error;
+};
+
+// What a sensor keeps across a reload (the daemon rebuilds its pollers on SIGHUP): its
+// counters always; its schedule (next due time), state, failure count and back-off only when
+// its own settings did not change (keep_schedule), so that a reload does not make every
+// sensor due at once (issue 17 item 8).
+struct SensorCarry {
+  SensorStatus status;
+  bool keep_schedule = false;
 };
 
 struct PollerStats {
@@ -126,8 +144,15 @@ class BusPoller {
   BusPoller(const BusPoller&) = delete;
   BusPoller& operator=(const BusPoller&) = delete;
 
+  // Before start(): takes over what the previous poller of a reload knew about sensors of the
+  // same id (SensorCarry). Sensors without an entry start due at once.
+  void carry_over(const std::vector<SensorCarry>& previous);
+
   // Runs the schedule on an own thread until stop().
   void start();
+  // Tells the thread to stop after its current transaction, without waiting for it (to stop
+  // several pollers at once); stop() also joins the thread.
+  void request_stop();
   void stop();
 
   // Single-threaded use (tests, benchmarks): does at most one transaction or power action
@@ -172,9 +197,10 @@ class BusPoller {
   mutable std::mutex mu_;  // guards status snapshots and stats against the reader
   PollerStats stats_;
 
-  std::mutex wake_mu_;
-  std::condition_variable wake_;
+  Clock* clock_;
+  Wakeup wake_;
   std::atomic<bool> stop_{false};
+  std::uint64_t output_notified_ = 0;  // readings + events pushed when output_ready was told
   std::thread thread_;
 };
 

@@ -55,6 +55,7 @@ plumb::Result<std::vector<pm::CalibrationSession>> load_sessions(const std::stri
                                         "geodetic_pitch_sigma_deg", "geodetic_roll_sigma_deg"};
   std::optional<std::size_t> opt_col[4];
   for (int k = 0; k < 4; ++k) opt_col[k] = find_column(t, optional_names[k]);
+  const std::optional<std::size_t> temp_col = find_column(t, "temperature_c");
 
   std::vector<pm::CalibrationSession> out;
   std::set<std::string> ids;
@@ -92,6 +93,16 @@ plumb::Result<std::vector<pm::CalibrationSession>> load_sessions(const std::stri
                                        row.cells[*opt_col[k]]));
       *odst[k] = *v;
     }
+    if (temp_col && *temp_col < row.cells.size() && !row.cells[*temp_col].empty()) {
+      auto v = cell_double(t, row, *temp_col);
+      if (!v) return plumb::unexpected(std::move(v).error());
+      if (*v < -80.0 || *v > 120.0)
+        return plumb::fail(plumb::Errc::parse_error,
+                           fmt::format("{}: column 'temperature_c': {} deg C is not a sensor "
+                                       "temperature (-80 .. 120)",
+                                       cell_location(t, row, *temp_col), row.cells[*temp_col]));
+      s.temperature_c = *v;
+    }
     out.push_back(std::move(s));
   }
   return out;
@@ -114,6 +125,25 @@ json axis_json(const pm::AxisStats& a, const std::vector<pm::CalibrationSession>
 }
 
 json opt_json(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+
+// The temperature block (calibration.hpp TemperatureFit; docs/calibration.md §8).
+json temperature_json(const pm::TemperatureFit& t, const pm::EstimatorOptions& o) {
+  return {{"estimated", t.estimated},
+          {"not_estimated_reason", t.not_estimated_reason},
+          {"temp_ref_c", opt_json(t.temp_ref_c)},
+          {"temp_span_c", opt_json(t.temp_span_c)},
+          {"min_temp_span_c", o.min_temp_span_c},
+          {"temp_coeff_x_deg_per_c", opt_json(t.coeff_x_deg_per_c)},
+          {"temp_coeff_y_deg_per_c", opt_json(t.coeff_y_deg_per_c)},
+          {"temp_coeff_x_se_deg_per_c", opt_json(t.coeff_x_se_deg_per_c)},
+          {"temp_coeff_y_se_deg_per_c", opt_json(t.coeff_y_se_deg_per_c)},
+          {"f_statistic", opt_json(t.f_statistic)},
+          {"p_value", opt_json(t.p_value)},
+          {"significant", t.significant},
+          {"dof", t.dof},
+          {"with_yaw", t.with_yaw},
+          {"applied_as", "X' = X - temp_coeff_x_deg_per_c (T - temp_ref_c), Y' likewise"}};
+}
 
 json report_json(const std::string& file, const std::vector<pm::CalibrationSession>& s,
                  const pm::CalibrationReport& r, const pm::EstimatorOptions& o) {
@@ -165,6 +195,7 @@ json report_json(const std::string& file, const std::vector<pm::CalibrationSessi
             {"tilt_spread_min_deg", m.spread_min_deg},
             {"tilt_spread_max_deg", m.spread_max_deg},
             {"outliers", ids_json(s, m.outliers)}}},
+          {"temperature", temperature_json(r.temperature, o)},
           {"residuals", res},
           {"recommended", pm::to_string(r.recommended)},
           {"recommendation", r.recommendation}};
@@ -234,6 +265,20 @@ void print_table(const std::string& file, const std::vector<pm::CalibrationSessi
       "  residual noise {:.4f} deg per axis; tilt spread {:.3f} / {:.3f} deg; outliers {}\n\n",
       m.noise_deg, m.spread_min_deg, m.spread_max_deg, ids_text(s, m.outliers));
 
+  const auto& tf = r.temperature;
+  fmt::print("Temperature coefficients (X' = X - c_x (T - T_ref), Y' likewise)\n");
+  if (tf.estimated) {
+    fmt::print("  T_ref {:.2f} deg C, span {:.2f} deg C{}\n", *tf.temp_ref_c, *tf.temp_span_c,
+               tf.with_yaw ? ", fitted with the yaw" : "");
+    fmt::print("  c_x {:>+10.6f} deg/C +/- {:.6f}   c_y {:>+10.6f} deg/C +/- {:.6f}\n",
+               *tf.coeff_x_deg_per_c, *tf.coeff_x_se_deg_per_c, *tf.coeff_y_deg_per_c,
+               *tf.coeff_y_se_deg_per_c);
+    fmt::print("  F = {:.3f} (2, {}), p = {:.4f}: {}\n\n", *tf.f_statistic, tf.dof, *tf.p_value,
+               tf.significant ? "significant" : "not significant");
+  } else {
+    fmt::print("  not estimated: {}\n\n", tf.not_estimated_reason);
+  }
+
   fmt::print("Residuals [deg]: difference = geodetic - measured; residual = geodetic - model\n");
   fmt::print("  {:<8} {:>9} {:>9} {:>10} {:>10} {:>10} {:>10}  {}\n", "session", "d_pitch",
              "d_roll", "add_pitch", "add_roll", "mnt_pitch", "mnt_roll", "flags");
@@ -264,8 +309,18 @@ void print_csv(const std::vector<pm::CalibrationSession>& s, const pm::Calibrati
                *m.yaw_se_deg, *m.yaw_p_value);
   else
     fmt::print("# mounting: yaw not estimable ");
-  fmt::print("offset_pitch_deg={:.6f} offset_roll_deg={:.6f}\n# recommended: {}\n",
-             m.offset_pitch_deg, m.offset_roll_deg, pm::to_string(r.recommended));
+  fmt::print("offset_pitch_deg={:.6f} offset_roll_deg={:.6f}\n", m.offset_pitch_deg,
+             m.offset_roll_deg);
+  const auto& tf = r.temperature;
+  if (tf.estimated)
+    fmt::print(
+        "# temperature: temp_ref_c={:.3f} temp_coeff_x_deg_per_c={:.7f} "
+        "temp_coeff_y_deg_per_c={:.7f} p_value={:.6g} significant={}\n",
+        *tf.temp_ref_c, *tf.coeff_x_deg_per_c, *tf.coeff_y_deg_per_c, *tf.p_value,
+        tf.significant ? 1 : 0);
+  else
+    fmt::print("# temperature: not estimated: {}\n", tf.not_estimated_reason);
+  fmt::print("# recommended: {}\n", pm::to_string(r.recommended));
   fmt::print(
       "session,diff_pitch_deg,diff_roll_deg,additive_residual_pitch_deg,"
       "additive_residual_roll_deg,mounting_residual_pitch_deg,mounting_residual_roll_deg,"
@@ -331,7 +386,8 @@ void register_calib(CLI::App& app, int* exit_code) {
       "  measured_pitch_deg, measured_roll_deg      inclinometer, session mean (beta/gamma)\n"
       "  geodetic_pitch_deg, geodetic_roll_deg      total station (plumbctl geodesy attitude)\n"
       "  optional: measured_pitch_std_deg, measured_roll_std_deg, geodetic_pitch_sigma_deg,\n"
-      "            geodetic_roll_sigma_deg (1-sigma; weights 1/(sigma_g^2 + std_m^2))\n"
+      "            geodetic_roll_sigma_deg (1-sigma; weights 1/(sigma_g^2 + std_m^2)),\n"
+      "            temperature_c (session mean; temperature coefficients, docs/calibration.md)\n"
       "Exit codes: 0 ok, 2 usage, 3 input file unreadable/malformed (FILE:LINE:COL),\n"
       "4 computation impossible (fewer than 2 sessions).");
   solve->callback([sa, exit_code] { *exit_code = run_solve(*sa); });

@@ -2,6 +2,7 @@
 //
 //   plumbctl geodesy attitude FILE [--omega DEG] [--layout FILE] [--json|--csv] ...
 //   plumbctl geodesy plan [--distance M ...] [--spacing M ...] [--target-deg X] [--json]
+//   plumbctl geodesy observations FILE [--format auto|gsi|csv] [--json]
 //
 // Signs and frames: docs/conventions.md §2-3 (beta > 0 when P2 is lower, gamma > 0 when the
 // +E_PT end is higher; aerospace pitch = -beta, roll = -gamma). Maths: plumb::model (geometry.hpp,
@@ -12,21 +13,24 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
-#include <fstream>
-#include <sstream>
+#include <cstring>
 #include <ctime>
+#include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "commands.hpp"
 #include "csv.hpp"
 #include "plumb/model/attitude.hpp"
+#include "plumb/model/field_session.hpp"
 #include "plumb/model/geometry.hpp"
 #include "plumb/model/gsi.hpp"
 #include "plumb/model/observation.hpp"
@@ -600,6 +604,90 @@ int run_plan(const PlanArgs& a) {
   return kExitOk;
 }
 
+// ---------------------------------------------------------------------------------------------
+// geodesy observations: every polar observation of a file, as recorded (model/field_session.hpp
+// parse_observation_file; formats in docs/gsi.md and docs/calibration.md §7).
+
+struct ObservationsArgs {
+  std::string file;
+  std::string format = "auto";
+  bool json = false;
+};
+
+// ns since the epoch to ISO 8601 UTC, with the fraction only when there is one.
+std::string iso_utc(std::int64_t ns) {
+  std::int64_t s = ns / plumb::kNsPerS, frac = ns % plumb::kNsPerS;
+  if (frac < 0) {
+    frac += plumb::kNsPerS;
+    --s;
+  }
+  const std::time_t t = static_cast<std::time_t>(s);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  std::string out = fmt::format("{:04}-{:02}-{:02}T{:02}:{:02}:{:02}", tm.tm_year + 1900,
+                                tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec);
+  if (frac != 0) {
+    std::string f = fmt::format("{:09}", frac);
+    while (!f.empty() && f.back() == '0') f.pop_back();
+    out += "." + f;
+  }
+  return out + "Z";
+}
+
+int run_observations(const ObservationsArgs& a) {
+  std::ifstream in(a.file, std::ios::binary);
+  if (!in) {
+    spdlog::error("{}: cannot open: {}", a.file, std::strerror(errno));
+    return kExitInput;
+  }
+  std::stringstream text;
+  text << in.rdbuf();
+  if (in.bad()) {
+    spdlog::error("{}: read error", a.file);
+    return kExitInput;
+  }
+  const auto format = pm::observation_format_from_string(a.format);
+  auto f = pm::parse_observation_file(text.str(), a.file, *format);
+  if (!f) {
+    spdlog::error("{}", f.error().message);
+    return kExitInput;
+  }
+  for (const auto& w : f->warnings) {
+    if (w.line > 0)
+      fmt::print(stderr, "{}:{}: warning: {}\n", a.file, w.line, w.message);
+    else
+      fmt::print(stderr, "{}: warning: {}\n", a.file, w.message);
+  }
+  if (f->observations.empty()) {
+    spdlog::error("{}: no polar observation in the file ({})", a.file, pm::to_string(f->format));
+    return kExitInput;
+  }
+  if (a.json) {
+    for (const auto& o : f->observations) {
+      json j;
+      j["line"] = o.line;
+      j["point"] = o.point;
+      j["hz_deg"] = o.hz_deg;
+      j["v_deg"] = o.v_deg;
+      j["s_m"] = o.s_m;
+      j["face"] = o.face;
+      if (o.utc_ns) j["time_utc"] = iso_utc(*o.utc_ns);
+      j["setup"] = o.setup;
+      fmt::print("{}\n", j.dump());
+    }
+    return kExitOk;
+  }
+  fmt::print("{}: {}, {} observations, {} setup(s); angles as recorded (face II not reduced)\n",
+             a.file, pm::to_string(f->format), f->observations.size(), f->setups);
+  fmt::print("  {:>6} {:<16} {:>14} {:>14} {:>12} {:>4} {:>5}  {}\n", "line", "point", "hz [deg]",
+             "v [deg]", "s [m]", "face", "setup", "time (UTC)");
+  for (const auto& o : f->observations)
+    fmt::print("  {:>6} {:<16} {:>14.6f} {:>14.6f} {:>12.4f} {:>4} {:>5}  {}\n", o.line, o.point,
+               o.hz_deg, o.v_deg, o.s_m, o.face, o.setup,
+               o.utc_ns ? iso_utc(*o.utc_ns) : std::string("-"));
+  return kExitOk;
+}
+
 void add_precision_options(CLI::App* cmd, pm::InstrumentPrecision* p) {
   cmd->add_option("--angle-sigma-arcsec", p->angle_arcsec,
                   "1-sigma of Hz and V in arcsec (default 2, Leica TC802)")
@@ -660,6 +748,22 @@ void register_geodesy(CLI::App& app, int* exit_code) {
     aa->have_omega = att->count("--omega") > 0;
     *exit_code = run_attitude(*aa);
   });
+
+  auto oa = std::make_shared<ObservationsArgs>();
+  CLI::App* obs = geo->add_subcommand(
+      "observations", "every polar observation of a GSI or CSV file (all setups), as recorded");
+  obs->add_option("FILE", oa->file, "observation file (Leica GSI-8/16 or CSV)")->required();
+  obs->add_option("--format", oa->format,
+                  "auto (default: .gsi name or GSI-looking content is GSI), gsi or csv")
+      ->check(CLI::IsMember({"auto", "csv", "gsi"}));
+  obs->add_flag("--json", oa->json,
+                "one JSON object per line: line, point, hz_deg, v_deg (zenith), s_m, face, "
+                "time_utc (when recorded), setup");
+  obs->footer(
+      "Warnings (skipped blocks, carried DMS seconds, ...) go to stderr as FILE:LINE.\n"
+      "Formats: docs/gsi.md (GSI) and docs/calibration.md section 7 (CSV).\n"
+      "Exit codes: 0 at least one observation read, 3 none or the file unreadable/malformed.");
+  obs->callback([oa, exit_code] { *exit_code = run_observations(*oa); });
 
   auto pa = std::make_shared<PlanArgs>();
   CLI::App* plan = geo->add_subcommand(

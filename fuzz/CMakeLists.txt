@@ -33,3 +33,16 @@ target_link_libraries(fuzz_protocol PRIVATE plumb::storage plumb::core nlohmann_
 # const object, which is undefined behaviour without them) abort under the fuzzer.
 target_compile_options(fuzz_protocol PRIVATE -fsanitize=fuzzer,address,undefined -UNDEBUG)
 target_link_options(fuzz_protocol PRIVATE -fsanitize=fuzzer,address,undefined)
+
+# The observation-file parsers plumbd runs on technicians' job files sent over the socket
+# (issue 11): model/src/gsi.cpp and model/src/observation_file.cpp, instrumented, with the one
+# helper they call (angle_to_deg in model/src/geometry.cpp); no Eigen, not all of plumb::model.
+set(PLUMB_FUZZ_OBS_SOURCES gsi.cpp observation_file.cpp geometry.cpp)
+list(TRANSFORM PLUMB_FUZZ_OBS_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/model/src/)
+foreach(t gsi observation_csv)
+  add_executable(fuzz_${t} ${t}_fuzz.cpp ${PLUMB_FUZZ_OBS_SOURCES})
+  target_include_directories(fuzz_${t} PRIVATE ${PROJECT_SOURCE_DIR}/model/include)
+  target_link_libraries(fuzz_${t} PRIVATE plumb::core plumb::warnings)
+  target_compile_options(fuzz_${t} PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer,address,undefined)
+endforeach()

@@ -1,6 +1,7 @@
 // The writer thread: queue, batching by count or time, acknowledgements, faults, retention.
 #include "plumb/storage/writer.hpp"
 
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include <fstream>
@@ -175,6 +176,10 @@ bool Writer::ensure_open() {
     note_event(EventKind::storage_fault, "corrupt database (" + report.corruption +
                                              ") moved aside to " + report.moved_aside.string() +
                                              "; a new database was started");
+    std::lock_guard lk(mu_);
+    recovery_ = RecoveryReport{};
+    recovery_.moved_aside = report.moved_aside;
+    recovery_.corruption = report.corruption;
   }
   if (!db) {
     enter_fault(db.error(), "open");
@@ -195,7 +200,64 @@ bool Writer::ensure_open() {
   }
   if (state_.load() == WriterState::starting) state_.store(WriterState::healthy);
   spdlog::info("storage: writing {}", options_.db_path.string());
+  after_open(report);
   return true;
+}
+
+// A new database after a corrupt one: its calibrations come back from the export. Then the
+// owner learns the active calibrations before anything buffered is committed, and samples
+// taken while they were unknown are corrected again (docs/storage.md §6).
+void Writer::after_open(const OpenReport& report) {
+  if (!report.moved_aside.empty() && report.created) {
+    RecoveryReport r;
+    r.moved_aside = report.moved_aside;
+    r.corruption = report.corruption;
+    auto json = options_.db_path;
+    json += ".calibrations.json";
+    impl_->restore_calibrations(json, r);
+    if (!r.restored_from.empty()) {
+      std::string detail = fmt::format(
+          "after the corrupt database was moved aside, {} calibrations and {} activations were "
+          "restored from {}",
+          r.calibrations_restored, r.activations_restored, r.restored_from.string());
+      if (!r.unrestored_sensors.empty())
+        detail += fmt::format("; not restored for sensors {}", fmt::join(r.unrestored_sensors, ", "));
+      if (!r.problem.empty()) detail += "; " + r.problem;
+      spdlog::warn("storage: {}", detail);
+      note_event(EventKind::calibration_change, detail);
+    } else {
+      const std::string detail =
+          "after the corrupt database was moved aside, no calibration could be restored: " +
+          r.problem + "; sensors run uncalibrated until calibrations are applied again";
+      spdlog::error("storage: {}", detail);
+      note_event(EventKind::storage_fault, detail);
+    }
+    std::lock_guard lk(mu_);
+    recovery_ = std::move(r);
+  }
+  if (!options_.on_open) return;
+  auto active = impl_->active_calibrations();
+  if (!active) {
+    spdlog::error("storage: cannot read the active calibrations: {}", active.error().message);
+    return;
+  }
+  auto fix = options_.on_open(*active);
+  if (!fix) return;
+  // Everything queued before the owner knew the calibrations is in incoming_ or pending_ now
+  // (the owner's hook returned); anything queued later was corrected with them.
+  {
+    std::lock_guard lk(mu_);
+    for (auto& item : incoming_) pending_.push_back(std::move(item));
+    incoming_.clear();
+  }
+  for (auto& item : pending_) {
+    if (auto* s = std::get_if<SampleItem>(&item)) fix(s->sample);
+  }
+}
+
+RecoveryReport Writer::recovery() const {
+  std::lock_guard lk(mu_);
+  return recovery_;
 }
 
 void Writer::enter_fault(const SqlError& error, const char* during) {
@@ -317,6 +379,9 @@ void Writer::run_command(Command& cmd) {
     if (auto st = db.export_calibrations(json); !st) {
       spdlog::error("storage: {}", st.error().message);
       note_event(EventKind::storage_fault, st.error().message);
+    } else if (!st->empty()) {
+      spdlog::warn("storage: {}", *st);
+      note_event(EventKind::storage_note, *st);
     }
   }
   cmd.answer(std::move(result));
@@ -345,8 +410,10 @@ void Writer::maybe_prune() {
 }
 
 void Writer::wait_retry() {
+  const auto delay = backoff_.next();
+  if (options_.on_retry_wait) options_.on_retry_wait(delay);
   std::unique_lock lk(mu_);
-  cv_.wait_for(lk, options_.retry_interval, [&] { return stop_; });
+  cv_.wait_for(lk, delay, [&] { return stop_; });
 }
 
 void Writer::run() {
@@ -404,6 +471,7 @@ void Writer::run() {
         leave_fault();  // queues the "resumed" event, written by the next pass
         state_.store(WriterState::healthy);
       }
+      backoff_.reset();
     }
     if (failed) {
       if (stopping) break;

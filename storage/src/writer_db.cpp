@@ -1,11 +1,8 @@
 // The writer connection's SQL: inserts, rollup merges and rebuilds, calibrations, retention.
 #include "writer_db.hpp"
 
-#include <fcntl.h>
 #include <spdlog/spdlog.h>
-#include <unistd.h>
 
-#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "plumb/storage/codec.hpp"
@@ -48,36 +45,6 @@ void bind_axis(Stmt& st, int first, const AxisAcc& a) {
   st.bind(first + 1, a.m2);
   st.bind(first + 2, a.min);
   st.bind(first + 3, a.max);
-}
-
-// Writes bytes to path atomically: temp file, fsync, rename, fsync of the directory.
-bool write_file_durably(const std::filesystem::path& path, const std::string& bytes) {
-  auto tmp = path;
-  tmp += ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return false;
-  std::size_t off = 0;
-  while (off < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + off, bytes.size() - off);
-    if (n <= 0) {
-      ::close(fd);
-      return false;
-    }
-    off += static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0) {
-    ::close(fd);
-    return false;
-  }
-  ::close(fd);
-  if (::rename(tmp.c_str(), path.c_str()) != 0) return false;
-  const auto dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
-  return true;
 }
 
 }  // namespace
@@ -524,47 +491,6 @@ SqlResult<std::int64_t> Writer::Impl::prune_step(const RetentionOptions& r,
     }
   }
   return deleted;
-}
-
-SqlStatus Writer::Impl::export_calibrations(const std::filesystem::path& json_path) {
-  nlohmann::json doc;
-  doc["format"] = "plumb-calibrations";
-  doc["version"] = 1;
-  doc["exported_utc_ns"] = plumb::utc_ns();
-  auto cals = db.prepare(
-      "SELECT c.id, s.name, c.model, c.parameters_json, c.provenance_json, c.applied_by, "
-      "c.applied_utc_ns FROM calibrations c JOIN sensors s ON s.id = c.sensor ORDER BY c.id",
-      false);
-  if (!cals) return unexpected(std::move(cals).error());
-  doc["calibrations"] = nlohmann::json::array();
-  while (cals->step() == SQLITE_ROW) {
-    doc["calibrations"].push_back(
-        {{"id", cals->col_int(0)},
-         {"sensor_id", cals->col_text(1)},
-         {"model", cals->col_text(2)},
-         {"parameters", nlohmann::json::parse(cals->col_text(3), nullptr, false)},
-         {"provenance", nlohmann::json::parse(cals->col_text(4), nullptr, false)},
-         {"applied_by", cals->col_text(5)},
-         {"applied_utc_ns", cals->col_int(6)}});
-  }
-  auto acts = db.prepare(
-      "SELECT a.id, s.name, a.calibration, a.activated_by, a.utc_ns, a.reason FROM "
-      "calibration_activations a JOIN sensors s ON s.id = a.sensor ORDER BY a.id",
-      false);
-  if (!acts) return unexpected(std::move(acts).error());
-  doc["activations"] = nlohmann::json::array();
-  while (acts->step() == SQLITE_ROW) {
-    doc["activations"].push_back({{"id", acts->col_int(0)},
-                                  {"sensor_id", acts->col_text(1)},
-                                  {"calibration_id", acts->col_int(2)},
-                                  {"activated_by", acts->col_text(3)},
-                                  {"utc_ns", acts->col_int(4)},
-                                  {"reason", acts->col_text(5)}});
-  }
-  if (!write_file_durably(json_path, doc.dump(2) + "\n")) {
-    return sql_fail(SQLITE_IOERR, "cannot write " + json_path.string());
-  }
-  return {};
 }
 
 }  // namespace plumb::storage

@@ -66,7 +66,16 @@ struct Writer::Impl {
   SqlStatus recorrect(std::int64_t sensor, const std::vector<Recorrection>& updates);
   // One retention step; returns rows deleted.
   SqlResult<std::int64_t> prune_step(const RetentionOptions& r, std::int64_t now_utc_ns);
-  SqlStatus export_calibrations(const std::filesystem::path& json_path);
+
+  // calibration_export.cpp (docs/storage.md §6).
+  // Writes every calibration and activation to json_path (versioned: the file replaced is
+  // kept as json_path.1 ...; see there). Returns a note worth an event, or "".
+  SqlResult<std::string> export_calibrations(const std::filesystem::path& json_path);
+  // Restores calibrations and activations, with their ids, from the newest usable export
+  // (json_path, then json_path.1, ...) into this (new, empty) database, in one transaction.
+  void restore_calibrations(const std::filesystem::path& json_path, RecoveryReport& report);
+  // The active calibration of every sensor that has one (its last activation, not 0).
+  SqlResult<std::vector<Calibration>> active_calibrations();
 };
 
 }  // namespace plumb::storage

@@ -85,7 +85,8 @@ TEST(StorageFaults, GarbageFileIsMovedAsideAndANewDatabaseStarted) {
   }
   EXPECT_EQ(aside, 1);
   w->flush();
-  EXPECT_TRUE(wait_for([&] { return count_events(dir.db(), EventKind::storage_fault) == 1; }, 5s));
+  // One fault for the move, one for the calibrations that could not be restored (no export).
+  EXPECT_TRUE(wait_for([&] { return count_events(dir.db(), EventKind::storage_fault) == 2; }, 5s));
 }
 
 TEST(StorageFaults, DamagedPageFailsQuickCheckAndIsMovedAside) {

@@ -2,6 +2,7 @@
 // rollups, retention and fault handling (disk full, read-only, locked, corrupt).
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -17,6 +18,7 @@
 #include <variant>
 #include <vector>
 
+#include "plumb/storage/schema.hpp"
 #include "plumb/storage/sqlite.hpp"
 #include "plumb/storage/types.hpp"
 
@@ -46,6 +48,49 @@ struct WriterOptions {
   std::string boot_id;              // empty = /proc/sys/kernel/random/boot_id
   bool export_calibrations_json = true;      // "<db>.calibrations.json" after each change
   std::function<std::int64_t()> now_utc_ns;  // retention clock; empty = CLOCK_REALTIME
+  // Bounded exponential back-off between retries after a storage fault: retry_interval,
+  // then twice as long each time up to retry_interval_max (docs/storage.md §4).
+  std::chrono::milliseconds retry_interval_max{8000};
+  // Test seam: told each back-off delay before the writer waits it out (virtual-time tests).
+  std::function<void(std::chrono::milliseconds)> on_retry_wait;
+  // Runs on the writer thread each time the database has been opened (at start, again after
+  // a fault, late), before anything buffered is committed, with the active calibration of
+  // every sensor that has one. It may return a function that the writer then applies to every
+  // sample not yet committed, so that samples taken while the calibrations were unknown are
+  // not stored uncalibrated (docs/storage.md §6). Keep it short; it must not wait on the
+  // writer.
+  std::function<std::function<void(Sample&)>(const std::vector<Calibration>& active)> on_open;
+};
+
+// Bounded exponential back-off (docs/storage.md §4): next() returns initial, 2 x initial,
+// 4 x initial, ... capped at max; reset() after a success. Pure, so its schedule is tested
+// without waiting.
+class RetryBackoff {
+ public:
+  RetryBackoff(std::chrono::milliseconds initial, std::chrono::milliseconds max) noexcept
+      : initial_(initial), max_(std::max(initial, max)), next_(initial) {}
+  std::chrono::milliseconds next() noexcept {
+    const auto d = next_;
+    next_ = std::min(max_, next_ * 2);
+    return d;
+  }
+  void reset() noexcept { next_ = initial_; }
+
+ private:
+  std::chrono::milliseconds initial_, max_, next_;
+};
+
+// What the writer did after finding the database corrupt and starting a new one (at most
+// once per Writer): the file moved aside and what came back from the calibration export.
+struct RecoveryReport {
+  std::filesystem::path moved_aside;  // empty: no recovery in this writer's life
+  std::string corruption;             // quick_check's complaint
+  std::filesystem::path restored_from;  // the export used; empty: none was usable
+  std::int64_t calibrations_restored = 0;
+  std::int64_t activations_restored = 0;
+  // Sensors of the export whose calibrations or activations could not all be restored.
+  std::vector<std::string> unrestored_sensors;
+  std::string problem;  // why the export (or part of it) could not be used; empty: none
 };
 
 enum class WriterState : std::uint8_t { starting, healthy, faulted, stopped };
@@ -94,6 +139,7 @@ class Writer {
   void stop();
 
   [[nodiscard]] WriterStats stats() const;
+  [[nodiscard]] RecoveryReport recovery() const;
 
   // Calibration and maintenance commands run on the writer thread in queue order (after
   // every item queued before them) in their own transaction. Not for the poll thread.
@@ -149,6 +195,7 @@ class Writer {
   void note_event(EventKind kind, std::string detail);
   void maybe_prune();
   void wait_retry();
+  void after_open(const OpenReport& report);
 
   WriterOptions options_;
   std::thread thread_;
@@ -162,6 +209,7 @@ class Writer {
   bool flush_ = false;
   std::function<void(std::uint64_t)> ack_callback_;
   std::string last_error_;
+  RecoveryReport recovery_;  // guarded by mu_
 
   std::atomic<std::uint64_t> next_seq_{0};
   std::atomic<std::uint64_t> committed_{0};
@@ -181,6 +229,7 @@ class Writer {
   std::chrono::steady_clock::time_point next_prune_{};
   std::chrono::steady_clock::time_point fault_since_{};
   std::int64_t applied_max_page_count_ = 0;
+  RetryBackoff backoff_{options_.retry_interval, options_.retry_interval_max};
 };
 
 }  // namespace plumb::storage

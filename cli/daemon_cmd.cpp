@@ -7,6 +7,7 @@
 // permission denied, 70 protocol violation.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <chrono>
@@ -148,6 +149,19 @@ int run_status(const Common& c) {
              d.value("protocol", 0), local_of(d["started_utc_ns"]), r.value("tower", ""));
   fmt::print("configuration {}\n", d.value("config", ""));
   fmt::print("{}\n", h.value("summary", ""));
+  if (const auto& rec = h["storage_recovery"]; rec.is_object()) {
+    fmt::print("storage recovered: corrupt database moved aside to {}; {} calibrations and {} "
+               "activations restored from {}\n",
+               rec.value("moved_aside", ""), rec.value("calibrations_restored", 0),
+               rec.value("activations_restored", 0),
+               rec["restored_from"].is_string() ? rec["restored_from"].get<std::string>()
+                                                : std::string("no export"));
+    if (h.contains("uncalibrated_after_recovery") && !h["uncalibrated_after_recovery"].empty()) {
+      std::vector<std::string> ids;
+      for (const auto& id : h["uncalibrated_after_recovery"]) ids.push_back(id.get<std::string>());
+      fmt::print("uncalibrated after recovery: {} (plumbctl calib apply)\n", fmt::join(ids, ", "));
+    }
+  }
   if (!h.value("scheduler_alive", true) || !h.value("writer_alive", true)) return kExitUnavailable;
   return kExitOk;
 }
@@ -161,11 +175,21 @@ int run_sensors(const Common& c) {
   }
   fmt::print("{:<14} {:<6} {:<6} {:<11} {:>6} {:>9} {:>8}  {:<19}  {}\n", "SENSOR", "BUS", "LEVEL",
              "STATE", "CALIB", "READINGS", "FAILURES", "LAST READING", "LAST ERROR");
+  bool lost = false;
   for (const auto& s : r["sensors"]) {
+    // "LOST": the database was started anew after corruption and this sensor's calibration
+    // did not come back from the export; not an ordinary "no calibration" (0).
+    const bool l = s.value("uncalibrated_after_recovery", false);
+    lost |= l;
     fmt::print("{:<14} {:<6} {:<6} {:<11} {:>6} {:>9} {:>8}  {:<19}  {}\n", s.value("id", ""),
                s.value("bus", ""), s.value("level", ""), s.value("state", ""),
-               s.value("calibration_id", 0), s.value("readings", 0), s.value("failures", 0),
-               local_of(s["latest_utc_ns"]), s.value("last_error", ""));
+               l ? std::string("LOST") : std::to_string(s.value("calibration_id", 0)),
+               s.value("readings", 0), s.value("failures", 0), local_of(s["latest_utc_ns"]),
+               s.value("last_error", ""));
+  }
+  if (lost) {
+    fmt::print("LOST: uncalibrated after recovery: the database was corrupt and started anew, and "
+               "this calibration could not be restored from the export (plumbctl calib apply)\n");
   }
   return kExitOk;
 }

@@ -117,6 +117,24 @@ std::int64_t Pipeline::calibration_id(const std::string& sensor_id) const {
   return it == sensors_.end() ? 0 : it->second.calibration_id;
 }
 
+std::vector<std::string> Pipeline::sensor_ids() const {
+  std::vector<std::string> ids;
+  for (const auto& [id, st] : sensors_) ids.push_back(id);
+  return ids;
+}
+
+bool Pipeline::recorrect(storage::Sample& s) const {
+  if (s.corrected && s.corrected->calibration_id != 0) return false;
+  if ((s.quality & kQualityBadMask) != 0) return false;
+  auto it = sensors_.find(s.sensor_id);
+  if (it == sensors_.end() || it->second.calibration_id == 0) return false;
+  const model::TowerTilt t = it->second.plan.apply(s.x_deg, s.y_deg);
+  if (t.status != model::ApplyStatus::ok) return false;
+  s.corrected = storage::CorrectedTilt{t.xt_deg, t.yt_deg, t.tilt_deg, t.lean_azimuth_deg,
+                                       it->second.calibration_id};
+  return true;
+}
+
 storage::Sample Pipeline::process(const RawReading& r) {
   storage::Sample s;
   s.sensor_id = r.sensor_id;

@@ -193,7 +193,22 @@ std::string RequestHandler::status(const protocol::Request& r, std::size_t clien
                  {"storage_state", h.storage_state},
                  {"storage_error", h.storage_error},
                  {"scheduler_alive", h.scheduler_alive},
-                 {"writer_alive", h.writer_alive}};
+                 {"writer_alive", h.writer_alive},
+                 {"uncalibrated_after_recovery", h.uncalibrated_after_recovery}};
+  if (h.recovery) {
+    const auto& rec = *h.recovery;
+    j["health"]["storage_recovery"] = {
+        {"moved_aside", rec.moved_aside.string()},
+        {"corruption", rec.corruption},
+        {"restored_from",
+         rec.restored_from.empty() ? json(nullptr) : json(rec.restored_from.string())},
+        {"calibrations_restored", rec.calibrations_restored},
+        {"activations_restored", rec.activations_restored},
+        {"unrestored_sensors", rec.unrestored_sensors},
+        {"problem", rec.problem}};
+  } else {
+    j["health"]["storage_recovery"] = nullptr;
+  }
   return ok(r, j);
 }
 
@@ -206,6 +221,7 @@ std::string RequestHandler::sensors(const protocol::Request& r) {
               {"state", v.state},
               {"last_error", v.last_error},
               {"calibration_id", v.calibration_id},
+              {"uncalibrated_after_recovery", v.uncalibrated_after_recovery},
               {"readings", v.readings},
               {"failures", v.failures}};
     if (v.latest) {

@@ -2,6 +2,7 @@
 #include "plumb/daemon/runtime.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -59,6 +60,11 @@ std::string Health::summary() const {
   if (samples_dropped > 0) s += fmt::format(", {} dropped", samples_dropped);
   s += fmt::format("; storage {}", storage_state);
   if (!storage_error.empty()) s += fmt::format(" ({})", storage_error);
+  if (!uncalibrated_after_recovery.empty()) {
+    s += fmt::format("; {} sensors UNCALIBRATED AFTER RECOVERY of a corrupt database ({})",
+                     uncalibrated_after_recovery.size(),
+                     fmt::join(uncalibrated_after_recovery, ", "));
+  }
   if (!scheduler_alive) s += "; SCHEDULER STALLED";
   if (!writer_alive) s += "; WRITER STALLED";
   return s;
@@ -69,9 +75,16 @@ Result<std::unique_ptr<Runtime>> Runtime::start(config::Config cfg, RuntimeOptio
   if (auto s = rt->start_writer(); !s) return unexpected(std::move(s).error());
   rt->writer_->enqueue(make_event(storage::EventKind::daemon_start, "",
                                   fmt::format("config {}", rt->cfg_.source)));
-  auto pipeline = Pipeline::create(rt->cfg_, rt->load_calibrations());
-  if (!pipeline) return unexpected(std::move(pipeline).error());
-  rt->pipeline_.emplace(std::move(*pipeline));
+  {
+    // Under the lock: the writer's on_open hook may install calibrations at any moment, and
+    // either finds the pipeline or its calibrations are the ones it is created with.
+    auto calibrations = rt->current_calibrations();
+    std::lock_guard lock(rt->mu_);
+    if (rt->stored_calibrations_known_) calibrations = rt->stored_calibrations_;
+    auto pipeline = Pipeline::create(rt->cfg_, calibrations);
+    if (!pipeline) return unexpected(std::move(pipeline).error());
+    rt->pipeline_.emplace(std::move(*pipeline));
+  }
   if (auto s = rt->start_pollers(); !s) return unexpected(std::move(s).error());
   rt->record_sensor_infos();
   rt->pipeline_tick_mono_ns_ = monotonic_ns();
@@ -88,6 +101,14 @@ Status Runtime::start_writer() {
   w.batch_max_delay = std::chrono::milliseconds(cfg_.storage.batch_max_ms);
   w.retention.raw_keep_s = cfg_.storage.raw_retention_days * 86'400;
   w.retention.max_db_bytes = cfg_.storage.max_size_mb * 1024 * 1024;
+  {
+    std::lock_guard lock(mu_);
+    stored_calibrations_.clear();
+    stored_calibrations_known_ = false;
+  }
+  w.on_open = [this](const std::vector<storage::Calibration>& active) {
+    return on_storage_open(active);
+  };
   std::error_code ec;
   const auto dir = w.db_path.parent_path();
   if (!dir.empty()) std::filesystem::create_directories(dir, ec);
@@ -112,17 +133,68 @@ Status Runtime::start_writer() {
   return {};
 }
 
-std::map<std::string, ActiveCalibration> Runtime::load_calibrations() {
+std::function<void(storage::Sample&)> Runtime::on_storage_open(
+    const std::vector<storage::Calibration>& active) {
+  std::map<std::string, ActiveCalibration> cals;
+  for (const auto& c : active) {
+    if (auto a = from_stored(c)) {
+      cals.emplace(c.sensor_id, *a);
+    } else {
+      spdlog::error("sensor {}: {}; the sensor runs uncalibrated", c.sensor_id,
+                    a.error().message);
+    }
+  }
+  std::lock_guard lock(mu_);
+  stored_calibrations_ = cals;
+  stored_calibrations_known_ = true;
+  if (!pipeline_) return {};  // start() creates the pipeline with these
+  for (const auto& id : pipeline_->sensor_ids()) {  // not cfg_: reload replaces it unlocked
+    const auto it = cals.find(id);
+    const ActiveCalibration want = it != cals.end() ? it->second : ActiveCalibration{};
+    const std::int64_t before = pipeline_->calibration_id(id);
+    if (before == want.id) continue;
+    if (auto st = pipeline_->set_calibration(id, want); !st) {
+      spdlog::error("sensor {}: calibration {} from storage rejected: {}", id, want.id,
+                    st.error().message);
+      continue;
+    }
+    spdlog::warn("sensor {}: calibration {} from storage, now that it is open (pipeline had {})",
+                 id, want.id, before);
+  }
+  // Samples processed before this point may lack the calibration they should have had.
+  return [this](storage::Sample& sample) {
+    std::lock_guard l(mu_);
+    if (pipeline_) (void)pipeline_->recorrect(sample);
+  };
+}
+
+std::map<std::string, ActiveCalibration> Runtime::current_calibrations() {
+  {
+    std::lock_guard lock(mu_);
+    if (stored_calibrations_known_) return stored_calibrations_;
+  }
+  auto loaded = load_calibrations();
+  return loaded ? *loaded : std::map<std::string, ActiveCalibration>{};
+}
+
+std::optional<std::map<std::string, ActiveCalibration>> Runtime::load_calibrations() {
   std::map<std::string, ActiveCalibration> out;
   auto reader = storage::Reader::open(cfg_.storage.path);
   if (!reader) {
-    spdlog::warn("cannot read calibrations from {} ({}): sensors start uncalibrated",
+    spdlog::warn("cannot read calibrations from {} ({}): sensors start uncalibrated and get "
+                 "their calibrations when storage opens",
                  cfg_.storage.path, reader.error().message);
-    return out;
+    return std::nullopt;
   }
   for (const auto& s : cfg_.sensors) {
     auto id = reader->active_calibration(s.id);
-    if (!id || *id == 0) continue;
+    if (!id) {
+      spdlog::warn("cannot read calibrations from {} ({}): sensors start uncalibrated and get "
+                   "their calibrations when storage opens",
+                   cfg_.storage.path, id.error().message);
+      return std::nullopt;
+    }
+    if (*id == 0) continue;
     auto all = reader->calibrations(s.id);
     if (!all) continue;
     const auto it = std::find_if(all->begin(), all->end(),
@@ -270,7 +342,9 @@ Status Runtime::reload(config::Config cfg) {
                                 fmt::format("storage moved here from {} (reload)", old_storage)));
   }
   {
-    auto calibrations = load_calibrations();
+    auto calibrations = current_calibrations();
+    std::lock_guard lock(mu_);
+    if (stored_calibrations_known_) calibrations = stored_calibrations_;
     if (new_storage && pipeline_) {
       for (const auto& s : cfg_.sensors) {
         const std::int64_t before = pipeline_->calibration_id(s.id);
@@ -283,7 +357,6 @@ Status Runtime::reload(config::Config cfg) {
     }
     auto pipeline = Pipeline::create(cfg_, calibrations);
     if (pipeline) {
-      std::lock_guard lock(mu_);
       pipeline_.emplace(std::move(*pipeline));
       views_.clear();
       tower_.reset();
@@ -323,6 +396,16 @@ void Runtime::stop() {
 
 std::vector<SensorView> Runtime::sensors() const {
   std::vector<SensorView> out;
+  const auto recovery =
+      writer_ ? writer_->recovery() : storage::RecoveryReport{};
+  // After a corrupt database was replaced: a sensor without a calibration now whose
+  // calibration could not come back (no usable export, or its entries failed).
+  const auto lost = [&](const SensorView& v) {
+    if (recovery.moved_aside.empty() || v.calibration_id != 0) return false;
+    return recovery.restored_from.empty() ||
+           std::find(recovery.unrestored_sensors.begin(), recovery.unrestored_sensors.end(),
+                     v.id) != recovery.unrestored_sensors.end();
+  };
   std::lock_guard lock(mu_);
   for (std::size_t i = 0; i < pollers_.size(); ++i) {
     for (const auto& st : pollers_[i]->status()) {
@@ -338,13 +421,16 @@ std::vector<SensorView> Runtime::sensors() const {
       for (const auto& c : cfg_.sensors) {
         if (c.id == st.id) v.level = c.level;
       }
+      v.uncalibrated_after_recovery = lost(v);
       out.push_back(std::move(v));
     }
   }
   for (const auto& c : cfg_.sensors) {  // sensors of a bus that failed to start (reload)
     if (std::none_of(out.begin(), out.end(), [&](const SensorView& v) { return v.id == c.id; })) {
-      out.push_back(SensorView{c.id, c.bus, c.level, "unsupported", "bus not polled", 0,
-                               std::nullopt, 0, 0});
+      SensorView v{c.id, c.bus, c.level, "unsupported", "bus not polled", 0, std::nullopt, 0, 0};
+      if (pipeline_) v.calibration_id = pipeline_->calibration_id(c.id);
+      v.uncalibrated_after_recovery = lost(v);
+      out.push_back(std::move(v));
     }
   }
   return out;
@@ -354,7 +440,14 @@ Status Runtime::set_calibration(const std::string& sensor_id,
                                 const ActiveCalibration& calibration) {
   std::lock_guard lock(mu_);
   if (!pipeline_) return fail(Errc::internal, "no pipeline");
-  return pipeline_->set_calibration(sensor_id, calibration);
+  auto st = pipeline_->set_calibration(sensor_id, calibration);
+  if (st && stored_calibrations_known_) {
+    if (calibration.id == 0)
+      stored_calibrations_.erase(sensor_id);
+    else
+      stored_calibrations_[sensor_id] = calibration;
+  }
+  return st;
 }
 
 std::optional<TowerSnapshot> Runtime::tower() const {
@@ -367,6 +460,7 @@ Health Runtime::health() const {
   const std::int64_t t = monotonic_ns();
   const std::int64_t limit = opt_.stall_limit_ms * kNsPerMs;
   for (const auto& v : sensors()) {
+    if (v.uncalibrated_after_recovery) h.uncalibrated_after_recovery.push_back(v.id);
     ++h.sensors;
     if (v.state == "ok") ++h.ok;
     else if (v.state == "degraded") ++h.degraded;
@@ -395,6 +489,7 @@ Health Runtime::health() const {
     }
     if (st.state == storage::WriterState::faulted) h.storage_error = st.last_error;
     h.writer_alive = st.state != storage::WriterState::stopped;
+    if (auto rec = writer_->recovery(); !rec.moved_aside.empty()) h.recovery = std::move(rec);
   }
   return h;
 }

@@ -70,6 +70,12 @@ class Pipeline {
   // or the model rejects the setup; the old plan is kept then.
   Status set_calibration(const std::string& sensor_id, const ActiveCalibration& calibration);
   [[nodiscard]] std::int64_t calibration_id(const std::string& sensor_id) const;
+  // Corrects again a sample that process() left uncalibrated (no corrected values, or
+  // calibration 0) with the sensor's calibration now, if it has one and the sample's raw
+  // values are good; true when the sample changed. For samples taken while the stored
+  // calibrations were unknown (storage not open yet); the tower snapshot is not touched.
+  bool recorrect(storage::Sample& sample) const;
+  [[nodiscard]] std::vector<std::string> sensor_ids() const;
 
   // Per-level tilt and top displacement from the latest good reading of every sensor no
   // older than max_age_ns (monotonic); empty when a level has no fresh reading, since a

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -35,6 +36,9 @@ struct SensorView {
   std::optional<storage::Sample> latest;  // last sample handed to storage
   std::uint64_t readings = 0;
   std::uint64_t failures = 0;
+  // The database was found corrupt and started anew, and this sensor's calibration did not
+  // come back from the export (docs/storage.md §6): not an ordinary "no calibration".
+  bool uncalibrated_after_recovery = false;
 };
 
 struct Health {
@@ -44,6 +48,9 @@ struct Health {
   std::string storage_error;
   bool scheduler_alive = true;  // every poller and the pipeline ticked recently
   bool writer_alive = true;     // the writer commits (or has nothing to commit)
+  // Set when storage started a new database after a corrupt one (this run).
+  std::optional<storage::RecoveryReport> recovery;
+  std::vector<std::string> uncalibrated_after_recovery;  // sensor ids
   [[nodiscard]] std::string summary() const;  // one line, for STATUS= and logs
 };
 
@@ -91,7 +98,15 @@ class Runtime {
   Status start_writer();
   Status start_pollers();
   void stop_pollers();
-  std::map<std::string, ActiveCalibration> load_calibrations();
+  // From a read connection; nullopt when the database cannot be read.
+  std::optional<std::map<std::string, ActiveCalibration>> load_calibrations();
+  // The calibrations new readings should use: the writer's view when it has opened the
+  // database, else what a read connection finds, else none.
+  std::map<std::string, ActiveCalibration> current_calibrations();
+  // The writer's on_open hook: installs the stored active calibrations in the pipeline and
+  // returns the re-correction of samples buffered meanwhile.
+  std::function<void(storage::Sample&)> on_storage_open(
+      const std::vector<storage::Calibration>& active);
   void pipeline_loop();
   void drain_once();
   void record_sensor_infos();
@@ -109,6 +124,10 @@ class Runtime {
   std::map<std::string, SensorView> views_;
   std::optional<TowerSnapshot> tower_;
   std::int64_t last_tower_mono_ns_ = 0;
+  // The active calibrations as the writer last read them (plus changes since); valid once
+  // stored_calibrations_known_ (the writer opened the database).
+  std::map<std::string, ActiveCalibration> stored_calibrations_;
+  bool stored_calibrations_known_ = false;
 
   std::thread thread_;
   std::atomic<bool> stop_{false};

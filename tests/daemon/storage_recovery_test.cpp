@@ -1,0 +1,273 @@
+// Issue 17 items 2 and 3 against the real binaries (plumbsim, plumbd, plumbctl): storage
+// that opens late gets its calibrations into the pipeline, with no sample stored
+// uncalibrated meanwhile; a corrupt database gets its calibrations back from the export,
+// and a sensor whose calibration could not come back is shown as such.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <filesystem>
+#include <fstream>
+#include <limits>
+
+#include "plumb/reading.hpp"
+#include "plumb/storage/reader.hpp"
+#include "plumb/storage/writer.hpp"
+#include "process_util.hpp"
+#include "socket_client.hpp"
+
+namespace {
+
+using plumb::testing::Child;
+using plumb::testing::TempDir;
+using namespace std::chrono_literals;
+
+const char* kScenario = R"({"seed": 5, "buses": [{"name": "bus0", "baud": 115200,
+  "turnaround_ms": 2, "sensors": [
+  {"id": "a", "preset": "jingyan-tll90s", "address": 1, "tilt": {"x_deg": 0.01, "y_deg": 0.02}},
+  {"id": "b", "preset": "jingyan-tll90s", "address": 2, "tilt": {"x_deg": 0.03, "y_deg": 0.04}}]}]})";
+
+std::string config_text(const TempDir& dir, const std::string& socket, const std::string& db) {
+  std::string sensors;
+  for (const char* id : {"a", "b"}) {
+    sensors += std::string("[[sensor]]\nid = \"") + id + "\"\nbus = \"bus0\"\nlevel = \"L1\"\n" +
+               "driver = \"jingyan-tll90s\"\naddress = " + (id[0] == 'a' ? "1" : "2") +
+               "\npoll_interval_ms = 100\n";
+  }
+  return "[tower]\nid = \"recovery\"\nx_azimuth_deg = 0.0\nheight_m = 30.0\n[[level]]\nname = "
+         "\"L1\"\nheight_m = 10.0\n[[bus]]\nname = \"bus0\"\nprotocol = \"modbus-rtu\"\ndevice = "
+         "\"" +
+         dir / "bus/bus0" +
+         "\"\nbaud = 115200\nresponse_timeout_ms = 200\nbyte_timeout_ms = 50\nturnaround_ms = 5\n" +
+         sensors + "[storage]\npath = \"" + db + "\"\nbatch_max_ms = 100\n[socket]\npath = \"" +
+         socket + "\"\n";
+}
+
+void write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+
+std::optional<nlohmann::json> result(const std::string& socket, const std::string& method) {
+  auto r = plumb::testing::request(socket, method, {}, 2s);
+  if (!r || !r->value("ok", false)) return std::nullopt;
+  return (*r)["result"];
+}
+
+// Waits until storage is healthy and has committed at least `at_least` samples.
+bool wait_healthy(const std::string& socket, std::uint64_t at_least, std::chrono::seconds limit) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < end) {
+    if (auto r = result(socket, "status")) {
+      const auto& h = (*r)["health"];
+      if (h["storage_state"] == "healthy" &&
+          h["samples_committed"].get<std::uint64_t>() >= at_least)
+        return true;
+    }
+    std::this_thread::sleep_for(50ms);
+  }
+  return false;
+}
+
+plumb::storage::Calibration additive(const std::string& sensor, double pitch) {
+  plumb::storage::Calibration c;
+  c.sensor_id = sensor;
+  c.model = "additive";
+  c.parameters = {{"pitch_correction_deg", pitch, 0.001}, {"roll_correction_deg", -pitch, 0.001}};
+  c.provenance_json = R"({"source":"storage_recovery_test"})";
+  c.applied_by = "test";
+  return c;
+}
+
+plumb::storage::WriterOptions writer_options(const std::string& db) {
+  plumb::storage::WriterOptions o;
+  o.db_path = db;
+  o.batch_max_delay = 5ms;
+  return o;
+}
+
+class StorageRecoveryDaemon : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    write(dir_ / "scenario.json", kScenario);
+    std::filesystem::create_directories(dir_ / "bus");
+    std::filesystem::create_directories(dir_ / "state");
+    sim_ = std::make_unique<Child>(
+        std::vector<std::string>{PLUMBSIM_PATH, "--scenario", dir_ / "scenario.json", "--link-dir",
+                                 dir_ / "bus"},
+        std::map<std::string, std::string>{}, dir_ / "sim.out", dir_ / "sim.err");
+    ASSERT_TRUE(plumb::testing::wait_for_text(dir_ / "sim.out", "\"bus\":\"bus0\"", 20s))
+        << plumb::testing::read_file(dir_ / "sim.err");
+    write(dir_ / "plumbd.toml", config_text(dir_, sock_, db_));
+  }
+  void TearDown() override {
+    if (sim_) {
+      sim_->signal(SIGTERM);
+      EXPECT_EQ(sim_->wait(20s), 0);
+    }
+  }
+  std::string log() const { return plumb::testing::read_file(dir_ / "d.err"); }
+  std::unique_ptr<Child> start_daemon() {
+    return std::make_unique<Child>(
+        std::vector<std::string>{PLUMBD_PATH, "--config", dir_ / "plumbd.toml"},
+        std::map<std::string, std::string>{}, dir_ / "d.out", dir_ / "d.err");
+  }
+
+  TempDir dir_;
+  const std::string sock_ = dir_ / "plumbd.sock";
+  const std::string db_ = dir_ / "state/plumb.db";
+  std::unique_ptr<Child> sim_;
+};
+
+// Item 3: the database holds a calibration of sensor a, but is locked by another process
+// when plumbd starts (as unwritable or read-only storage would be): the pipeline cannot
+// read it. When the lock goes, the calibration reaches the pipeline, and every good sample
+// of a, those buffered meanwhile included, is stored corrected with it.
+TEST_F(StorageRecoveryDaemon, CalibrationsReachThePipelineWhenStorageOpensLate) {
+  std::int64_t cal_id = 0;
+  {
+    auto w = plumb::storage::Writer::start(writer_options(db_));
+    auto id = w->add_calibration(additive("a", 0.25), true, "survey").get();
+    ASSERT_TRUE(id) << id.error().message;
+    cal_id = *id;
+  }
+  auto other = plumb::storage::Db::open(db_, SQLITE_OPEN_READWRITE);
+  ASSERT_TRUE(other);
+  ASSERT_TRUE(other->exec("PRAGMA locking_mode=EXCLUSIVE; BEGIN EXCLUSIVE;"));
+  auto daemon = start_daemon();
+  // Faulted, sensors polled and buffered, a uncalibrated for now.
+  bool buffered = false;
+  const auto end = std::chrono::steady_clock::now() + 40s;
+  while (!buffered && std::chrono::steady_clock::now() < end) {
+    if (auto r = result(sock_, "status")) {
+      buffered = (*r)["health"]["storage_state"] == "faulted" &&
+                 (*r)["health"]["samples_accepted"].get<std::uint64_t>() >= 20;
+    }
+    std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_TRUE(buffered) << log();
+  auto before = result(sock_, "sensors");
+  ASSERT_TRUE(before);
+  for (const auto& s : (*before)["sensors"]) EXPECT_EQ(s["calibration_id"], 0) << s.dump();
+
+  ASSERT_TRUE(other->exec("COMMIT"));
+  other->close();
+  ASSERT_TRUE(wait_healthy(sock_, 40, 60s)) << log();
+  auto after = result(sock_, "sensors");
+  ASSERT_TRUE(after);
+  for (const auto& s : (*after)["sensors"]) {
+    EXPECT_EQ(s["calibration_id"], s["id"] == "a" ? cal_id : 0) << s.dump();
+  }
+  EXPECT_NE(log().find("sensor a: calibration " + std::to_string(cal_id) + " from storage"),
+            std::string::npos)
+      << log();
+  daemon->signal(SIGTERM);
+  ASSERT_EQ(daemon->wait(30s), 0) << log();
+
+  auto reader = plumb::storage::Reader::open(db_);
+  ASSERT_TRUE(reader);
+  auto a = reader->samples("a", 0, std::numeric_limits<std::int64_t>::max());
+  ASSERT_TRUE(a);
+  ASSERT_GE(a->size(), 20u);
+  std::size_t good = 0;
+  for (const auto& s : *a) {
+    if ((s.sample.quality & plumb::kQualityBadMask) != 0) continue;
+    ++good;
+    ASSERT_TRUE(s.sample.corrected)
+        << "sample at " << s.sample.time.utc_ns << " stored uncalibrated";
+    EXPECT_EQ(s.sample.corrected->calibration_id, cal_id);
+  }
+  EXPECT_GE(good, 20u);
+}
+
+// Item 2: the database is truncated to half; plumbd moves it aside and restores the
+// calibrations from the export, says so, and corrects with them at once.
+TEST_F(StorageRecoveryDaemon, CorruptDatabaseComesBackWithItsCalibrations) {
+  std::int64_t cal_a = 0;
+  {
+    auto w = plumb::storage::Writer::start(writer_options(db_));
+    std::uint64_t seq = 0;
+    for (int i = 0; i < 3000; ++i) {
+      plumb::storage::Sample s;
+      s.sensor_id = i % 2 ? "a" : "b";
+      s.time.utc_ns = 1'765'000'000'000'000'000 + i * 1'000'000'000LL;
+      s.time.mono_ns = 1'000'000'000 + i * 1'000'000'000LL;
+      s.x_deg = 0.01 * (i % 17);
+      seq = w->enqueue(s);
+    }
+    ASSERT_TRUE(w->wait_committed(seq, 20s));
+    ASSERT_TRUE(w->add_calibration(additive("a", 0.1), true, "survey").get());
+    ASSERT_TRUE(w->add_calibration(additive("b", 0.2), true, "survey").get());
+    ASSERT_TRUE(w->add_calibration(additive("b", 0.3), true, "survey 2").get());
+    auto id = w->add_calibration(additive("a", 0.4), true, "survey 2").get();
+    ASSERT_TRUE(id);
+    cal_a = *id;
+  }
+  std::filesystem::resize_file(db_, std::filesystem::file_size(db_) / 2);
+  auto daemon = start_daemon();
+  ASSERT_TRUE(wait_healthy(sock_, 10, 60s)) << log();
+  EXPECT_NE(log().find("4 calibrations and 4 activations were restored"), std::string::npos)
+      << log();
+  auto st = result(sock_, "status");
+  ASSERT_TRUE(st);
+  const auto& rec = (*st)["health"]["storage_recovery"];
+  ASSERT_TRUE(rec.is_object()) << st->dump();
+  EXPECT_EQ(rec["calibrations_restored"], 4);
+  EXPECT_TRUE((*st)["health"]["uncalibrated_after_recovery"].empty());
+  auto sensors = result(sock_, "sensors");
+  ASSERT_TRUE(sensors);
+  for (const auto& s : (*sensors)["sensors"]) {
+    EXPECT_NE(s["calibration_id"], 0) << s.dump();
+    EXPECT_EQ(s["uncalibrated_after_recovery"], false) << s.dump();
+    if (s["id"] == "a") {
+      EXPECT_EQ(s["calibration_id"], cal_a);
+    }
+  }
+  daemon->signal(SIGTERM);
+  ASSERT_EQ(daemon->wait(30s), 0) << log();
+}
+
+// Item 2: corrupt database and no export: the sensors are "uncalibrated after recovery" in
+// status and sensors, JSON and text, not an ordinary CALIB 0.
+TEST_F(StorageRecoveryDaemon, SensorsWithoutARestoredCalibrationAreShownAsLost) {
+  write(db_, std::string(20000, 'x'));
+  auto daemon = start_daemon();
+  ASSERT_TRUE(wait_healthy(sock_, 10, 60s)) << log();
+  auto st = result(sock_, "status");
+  ASSERT_TRUE(st);
+  EXPECT_EQ((*st)["health"]["uncalibrated_after_recovery"], nlohmann::json({"a", "b"}))
+      << st->dump();
+  EXPECT_NE((*st)["health"]["summary"].get<std::string>().find("UNCALIBRATED AFTER RECOVERY"),
+            std::string::npos);
+  auto sensors = result(sock_, "sensors");
+  ASSERT_TRUE(sensors);
+  for (const auto& s : (*sensors)["sensors"])
+    EXPECT_EQ(s["uncalibrated_after_recovery"], true) << s.dump();
+  const std::string out = dir_ / "ctl.out";
+  ASSERT_EQ(std::system(
+                (std::string(PLUMBCTL_PATH) + " sensors --socket " + sock_ + " > " + out + " 2>&1")
+                    .c_str()),
+            0);
+  const std::string text = plumb::testing::read_file(out);
+  EXPECT_NE(text.find("LOST"), std::string::npos) << text;
+  EXPECT_NE(text.find("uncalibrated after recovery"), std::string::npos) << text;
+  ASSERT_EQ(
+      std::system((std::string(PLUMBCTL_PATH) + " status --socket " + sock_ + " > " + out + " 2>&1")
+                      .c_str()),
+      0);
+  EXPECT_NE(plumb::testing::read_file(out).find("uncalibrated after recovery: a, b"),
+            std::string::npos)
+      << plumb::testing::read_file(out);
+  // A calibration applied now clears it for that sensor.
+  write(
+      dir_ / "cal.json",
+      R"({"model":"additive","parameters":{"pitch_correction_deg":0.1,"roll_correction_deg":0.2}})");
+  ASSERT_EQ(std::system((std::string(PLUMBCTL_PATH) + " calib apply a --file " +
+                         (dir_ / "cal.json") + " --socket " + sock_ + " > " + out + " 2>&1")
+                            .c_str()),
+            0)
+      << plumb::testing::read_file(out);
+  auto st2 = result(sock_, "status");
+  ASSERT_TRUE(st2);
+  EXPECT_EQ((*st2)["health"]["uncalibrated_after_recovery"], nlohmann::json({"b"}));
+  daemon->signal(SIGTERM);
+  ASSERT_EQ(daemon->wait(30s), 0) << log();
+}
+
+}  // namespace

@@ -355,8 +355,15 @@ int run_events(const Common& c, const EventArgs& a) {
   }
   fmt::print("{:<19} {:<18} {:<14} {}\n", "TIME", "KIND", "SENSOR", "DETAIL");
   for (const auto& e : r["events"]) {
+    // Not stored yet (writing is faulted): said on the line, as the daemon marks it.
+    const std::string detail =
+        e.value("stored", true) ? e.value("detail", "") : "[not stored yet] " + e.value("detail", "");
     fmt::print("{:<19} {:<18} {:<14} {}\n", local_of(e["utc_ns"]), e.value("kind", ""),
-               e["sensor"].is_string() ? e["sensor"].get<std::string>() : "-", e.value("detail", ""));
+               e["sensor"].is_string() ? e["sensor"].get<std::string>() : "-", detail);
+  }
+  if (r.contains("storage_error")) {
+    fmt::print(stderr, "plumbctl: stored events unavailable: {}\n",
+               r.value("storage_error", ""));
   }
   return kExitOk;
 }

@@ -154,6 +154,9 @@ SlowRequest RequestHandler::slow(const protocol::Request& r, const PeerCredentia
     case protocol::Method::calib_show:
       for (const auto& v : runtime_.sensors()) q.pipeline_calibration_ids[v.id] = v.calibration_id;
       break;
+    case protocol::Method::events:
+      q.unstored_events = runtime_.writer().unstored_events();
+      break;
     case protocol::Method::calib_apply:
       // Given to the writer now, on the loop: the writer belongs to this thread (reload may
       // replace it), and changes reach storage in the order they arrived.
@@ -283,32 +286,69 @@ std::string history(const protocol::Request& r, storage::Reader* rd) {
                 {"points", pts}});
 }
 
-std::string events(const protocol::Request& r, storage::Reader* rd) {
-  if (rd == nullptr) return err(r, ErrorCode::storage_error, "the database cannot be opened");
-  auto ev = rd->events(r.from_utc_ns, r.to_utc_ns, protocol::kMaxEvents);
-  if (!ev) return err(r, ErrorCode::storage_error, ev.error().message);
-  std::vector<const storage::StoredEvent*> keep;
-  for (const auto& e : *ev) {
-    if (!r.sensor.empty() && e.event.sensor_id != r.sensor) continue;
-    const std::string kind = storage::to_string(e.event.kind);
-    if (!r.kinds.empty() && std::find(r.kinds.begin(), r.kinds.end(), kind) == r.kinds.end())
-      continue;
-    keep.push_back(&e);
+bool event_selected(const protocol::Request& r, const storage::Event& e) {
+  if (e.time.utc_ns < r.from_utc_ns || e.time.utc_ns >= r.to_utc_ns) return false;
+  if (!r.sensor.empty() && e.sensor_id != r.sensor) return false;
+  const std::string kind = storage::to_string(e.kind);
+  return r.kinds.empty() || std::find(r.kinds.begin(), r.kinds.end(), kind) != r.kinds.end();
+}
+
+// Stored events from the database, and the writer's not yet stored ones (a storage fault
+// keeps them in memory until writing resumes: issue 17) marked "stored": false, with id null.
+// The database may be unreadable then: the unstored events are still served, with
+// "storage_error" saying why the stored ones are missing.
+std::string events(const SlowRequest& q, storage::Reader* rd) {
+  const auto& r = q.request;
+  struct Row {
+    const storage::Event* event;
+    std::int64_t id;  // 0: not stored
+  };
+  std::vector<Row> keep;
+  std::string storage_error;
+  storage::SqlResult<std::vector<storage::StoredEvent>> ev = std::vector<storage::StoredEvent>{};
+  if (rd == nullptr) {
+    storage_error = "the database cannot be opened";
+  } else {
+    ev = rd->events(r.from_utc_ns, r.to_utc_ns, protocol::kMaxEvents);
+    if (!ev) storage_error = ev.error().message;
   }
+  if (!storage_error.empty() && q.unstored_events.empty())
+    return err(r, ErrorCode::storage_error, storage_error);
+  if (ev) {
+    for (const auto& e : *ev) {
+      if (event_selected(r, e.event)) keep.push_back({&e.event, e.id});
+    }
+  }
+  for (const auto& u : q.unstored_events) {
+    if (!event_selected(r, u)) continue;
+    // Stored between the writer's snapshot and this read: shown once, as stored.
+    const bool stored_meanwhile = ev && std::any_of(ev->begin(), ev->end(), [&](const auto& s) {
+                                    return s.event.time.utc_ns == u.time.utc_ns &&
+                                           s.event.kind == u.kind && s.event.detail == u.detail &&
+                                           s.event.sensor_id == u.sensor_id;
+                                  });
+    if (!stored_meanwhile) keep.push_back({&u, 0});
+  }
+  std::stable_sort(keep.begin(), keep.end(), [](const Row& a, const Row& b) {
+    return a.event->time.utc_ns < b.event->time.utc_ns;
+  });
   // The most recent `limit`, oldest first.
   const std::size_t limit = static_cast<std::size_t>(r.limit);
   const std::size_t first = keep.size() > limit ? keep.size() - limit : 0;
   json a = json::array();
   for (std::size_t i = first; i < keep.size(); ++i) {
-    const auto& e = *keep[i];
-    a.push_back({{"id", e.id},
-                 {"utc_ns", e.event.time.utc_ns},
-                 {"utc", iso(e.event.time.utc_ns)},
-                 {"kind", storage::to_string(e.event.kind)},
-                 {"sensor", e.event.sensor_id.empty() ? json(nullptr) : json(e.event.sensor_id)},
-                 {"detail", e.event.detail}});
+    const auto& e = *keep[i].event;
+    a.push_back({{"id", keep[i].id == 0 ? json(nullptr) : json(keep[i].id)},
+                 {"utc_ns", e.time.utc_ns},
+                 {"utc", iso(e.time.utc_ns)},
+                 {"kind", storage::to_string(e.kind)},
+                 {"sensor", e.sensor_id.empty() ? json(nullptr) : json(e.sensor_id)},
+                 {"detail", e.detail},
+                 {"stored", keep[i].id != 0}});
   }
-  return ok(r, {{"events", a}, {"truncated", first > 0}});
+  json result = {{"events", a}, {"truncated", first > 0}};
+  if (!storage_error.empty()) result["storage_error"] = storage_error;
+  return ok(r, result);
 }
 
 std::string calib_show(const SlowRequest& q, storage::Reader* rd) {
@@ -441,7 +481,7 @@ SlowAnswer answer_slow(SlowRequest& q, storage::Reader* reader, Runtime& runtime
     case Method::history:
       return {history(r, reader)};
     case Method::events:
-      return {events(r, reader)};
+      return {events(q, reader)};
     case Method::calib_show:
       return {calib_show(q, reader)};
     case Method::calib_history:

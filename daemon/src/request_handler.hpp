@@ -42,6 +42,8 @@ struct SlowRequest {
   std::map<std::string, std::int64_t> pipeline_calibration_ids;
   // latest: each sensor's last polled sample, nullopt = read the last stored one.
   std::vector<std::pair<std::string, std::optional<storage::Sample>>> latest;
+  // events: those accepted by the writer and not stored yet, shown with "stored": false.
+  std::vector<storage::Event> unstored_events;
   // calib.apply: the calibration given to the writer (applied_by and time set).
   storage::Calibration calibration;
   // calib.apply / calib.rollback: the writer's answer (the calibration id to make active).

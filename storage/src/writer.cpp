@@ -94,7 +94,46 @@ std::uint64_t Writer::enqueue(Sample sample) noexcept {
 }
 
 bool Writer::enqueue(TowerValue value) noexcept { return push(std::move(value), true); }
-bool Writer::enqueue(Event event) noexcept { return push(std::move(event), true); }
+bool Writer::enqueue(Event event) noexcept {
+  // The memo and the queue take events in the same order (unstored_mu_ held over both), so
+  // committing the first n queued events removes the first n queued memo entries.
+  try {
+    std::lock_guard lk(unstored_mu_);
+    unstored_.push_back(UnstoredEvent{false, event});
+    if (unstored_.size() > kMaxUnstoredEventsShown) {
+      if (!unstored_.front().own) ++unstored_queued_dropped_;
+      unstored_.pop_front();
+    }
+    if (push(std::move(event), true)) return true;
+    unstored_.pop_back();
+    return false;
+  } catch (...) {
+    return push(std::move(event), true);
+  }
+}
+
+std::vector<Event> Writer::unstored_events() const {
+  std::lock_guard lk(unstored_mu_);
+  std::vector<Event> out;
+  out.reserve(unstored_.size());
+  for (const auto& u : unstored_) out.push_back(u.event);
+  return out;
+}
+
+void Writer::forget_stored_events(std::size_t queued_committed, bool own_committed) {
+  std::lock_guard lk(unstored_mu_);
+  const std::size_t skip = std::min(queued_committed, unstored_queued_dropped_);
+  unstored_queued_dropped_ -= skip;
+  queued_committed -= skip;
+  for (auto it = unstored_.begin(); it != unstored_.end();) {
+    if (it->own ? own_committed : queued_committed > 0) {
+      if (!it->own) --queued_committed;
+      it = unstored_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
 bool Writer::enqueue(SensorInfo sensor) noexcept { return push(std::move(sensor), true); }
 
 void Writer::set_ack_callback(std::function<void(std::uint64_t)> callback) {
@@ -153,6 +192,15 @@ std::future<SqlStatus> Writer::submit(std::function<SqlStatus(Impl&)> fn, bool e
 
 void Writer::note_event(EventKind kind, std::string detail) {
   own_events_.push_back(make_event(kind, std::move(detail)));
+  try {
+    std::lock_guard lk(unstored_mu_);
+    unstored_.push_back(UnstoredEvent{true, own_events_.back()});
+    if (unstored_.size() > kMaxUnstoredEventsShown) {
+      if (!unstored_.front().own) ++unstored_queued_dropped_;
+      unstored_.pop_front();
+    }
+  } catch (...) {  // the memo is for display only
+  }
 }
 
 bool Writer::ensure_open() {
@@ -240,6 +288,8 @@ SqlStatus Writer::commit_batch(std::size_t& taken) {
   BucketMap buckets;
   std::uint64_t last_seq = 0;
   std::uint64_t dups = 0;
+  std::size_t queued_events = 0;
+  const bool own = !own_events_.empty();
   for (const auto& e : own_events_) {
     if (auto st = db.insert(e); !st) return st;
   }
@@ -263,6 +313,7 @@ SqlStatus Writer::commit_batch(std::size_t& taken) {
       st = db.insert(*t);
     } else if (auto* ev = std::get_if<Event>(&*it)) {
       st = db.insert(*ev);
+      ++queued_events;
     } else if (auto* si = std::get_if<SensorInfo>(&*it)) {
       st = db.insert(*si);
       db.sensor_keys.erase(si->sensor_id);
@@ -279,6 +330,7 @@ SqlStatus Writer::commit_batch(std::size_t& taken) {
   if (auto st = tx.commit(); !st) return st;
   db.on_commit();
   own_events_.clear();
+  if (own || queued_events > 0) forget_stored_events(queued_events, own);
   if (dups > 0) duplicates_.fetch_add(dups);
   batches_.fetch_add(1);
   for (std::size_t i = 0; i < taken; ++i) pending_.pop_front();

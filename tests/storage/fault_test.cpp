@@ -257,3 +257,48 @@ TEST_F(StorageTmpfs, ReadOnlyFileSystemAtStartBuffersAndResumesWhenWritable) {
 
 }  // namespace
 }  // namespace plumb::storage
+
+namespace plumb::storage {
+namespace {
+
+// While writing is faulted, the fault event and events enqueued meanwhile are not in the
+// database, yet unstored_events() shows them, in order (plumbctl events serves them as
+// "stored": false; issue 17). Once writing resumes they are stored and leave the memo.
+TEST(StorageFaults, UnstoredEventsAreShownUntilWritingResumes) {
+  test::ScratchDir dir;
+  auto o = options(dir.db());
+  o.max_page_count = 40;
+  auto w = Writer::start(o);
+  Event first;
+  first.time = plumb::now();
+  first.kind = EventKind::reload;
+  first.detail = "before the fault";
+  ASSERT_TRUE(w->enqueue(first));
+  ASSERT_TRUE(wait_for([&] { return w->unstored_events().empty(); }, 10s));
+  int i = 0;
+  while (w->stats().state != WriterState::faulted && i < 200000) {
+    w->enqueue(make_sample("s1", i++));
+    if (i % 100 == 0) std::this_thread::sleep_for(1ms);
+  }
+  ASSERT_TRUE(wait_for([&] { return w->stats().state == WriterState::faulted; }, 10s));
+  Event during;
+  during.time = plumb::now();
+  during.kind = EventKind::clock_step;
+  during.detail = "during the fault";
+  ASSERT_TRUE(w->enqueue(during));
+  const auto shown = w->unstored_events();
+  ASSERT_EQ(shown.size(), 2u);
+  EXPECT_EQ(shown[0].kind, EventKind::storage_fault);
+  EXPECT_EQ(shown[1].detail, "during the fault");
+  EXPECT_EQ(count_events(dir.db(), EventKind::storage_fault), 0);
+
+  w->set_max_page_count(0);
+  ASSERT_TRUE(wait_for([&] { return w->unstored_events().empty(); }, 10s))
+      << w->unstored_events().size() << " still unstored";
+  EXPECT_EQ(count_events(dir.db(), EventKind::storage_fault), 1);
+  EXPECT_EQ(count_events(dir.db(), EventKind::clock_step), 1);
+  w->stop();
+}
+
+}  // namespace
+}  // namespace plumb::storage

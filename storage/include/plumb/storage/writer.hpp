@@ -94,6 +94,11 @@ class Writer {
   void stop();
 
   [[nodiscard]] WriterStats stats() const;
+  // Events accepted (enqueued, or the writer's own such as storage_fault) and not committed
+  // yet, oldest first: what `plumbctl events` shows as not stored while writing is faulted.
+  // At most kMaxUnstoredEventsShown (the oldest beyond are still written, just not shown).
+  [[nodiscard]] std::vector<Event> unstored_events() const;
+  static constexpr std::size_t kMaxUnstoredEventsShown = 1000;
 
   // Calibration and maintenance commands run on the writer thread in queue order (after
   // every item queued before them) in their own transaction. Not for the poll thread.
@@ -147,6 +152,9 @@ class Writer {
   void enter_fault(const SqlError& error, const char* during);
   void leave_fault();
   void note_event(EventKind kind, std::string detail);
+  // unstored_events(): a memo of the events not committed yet. Queued ones leave it in queue
+  // order as their batch commits; the writer's own all at once (they go in every batch).
+  void forget_stored_events(std::size_t queued_committed, bool own_committed);
   void maybe_prune();
   void wait_retry();
 
@@ -173,6 +181,14 @@ class Writer {
   std::atomic<std::size_t> buffered_{0};
   std::atomic<WriterState> state_{WriterState::starting};
   std::atomic<std::int64_t> max_page_count_{0};
+
+  struct UnstoredEvent {
+    bool own = false;  // the writer's own (own_events_), else queued through enqueue
+    Event event;
+  };
+  mutable std::mutex unstored_mu_;  // taken before mu_ in enqueue(Event), never after it
+  std::deque<UnstoredEvent> unstored_;
+  std::size_t unstored_queued_dropped_ = 0;  // queued ones left out of the memo (bound)
 
   // Writer-thread only.
   std::deque<Item> pending_;

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "plumb/config/config.hpp"
+#include "plumb/daemon/clock_step.hpp"
 #include "plumb/daemon/logging.hpp"
 #include "plumb/daemon/notify.hpp"
 #include "plumb/daemon/runtime.hpp"
@@ -47,6 +48,9 @@ plumb::daemon::SocketServerOptions socket_options(const plumb::config::Config& c
   so.read_group = cfg.socket.read_group;
   so.admin_group = cfg.socket.admin_group;
   so.max_clients = static_cast<std::size_t>(cfg.socket.max_clients);
+  so.reserved_admin_clients = static_cast<std::size_t>(cfg.socket.reserved_admin_clients);
+  so.max_clients_per_uid = static_cast<std::size_t>(cfg.socket.max_clients_per_uid);
+  so.idle_timeout_ms = cfg.socket.idle_timeout_s * plumb::kNsPerS / plumb::kNsPerMs;
   return so;
 }
 
@@ -136,8 +140,11 @@ int main(int argc, char** argv) {
     const auto next = socket_options(runtime.config(), socket_path);
     if (next.path == so.path && server) {
       if (next.mode != so.mode || next.read_group != so.read_group ||
-          next.max_clients != so.max_clients) {
-        spdlog::warn("socket {}: mode, read group and max_clients changes apply when the "
+          next.max_clients != so.max_clients ||
+          next.reserved_admin_clients != so.reserved_admin_clients ||
+          next.max_clients_per_uid != so.max_clients_per_uid ||
+          next.idle_timeout_ms != so.idle_timeout_ms) {
+        spdlog::warn("socket {}: mode, read group and connection limit changes apply when the "
                      "socket path changes or at restart",
                      so.path);
       }
@@ -182,13 +189,24 @@ int main(int argc, char** argv) {
           : plumb::kNsPerS;
   std::string last_status;
   std::int64_t last_status_ns = 0;
+  // Wall-clock steps become events (docs/storage.md "Clock steps"); checked on every wake-up.
+  plumb::daemon::ClockStepWatch clock_watch;
+  auto note_clock_step = [&] {
+    if (auto step = clock_watch.check()) {
+      spdlog::warn("{}", plumb::daemon::describe(*step));
+      runtime.writer().enqueue(plumb::daemon::clock_step_event(*step));
+    }
+  };
   int exit_code = kExitOk;
   bool running = true;
   while (running) {
-    pollfd pfds[2] = {{sfd, POLLIN, 0}, {server ? server->fd() : -1, POLLIN, 0}};
+    pollfd pfds[3] = {{sfd, POLLIN, 0},
+                      {server ? server->fd() : -1, POLLIN, 0},
+                      {clock_watch.fd(), POLLIN, 0}};
     int timeout_ms = static_cast<int>(tick_ns / plumb::kNsPerMs);
     if (server && server->timeout_ms() >= 0) timeout_ms = std::min(timeout_ms, server->timeout_ms());
-    const int r = poll(pfds, 2, timeout_ms);
+    const int r = poll(pfds, 3, timeout_ms);
+    note_clock_step();
     if (server) {
       server->service();
       if (server->take_reload_request()) reload();

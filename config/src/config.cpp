@@ -526,6 +526,16 @@ void read_sections(TableReader& root, Config& c, Problems& problems) {
         }
       }
       r.integer("max_clients", c.socket.max_clients, 1, 1024);
+      r.integer("reserved_admin_clients", c.socket.reserved_admin_clients, 0, 1023);
+      r.integer("max_clients_per_uid", c.socket.max_clients_per_uid, 1, 1024);
+      r.integer("idle_timeout_s", c.socket.idle_timeout_s, 0, 86'400);
+      if (c.socket.reserved_admin_clients >= c.socket.max_clients) {
+        const toml::node* k = t->get("reserved_admin_clients");
+        problems.add(k ? line_of(*k) : line_of(*t), "socket.reserved_admin_clients",
+                     fmt::format("{} reserved of {} max_clients leaves none for the read group; "
+                                 "expected fewer than max_clients",
+                                 c.socket.reserved_admin_clients, c.socket.max_clients));
+      }
       r.finish();
     }
   }

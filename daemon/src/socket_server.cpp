@@ -4,6 +4,7 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <malloc.h>
 #include <spdlog/spdlog.h>
 #include <sys/epoll.h>
 #include <sys/socket.h>
@@ -31,9 +32,19 @@ namespace {
 constexpr std::size_t kReadChunkBytes = 16 * 1024;
 constexpr std::size_t kReadPerServiceBytes = 256 * 1024;  // fairness between clients
 constexpr int kDenialEventsPerMinute = 20;                // more are logged, not stored
-// Input held for a client whose storage request is in flight; beyond, it is not read from
-// until the answer comes (its requests wait anyway).
-constexpr std::size_t kMaxHeldInputBytes = 1024 * 1024;
+// A client's buffer of this capacity or more is released when it empties (not kept for
+// the next reply), and freeing one asks the allocator to give memory back (malloc_trim):
+// a client that queued megabytes must not leave the daemon's RSS high after it leaves.
+constexpr std::size_t kKeepBufferBytes = 64 * 1024;
+constexpr std::int64_t kTrimPeriodNs = 1'000'000'000;  // at most one malloc_trim a second
+constexpr std::int64_t kIdleCheckPeriodNs = 1'000'000'000;
+
+// Releases a buffer's memory when it is large (std::string keeps its capacity on clear).
+void release_if_large(std::string& s, bool& trim_wanted) {
+  if (s.capacity() < kKeepBufferBytes) return;
+  std::string().swap(s);
+  trim_wanted = true;
+}
 
 }  // namespace
 
@@ -49,6 +60,7 @@ struct SocketServer::Client {
   std::string watch_id = "null";
   std::string watch_sensor;
   std::uint64_t watch_dropped = 0;
+  std::int64_t last_io_mono_ns = 0;  // last byte read or written, or worker answer taken
   bool close_after_flush = false;
   // The peer shut its sending side (`nc -U`, socat, a here-document): what it sent is still
   // answered, then the connection is closed; a watcher keeps its stream until it leaves.
@@ -155,8 +167,13 @@ void SocketServer::refresh_groups() {
 int SocketServer::timeout_ms() const noexcept {
   const bool watchers = std::any_of(clients_.begin(), clients_.end(),
                                     [](const auto& kv) { return kv.second->watching; });
-  if (!watchers) return -1;
-  const std::int64_t left = next_watch_mono_ns_ - monotonic_ns();
+  std::int64_t next = -1;  // monotonic ns of the next timed task, -1: none
+  auto at = [&next](std::int64_t t) { next = next < 0 ? t : std::min(next, t); };
+  if (watchers) at(next_watch_mono_ns_);
+  if (opt_.idle_timeout_ms > 0 && !clients_.empty()) at(next_idle_check_mono_ns_);
+  if (trim_wanted_) at(last_trim_mono_ns_ + kTrimPeriodNs);
+  if (next < 0) return -1;
+  const std::int64_t left = next - monotonic_ns();
   return left <= 0 ? 0 : static_cast<int>(left / kNsPerMs + 1);
 }
 
@@ -198,6 +215,81 @@ void SocketServer::service() {
     feed_watchers();
     next_watch_mono_ns_ = monotonic_ns() + opt_.watch_period_ms * kNsPerMs;
   }
+  if (blocked_by_total_ && queued_bytes_ < opt_.max_queued_bytes_total) resume_blocked_clients();
+  const std::int64_t t = monotonic_ns();
+  if (opt_.idle_timeout_ms > 0 && t >= next_idle_check_mono_ns_) {
+    close_idle_clients(t);
+    next_idle_check_mono_ns_ = t + std::min(kIdleCheckPeriodNs, opt_.idle_timeout_ms * kNsPerMs);
+  }
+  give_memory_back();
+}
+
+void SocketServer::queue(Client& c, std::string_view text) {
+  c.out += text;
+  queued_bytes_ += text.size();
+}
+
+void SocketServer::resume_blocked_clients() {
+  blocked_by_total_ = false;
+  std::vector<int> keys;
+  keys.reserve(clients_.size());
+  for (const auto& [fd, c] : clients_) keys.push_back(fd);
+  for (int k : keys) {
+    if (blocked_by_total_) return;  // the total filled up again: the rest wait their turn
+    if (auto it = clients_.find(k); it != clients_.end()) process_lines(*it->second);
+  }
+}
+
+void SocketServer::close_idle_clients(std::int64_t now_mono_ns) {
+  const std::int64_t limit_ns = opt_.idle_timeout_ms * kNsPerMs;
+  std::vector<int> idle;
+  for (const auto& [fd, c] : clients_) {
+    if (c->watching || c->in_flight) continue;
+    if (now_mono_ns - c->last_io_mono_ns > limit_ns) idle.push_back(fd);
+  }
+  for (int k : idle) {
+    if (auto it = clients_.find(k); it != clients_.end()) {
+      spdlog::info("socket: client {} idle for {} s ({} reply bytes unread); closed",
+                   it->second->peer.describe(), opt_.idle_timeout_ms / 1000, it->second->pending());
+      close_client(k);
+    }
+  }
+}
+
+void SocketServer::give_memory_back() {
+  if (!trim_wanted_) return;
+  const std::int64_t t = monotonic_ns();
+  if (t - last_trim_mono_ns_ < kTrimPeriodNs) return;
+  trim_wanted_ = false;
+  last_trim_mono_ns_ = t;
+  ::malloc_trim(0);
+}
+
+std::string SocketServer::refusal_for(const PeerCredentials& peer, PeerAccess access) const {
+  const std::size_t n = clients_.size();
+  if (n >= opt_.max_clients) {
+    return fmt::format("{} clients connected already; try again later", opt_.max_clients);
+  }
+  const bool privileged = peer.uid == 0 || access == PeerAccess::change;
+  const std::size_t reserved = std::min(opt_.reserved_admin_clients, opt_.max_clients);
+  if (!privileged && n >= opt_.max_clients - reserved) {
+    return fmt::format(
+        "{} clients connected already (the other {} are kept for root and '{}'); "
+        "try again later",
+        n, reserved, opt_.admin_group);
+  }
+  if (peer.uid != 0) {
+    const auto same = static_cast<std::size_t>(
+        std::count_if(clients_.begin(), clients_.end(),
+                      [&](const auto& kv) { return kv.second->peer.uid == peer.uid; }));
+    if (same >= opt_.max_clients_per_uid) {
+      return fmt::format(
+          "uid {} has {} connections already (socket.max_clients_per_uid); "
+          "close one first",
+          peer.uid, same);
+    }
+  }
+  return {};
 }
 
 void SocketServer::accept_clients() {
@@ -209,21 +301,23 @@ void SocketServer::accept_clients() {
       }
       return;
     }
-    if (clients_.size() >= opt_.max_clients) {
-      const std::string line = protocol::error_reply(
-          "null", protocol::ErrorCode::too_many_clients,
-          fmt::format("{} clients connected already; try again later", opt_.max_clients));
-      (void)!::send(fd.get(), line.data(), line.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
-      continue;  // fd closes here
-    }
-    auto c = std::make_unique<Client>();
     auto peer = peer_credentials(fd.get());
     if (!peer) {
       spdlog::warn("socket: {}; connection refused", peer.error().message);
       continue;
     }
+    const PeerAccess access = access_for(*peer, groups_);
+    if (const std::string why = refusal_for(*peer, access); !why.empty()) {
+      spdlog::warn("socket: client {} refused: {}", peer->describe(), why);
+      const std::string line =
+          protocol::error_reply("null", protocol::ErrorCode::too_many_clients, why);
+      (void)!::send(fd.get(), line.data(), line.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+      continue;  // fd closes here
+    }
+    auto c = std::make_unique<Client>();
     c->peer = std::move(*peer);
-    c->access = access_for(c->peer, groups_);
+    c->access = access;
+    c->last_io_mono_ns = monotonic_ns();
     c->fd = std::move(fd);
     const int key = c->fd.get();
     epoll_event ev{};
@@ -240,8 +334,13 @@ void SocketServer::accept_clients() {
   }
 }
 
+// Reads a chunk at a time and answers what it holds before reading more: a client whose
+// replies are queued (or whose request is with a worker) is not read from, so the input
+// held for it stays at about one chunk plus one partial request (issue 17: a client that
+// pipelines without reading cost megabytes).
 void SocketServer::on_readable(Client& c) {
   const int key = c.fd.get();
+  const std::uint64_t serial = c.serial;
   std::size_t total = 0;
   char buf[kReadChunkBytes];
   while (total < kReadPerServiceBytes) {
@@ -258,27 +357,57 @@ void SocketServer::on_readable(Client& c) {
       return;
     }
     total += static_cast<std::size_t>(r);
+    c.last_io_mono_ns = monotonic_ns();
     c.in.append(buf, static_cast<std::size_t>(r));
     // Oversize without a newline: refuse now and skip to the next newline, so the buffer
     // never holds more than one request's worth.
     if (c.in.find('\n') == std::string::npos && c.in.size() > protocol::kMaxRequestBytes) {
       if (!c.discarding) {
-        c.out += protocol::error_reply(
-            "null", protocol::ErrorCode::request_too_large,
-            fmt::format("request longer than {} bytes", protocol::kMaxRequestBytes));
+        queue(c, protocol::error_reply(
+                     "null", protocol::ErrorCode::request_too_large,
+                     fmt::format("request longer than {} bytes", protocol::kMaxRequestBytes)));
         c.discarding = true;
       }
       c.in.clear();
     }
+    if (c.in.find('\n') == std::string::npos) continue;  // no whole request yet
+    process_lines(c);
+    const auto it = clients_.find(key);
+    if (it == clients_.end() || it->second->serial != serial) return;  // closed meanwhile
+    if (c.in.find('\n') != std::string::npos) return;  // requests wait: read no more now
   }
   process_lines(c);
 }
 
 void SocketServer::process_lines(Client& c) {
+  // Answer, send, and answer more while the client takes its replies as fast as they come:
+  // a client is not read from while it has whole requests waiting, so they must not be
+  // left waiting with nothing queued (no EPOLLOUT would come to resume them).
+  const int key = c.fd.get();
+  const std::uint64_t serial = c.serial;
+  for (;;) {
+    answer_lines(c);
+    const auto it = clients_.find(key);
+    if (it == clients_.end() || it->second->serial != serial) return;  // closed by flush
+    if (c.in_flight || c.pending() >= opt_.client_reply_hold_bytes ||
+        (queued_bytes_ >= opt_.max_queued_bytes_total && c.pending() > 0) ||
+        c.in.find('\n') == std::string::npos) {
+      return;
+    }
+  }
+}
+
+void SocketServer::answer_lines(Client& c) {
   std::size_t start = 0;
-  while (!c.in_flight && c.pending() < opt_.max_output_bytes / 2) {
+  while (!c.in_flight && c.pending() < opt_.client_reply_hold_bytes) {
     const std::size_t nl = c.in.find('\n', start);
     if (nl == std::string::npos) break;
+    // The total is full: only a client that has read all its replies gets one more, so
+    // clients that do not read cannot starve those that do (resumed by service()).
+    if (queued_bytes_ >= opt_.max_queued_bytes_total && c.pending() > 0) {
+      blocked_by_total_ = true;
+      break;
+    }
     std::string_view line(c.in.data() + start, nl - start);
     start = nl + 1;
     if (c.discarding) {  // the tail of an oversize request
@@ -290,39 +419,39 @@ void SocketServer::process_lines(Client& c) {
     std::string id = "null";
     auto req = protocol::parse_request(line, utc_ns(), &id);
     if (!req) {
-      c.out += protocol::error_reply(id, req.error().code, req.error().message);
+      queue(c, protocol::error_reply(id, req.error().code, req.error().message));
       continue;
     }
     const bool change = protocol::access_of(req->method) == protocol::Access::change;
     if (c.access == PeerAccess::none || (change && c.access != PeerAccess::change)) {
       note_denied(c.peer, protocol::to_string(req->method));
       const std::string& group = change ? opt_.admin_group : opt_.read_group;
-      c.out += protocol::error_reply(
-          req->id_json, protocol::ErrorCode::permission_denied,
-          fmt::format("{} needs root or membership of the group '{}' (you are {})",
-                      protocol::to_string(req->method), group, c.peer.describe()));
+      queue(c, protocol::error_reply(
+                   req->id_json, protocol::ErrorCode::permission_denied,
+                   fmt::format("{} needs root or membership of the group '{}' (you are {})",
+                               protocol::to_string(req->method), group, c.peer.describe())));
       continue;
     }
     const auto lane = handler_->lane_of(*req);
     if (lane && worker_->full(*lane)) {
-      c.out += protocol::error_reply(
-          req->id_json, protocol::ErrorCode::busy,
-          fmt::format("{} requests that {} storage are waiting already; try again shortly",
-                      opt_.worker_queue, *lane == Lane::read ? "read" : "change"));
+      queue(c, protocol::error_reply(
+                   req->id_json, protocol::ErrorCode::busy,
+                   fmt::format("{} requests that {} storage are waiting already; try again shortly",
+                               opt_.worker_queue, *lane == Lane::read ? "read" : "change")));
       continue;
     }
     auto answer = handler_->handle(*req, c.peer, clients_.size());
     if (auto* slow = std::get_if<SlowRequest>(&answer)) {
       WorkerJob job{c.fd.get(), c.serial, c.gone, std::move(*slow)};
       if (!worker_->submit(job)) {  // not after full() on this thread; kept for safety
-        c.out += protocol::error_reply(req->id_json, protocol::ErrorCode::busy,
-                                       "the storage request queue is full; try again shortly");
+        queue(c, protocol::error_reply(req->id_json, protocol::ErrorCode::busy,
+                                       "the storage request queue is full; try again shortly"));
         continue;
       }
       c.in_flight = true;  // the next requests of this client wait for its answer
       continue;
     }
-    c.out += std::get<std::string>(answer);
+    queue(c, std::get<std::string>(answer));
     if (req->method == protocol::Method::reload) reload_requested_ = true;
     if (req->method == protocol::Method::watch) {
       c.watching = true;
@@ -331,6 +460,7 @@ void SocketServer::process_lines(Client& c) {
     }
   }
   c.in.erase(0, start);
+  if (c.in.empty()) release_if_large(c.in, trim_wanted_);
   if (c.read_closed && !c.in_flight && !c.watching && c.in.find('\n') == std::string::npos) {
     c.close_after_flush = true;  // everything it sent is answered once the output is out
   }
@@ -348,15 +478,18 @@ void SocketServer::flush(Client& c) {
       return;
     }
     c.out_offset += static_cast<std::size_t>(w);
+    queued_bytes_ -= static_cast<std::size_t>(w);
+    c.last_io_mono_ns = monotonic_ns();
   }
   if (c.pending() == 0) {
     c.out.clear();
     c.out_offset = 0;
+    release_if_large(c.out, trim_wanted_);
     if (c.close_after_flush) {
       close_client(key);
       return;
     }
-  } else if (c.out_offset > 1024 * 1024) {
+  } else if (c.out_offset > kKeepBufferBytes) {
     c.out.erase(0, c.out_offset);
     c.out_offset = 0;
   }
@@ -371,10 +504,11 @@ void SocketServer::flush(Client& c) {
 
 void SocketServer::update_interest(Client& c) {
   std::uint32_t want = 0;
-  // Back-pressure: a client with much unread output is not read from until it catches up,
-  // nor one that has sent plenty while its storage request is in flight.
-  if (!c.read_closed && c.pending() < opt_.max_output_bytes / 2 &&
-      !(c.in_flight && c.in.size() > kMaxHeldInputBytes)) {
+  // Back-pressure: a client with replies queued beyond the hold, or with requests not yet
+  // answered (a worker has one of its requests, or the total is full), is not read from
+  // until they are; the kernel's socket buffer then stops the sender.
+  if (!c.read_closed && c.pending() < opt_.client_reply_hold_bytes && !c.in_flight &&
+      c.in.find('\n') == std::string::npos) {
     want |= EPOLLIN;
   }
   if (c.pending() > 0) want |= EPOLLOUT;
@@ -390,6 +524,11 @@ void SocketServer::close_client(int fd) {
   if (it == clients_.end()) return;
   ::epoll_ctl(epoll_.get(), EPOLL_CTL_DEL, fd, nullptr);
   it->second->gone->store(true);  // a queued read of this client is skipped
+  queued_bytes_ -= it->second->pending();
+  if (it->second->out.capacity() >= kKeepBufferBytes ||
+      it->second->in.capacity() >= kKeepBufferBytes) {
+    trim_wanted_ = true;
+  }
   if (it->second->watch_dropped > 0) {
     spdlog::info("socket: watcher {} left; {} readings were dropped while it lagged",
                  it->second->peer.describe(), it->second->watch_dropped);
@@ -403,26 +542,27 @@ void SocketServer::feed_watchers() {
     if (c->watching) watchers.push_back(c.get());
   }
   if (watchers.empty()) {
-    watch_last_utc_ns_.clear();
+    watch_last_mono_ns_.clear();
     return;
   }
   std::vector<std::pair<std::string, std::string>> fresh;  // sensor, line payload
   for (const auto& v : runtime_.sensors()) {
     if (!v.latest) continue;
-    auto& last = watch_last_utc_ns_[v.id];
-    if (v.latest->time.utc_ns <= last) continue;
-    last = v.latest->time.utc_ns;
+    auto& last = watch_last_mono_ns_[v.id];
+    if (v.latest->time.mono_ns <= last) continue;
+    last = v.latest->time.mono_ns;
     fresh.emplace_back(v.id, protocol::sample_json(*v.latest));
   }
   std::vector<int> keys;
   for (Client* c : watchers) {
     for (const auto& [sensor, payload] : fresh) {
       if (!c->watch_sensor.empty() && c->watch_sensor != sensor) continue;
-      if (c->pending() > opt_.watch_backlog_bytes) {
+      if (c->pending() > opt_.watch_backlog_bytes ||
+          (queued_bytes_ >= opt_.max_queued_bytes_total && c->pending() > 0)) {
         ++c->watch_dropped;
         continue;
       }
-      c->out += protocol::stream_line(c->watch_id, "reading", payload);
+      queue(*c, protocol::stream_line(c->watch_id, "reading", payload));
     }
     keys.push_back(c->fd.get());
   }
@@ -437,8 +577,9 @@ void SocketServer::take_worker_answers() {
     // The client left (its fd may have been reused by a newer one): nothing to deliver.
     if (it == clients_.end() || it->second->serial != done.client_serial) continue;
     Client& c = *it->second;
-    c.out += done.reply;
+    queue(c, done.reply);
     c.in_flight = false;
+    c.last_io_mono_ns = monotonic_ns();
     process_lines(c);  // its requests that waited, then flush
   }
 }

@@ -72,12 +72,14 @@ const char* to_string(EventKind kind) noexcept {
       return "storage_note";
     case EventKind::access_denied:
       return "access_denied";
+    case EventKind::clock_step:
+      return "clock_step";
   }
   return "storage_note";
 }
 
 std::optional<EventKind> event_kind_from_string(const std::string& s) noexcept {
-  for (int i = 0; i <= static_cast<int>(EventKind::access_denied); ++i) {
+  for (int i = 0; i <= static_cast<int>(EventKind::clock_step); ++i) {
     const auto k = static_cast<EventKind>(i);
     if (s == to_string(k)) return k;
   }

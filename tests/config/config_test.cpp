@@ -181,3 +181,31 @@ TEST(Config, TransactionEstimateFollowsTheModbusTiming) {
 }
 
 }  // namespace
+
+namespace {
+
+// [socket] connection limits (issue 17): defaults, values, ranges, and a reservation that
+// would leave the read group no slot.
+TEST(Config, SocketConnectionLimits) {
+  auto d = parse(kBase, "t.toml");
+  ASSERT_TRUE(d) << d.error().message();
+  EXPECT_EQ(d->socket.reserved_admin_clients, 8);
+  EXPECT_EQ(d->socket.max_clients_per_uid, 16);
+  EXPECT_EQ(d->socket.idle_timeout_s, 600);
+  auto r = parse(kBase + "[socket]\nmax_clients = 10\nreserved_admin_clients = 3\n"
+                         "max_clients_per_uid = 4\nidle_timeout_s = 0\n",
+                 "t.toml");
+  ASSERT_TRUE(r) << r.error().message();
+  EXPECT_EQ(r->socket.reserved_admin_clients, 3);
+  EXPECT_EQ(r->socket.max_clients_per_uid, 4);
+  EXPECT_EQ(r->socket.idle_timeout_s, 0);
+  EXPECT_EQ(errors_of(kBase + "[socket]\nmax_clients = 4\nreserved_admin_clients = 4\n"),
+            "t.toml:26: key 'socket.reserved_admin_clients': 4 reserved of 4 max_clients "
+            "leaves none for the read group; expected fewer than max_clients");
+  EXPECT_EQ(errors_of(kBase + "[socket]\nmax_clients_per_uid = 0\n"),
+            "t.toml:25: key 'socket.max_clients_per_uid': expected an integer in [1, 1024], got 0");
+  EXPECT_EQ(errors_of(kBase + "[socket]\nidle_timeout_s = -1\n"),
+            "t.toml:25: key 'socket.idle_timeout_s': expected an integer in [0, 86400], got -1");
+}
+
+}  // namespace

@@ -5,7 +5,13 @@ target_compile_definitions(plumb_daemon_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>"
                            PLUMB_SCENARIO="${PROJECT_SOURCE_DIR}/sim/scenarios/tower3.json")
-add_dependencies(plumb_daemon_tests plumbd plumbsim plumbctl)
+add_dependencies(plumb_daemon_tests plumbd plumbsim plumbctl plumb_clock_shift_shim)
+
+# LD_PRELOAD shim that shifts the wall clock of the real plumbd (clock_step_test.cpp).
+add_library(plumb_clock_shift_shim MODULE clock_shift_shim.cpp)
+target_link_libraries(plumb_clock_shift_shim PRIVATE ${CMAKE_DL_LIBS} plumb::warnings)
+target_compile_definitions(plumb_daemon_tests PRIVATE
+                           PLUMB_CLOCK_SHIFT_SHIM="$<TARGET_FILE:plumb_clock_shift_shim>")
 
 # Installation: `cmake --install` into a temporary DESTDIR, and systemd-analyze on the unit.
 set(PLUMB_INSTALL_TEST_ARGS ${PROJECT_BINARY_DIR} ${CMAKE_INSTALL_PREFIX} ${CMAKE_INSTALL_FULL_BINDIR}

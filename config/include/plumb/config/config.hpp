@@ -112,6 +112,10 @@ struct Socket {
   std::string admin_group = "plumb-admin";
   unsigned mode = 0660;
   std::int64_t max_clients = 64;
+  // Of max_clients, kept for root and admin_group (docs/protocol.md, Transport).
+  std::int64_t reserved_admin_clients = 8;
+  std::int64_t max_clients_per_uid = 16;  // root is not limited by it
+  std::int64_t idle_timeout_s = 600;      // a silent non-watch connection is closed; 0: never
 };
 
 struct Logging {

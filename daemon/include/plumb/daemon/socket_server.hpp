@@ -22,6 +22,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include "plumb/daemon/peer_auth.hpp"
 #include "plumb/daemon/protocol.hpp"
@@ -40,9 +41,22 @@ struct SocketServerOptions {
   std::string read_group;   // socket file group, and who may read
   std::string admin_group;  // who may change
   std::size_t max_clients = 64;
+  // Of max_clients, slots only root and members of admin_group may take (a read-only user
+  // cannot lock them out), and the most connections one uid other than root may hold.
+  std::size_t reserved_admin_clients = 8;
+  std::size_t max_clients_per_uid = 16;
+  // A connection with no request, reply or watch traffic for this long is closed (0: never).
+  // A watcher and a client waiting for a worker answer are not idle.
+  std::int64_t idle_timeout_ms = 600'000;
   std::size_t max_output_bytes = 16 * 1024 * 1024;  // queued replies beyond: disconnected
-  std::size_t watch_backlog_bytes = 256 * 1024;     // a watch line beyond this is dropped
-  std::int64_t watch_period_ms = 100;               // how often watchers are fed
+  // Replies queued for all clients together: beyond, only a client with nothing queued gets
+  // its next request answered (one at a time), the others wait until some drain; watch lines
+  // to a watcher with a backlog are dropped (counted).
+  std::size_t max_queued_bytes_total = 4 * 1024 * 1024;
+  // Per client: while more than this is queued, its requests are neither answered nor read.
+  std::size_t client_reply_hold_bytes = 64 * 1024;
+  std::size_t watch_backlog_bytes = 256 * 1024;  // a watch line beyond this is dropped
+  std::int64_t watch_period_ms = 100;            // how often watchers are fed
   std::size_t worker_queue = 16;  // per worker lane (read, change); beyond: error busy
   std::chrono::milliseconds storage_wait{10'000};  // calib.apply/rollback: writer's answer
   // Tests: runs on a worker thread before each request it answers (e.g. to hold one).
@@ -66,6 +80,9 @@ class SocketServer {
   // A client asked for a configuration reload (the main loop performs it, as for SIGHUP).
   bool take_reload_request() noexcept;
   [[nodiscard]] std::size_t clients() const noexcept { return clients_.size(); }
+  // Reply bytes queued for all clients together (bounded by max_queued_bytes_total, plus
+  // at most one reply per client).
+  [[nodiscard]] std::size_t queued_bytes() const noexcept { return queued_bytes_; }
   // After a reload: the access groups may have changed.
   void refresh_groups();
 
@@ -75,12 +92,20 @@ class SocketServer {
   void accept_clients();
   void on_readable(Client& c);
   void process_lines(Client& c);
+  void answer_lines(Client& c);  // one pass of process_lines, then flush
   void flush(Client& c);
   void update_interest(Client& c);
   void close_client(int fd);
   void feed_watchers();
   void note_denied(const PeerCredentials& peer, const std::string& method);
   void take_worker_answers();
+  // Admission of a new connection (reserved slots, per-uid cap); the refusal text or empty.
+  std::string refusal_for(const PeerCredentials& peer, PeerAccess access) const;
+  // Output accounting: every queued byte goes through these (queued_bytes_).
+  void queue(Client& c, std::string_view text);
+  void close_idle_clients(std::int64_t now_mono_ns);
+  void resume_blocked_clients();
+  void give_memory_back();
 
   Runtime& runtime_;
   SocketServerOptions opt_;
@@ -93,7 +118,14 @@ class SocketServer {
   std::uint64_t next_serial_ = 0;
   bool reload_requested_ = false;
   std::int64_t next_watch_mono_ns_ = 0;
-  std::map<std::string, std::int64_t> watch_last_utc_ns_;  // sensor -> last reading sent
+  // sensor -> monotonic time of the last reading sent: readings are told apart by the
+  // monotonic clock, so a wall clock stepped back does not silence watch (issue 17).
+  std::map<std::string, std::int64_t> watch_last_mono_ns_;
+  std::size_t queued_bytes_ = 0;
+  bool blocked_by_total_ = false;  // some client waits for the total to drain
+  bool trim_wanted_ = false;       // a large buffer was freed: malloc_trim at the next service
+  std::int64_t last_trim_mono_ns_ = 0;
+  std::int64_t next_idle_check_mono_ns_ = 0;
   std::int64_t denial_window_mono_ns_ = 0;
   int denials_in_window_ = 0;
 };

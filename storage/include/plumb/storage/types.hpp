@@ -61,6 +61,7 @@ enum class EventKind : std::uint8_t {
   storage_resumed,     // writing resumed after a fault
   storage_note,        // storage housekeeping worth a line (corrupt file moved aside, ...)
   access_denied,       // the socket refused a request (peer credentials); detail says who
+  clock_step,          // the wall clock was stepped (set) by more than the threshold; detail: size
   // Stored as text (events.kind): a new kind needs no migration; append here, and keep
   // event_kind_from_string's loop ending at the last one.
 };

@@ -52,7 +52,8 @@ std::optional<FaultKind> parse_fault_kind(const std::string& text) {
   return std::nullopt;
 }
 
-Truth truth_at(const SensorSpec& s, std::int64_t utc_ns, double t_s) {
+Truth truth_at(const SensorSpec& s, std::int64_t utc_ns, double t_s,
+               const PlatformOverride* platform) {
   const auto& tilt = s.tilt;
   const double utc_s = static_cast<double>(utc_ns) * 1e-9;
   const double tod_s = std::fmod(utc_s, kDayS);
@@ -67,6 +68,12 @@ Truth truth_at(const SensorSpec& s, std::int64_t utc_ns, double t_s) {
   t.yt_deg = tilt.y_deg + tilt.drift_y_deg_per_h * h +
              tilt.sway_amplitude_deg * sway * std::sin(tilt.sway_direction_deg * kRadPerDeg) +
              tilt.thermal_amplitude_deg * daily * std::sin(tilt.thermal_direction_deg * kRadPerDeg);
+  t.temperature_c = s.temperature.mean_c + s.temperature.amplitude_c * daily;
+  if (platform) {
+    t.xt_deg = platform->x_deg;
+    t.yt_deg = platform->y_deg;
+    if (platform->temperature_c) t.temperature_c = *platform->temperature_c;
+  }
   // v_T = R2(psi) v_S (conventions §5), so v_S = R2(-psi) v_T.
   const double psi = s.mount.yaw_deg * kRadPerDeg;
   const double vx = std::sin(t.xt_deg * kRadPerDeg);
@@ -75,11 +82,13 @@ Truth truth_at(const SensorSpec& s, std::int64_t utc_ns, double t_s) {
       std::cos(psi) * vx + std::sin(psi) * vy + std::sin(s.mount.offset_x_deg * kRadPerDeg);
   const double sy =
       -std::sin(psi) * vx + std::cos(psi) * vy + std::sin(s.mount.offset_y_deg * kRadPerDeg);
-  t.sx_deg = std::asin(std::fmax(-1.0, std::fmin(1.0, sx))) / kRadPerDeg;
-  t.sy_deg = std::asin(std::fmax(-1.0, std::fmin(1.0, sy))) / kRadPerDeg;
+  const double dt_c = t.temperature_c - s.mount.temp_ref_c;
+  t.sx_deg = std::asin(std::fmax(-1.0, std::fmin(1.0, sx))) / kRadPerDeg +
+             s.mount.temp_coeff_x_deg_per_c * dt_c;
+  t.sy_deg = std::asin(std::fmax(-1.0, std::fmin(1.0, sy))) / kRadPerDeg +
+             s.mount.temp_coeff_y_deg_per_c * dt_c;
   t.device_x_deg = pick(s.device_x, t.sx_deg, t.sy_deg);
   t.device_y_deg = pick(s.device_y, t.sx_deg, t.sy_deg);
-  t.temperature_c = s.temperature.mean_c + s.temperature.amplitude_c * daily;
   return t;
 }
 

@@ -3,10 +3,14 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <fstream>
 #include <initializer_list>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <sstream>
+
+#include "plumb/sim/calibration_rig.hpp"
 
 namespace plumb::sim {
 namespace {
@@ -90,10 +94,15 @@ SensorSpec sensor(const json& j, const std::string& w) {
   }
   if (j.contains("mount")) {
     const auto& m = j.at("mount");
-    check_keys(m, w + ".mount", {"offset_x_deg", "offset_y_deg", "yaw_deg"});
+    check_keys(m, w + ".mount",
+               {"offset_x_deg", "offset_y_deg", "yaw_deg", "temp_coeff_x_deg_per_c",
+                "temp_coeff_y_deg_per_c", "temp_ref_c"});
     get(m, "offset_x_deg", s.mount.offset_x_deg);
     get(m, "offset_y_deg", s.mount.offset_y_deg);
     get(m, "yaw_deg", s.mount.yaw_deg);
+    get(m, "temp_coeff_x_deg_per_c", s.mount.temp_coeff_x_deg_per_c);
+    get(m, "temp_coeff_y_deg_per_c", s.mount.temp_coeff_y_deg_per_c);
+    get(m, "temp_ref_c", s.mount.temp_ref_c);
   }
   if (j.contains("noise_deg")) s.noise_deg = j.at("noise_deg").get<double>();
   get(j, "device_x", s.device_x);
@@ -131,12 +140,145 @@ SensorSpec sensor(const json& j, const std::string& w) {
   return s;
 }
 
+// A rig position: pitch/roll (beta, gamma, conventions §3) or the platform's axis tilts x/y
+// (conventions §4: sin X = -sin beta, sin Y = cos beta sin gamma).
+RigPosition rig_position(const json& j, const std::string& w) {
+  check_keys(j, w, {"pitch_deg", "roll_deg", "x_deg", "y_deg", "settle_s", "temperature_c"});
+  RigPosition p;
+  const bool pr = j.contains("pitch_deg") || j.contains("roll_deg");
+  const bool xy = j.contains("x_deg") || j.contains("y_deg");
+  if (pr && xy) throw Bad{w + ": give pitch_deg/roll_deg or x_deg/y_deg, not both"};
+  get(j, "pitch_deg", p.beta_deg);
+  get(j, "roll_deg", p.gamma_deg);
+  if (xy) {
+    constexpr double k = std::numbers::pi / 180.0;
+    double x = 0, y = 0;
+    get(j, "x_deg", x);
+    get(j, "y_deg", y);
+    p.beta_deg = -x;
+    const double sg = std::sin(y * k) / std::cos(p.beta_deg * k);
+    if (!(std::fabs(sg) <= 1)) throw Bad{w + ": x_deg/y_deg is not a platform attitude"};
+    p.gamma_deg = std::asin(sg) / k;
+  }
+  if (j.contains("settle_s")) p.settle_s = j.at("settle_s").get<double>();
+  if (j.contains("temperature_c")) p.temperature_c = j.at("temperature_c").get<double>();
+  return p;
+}
+
+Neu neu(const json& j, const std::string& w, bool with_id, std::string* id) {
+  if (with_id)
+    check_keys(j, w, {"id", "n_m", "e_m", "u_m"});
+  else
+    check_keys(j, w, {"n_m", "e_m", "u_m"});
+  if (with_id) *id = j.at("id").get<std::string>();
+  Neu p{0, 0, 0};
+  get(j, "n_m", p[0]);
+  get(j, "e_m", p[1]);
+  get(j, "u_m", p[2]);
+  return p;
+}
+
+CalibrationSpec calibration(const json& j) {
+  const std::string w = "calibration";
+  check_keys(j, w,
+             {"sensor", "advance", "start_s", "move_s", "settle_s", "pointing_s", "hold_s",
+              "motion_amplitude_deg", "motion_period_s", "platform_yaw_deg", "home", "positions",
+              "prisms", "pivot", "station", "instrument", "gsi"});
+  CalibrationSpec c;
+  c.sensor = j.at("sensor").get<std::string>();
+  if (j.contains("advance")) {
+    const auto a = j.at("advance").get<std::string>();
+    if (a != "timed" && a != "command") throw Bad{w + ".advance must be timed or command"};
+    c.advance = a == "timed" ? RigAdvance::timed : RigAdvance::command;
+  }
+  get(j, "start_s", c.start_s);
+  get(j, "move_s", c.move_s);
+  get(j, "settle_s", c.settle_s);
+  get(j, "pointing_s", c.pointing_s);
+  get(j, "hold_s", c.hold_s);
+  get(j, "motion_amplitude_deg", c.motion_amplitude_deg);
+  get(j, "motion_period_s", c.motion_period_s);
+  get(j, "platform_yaw_deg", c.alpha_deg);
+  if (j.contains("home")) c.home = rig_position(j.at("home"), w + ".home");
+  const auto& ps = j.at("positions");
+  if (!ps.is_array()) throw Bad{w + ".positions: expected an array"};
+  for (std::size_t i = 0; i < ps.size(); ++i)
+    c.positions.push_back(rig_position(ps[i], fmt::format("{}.positions[{}]", w, i)));
+  if (j.contains("prisms")) {
+    const auto& pr = j.at("prisms");
+    if (!pr.is_array()) throw Bad{w + ".prisms: expected an array"};
+    for (std::size_t i = 0; i < pr.size(); ++i) {
+      RigPrism p;
+      p.p_m = neu(pr[i], fmt::format("{}.prisms[{}]", w, i), true, &p.id);
+      c.prisms.push_back(p);
+    }
+  }
+  if (j.contains("pivot")) c.pivot_m = neu(j.at("pivot"), w + ".pivot", false, nullptr);
+  if (j.contains("station")) {
+    const auto& s = j.at("station");
+    check_keys(s, w + ".station",
+               {"distance_m", "azimuth_deg", "pivot_height_m", "omega_deg", "instrument_height_m",
+                "reflector_height_m"});
+    get(s, "distance_m", c.distance_m);
+    get(s, "azimuth_deg", c.azimuth_deg);
+    get(s, "pivot_height_m", c.pivot_height_m);
+    get(s, "omega_deg", c.omega_deg);
+    get(s, "instrument_height_m", c.instrument_height_m);
+    get(s, "reflector_height_m", c.reflector_height_m);
+  }
+  if (j.contains("instrument")) {
+    const auto& s = j.at("instrument");
+    check_keys(s, w + ".instrument",
+               {"angle_sigma_arcsec", "dist_sigma_mm", "dist_sigma_ppm", "index_error_arcsec",
+                "collimation_arcsec"});
+    get(s, "angle_sigma_arcsec", c.angle_sigma_arcsec);
+    get(s, "dist_sigma_mm", c.dist_sigma_mm);
+    get(s, "dist_sigma_ppm", c.dist_sigma_ppm);
+    get(s, "index_error_arcsec", c.index_error_arcsec);
+    get(s, "collimation_arcsec", c.collimation_arcsec);
+  }
+  if (j.contains("gsi")) {
+    const auto& g = j.at("gsi");
+    check_keys(g, w + ".gsi",
+               {"faces", "time_words", "angle_unit", "distance_unit", "code_blocks"});
+    int faces = 2;
+    get(g, "faces", faces);
+    if (faces != 1 && faces != 2) throw Bad{w + ".gsi.faces must be 1 or 2"};
+    c.face_two = faces == 2;
+    if (g.contains("time_words")) {
+      const auto t = g.at("time_words").get<std::string>();
+      if (t == "none")
+        c.time_words = TimeWords::none;
+      else if (t == "wi19")
+        c.time_words = TimeWords::wi19;
+      else if (t == "wi560")
+        c.time_words = TimeWords::wi560;
+      else
+        throw Bad{w + ".gsi.time_words must be none, wi19 or wi560"};
+    }
+    if (g.contains("angle_unit")) {
+      const auto t = g.at("angle_unit").get<std::string>();
+      if (t == "gon")
+        c.angle_unit = GsiAngleUnit::gon;
+      else if (t == "deg")
+        c.angle_unit = GsiAngleUnit::deg;
+      else if (t == "dms")
+        c.angle_unit = GsiAngleUnit::dms;
+      else
+        throw Bad{w + ".gsi.angle_unit must be gon, deg or dms"};
+    }
+    get(g, "distance_unit", c.distance_unit);
+    get(g, "code_blocks", c.code_blocks);
+  }
+  return c;
+}
+
 }  // namespace
 
 Result<TowerSpec> parse_scenario(const std::string& text) {
   try {
     const json root = json::parse(text);
-    check_keys(root, "scenario", {"seed", "buses"});
+    check_keys(root, "scenario", {"seed", "buses", "calibration"});
     TowerSpec t;
     get(root, "seed", t.seed);
     const auto& buses = root.at("buses");
@@ -168,6 +310,15 @@ Result<TowerSpec> parse_scenario(const std::string& text) {
       for (std::size_t k = 0; k < sensors.size(); ++k)
         bus.sensors.push_back(sensor(sensors[k], fmt::format("{}.sensors[{}]", w, k)));
       t.buses.push_back(std::move(bus));
+    }
+    if (root.contains("calibration")) {
+      auto c = calibration(root.at("calibration"));
+      bool found = false;
+      for (const auto& b : t.buses)
+        for (const auto& s : b.sensors) found = found || s.id == c.sensor;
+      if (!found) throw Bad{"calibration.sensor: no sensor '" + c.sensor + "' in buses"};
+      if (auto st = validate(c); !st) throw Bad{st.error().message};
+      t.calibration = std::make_shared<const CalibrationSpec>(std::move(c));
     }
     return t;
   } catch (const Bad& e) {

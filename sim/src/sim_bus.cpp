@@ -178,7 +178,30 @@ long SimBus::config_commands() const {
 
 Truth SimBus::truth(std::size_t sensor, std::int64_t utc_ns) const {
   const double t_s = static_cast<double>(utc_ns - start_utc_ns_) * 1e-9;
-  return truth_at(sensors_.at(sensor).spec, utc_ns, t_s);
+  const auto& s = sensors_.at(sensor);
+  if (s.rig) {
+    const PlatformTilt p = s.rig->state_at(s.rig->t_s_of_utc(utc_ns));
+    const PlatformOverride o{p.x_deg, p.y_deg, p.temperature_c};
+    return truth_at(s.spec, utc_ns, t_s, &o);
+  }
+  return truth_at(s.spec, utc_ns, t_s);
+}
+
+Truth SimBus::truth_of(const Sensor& s, std::int64_t utc_ns, std::int64_t mono_ns,
+                       double t_s) const {
+  if (!s.rig) return truth_at(s.spec, utc_ns, t_s);
+  const PlatformTilt p = s.rig->state_at(s.rig->t_s_of_mono(mono_ns));
+  const PlatformOverride o{p.x_deg, p.y_deg, p.temperature_c};
+  return truth_at(s.spec, utc_ns, t_s, &o);
+}
+
+bool SimBus::attach_rig(const std::string& sensor_id, std::shared_ptr<const CalibrationRig> rig) {
+  for (auto& s : sensors_)
+    if (s.spec.id == sensor_id) {
+      s.rig = std::move(rig);
+      return true;
+    }
+  return false;
 }
 
 void SimBus::start() {
@@ -378,7 +401,7 @@ void SimBus::answer(Sensor& s, std::size_t request_bytes, std::uint8_t cmd, std:
   ex.address = s.address;
   ex.fault = fault;
   ex.config_command = config_command;
-  ex.truth = truth_at(s.spec, utc, t_s);
+  ex.truth = truth_of(s, utc, rx_mono_ns, t_s);
   const double sigma = s.spec.noise_deg.value_or(s.profile.noise_class_deg);
   std::normal_distribution<double> noise(0.0, sigma > 0 ? sigma : 1e-300);
   DeviceValues v{ex.truth.device_x_deg + (sigma > 0 ? noise(s.rng) : 0.0),
@@ -530,10 +553,21 @@ Result<std::unique_ptr<SimTower>> SimTower::create(const TowerSpec& spec,
     if (!bus) return unexpected(bus.error());
     tower->buses_.push_back(std::move(*bus));
   }
+  if (spec.calibration) {
+    tower->rig_ = std::make_shared<CalibrationRig>(*spec.calibration, spec.seed);
+    bool attached = false;
+    for (auto& b : tower->buses_)
+      attached = b->attach_rig(spec.calibration->sensor, tower->rig_) || attached;
+    if (!attached)
+      return fail(Errc::invalid_argument,
+                  fmt::format("calibration.sensor '{}': the rig needs a sensor on a serial bus",
+                              spec.calibration->sensor));
+  }
   return tower;
 }
 
 void SimTower::start() {
+  if (rig_) rig_->start(monotonic_ns(), utc_ns());
   for (auto& b : buses_) b->start();
   for (auto& b : can_buses_) b->start();
 }

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -39,6 +40,11 @@ struct Mounting {
   double offset_x_deg = 0.0;
   double offset_y_deg = 0.0;
   double yaw_deg = 0.0;  // psi: from x_T to x_S, clockwise seen from above
+  // Temperature drift of the zero offsets: each sensor axis reads
+  // temp_coeff_*_deg_per_c * (T - temp_ref_c) degrees more (added after the mounting).
+  double temp_coeff_x_deg_per_c = 0.0;
+  double temp_coeff_y_deg_per_c = 0.0;
+  double temp_ref_c = 20.0;
 };
 
 enum class FaultKind : std::uint8_t {
@@ -111,9 +117,21 @@ struct BusSpec {
   std::string protocol;
 };
 
+struct CalibrationSpec;  // calibration_rig.hpp
+
 struct TowerSpec {
   std::uint64_t seed = 1;
   std::vector<BusSpec> buses;
+  // The scenario's `calibration` block (a rig tilting one sensor's platform), when present.
+  std::shared_ptr<const CalibrationSpec> calibration;
+};
+
+// The platform state that replaces a sensor's tower tilt while it sits on the calibration
+// rig: axis tilts of the platform (conventions §4) and, when set, the sensor temperature.
+struct PlatformOverride {
+  double x_deg = 0.0;
+  double y_deg = 0.0;
+  std::optional<double> temperature_c;
 };
 
 // The truth at one instant for one sensor.
@@ -128,6 +146,9 @@ struct Truth {
 };
 
 // Scenario maths at UTC time utc_ns, t_s seconds since the simulator started.
-Truth truth_at(const SensorSpec& spec, std::int64_t utc_ns, double t_s);
+// With `platform`, its axis tilts replace X_T, Y_T (the platform takes the tower's place in
+// the mounting) and its temperature, when set, the temperature scenario.
+Truth truth_at(const SensorSpec& spec, std::int64_t utc_ns, double t_s,
+               const PlatformOverride* platform = nullptr);
 
 }  // namespace plumb::sim

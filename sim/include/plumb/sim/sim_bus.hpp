@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "plumb/result.hpp"
+#include "plumb/sim/calibration_rig.hpp"
 #include "plumb/sim/devices.hpp"
 #include "plumb/sim/scenario.hpp"
 #include "plumb/sim/sim_can_bus.hpp"
@@ -85,6 +86,10 @@ class SimBus {
   [[nodiscard]] long config_commands() const;
   [[nodiscard]] Truth truth(std::size_t sensor, std::int64_t utc_ns) const;
 
+  // Puts sensor `sensor_id` on the calibration rig (before start()): its tilt and
+  // temperature then follow the rig's platform. false when no such sensor is on this bus.
+  bool attach_rig(const std::string& sensor_id, std::shared_ptr<const CalibrationRig> rig);
+
  private:
   struct Sensor {
     SensorSpec spec;
@@ -96,7 +101,10 @@ class SimBus {
     long manual_left = 0;
     bool stuck = false;
     DeviceValues stuck_values;
+    std::shared_ptr<const CalibrationRig> rig;
   };
+  [[nodiscard]] Truth truth_of(const Sensor& s, std::int64_t utc_ns, std::int64_t mono_ns,
+                               double t_s) const;
 
   SimBus() = default;
   Status open_pty();
@@ -144,11 +152,12 @@ class SimTower {
   void start();
   void stop();
   [[nodiscard]] std::vector<std::unique_ptr<SimBus>>& buses() noexcept { return buses_; }
-  [[nodiscard]] std::vector<std::unique_ptr<SimCanBus>>& can_buses() noexcept {
-    return can_buses_;
-  }
+  [[nodiscard]] std::vector<std::unique_ptr<SimCanBus>>& can_buses() noexcept { return can_buses_; }
+  // The calibration rig of the scenario's `calibration` block (nullptr without one).
+  [[nodiscard]] CalibrationRig* rig() noexcept { return rig_.get(); }
 
  private:
+  std::shared_ptr<CalibrationRig> rig_;
   std::vector<std::unique_ptr<SimBus>> buses_;
   std::vector<std::unique_ptr<SimCanBus>> can_buses_;
 };

@@ -2,15 +2,20 @@
 // notifications and the watchdog around the Runtime.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
-#include <poll.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
+#include <sys/epoll.h>
 #include <sys/signalfd.h>
+#include <sys/timerfd.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <memory>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <functional>
+#include <map>
+#include <memory>
 #include <string>
 
 #include "plumb/config/config.hpp"
@@ -49,6 +54,53 @@ plumb::daemon::SocketServerOptions socket_options(const plumb::config::Config& c
   so.max_clients = static_cast<std::size_t>(cfg.socket.max_clients);
   return so;
 }
+
+// The main loop: one epoll set, each source an fd with its handler; the thread sleeps until
+// one is ready (no periodic wake-up unless a timer is added: the watchdog's). To add a source
+// (say a CLOCK_REALTIME timerfd with TFD_TIMER_CANCEL_ON_SET for clock steps), open the fd
+// and call loop.add(fd, handler) before the loop runs; the handler reads its fd (epoll is
+// level-triggered) and may set flags that the loop body acts on after run_once().
+class EventLoop {
+ public:
+  EventLoop() : ep_(epoll_create1(EPOLL_CLOEXEC)) {}
+  ~EventLoop() {
+    if (ep_ >= 0) close(ep_);
+  }
+  EventLoop(const EventLoop&) = delete;
+  EventLoop& operator=(const EventLoop&) = delete;
+  [[nodiscard]] bool ok() const noexcept { return ep_ >= 0; }
+
+  bool add(int fd, std::function<void()> on_ready) {
+    epoll_event ev{};
+    ev.events = EPOLLIN;
+    ev.data.fd = fd;
+    if (epoll_ctl(ep_, EPOLL_CTL_ADD, fd, &ev) != 0) return false;
+    handlers_[fd] = std::move(on_ready);
+    return true;
+  }
+  void remove(int fd) {
+    if (handlers_.erase(fd) > 0) (void)epoll_ctl(ep_, EPOLL_CTL_DEL, fd, nullptr);
+  }
+  // Waits up to timeout_ms (-1: until a source is ready), then runs the ready handlers.
+  // Returns the number of ready sources (0: timed out).
+  int run_once(int timeout_ms) {
+    epoll_event evs[8];
+    const int n = epoll_wait(ep_, evs, 8, timeout_ms);
+    if (n < 0) return errno == EINTR ? 0 : -1;
+    for (int i = 0; i < n; ++i) {
+      // A handler may have removed a later fd (a socket moved by a reload): look it up.
+      if (auto it = handlers_.find(evs[i].data.fd); it != handlers_.end()) {
+        auto handler = it->second;  // a handler may remove itself
+        handler();
+      }
+    }
+    return n;
+  }
+
+ private:
+  int ep_;
+  std::map<int, std::function<void()>> handlers_;
+};
 
 }  // namespace
 
@@ -175,38 +227,63 @@ int main(int argc, char** argv) {
   notifier.status(runtime.health().summary());
   notifier.ready();
 
-  // Feed the watchdog at half its interval (sd_watchdog_enabled(3)), at least once a second.
-  const std::int64_t tick_ns =
-      notifier.watchdog_interval_ns() > 0
-          ? std::min<std::int64_t>(notifier.watchdog_interval_ns() / 2, plumb::kNsPerS)
-          : plumb::kNsPerS;
-  std::string last_status;
-  std::int64_t last_status_ns = 0;
+  EventLoop loop;
+  if (!loop.ok()) {
+    spdlog::critical("epoll_create1: {}", std::strerror(errno));
+    return kExitRuntime;
+  }
   int exit_code = kExitOk;
   bool running = true;
-  while (running) {
-    pollfd pfds[2] = {{sfd, POLLIN, 0}, {server ? server->fd() : -1, POLLIN, 0}};
-    int timeout_ms = static_cast<int>(tick_ns / plumb::kNsPerMs);
-    if (server && server->timeout_ms() >= 0) timeout_ms = std::min(timeout_ms, server->timeout_ms());
-    const int r = poll(pfds, 2, timeout_ms);
-    if (server) {
-      server->service();
-      if (server->take_reload_request()) reload();
-    }
-    if (r > 0 && (pfds[0].revents & POLLIN) != 0) {
-      signalfd_siginfo si{};
-      while (read(sfd, &si, sizeof(si)) == static_cast<ssize_t>(sizeof(si))) {
-        if (si.ssi_signo == SIGTERM || si.ssi_signo == SIGINT) {
-          spdlog::info("signal {}: stopping", si.ssi_signo == SIGTERM ? "TERM" : "INT");
-          running = false;
-        } else if (si.ssi_signo == SIGHUP) {
-          reload();
-        } else if (si.ssi_signo == SIGUSR2 && stall_hook) {
-          spdlog::warn("test hook: stalling the scheduler heartbeat");
-          runtime.stall_for_test();
-        }
+  // Reload requests (SIGHUP, the socket's reload method) only set this flag; the loop runs
+  // one reload for all that arrived since the last one, and requests that arrive during a
+  // reload make exactly one more (issue 17 item 8: a storm of SIGHUPs is coalesced).
+  int reloads_wanted = 0;
+  bool tick = false;
+  loop.add(sfd, [&] {
+    signalfd_siginfo si{};
+    while (read(sfd, &si, sizeof(si)) == static_cast<ssize_t>(sizeof(si))) {
+      if (si.ssi_signo == SIGTERM || si.ssi_signo == SIGINT) {
+        spdlog::info("signal {}: stopping", si.ssi_signo == SIGTERM ? "TERM" : "INT");
+        running = false;
+      } else if (si.ssi_signo == SIGHUP) {
+        ++reloads_wanted;
+      } else if (si.ssi_signo == SIGUSR2 && stall_hook) {
+        spdlog::warn("test hook: stalling the scheduler heartbeat");
+        runtime.stall_for_test();
       }
     }
+  });
+
+  // The only timer: the watchdog at half its interval (sd_watchdog_enabled(3)), at most 5 s,
+  // which also refreshes STATUS=; under systemd without a watchdog STATUS= every 10 s, and
+  // outside systemd nothing wakes the loop but signals and clients.
+  const std::int64_t tick_ns =
+      notifier.watchdog_interval_ns() > 0
+          ? std::min<std::int64_t>(notifier.watchdog_interval_ns() / 2, 5 * plumb::kNsPerS)
+          : 10 * plumb::kNsPerS;
+  const int tfd =
+      notifier.enabled() ? timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC | TFD_NONBLOCK) : -1;
+  if (tfd >= 0) {
+    const timespec period{static_cast<time_t>(tick_ns / plumb::kNsPerS),
+                          static_cast<long>(tick_ns % plumb::kNsPerS)};
+    const itimerspec its{period, period};
+    timerfd_settime(tfd, 0, &its, nullptr);
+    loop.add(tfd, [&] {
+      std::uint64_t expirations = 0;
+      if (read(tfd, &expirations, sizeof expirations) > 0) tick = true;
+    });
+  }
+  int server_fd = -1;
+  const auto watch_server = [&] {
+    if (server_fd >= 0) loop.remove(server_fd);
+    server_fd = server ? server->fd() : -1;
+    if (server_fd >= 0) loop.add(server_fd, [] {});  // served after every wake-up below
+  };
+  watch_server();
+
+  std::string last_status;
+  std::int64_t last_status_ns = 0;
+  const auto report = [&] {
     const auto h = runtime.health();
     if (h.scheduler_alive && h.writer_alive) notifier.watchdog();
     const std::string status = h.summary();
@@ -216,7 +293,27 @@ int main(int argc, char** argv) {
       last_status = status;
       last_status_ns = t;
     }
+  };
+  while (running) {
+    loop.run_once(server ? server->timeout_ms() : -1);
+    if (server) {
+      server->service();
+      if (server->take_reload_request()) ++reloads_wanted;
+    }
+    if (reloads_wanted > 0 && running) {
+      if (reloads_wanted > 1)
+        spdlog::info("{} reload requests arrived together: one reload", reloads_wanted);
+      reloads_wanted = 0;
+      reload();
+      watch_server();  // a changed socket.path has a new server
+      tick = true;
+    }
+    if (tick) {
+      tick = false;
+      report();
+    }
   }
+  if (tfd >= 0) close(tfd);
   notifier.stopping();
   server.reset();  // no client is answered from a stopping runtime
   runtime.stop();

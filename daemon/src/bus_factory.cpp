@@ -57,7 +57,7 @@ std::int64_t transaction_deadline_ms(const config::Config& cfg, const config::Bu
 }
 
 Result<BusWiring> wire_bus(const config::Config& cfg, const config::Bus& bus,
-                           const GpioLineOpener& opener) {
+                           const GpioLineOpener& opener, Clock* clock, Wakeup* output_ready) {
   BusWiring w;
   drivers::OutputLine* de_re = nullptr;
   drivers::OutputLine* power = nullptr;
@@ -106,6 +106,8 @@ Result<BusWiring> wire_bus(const config::Config& cfg, const config::Bus& bus,
   poller::PollerOptions po;
   po.name = bus.name;
   po.transaction_deadline_ms = transaction_deadline_ms(cfg, bus);
+  po.clock = clock;
+  po.output_ready = output_ready;
   if (power != nullptr) {
     poller::PowerSwitchPlan sw;
     sw.line = power;

@@ -3,6 +3,7 @@
 #include "request_worker.hpp"
 
 #include <fmt/format.h>
+#include <pthread.h>
 #include <spdlog/spdlog.h>
 #include <sys/eventfd.h>
 #include <unistd.h>
@@ -30,6 +31,8 @@ Result<std::unique_ptr<RequestWorker>> RequestWorker::start(
     return fail(Errc::io_error, fmt::format("eventfd: {}", std::strerror(errno)));
   w->read_.thread = std::thread([p = w.get()] { p->run(p->read_); });
   w->change_.thread = std::thread([p = w.get()] { p->run(p->change_); });
+  pthread_setname_np(w->read_.thread.native_handle(), "req-read");
+  pthread_setname_np(w->change_.thread.native_handle(), "req-change");
   return w;
 }
 

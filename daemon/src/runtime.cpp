@@ -2,6 +2,7 @@
 #include "plumb/daemon/runtime.hpp"
 
 #include <fmt/format.h>
+#include <pthread.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -74,7 +75,7 @@ Result<std::unique_ptr<Runtime>> Runtime::start(config::Config cfg, RuntimeOptio
   rt->pipeline_.emplace(std::move(*pipeline));
   if (auto s = rt->start_pollers(); !s) return unexpected(std::move(s).error());
   rt->record_sensor_infos();
-  rt->pipeline_tick_mono_ns_ = monotonic_ns();
+  rt->pipeline_tick_mono_ns_ = rt->clock_->now_ns();
   rt->thread_ = std::thread([r = rt.get()] { r->pipeline_loop(); });
   return rt;
 }
@@ -138,13 +139,43 @@ std::map<std::string, ActiveCalibration> Runtime::load_calibrations() {
   return out;
 }
 
-Status Runtime::start_pollers() {
+// A sensor keeps its schedule across a reload when nothing it is polled with changed: its own
+// section (sensor_config_json: driver, address, interval, options, ...) and its bus's
+// protocol, port, baud rate, CAN interface and transaction deadline.
+std::string schedule_fingerprint(const config::Config& cfg, const config::Sensor& s) {
+  std::string f = sensor_config_json(s);
+  for (const auto& b : cfg.buses) {
+    if (b.name != s.bus) continue;
+    f += fmt::format("|{}|{}|{}|{}|{}", b.protocol, b.options.serial.device, b.options.serial.baud,
+                     b.can.interface, transaction_deadline_ms(cfg, b));
+  }
+  return f;
+}
+
+std::vector<poller::SensorCarry> Runtime::carry_for(const config::Config& next) const {
+  std::vector<poller::SensorCarry> out;
+  for (const auto& p : pollers_) {
+    for (const auto& st : p->status()) {
+      const auto old_it = std::find_if(cfg_.sensors.begin(), cfg_.sensors.end(),
+                                       [&](const config::Sensor& c) { return c.id == st.id; });
+      const auto new_it = std::find_if(next.sensors.begin(), next.sensors.end(),
+                                       [&](const config::Sensor& c) { return c.id == st.id; });
+      if (new_it == next.sensors.end()) continue;
+      const bool same = old_it != cfg_.sensors.end() &&
+                        schedule_fingerprint(cfg_, *old_it) == schedule_fingerprint(next, *new_it);
+      out.push_back({st, same});
+    }
+  }
+  return out;
+}
+
+Status Runtime::start_pollers(const std::vector<poller::SensorCarry>& carry) {
   // The previous pollers (reload) are gone: their lines can be released and requested again.
   if (pollers_.empty()) gpio_lines_.clear();
   const GpioLineOpener opener =
       opt_.open_gpio_line ? opt_.open_gpio_line : libgpiod_line_opener();
   for (const auto& bus : cfg_.buses) {
-    auto w = wire_bus(cfg_, bus, opener);
+    auto w = wire_bus(cfg_, bus, opener, clock_, &output_ready_);
     if (!w) return unexpected(std::move(w).error());
     if (config::is_can_protocol(bus.protocol)) {
       // Not fatal (the poller reopens it on every poll), but said at once and clearly: this
@@ -155,6 +186,7 @@ Status Runtime::start_pollers() {
                       bus.name, bus.can.interface, o.error().message);
       }
     }
+    if (!carry.empty()) w->poller->carry_over(carry);
     w->poller->start();
     for (auto& l : w->lines) gpio_lines_.push_back(std::move(l));
     pollers_.push_back(std::move(w->poller));
@@ -165,6 +197,7 @@ Status Runtime::start_pollers() {
 }
 
 void Runtime::stop_pollers() {
+  for (auto& p : pollers_) p->request_stop();  // all at once: each ends its transaction
   for (auto& p : pollers_) p->stop();
 }
 
@@ -184,12 +217,17 @@ void Runtime::record_sensor_infos() {
 }
 
 void Runtime::pipeline_loop() {
+  // Event-driven: sleeps until a poller has queued a burst of readings (or stop), with no
+  // timer of its own. Blocked there it is idle, not stalled (health()).
+  pthread_setname_np(pthread_self(), "pipeline");
   while (!stop_.load()) {
     if (!stall_.load()) {
       drain_once();
-      pipeline_tick_mono_ns_.store(monotonic_ns());
+      pipeline_tick_mono_ns_.store(clock_->now_ns());
+      pipeline_idle_.store(true);
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(opt_.pipeline_period_ms));
+    clock_->wait_until(Clock::kForever, output_ready_);
+    pipeline_idle_.store(false);
   }
 }
 
@@ -200,8 +238,16 @@ void Runtime::drain_once() {
     p->readings().drain(readings);
     p->events().drain(events);
   }
-  const bool unsynced = utc_clock_unsynchronised();
   std::lock_guard lock(mu_);
+  if (readings.empty() && events.empty()) return;
+  const std::int64_t t = clock_->now_ns();
+  if (sync_checked_mono_ns_ == 0 ||
+      t - sync_checked_mono_ns_ >= opt_.clock_sync_check_ms * kNsPerMs) {
+    // adjtimex at most every clock_sync_check_ms, and only when there are readings to stamp.
+    unsynced_ = utc_clock_unsynchronised();
+    sync_checked_mono_ns_ = t;
+  }
+  const bool unsynced = unsynced_;
   for (auto& r : readings) {
     if (unsynced) {
       r.quality |= kQualityClockUnsynced;
@@ -229,7 +275,7 @@ void Runtime::drain_once() {
     se.detail = std::move(detail);
     writer_->enqueue(std::move(se));
   }
-  const std::int64_t t = monotonic_ns();
+  if (readings.empty()) return;
   if (t - last_tower_mono_ns_ >= opt_.tower_period_ms * kNsPerMs) {
     std::int64_t max_interval_ms = 1000;
     for (const auto& s : cfg_.sensors) max_interval_ms = std::max(max_interval_ms, s.poll_interval_ms);
@@ -244,9 +290,13 @@ void Runtime::drain_once() {
 Status Runtime::reload(config::Config cfg) {
   spdlog::info("reloading configuration from {}", cfg.source);
   stop_.store(true);
+  output_ready_.notify();
   if (thread_.joinable()) thread_.join();
   stop_pollers();
   drain_once();  // readings queued by the old pollers go to storage, not away
+  // Each sensor's counters, and its schedule unless its settings change, go to the new
+  // pollers: a reload (or a storm of them) never makes every sensor due at once.
+  const auto carry = carry_for(cfg);
   pollers_.clear();
   poller_bus_.clear();
   Status result;
@@ -285,7 +335,12 @@ Status Runtime::reload(config::Config cfg) {
     if (pipeline) {
       std::lock_guard lock(mu_);
       pipeline_.emplace(std::move(*pipeline));
-      views_.clear();
+      // A sensor's latest sample stays (its counters are the pollers', carried over); one no
+      // longer configured goes.
+      std::erase_if(views_, [&](const auto& v) {
+        return std::none_of(cfg_.sensors.begin(), cfg_.sensors.end(),
+                            [&](const config::Sensor& c) { return c.id == v.first; });
+      });
       tower_.reset();
     } else {
       // Validation makes this unlikely, but never leave the daemon without its pipeline
@@ -297,10 +352,10 @@ Status Runtime::reload(config::Config cfg) {
     }
   }
   writer_->enqueue(make_event(storage::EventKind::reload, "", fmt::format("config {}", cfg_.source)));
-  auto started = start_pollers();
+  auto started = start_pollers(carry);
   record_sensor_infos();
   stop_.store(false);
-  pipeline_tick_mono_ns_ = monotonic_ns();
+  pipeline_tick_mono_ns_ = clock_->now_ns();
   thread_ = std::thread([this] { pipeline_loop(); });
   if (!result) return result;
   return started;
@@ -309,6 +364,7 @@ Status Runtime::reload(config::Config cfg) {
 void Runtime::stop() {
   if (!writer_) return;
   stop_.store(true);
+  output_ready_.notify();
   if (thread_.joinable()) thread_.join();
   stop_pollers();
   drain_once();
@@ -364,7 +420,7 @@ std::optional<TowerSnapshot> Runtime::tower() const {
 
 Health Runtime::health() const {
   Health h;
-  const std::int64_t t = monotonic_ns();
+  const std::int64_t t = clock_->now_ns();
   const std::int64_t limit = opt_.stall_limit_ms * kNsPerMs;
   for (const auto& v : sensors()) {
     ++h.sensors;
@@ -372,7 +428,7 @@ Health Runtime::health() const {
     else if (v.state == "degraded") ++h.degraded;
     else ++h.faulted;
   }
-  h.scheduler_alive = t - pipeline_tick_mono_ns_.load() < limit;
+  h.scheduler_alive = pipeline_idle_.load() || t - pipeline_tick_mono_ns_.load() < limit;
   {
     std::lock_guard lock(mu_);
     for (const auto& p : pollers_) {

@@ -2,6 +2,7 @@
 #include "plumb/poller/bus_poller.hpp"
 
 #include <fmt/format.h>
+#include <pthread.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -172,6 +173,9 @@ void BusPoller::carry_over(const std::vector<SensorCarry>& previous) {
 }
 
 void BusPoller::run_thread() {
+  // Named for top -H and the wake-up figures of bench/gateway (at most 15 characters).
+  const std::string name = ("bus:" + opt_.name).substr(0, 15);
+  pthread_setname_np(pthread_self(), name.c_str());
   while (!stop_) {
     const std::int64_t next = run_once(clock_->now_ns());
     if (next <= clock_->now_ns()) continue;

@@ -38,6 +38,18 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 using namespace std::chrono_literals;
 
+// Polls `done` every 100 ms until it holds or `bound` passes (a generous bound: the
+// condition, not the bound, ends the wait). Returns whether it held.
+template <class F>
+bool eventually(F done, std::chrono::milliseconds bound = 60s) {
+  const auto until = std::chrono::steady_clock::now() + bound;
+  for (;;) {
+    if (done()) return true;
+    if (std::chrono::steady_clock::now() >= until) return false;
+    std::this_thread::sleep_for(100ms);
+  }
+}
+
 struct RunResult {
   int exit_code = -1;
   std::string out;
@@ -389,12 +401,15 @@ TEST_F(DaemonCli, WatchHistoryEventsReload) {
   EXPECT_EQ(n, 3);
   EXPECT_EQ(ctl({"watch", "--count", "1", "--sensor", "L2-jy"}).exit_code, 0);
 
-  // History: samples are committed in batches of <= 250 ms.
-  std::this_thread::sleep_for(600ms);
-  auto h = ctl_json({"history", "L1-wit", "--from", "-1h", "--points", "100"});
+  // History: wait until a sample is committed (batches, and a durability window, delay it).
+  json h, raw;
+  EXPECT_TRUE(eventually([&] {
+    h = ctl_json({"history", "L1-wit", "--from", "-1h", "--points", "100"});
+    raw = ctl_json({"history", "L1-wit", "--from", "-1h", "--raw"});
+    return h["points"].size() >= 1u && raw["points"].size() >= 1u;
+  }));
   EXPECT_GE(h["points"].size(), 1u);
   EXPECT_EQ(h["values"], "corrected");
-  auto raw = ctl_json({"history", "L1-wit", "--from", "-1h", "--raw"});
   ASSERT_GE(raw["points"].size(), 1u);
   EXPECT_TRUE(raw["points"][0].contains("x_deg"));
   auto csv = ctl({"history", "L1-wit", "--from", "-1h", "--csv"});
@@ -491,20 +506,24 @@ TEST_F(DaemonCli, CalibApplyRollbackHistory) {
   EXPECT_EQ(hist["sensors"][0]["activations"].size(), 3u);  // two applies and the rollback
   EXPECT_EQ(ctl({"calib", "history", "L1-wit"}).exit_code, 0);
 
-  // Stored samples keep the calibration id they were corrected with.
-  std::this_thread::sleep_for(600ms);
-  auto reader = plumb::storage::Reader::open(dir_ + "/state/plumb.db");
-  ASSERT_TRUE(reader);
-  auto samples = reader->samples("L1-wit", 0, plumb::utc_ns());
-  ASSERT_TRUE(samples);
+  // Stored samples keep the calibration id they were corrected with: wait until one corrected
+  // with the new calibration is committed.
   int with_new = 0, old_before_apply_wrong = 0;
-  for (const auto& s : *samples) {
-    if (!s.sample.corrected) continue;
-    if (s.sample.corrected->calibration_id == id) ++with_new;
-    if (s.sample.time.utc_ns < t_apply && s.sample.corrected->calibration_id == id) {
-      ++old_before_apply_wrong;
+  EXPECT_TRUE(eventually([&] {
+    auto reader = plumb::storage::Reader::open(dir_ + "/state/plumb.db");
+    if (!reader) return false;
+    auto samples = reader->samples("L1-wit", 0, plumb::utc_ns());
+    if (!samples) return false;
+    with_new = old_before_apply_wrong = 0;
+    for (const auto& s : *samples) {
+      if (!s.sample.corrected) continue;
+      if (s.sample.corrected->calibration_id == id) ++with_new;
+      if (s.sample.time.utc_ns < t_apply && s.sample.corrected->calibration_id == id) {
+        ++old_before_apply_wrong;
+      }
     }
-  }
+    return with_new >= 1;
+  }));
   EXPECT_GE(with_new, 1);
   EXPECT_EQ(old_before_apply_wrong, 0);
 

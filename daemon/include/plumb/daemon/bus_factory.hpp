@@ -45,7 +45,10 @@ std::int64_t transaction_deadline_ms(const config::Config& cfg, const config::Bu
 // Creates the bus, adds its sensors, opens its GPIO lines and makes the (stopped) poller.
 // Errors name the bus (and the GPIO chip and line): an unknown driver option, a missing
 // gpiochip, a busy line.
+// clock and output_ready go to the poller (poller::PollerOptions); null: the real clock and
+// no output notification.
 Result<BusWiring> wire_bus(const config::Config& cfg, const config::Bus& bus,
-                           const GpioLineOpener& open_line);
+                           const GpioLineOpener& open_line, Clock* clock = nullptr,
+                           Wakeup* output_ready = nullptr);
 
 }  // namespace plumb::daemon

@@ -3,7 +3,9 @@
 //
 // Threads: one per bus (BusPoller), one storage writer, and one pipeline thread that drains
 // the pollers' queues, corrects readings and hands samples to the writer. None of them waits
-// on another: queues between them are bounded and non-blocking for the producer.
+// on another: queues between them are bounded and non-blocking for the producer. The
+// pipeline thread sleeps until a poller announces a burst of readings (one Wakeup shared by
+// every poller), so it wakes once per burst and never on a timer (issue 12 "Wake-ups").
 #pragma once
 
 #include <atomic>
@@ -33,7 +35,7 @@ struct SensorView {
   std::string last_error;
   std::int64_t calibration_id = 0;
   std::optional<storage::Sample> latest;  // last sample handed to storage
-  std::uint64_t readings = 0;
+  std::uint64_t readings = 0;             // since the daemon started (kept across reloads)
   std::uint64_t failures = 0;
 };
 
@@ -48,11 +50,15 @@ struct Health {
 };
 
 struct RuntimeOptions {
-  std::int64_t pipeline_period_ms = 50;   // how often the pipeline drains the queues
   std::int64_t tower_period_ms = 1000;    // tower values at most this often
+  // How long the kernel's clock-sync state (adjtimex) is trusted before it is read again;
+  // read only when readings are processed, so it costs no wake-up of its own.
+  std::int64_t clock_sync_check_ms = 10'000;
   std::int64_t stall_limit_ms = 10'000;   // a thread silent this long is not alive
   // Opens the [bus.gpio] lines; empty: libgpiod (tests pass one returning FakeOutputLine).
   GpioLineOpener open_gpio_line;
+  // Time and sleep of the pipeline thread and the pollers (plumb/clock.hpp); null: real.
+  Clock* clock = nullptr;
 };
 
 class Runtime {
@@ -87,9 +93,12 @@ class Runtime {
 
  private:
   explicit Runtime(config::Config cfg, RuntimeOptions options)
-      : cfg_(std::move(cfg)), opt_(options) {}
+      : cfg_(std::move(cfg)),
+        opt_(std::move(options)),
+        clock_(opt_.clock != nullptr ? opt_.clock : &real_clock()) {}
   Status start_writer();
-  Status start_pollers();
+  Status start_pollers(const std::vector<poller::SensorCarry>& carry = {});
+  [[nodiscard]] std::vector<poller::SensorCarry> carry_for(const config::Config& next) const;
   void stop_pollers();
   std::map<std::string, ActiveCalibration> load_calibrations();
   void pipeline_loop();
@@ -110,8 +119,14 @@ class Runtime {
   std::optional<TowerSnapshot> tower_;
   std::int64_t last_tower_mono_ns_ = 0;
 
+  Clock* clock_ = nullptr;
+  Wakeup output_ready_;  // pollers -> pipeline thread: readings queued, or stop
+  std::int64_t sync_checked_mono_ns_ = 0;
+  bool unsynced_ = false;
+
   std::thread thread_;
   std::atomic<bool> stop_{false};
+  std::atomic<bool> pipeline_idle_{false};  // blocked waiting for readings: not stalled
   std::atomic<bool> stall_{false};
   std::atomic<std::int64_t> pipeline_tick_mono_ns_{0};
   std::atomic<std::uint64_t> samples_dropped_{0};

@@ -365,9 +365,14 @@ Status parse_block(std::size_t line_no, std::string_view raw_line, GsiImport* ou
         time_warn(w, "date (DDMMYYYY) not valid");
         continue;
       }
+      const int yr = static_cast<int>(*v % 10000);
+      if (yr < 1970 || yr > 2199) {  // the range of int64 ns since 1970 (docs/gsi.md §6)
+        time_warn(w, "year outside 1970-2199 in the date");
+        continue;
+      }
       st->day = dd;
       st->month = mo;
-      st->year = static_cast<int>(*v % 10000);
+      st->year = yr;
     } else if (wi == 561) {  // DDMM
       auto v = time_digits(w, 4);
       const int dd = v ? static_cast<int>(*v / 100) : 0, mo = v ? static_cast<int>(*v % 100) : 0;
@@ -379,8 +384,8 @@ Status parse_block(std::size_t line_no, std::string_view raw_line, GsiImport* ou
       st->month = mo;
     } else if (wi == 562) {  // YYYY
       auto v = time_digits(w, 4);
-      if (!v) {
-        time_warn(w, "year not valid");
+      if (!v || *v < 1970 || *v > 2199) {  // the range of int64 ns since 1970
+        time_warn(w, "year (1970-2199) not valid");
         continue;
       }
       st->year = static_cast<int>(*v);

@@ -112,7 +112,8 @@ std::optional<std::int64_t> parse_iso_utc_ns(std::string_view s) {
     if (pos == start) return std::nullopt;
   }
   if (pos + 1 != s.size() || s[pos] != 'Z') return std::nullopt;
-  if (f[1] < 1 || f[1] > 12 || f[2] < 1 || f[2] > 31 || f[3] > 23 || f[4] > 59 || f[5] > 59)
+  if (f[0] < 1970 || f[0] > 2199 || f[1] < 1 || f[1] > 12 || f[2] < 1 || f[2] > 31 || f[3] > 23 ||
+      f[4] > 59 || f[5] > 59)  // years: the range of int64 ns since 1970
     return std::nullopt;
   // days_from_civil (H. Hinnant)
   std::int64_t y = f[0];
@@ -336,16 +337,18 @@ Result<ObservationFile> parse_observation_csv(std::string_view text, std::string
       const std::string c = cell(*utc_col);
       std::int64_t ns = 0;
       const auto [p, ec] = std::from_chars(c.data(), c.data() + c.size(), ns);
-      if (ec != std::errc{} || p != c.data() + c.size())
-        return fail(Errc::parse_error,
-                    at + "column 'utc_ns': expected an integer, got '" + c + "'");
+      // 1970-01-01 .. 2200-01-01: grouping subtracts times, which must not overflow.
+      if (ec != std::errc{} || p != c.data() + c.size() || ns < 0 ||
+          ns >= 7'258'118'400'000'000'000LL)
+        return fail(Errc::parse_error, at + "column 'utc_ns': expected ns since 1970 (up to " +
+                                           "year 2199), got '" + c + "'");
       o.utc_ns = ns;
     } else if (time_col && !cell(*time_col).empty()) {
       const auto ns = parse_iso_utc_ns(cell(*time_col));
       if (!ns)
         return fail(Errc::parse_error,
-                    at + "column 'time_utc': expected YYYY-MM-DDTHH:MM:SS[.f]Z, " + "got '" +
-                        cell(*time_col) + "'");
+                    at + "column 'time_utc': expected YYYY-MM-DDTHH:MM:SS[.f]Z (1970-2199), " +
+                        "got '" + cell(*time_col) + "'");
       o.utc_ns = *ns;
     }
     if (!o.utc_ns) all_times = false;

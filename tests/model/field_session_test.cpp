@@ -335,6 +335,13 @@ TEST(ObservationCsv, ColumnsTimesAndWarnings) {
   ASSERT_FALSE(bad.has_value());
   EXPECT_NE(bad.error().message.find("b.csv:2: column 'hz_deg'"), std::string::npos)
       << bad.error().message;
+  // Found by fuzz_observation_csv: times outside 1970-2199 overflowed; now parse errors.
+  EXPECT_FALSE(
+      parse_observation_csv("prism,hz,v,s,time_utc\nP1,1,90,10,0000-01-01T00:00:00Z\n", "y.csv")
+          .has_value());
+  EXPECT_FALSE(
+      parse_observation_csv("prism,hz,v,s,utc_ns\nP1,1,90,10,-9223372036854775807\n", "n.csv")
+          .has_value());
   auto nohz = parse_observation_csv("prism,v_deg,s_m\n", "c.csv");
   ASSERT_FALSE(nohz.has_value());
   EXPECT_NE(nohz.error().message.find("c.csv:1:"), std::string::npos);

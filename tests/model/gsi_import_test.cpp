@@ -384,5 +384,21 @@ TEST(GsiImport, Wi19TimeWithWi17Date) {
             (1'797'552'000LL + (10 * 60 + 15) * 60) * 1'000'000'000LL);
 }
 
+// Found by fuzz_gsi: a year outside 1970-2199 overflowed int64 nanoseconds. It is now a
+// warning and the block keeps no time.
+TEST(GsiImport, YearOutsideTheTimeRangeIsAWarning) {
+  const GsiImport g = parse_ok(
+      "*561.00+0000000000001812 562.00+0000000000000000 \n"
+      "*110002+00000000000000P1 560.00+0000000000101500 21.003+0000000001000000 "
+      "22.003+0000000009000000 31..08+0000000001000000 \n");
+  ASSERT_EQ(g.observations.size(), 1u);
+  EXPECT_TRUE(g.observations[0].observation.utc_ns.has_value());  // 1970, warned
+  bool year_warning = false;
+  for (const auto& w : g.warnings) year_warning |= w.message.find("1970-2199") != std::string::npos;
+  EXPECT_TRUE(year_warning);
+  EXPECT_EQ(g.observations[0].observation.utc_ns.value() / 1'000'000'000LL % 86400,
+            (10 * 60 + 15) * 60);
+}
+
 }  // namespace
 }  // namespace plumb::model

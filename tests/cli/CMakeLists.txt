@@ -5,7 +5,7 @@ plumb_add_gtest(plumb_cli_tests SOURCES ${PLUMB_CLI_TEST_SOURCES}
 target_compile_definitions(plumb_cli_tests PRIVATE PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>")
 add_dependencies(plumb_cli_tests plumbctl)
 # The daemon system test (daemon_cli_test.cpp) runs plumbsim and plumbd behind plumbctl.
-target_link_libraries(plumb_cli_tests PRIVATE plumb::storage nlohmann_json::nlohmann_json)
+target_link_libraries(plumb_cli_tests PRIVATE plumb::storage plumb::model nlohmann_json::nlohmann_json)
 target_compile_definitions(plumb_cli_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMB_SCENARIO="${PROJECT_SOURCE_DIR}/sim/scenarios/tower3.json"

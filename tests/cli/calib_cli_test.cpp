@@ -7,7 +7,12 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <string>
+
+#include "../model/field_sim.hpp"
+#include "plumb/model/calibration.hpp"
+#include "plumb/model/field_session.hpp"
 
 namespace {
 
@@ -194,6 +199,51 @@ TEST(GeodesyGsiCli, AttitudeFromGsiFile) {
   const CliRun b = plumbctl("geodesy attitude '" + bad.string() + "'");
   EXPECT_EQ(b.exit_code, 3);
   EXPECT_NE(b.err.find("bad.gsi: line 2, word 3 (WI 22)"), std::string::npos) << b.err;
+}
+
+// The two paths agree: a field session's table written by to_solve_csv and solved offline by
+// `calib solve FILE` gives the estimator's result on to_calibration_sessions (the daemon's
+// path), and the temperature block appears with its keys when the positions span 13 deg C.
+TEST(CalibCli, FieldSessionCsvSolvesLikeTheSessions) {
+  namespace pm = plumb::model;
+  std::mt19937_64 rng(42);
+  pm::testsim::SimOptions so;
+  so.temp_start_c = 5.0;
+  so.temp_step_c = 1.0;
+  const auto sim = pm::testsim::simulate({0.7, 0.04, -0.09}, so, rng);
+  auto table = pm::compute_field_session(sim.file, sim.marks, sim.readings);
+  ASSERT_TRUE(table.has_value()) << table.error().message;
+  const fs::path csv = write_file("field_session.csv", pm::to_solve_csv(*table));
+  const CliRun r = plumbctl("calib solve '" + csv.string() + "' --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  auto rep = pm::estimate_calibration(pm::to_calibration_sessions(*table));
+  ASSERT_TRUE(rep.has_value());
+  ASSERT_TRUE(rep->mounting.yaw_estimable);
+  EXPECT_NEAR(j["mounting"]["yaw_deg"].get<double>(), *rep->mounting.yaw_deg, 1e-6);
+  EXPECT_NEAR(j["mounting"]["offset_pitch_deg"].get<double>(), rep->mounting.offset_pitch_deg,
+              1e-7);
+  EXPECT_NEAR(j["mounting"]["offset_roll_deg"].get<double>(), rep->mounting.offset_roll_deg, 1e-7);
+  EXPECT_NEAR(j["mounting"]["yaw_se_deg"].get<double>(), *rep->mounting.yaw_se_deg, 1e-6);
+  EXPECT_EQ(j["sessions"], 14);
+  const auto& t = j["temperature"];
+  EXPECT_TRUE(t["estimated"].get<bool>()) << t.dump();
+  EXPECT_NEAR(t["temp_ref_c"].get<double>(), 11.5, 1e-9);
+  EXPECT_NEAR(t["temp_span_c"].get<double>(), 13.0, 1e-9);
+  for (const char* k : {"temp_coeff_x_deg_per_c", "temp_coeff_y_deg_per_c", "p_value",
+                        "f_statistic", "significant", "not_estimated_reason"})
+    EXPECT_TRUE(t.contains(k)) << k;
+  EXPECT_FALSE(t["significant"].get<bool>());  // the simulation has no drift
+
+  // Without the temperature column the block says why nothing was estimated.
+  const CliRun n = plumbctl("calib solve '" + kTable1 + "' --json");
+  ASSERT_EQ(n.exit_code, 0);
+  const auto jn = nlohmann::json::parse(n.out);
+  EXPECT_FALSE(jn["temperature"]["estimated"].get<bool>());
+  EXPECT_NE(jn["temperature"]["not_estimated_reason"].get<std::string>().find("no temperature"),
+            std::string::npos);
+  const CliRun tbl = plumbctl("calib solve '" + csv.string() + "'");
+  EXPECT_NE(tbl.out.find("Temperature coefficients"), std::string::npos) << tbl.out;
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -234,6 +235,67 @@ TEST(GeodesyCli, PlanJsonAndMinimumSpacing) {
   EXPECT_NE(t.out.find("pitch / roll"), std::string::npos);
   // Unreachable target: computation error.
   EXPECT_EQ(plumbctl("geodesy plan --distance 10 --target-deg 0.000001").exit_code, 4);
+}
+
+// geodesy observations: every polar observation of a real-job-shaped GSI file (two setups,
+// code/remark blocks, a short word, DMS seconds of 60), one JSON object per line, warnings on
+// stderr as FILE:LINE, exit 0; a file without observations exits 3.
+TEST(GeodesyCli, ObservationsListsEveryObservationOfARealJob) {
+  const std::string file = std::string(PLUMB_SOURCE_DIR) + "/tests/data/gsi/real_job_pitfalls.gsi";
+  const CliRun r = plumbctl("geodesy observations '" + file + "' --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::istringstream lines(r.out);
+  std::string line;
+  std::vector<nlohmann::json> objs;
+  while (std::getline(lines, line)) objs.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(objs.size(), 6u);
+  EXPECT_EQ(objs[0]["line"], 5);
+  EXPECT_EQ(objs[0]["point"], "P1");
+  EXPECT_NEAR(objs[0]["hz_deg"].get<double>(), 10.0 + 5.0 / 60.0, 1e-9);
+  EXPECT_NEAR(objs[1]["v_deg"].get<double>(), 90.0 + 19.0 / 60.0, 1e-9);  // 60 s carried
+  EXPECT_NEAR(objs[0]["s_m"].get<double>(), 10.0, 1e-9);
+  EXPECT_EQ(objs[0]["face"], 1);
+  EXPECT_EQ(objs[0]["time_utc"], "2026-12-18T10:15:00Z");
+  EXPECT_EQ(objs[5]["point"], "P3");
+  EXPECT_EQ(objs[5]["setup"], 1);
+  for (const auto& o : objs)
+    for (const char* k : {"line", "point", "hz_deg", "v_deg", "s_m", "face"})
+      EXPECT_TRUE(o.contains(k)) << k;
+  EXPECT_NE(r.err.find(file + ":3: warning:"), std::string::npos) << r.err;  // short word
+  EXPECT_NE(r.err.find(file + ":9: warning: block not used"), std::string::npos) << r.err;
+
+  // Face II as recorded (not reduced), no time_utc without block times.
+  const std::string gsi =
+      write_file("faces.gsi",
+                 "*110001+00000000000000P1 21.003+0000000001000000 22.003+0000000027000000 "
+                 "31..08+0000000001000000 \n");
+  const CliRun f = plumbctl("geodesy observations '" + gsi + "' --json");
+  ASSERT_EQ(f.exit_code, 0) << f.err;
+  const auto o = nlohmann::json::parse(f.out);
+  EXPECT_EQ(o["face"], 2);
+  EXPECT_NEAR(o["v_deg"].get<double>(), 270.0, 1e-9);
+  EXPECT_FALSE(o.contains("time_utc"));
+
+  // CSV with a time column, forced format; table output names the format.
+  const std::string csv = write_file(
+      "obs.txt", "prism,hz_deg,v_deg,s_m,time_utc\nP1,10,90,10,2026-12-18T10:15:00.25Z\n");
+  const CliRun c = plumbctl("geodesy observations '" + csv + "' --format csv --json");
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  EXPECT_EQ(nlohmann::json::parse(c.out)["time_utc"], "2026-12-18T10:15:00.25Z");
+  const CliRun tbl = plumbctl("geodesy observations '" + csv + "' --format csv");
+  EXPECT_EQ(tbl.exit_code, 0);
+  EXPECT_NE(tbl.out.find("csv, 1 observations"), std::string::npos) << tbl.out;
+
+  // No observation, unreadable file, malformed file: exit 3.
+  const std::string only_station =
+      write_file("station.gsi", "*110001+000000000000STN1 84..10+0000000000001000 \n");
+  EXPECT_EQ(plumbctl("geodesy observations '" + only_station + "'").exit_code, 3);
+  EXPECT_EQ(plumbctl("geodesy observations /nonexistent/file.gsi").exit_code, 3);
+  const std::string bad = write_file(
+      "bad.gsi", "*110001+00000000000000P1 21.003+00000000010.0000 22.003+0000000009000000 \n");
+  const CliRun b = plumbctl("geodesy observations '" + bad + "'");
+  EXPECT_EQ(b.exit_code, 3);
+  EXPECT_NE(b.err.find("line 1, word 2 (WI 21)"), std::string::npos) << b.err;
 }
 
 }  // namespace

@@ -246,8 +246,9 @@ plumb::Result<std::vector<pm::Observation>> load_observations_gsi(const std::str
   for (const auto& sk : gsi->skipped)
     spdlog::warn("{}: line {}: block not used: {}", path, sk.line, sk.reason);
   spdlog::info("{}: GSI, {} observations; times: {}", path, gsi->observations.size(),
-               gsi->has_time_words ? "time words present but not decoded, none used"
-                                   : "none in the file (plain polar blocks), none used");
+               gsi->times_decoded    ? "block times decoded (docs/gsi.md §6)"
+               : gsi->has_time_words ? "time words present but incomplete, none used"
+                                     : "none in the file (plain polar blocks), none used");
   if (gsi->observations.empty())
     return plumb::fail(plumb::Errc::parse_error, fmt::format("{}: no observations", path));
   return pm::observations_of(*gsi);

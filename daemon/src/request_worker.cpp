@@ -140,6 +140,15 @@ void RequestWorker::run(LaneState& lane) {
     if (hook_) hook_(job->request.request);
     auto answer = answer_slow(job->request, reader_for(lane, job->request.db_path), runtime_, stop_,
                               [&] { finish_late(lane); });
+    // A reader opened while the -shm file is not writable (a database chmod 444: SQLite
+    // creates -wal and -shm with its mode) makes SQLite's per-process wal-index of that file
+    // read-only for every connection of this process, the writer's reopen included, for as
+    // long as it stays open: the writer could not resume after the mode is fixed (issue 17
+    // item 4; StorageRecovery.ReadOnlyFileFixedByChmodIsPickedUpOnceReadersOfTheFaultAreClosed).
+    // Such a reader is not kept between requests.
+    if (lane.reader && ::access((lane.reader_path + "-shm").c_str(), W_OK) != 0) {
+      lane.reader.reset();
+    }
     WorkerDone done{job->client_key, job->client_serial, std::move(answer.reply)};
     if (answer.pending) lane.late.push_back(std::move(*job));
     post(std::move(done));

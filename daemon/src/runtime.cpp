@@ -147,7 +147,10 @@ std::function<void(storage::Sample&)> Runtime::on_storage_open(
   std::lock_guard lock(mu_);
   stored_calibrations_ = cals;
   stored_calibrations_known_ = true;
-  if (!pipeline_) return {};  // start() creates the pipeline with these
+  if (!pipeline_) {  // start() creates the pipeline with these
+    for (const auto& [id, a] : cals) spdlog::info("sensor {}: calibration {}", id, a.id);
+    return {};
+  }
   for (const auto& id : pipeline_->sensor_ids()) {  // not cfg_: reload replaces it unlocked
     const auto it = cals.find(id);
     const ActiveCalibration want = it != cals.end() ? it->second : ActiveCalibration{};

@@ -2,12 +2,18 @@
 // moved aside, versioned exports that never shrink, the on_open hook that lets the owner
 // correct samples buffered while the calibrations were unknown, and the retry back-off.
 #include <gtest/gtest.h>
+#include <pwd.h>
+#include <sys/stat.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <thread>
 
 #include "plumb/storage/reader.hpp"
@@ -363,6 +369,84 @@ TEST(StorageRecovery, WriterRetriesWithBoundedExponentialBackoff) {
         << "round " << round;
     delays.clear();
   }
+}
+
+// Issue 17 item 4 as reproduced: a non-root writer and `chmod 444 plumb.db` (SQLite then
+// creates -wal and -shm 0444 too), fixed later with `chmod 644` on all three while a reader
+// connection of the same process stays open. The writer must pick the fixed file up at a
+// retry (reopening its connection) and commit what it buffered, without a restart. As root,
+// the writer thread runs as nobody (root ignores file modes); credentials are per thread at
+// the system-call level, and the writer thread inherits them from the thread that starts it.
+TEST(StorageRecovery, ReadOnlyFileFixedByChmodIsPickedUpOnceReadersOfTheFaultAreClosed) {
+  test::ScratchDir dir;
+  const bool as_root = ::geteuid() == 0;
+  if (as_root && (::chmod(dir.path().c_str(), 0777) != 0 || ::getpwnam("nobody") == nullptr)) {
+    GTEST_SKIP() << "no user nobody to run the writer as (root ignores file modes)";
+  }
+  const passwd* nobody = as_root ? ::getpwnam("nobody") : nullptr;
+  std::unique_ptr<Writer> w;
+  auto retries_ = std::make_shared<std::atomic<int>>(0);
+  auto with_count = options(dir.db());
+  with_count.on_retry_wait = [retries_](std::chrono::milliseconds) { ++*retries_; };
+  bool dropped = true;
+  std::thread starter([&] {
+    if (as_root) {
+      dropped = ::syscall(SYS_setresgid, nobody->pw_gid, nobody->pw_gid, nobody->pw_gid) == 0 &&
+                ::syscall(SYS_setresuid, nobody->pw_uid, nobody->pw_uid, nobody->pw_uid) == 0;
+      if (!dropped) return;
+    }
+    {
+      auto first = Writer::start(options(dir.db()));
+      ASSERT_TRUE(first->wait_committed(first->enqueue(make_sample("s1", 0)), 10s));
+    }
+    ASSERT_EQ(::chmod(dir.db().c_str(), 0444), 0);
+    w = Writer::start(with_count);
+  });
+  starter.join();
+  if (!dropped) GTEST_SKIP() << "cannot switch a thread to user nobody";
+  ASSERT_TRUE(w);
+  for (int i = 1; i <= 130; ++i) ASSERT_NE(w->enqueue(make_sample("s1", i)), 0u);
+  ASSERT_TRUE(wait_for([&] { return w->stats().state == WriterState::faulted; }, 10s));
+  EXPECT_NE(w->stats().last_error.find("readonly"), std::string::npos) << w->stats().last_error;
+  // A reader of the same process and user, held open, as the socket's workers hold theirs.
+  std::optional<Reader> reader;
+  std::thread opener([&] {
+    if (as_root) {
+      (void)::syscall(SYS_setresgid, nobody->pw_gid, nobody->pw_gid, nobody->pw_gid);
+      (void)::syscall(SYS_setresuid, nobody->pw_uid, nobody->pw_uid, nobody->pw_uid);
+    }
+    if (auto r = Reader::open(dir.db())) {
+      if (r->latest("s1")) reader.emplace(std::move(*r));
+    }
+  });
+  opener.join();
+  ASSERT_TRUE(reader);
+  EXPECT_EQ(w->committed_seq(), 0u);
+  for (const char* suffix : {"", "-wal", "-shm"}) {
+    auto p = dir.db();
+    p += suffix;
+    if (std::filesystem::exists(p)) {
+      ASSERT_EQ(::chmod(p.c_str(), 0644), 0) << p;
+    }
+  }
+  // What the reproduction found: while a connection of the same process that was opened
+  // during the fault stays open, SQLite's per-process wal-index (-shm) node stays read-only,
+  // and every reopen of the writer joins it: still faulted after 5 more retries.
+  const auto retries = retries_->load();
+  ASSERT_TRUE(wait_for([&] { return retries_->load() >= retries + 5; }, 20s));
+  EXPECT_EQ(w->stats().state, WriterState::faulted);
+  EXPECT_EQ(w->committed_seq(), 0u);
+  // plumbd's socket workers therefore close a reader after each request while the -shm is
+  // not writable (request_worker.cpp); once it is closed, the next reopen commits within the
+  // back-off bound (160 ms here): a generous bound.
+  reader.reset();
+  ASSERT_TRUE(w->wait_committed(w->stats().accepted, 20s)) << w->stats().last_error;
+  EXPECT_EQ(w->stats().state, WriterState::healthy);
+  auto check = Reader::open(dir.db());
+  ASSERT_TRUE(check);
+  auto n = check->samples("s1", 0, std::numeric_limits<std::int64_t>::max());
+  ASSERT_TRUE(n);
+  EXPECT_EQ(n->size(), 131u);
 }
 
 }  // namespace

@@ -200,12 +200,12 @@ TEST(Config, SocketConnectionLimits) {
   EXPECT_EQ(r->socket.max_clients_per_uid, 4);
   EXPECT_EQ(r->socket.idle_timeout_s, 0);
   EXPECT_EQ(errors_of(kBase + "[socket]\nmax_clients = 4\nreserved_admin_clients = 4\n"),
-            "t.toml:26: key 'socket.reserved_admin_clients': 4 reserved of 4 max_clients "
+            "t.toml:25: key 'socket.reserved_admin_clients': 4 reserved of 4 max_clients "
             "leaves none for the read group; expected fewer than max_clients");
   EXPECT_EQ(errors_of(kBase + "[socket]\nmax_clients_per_uid = 0\n"),
-            "t.toml:25: key 'socket.max_clients_per_uid': expected an integer in [1, 1024], got 0");
+            "t.toml:24: key 'socket.max_clients_per_uid': expected an integer in [1, 1024], got 0");
   EXPECT_EQ(errors_of(kBase + "[socket]\nidle_timeout_s = -1\n"),
-            "t.toml:25: key 'socket.idle_timeout_s': expected an integer in [0, 86400], got -1");
+            "t.toml:24: key 'socket.idle_timeout_s': expected an integer in [0, 86400], got -1");
 }
 
 }  // namespace

@@ -62,7 +62,9 @@ std::vector<json> clock_steps(const std::string& socket) {
                                    5s);
   std::vector<json> out;
   if (!r || !r->value("ok", false)) {
-    ADD_FAILURE() << "events: " << (r ? r->dump() : std::string("no reply"));
+    static bool said = false;  // once, not on every retry
+    if (!said) ADD_FAILURE() << "events: " << (r ? r->dump() : std::string("no reply"));
+    said = true;
     return out;
   }
   for (const auto& e : (*r)["result"]["events"]) out.push_back(e);

@@ -281,6 +281,8 @@ TEST(StorageFaults, UnstoredEventsAreShownUntilWritingResumes) {
     if (i % 100 == 0) std::this_thread::sleep_for(1ms);
   }
   ASSERT_TRUE(wait_for([&] { return w->stats().state == WriterState::faulted; }, 10s));
+  // The state is set just before the fault event is noted.
+  ASSERT_TRUE(wait_for([&] { return !w->unstored_events().empty(); }, 10s));
   Event during;
   during.time = plumb::now();
   during.kind = EventKind::clock_step;

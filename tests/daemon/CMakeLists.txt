@@ -1,11 +1,21 @@
 # Tests of plumbd: wiring units, the pipeline, and the real binaries end to end.
 file(GLOB PLUMB_DAEMON_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+list(REMOVE_ITEM PLUMB_DAEMON_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/calib_e2e_test.cpp)
 plumb_add_gtest(plumb_daemon_tests SOURCES ${PLUMB_DAEMON_TEST_SOURCES} LIBS plumb::daemon)
 target_compile_definitions(plumb_daemon_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>"
                            PLUMB_SCENARIO="${PROJECT_SOURCE_DIR}/sim/scenarios/tower3.json")
 add_dependencies(plumb_daemon_tests plumbd plumbsim plumbctl)
+
+# The field calibration of issue 11 end to end (plumbsim's rig, plumbd, plumbctl): its own
+# executable, a long real-time test (14 positions, about a minute).
+plumb_add_gtest(plumb_calib_e2e_tests SOURCES calib_e2e_test.cpp LIBS plumb::daemon)
+target_compile_definitions(plumb_calib_e2e_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
+                           PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
+                           PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>"
+                           PLUMB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(plumb_calib_e2e_tests plumbd plumbsim plumbctl)
 
 # Installation: `cmake --install` into a temporary DESTDIR, and systemd-analyze on the unit.
 set(PLUMB_INSTALL_TEST_ARGS ${PROJECT_BINARY_DIR} ${CMAKE_INSTALL_PREFIX} ${CMAKE_INSTALL_FULL_BINDIR}

@@ -48,7 +48,7 @@ void run_apply(benchmark::State& state, pm::SensorType type, pm::CalibrationMode
   const auto& r = readings();
   std::size_t i = 0;
   for (auto _ : state) {
-    const pm::TowerTilt t = plan.apply(r[i], r[i + 1]);
+    const pm::TowerTilt t = plan.apply(r[i], r[i + 1], std::nullopt);
     benchmark::DoNotOptimize(t);
     i = (i + 2) & 2047u;
   }

@@ -431,6 +431,66 @@ void read_bracket_offset(TableReader& r, Sensor& s, Problems& problems) {
   s.bracket = b;
 }
 
+// The optional temperature coefficients (conventions.md §6, "Temperature"): both
+// coefficients and the reference temperature, or none. A MEMS zero drifts by thousandths of
+// a degree per degree Celsius; more than 0.1 deg/C is a unit error.
+void read_temperature(TableReader& r, Sensor& s, Problems& problems) {
+  static constexpr std::string_view kKeys[] = {"temp_coeff_x_deg_per_c", "temp_coeff_y_deg_per_c",
+                                               "temp_ref_c"};
+  const toml::node* given = nullptr;
+  std::string_view absent;
+  for (auto k : kKeys) {
+    if (const toml::node* n = r.get(k)) {
+      if (given == nullptr) given = n;
+    } else if (absent.empty()) {
+      absent = k;
+    }
+  }
+  if (given == nullptr) return;
+  TemperatureCoefficients t;
+  r.number("temp_coeff_x_deg_per_c", t.coeff_x_deg_per_c, -0.1, 0.1);
+  r.number("temp_coeff_y_deg_per_c", t.coeff_y_deg_per_c, -0.1, 0.1);
+  r.number("temp_ref_c", t.ref_c, -60.0, 100.0);
+  if (!absent.empty()) {
+    problems.add(line_of(*given), r.key_path(absent),
+                 "missing; temperature compensation needs temp_coeff_x_deg_per_c, "
+                 "temp_coeff_y_deg_per_c and temp_ref_c together");
+    return;
+  }
+  s.temperature = t;
+}
+
+// A sensor with temperature coefficients needs a driver that reports a temperature (the
+// resolved register map or BCD layout has one); CAN drivers report none.
+void check_temperature_source(TableReader& r, const Sensor& s, Problems& problems) {
+  if (!s.temperature || s.driver.driver.empty()) return;
+  bool has_temperature = false;
+  bool known = false;
+  if (auto proto = drivers::protocol_of(s.driver.driver)) {
+    if (*proto == drivers::kProtocolModbus) {
+      if (auto m = drivers::resolve_modbus_sensor(s.driver)) {
+        known = true;
+        has_temperature = m->map.temperature.has_value();
+      }
+    } else if (*proto == drivers::kProtocolBcd) {
+      if (auto b = drivers::resolve_bcd_sensor(s.driver)) {
+        known = true;
+        for (const auto& f : b->layout)
+          if (f.role == drivers::bcd::FieldRole::temperature) has_temperature = true;
+      }
+    }
+  } else if (drivers::can_protocol_of(s.driver.driver)) {
+    known = true;  // the CiA 410 and J1939 slope messages carry no temperature field
+  }
+  if (known && !has_temperature) {
+    problems.add(line_of_key(s, "temp_coeff_x_deg_per_c"), r.key_path("temp_coeff_x_deg_per_c"),
+                 fmt::format("driver '{}' reports no temperature, so its readings cannot be "
+                             "temperature compensated (a Modbus map needs "
+                             "temperature_register_offset, a BCD layout a t field)",
+                             s.driver.driver));
+  }
+}
+
 void read_sensor(TableReader& r, Config& c, Problems& problems) {
   Sensor s;
   s.line = r.line();
@@ -447,6 +507,7 @@ void read_sensor(TableReader& r, Config& c, Problems& problems) {
   r.number("range_deg", s.range_deg, 0.001, 180.0);
   r.number("max_step_deg", s.max_step_deg, 0.0001, 180.0);
   read_bracket_offset(r, s, problems);
+  read_temperature(r, s, problems);
   std::string type = "asin";
   static constexpr std::string_view kTypes[] = {"asin", "atan"};
   r.choice("type", type, kTypes);
@@ -492,6 +553,7 @@ void read_sensor(TableReader& r, Config& c, Problems& problems) {
     }
   }
   resolve_driver(r, s, problems);
+  check_temperature_source(r, s, problems);
   c.sensors.push_back(std::move(s));
 }
 

@@ -68,6 +68,11 @@ model::SensorSetup sensor_setup(const config::Config& cfg, const config::Sensor&
   };
   s.mapping.x = axis(sensor.x);
   s.mapping.y = axis(sensor.y);
+  if (sensor.temperature) {  // applied before the calibration (conventions.md §6)
+    s.temperature = model::TemperatureCompensation{sensor.temperature->coeff_x_deg_per_c,
+                                                   sensor.temperature->coeff_y_deg_per_c,
+                                                   sensor.temperature->ref_c};
+  }
   s.calibration = calibration.calibration;
   s.platform_yaw_deg = sensor.nominal_yaw_deg;
   s.tower_x_azimuth_deg = cfg.tower.x_azimuth_deg;
@@ -128,7 +133,8 @@ storage::Sample Pipeline::process(const RawReading& r) {
   auto it = sensors_.find(r.sensor_id);
   if (it == sensors_.end() || (r.quality & kQualityBadMask) != 0) return s;
   SensorState& st = it->second;
-  const model::TowerTilt t = st.plan.apply(r.x_deg, r.y_deg);
+  const model::TowerTilt t = st.plan.apply(r.x_deg, r.y_deg, r.temperature_c);
+  if (t.temperature_missing) s.quality |= kQualityNoTemperature;
   if (t.status != model::ApplyStatus::ok) {
     s.quality |= t.status == model::ApplyStatus::invalid_input ? kQualityNonFinite
                                                                : kQualityOutOfRange;

@@ -13,6 +13,7 @@ using units::deg_to_rad;
 using units::rad_to_deg;
 
 constexpr double kMaxConstantDeg = 45.0;  // larger offsets/corrections are config errors
+constexpr double kMaxTempCoeffDegPerC = 0.1;
 
 bool finite_small(double v_deg) {
   return std::isfinite(v_deg) && std::fabs(v_deg) < kMaxConstantDeg;
@@ -66,8 +67,26 @@ Result<ApplyPlan> ApplyPlan::make(const SensorSetup& s) {
                     !finite_small(s.bracket->yaw_correction_deg)))
     return fail(Errc::invalid_argument, "bracket offset must be finite and below 45 deg");
 
+  if (s.temperature) {
+    const TemperatureCompensation& t = *s.temperature;
+    // A MEMS zero drifts by thousandths of a degree per degree Celsius; 0.1 deg/C is a unit
+    // error, not a sensor (the configuration loader has the same limits).
+    if (!std::isfinite(t.coeff_x_deg_per_c) || !std::isfinite(t.coeff_y_deg_per_c) ||
+        std::fabs(t.coeff_x_deg_per_c) > kMaxTempCoeffDegPerC ||
+        std::fabs(t.coeff_y_deg_per_c) > kMaxTempCoeffDegPerC || !std::isfinite(t.ref_c))
+      return fail(Errc::invalid_argument,
+                  "temperature coefficients must be finite and at most 0.1 deg/C, the "
+                  "reference temperature finite");
+  }
+
   ApplyPlan p;
   p.type_ = s.type;
+  if (s.temperature) {
+    p.temp_ = true;
+    p.tcx_ = s.temperature->coeff_x_deg_per_c;
+    p.tcy_ = s.temperature->coeff_y_deg_per_c;
+    p.tref_c_ = s.temperature->ref_c;
+  }
   p.calibration_id_ = c.id;
   p.x_from_y_ = s.mapping.x.source == DeviceAxis::y;
   p.y_from_y_ = s.mapping.y.source == DeviceAxis::y;
@@ -97,12 +116,22 @@ Result<ApplyPlan> ApplyPlan::make(const SensorSetup& s) {
   return p;
 }
 
-TowerTilt ApplyPlan::apply(double device_x_deg, double device_y_deg) const noexcept {
+TowerTilt ApplyPlan::apply(double device_x_deg, double device_y_deg,
+                           std::optional<double> temperature_c) const noexcept {
   TowerTilt out;
   out.bracket_offset_known = bracket_known_;
   // 1. Axis mapping (conventions.md §4).
   out.sx_deg = x_sign_ * (x_from_y_ ? device_y_deg : device_x_deg);
   out.sy_deg = y_sign_ * (y_from_y_ ? device_y_deg : device_x_deg);
+  // 1b. Temperature compensation of the zero offsets (conventions.md §6, "Temperature").
+  if (temp_) {
+    if (temperature_c && std::isfinite(*temperature_c)) {
+      out.sx_deg = compensate_temperature(out.sx_deg, tcx_, *temperature_c, tref_c_);
+      out.sy_deg = compensate_temperature(out.sy_deg, tcy_, *temperature_c, tref_c_);
+    } else {
+      out.temperature_missing = true;
+    }
+  }
   if (!std::isfinite(out.sx_deg) || !std::isfinite(out.sy_deg)) {
     out.status = ApplyStatus::invalid_input;
     return out;

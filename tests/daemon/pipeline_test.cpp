@@ -120,4 +120,40 @@ TEST(Pipeline, StoredCalibrationConversion) {
   EXPECT_FALSE(p->set_calibration("nope", ActiveCalibration{}));
 }
 
+// Temperature compensation before the calibration (conventions.md §6 "Temperature"): s2 is
+// mapped straight, yaw 0, uncalibrated, so X_T = X' = X - c_x (T - T_ref). Its JingYan map gets
+// a temperature register by option, as a generic register map would.
+TEST(Pipeline, TemperatureCompensationAndTheFlagWithoutTemperature) {
+  const std::string text = plumb::daemon::test::config_text(
+      "", "temp_coeff_x_deg_per_c = 0.002\ntemp_coeff_y_deg_per_c = -0.001\ntemp_ref_c = 20\n"
+          "[sensor.options]\ntemperature_register_offset = 4\n");
+  auto c = plumb::config::parse(text, "t.toml");
+  ASSERT_TRUE(c) << c.error().message();
+  auto p = Pipeline::create(*c, {});
+  ASSERT_TRUE(p) << p.error().message;
+  auto r = reading("s2", 0.3, -0.7, 1);
+  r.temperature_c = 35.0;  // 15 C above the reference: X' = 0.27, Y' = -0.685
+  const auto s = p->process(r);
+  ASSERT_TRUE(s.corrected.has_value());
+  EXPECT_NEAR(s.corrected->xt_deg, 0.27, 1e-9);
+  EXPECT_NEAR(s.corrected->yt_deg, -0.685, 1e-9);
+  EXPECT_EQ(s.quality & plumb::kQualityNoTemperature, 0u);
+  EXPECT_DOUBLE_EQ(s.x_deg, 0.3);  // the raw value is stored as read
+  ASSERT_TRUE(s.temperature_c.has_value());
+  EXPECT_DOUBLE_EQ(*s.temperature_c, 35.0);
+  // Without a temperature: corrected without compensation, flagged, still good data.
+  const auto n = p->process(reading("s2", 0.3, -0.7, 2));
+  ASSERT_TRUE(n.corrected.has_value());
+  EXPECT_NEAR(n.corrected->xt_deg, 0.3, 1e-9);
+  EXPECT_NE(n.quality & plumb::kQualityNoTemperature, 0u);
+  EXPECT_EQ(n.quality & plumb::kQualityBadMask, 0u);
+  // s1 has no coefficients: its temperature changes nothing and nothing is flagged.
+  auto r1 = reading("s1", 0.0, 0.0, 3);
+  r1.temperature_c = 50.0;
+  const auto s1 = p->process(r1);
+  ASSERT_TRUE(s1.corrected.has_value());
+  EXPECT_NEAR(s1.corrected->xt_deg, 0.0, 1e-12);
+  EXPECT_EQ(s1.quality & plumb::kQualityNoTemperature, 0u);
+}
+
 }  // namespace

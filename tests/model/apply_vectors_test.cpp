@@ -107,7 +107,7 @@ TEST(ApplyVectors, HandComputedVectors) {
     s.tower_x_azimuth_deg = v.tower_az_deg;
     const auto plan = ApplyPlan::make(s);
     ASSERT_TRUE(plan.has_value()) << plan.error().message;
-    const TowerTilt t = plan->apply(v.dev_x_deg, v.dev_y_deg);
+    const TowerTilt t = plan->apply(v.dev_x_deg, v.dev_y_deg, std::nullopt);
     ASSERT_EQ(t.status, ApplyStatus::ok);
     EXPECT_EQ(t.bracket_offset_known, v.bracket_known);
     EXPECT_DOUBLE_EQ(t.sx_deg, v.sx);
@@ -137,7 +137,7 @@ TEST(ApplySigns, YawNinetyExampleOfConventions) {
   s.platform_yaw_deg = 90.0;
   const auto plan = ApplyPlan::make(s);
   ASSERT_TRUE(plan.has_value());
-  const TowerTilt t = plan->apply(0.3, -0.7);  // X = 0.3, Y = -0.7
+  const TowerTilt t = plan->apply(0.3, -0.7, std::nullopt);  // X = 0.3, Y = -0.7
   EXPECT_NEAR(t.yt_deg, 0.3, 1e-12);           // Y_T = X
   EXPECT_NEAR(t.xt_deg, 0.7, 1e-12);           // X_T = -Y
 }
@@ -149,7 +149,7 @@ TEST(ApplySigns, LeanTowardsPlusX) {
   s.tower_x_azimuth_deg = 40.0;
   const auto plan = ApplyPlan::make(s);
   ASSERT_TRUE(plan.has_value());
-  const TowerTilt t = plan->apply(-0.5, 0.0);  // +x end down by 0.5 deg
+  const TowerTilt t = plan->apply(-0.5, 0.0, std::nullopt);  // +x end down by 0.5 deg
   EXPECT_NEAR(t.xt_deg, -0.5, 1e-12);
   EXPECT_NEAR(t.slope_xt, 8.72686779e-3, 1e-11);
   EXPECT_NEAR(t.slope_yt, 0.0, 1e-15);
@@ -170,7 +170,7 @@ TEST(ApplySigns, AdditiveCorrectionIsAdded) {
   s.calibration.roll_correction_deg = -0.2199;
   const auto plan = ApplyPlan::make(s);
   ASSERT_TRUE(plan.has_value());
-  const TowerTilt t = plan->apply(0.0, 0.0);
+  const TowerTilt t = plan->apply(0.0, 0.0, std::nullopt);
   EXPECT_NEAR(t.xt_deg, -0.0978, 1e-12);
   EXPECT_NEAR(t.yt_deg, -0.2198996796, 1e-9);  // asin(cos(0.0978) sin(-0.2199))
 }
@@ -187,7 +187,7 @@ TEST(ApplySigns, MountingWithZeroYawMatchesAdditive) {
   m.calibration.offset_y_deg = -0.2;  // k_y = k_gamma
   const auto pa = ApplyPlan::make(a), pm = ApplyPlan::make(m);
   ASSERT_TRUE(pa && pm);
-  const TowerTilt ta = pa->apply(0.4, -0.6), tm = pm->apply(0.4, -0.6);
+  const TowerTilt ta = pa->apply(0.4, -0.6, std::nullopt), tm = pm->apply(0.4, -0.6, std::nullopt);
   EXPECT_NEAR(ta.xt_deg, tm.xt_deg, 3e-5);
   EXPECT_NEAR(ta.yt_deg, tm.yt_deg, 3e-5);
 }
@@ -201,10 +201,10 @@ TEST(ApplyErrors, BadSetupAndReadings) {
   EXPECT_FALSE(ApplyPlan::make(big).has_value());
   const auto plan = ApplyPlan::make(plain());
   ASSERT_TRUE(plan.has_value());
-  EXPECT_EQ(plan->apply(std::nan(""), 0.0).status, ApplyStatus::invalid_input);
-  EXPECT_EQ(plan->apply(0.0, INFINITY).status, ApplyStatus::invalid_input);
-  EXPECT_EQ(plan->apply(60.0, 60.0).status, ApplyStatus::out_of_range);  // sin^2 sum > 1
-  EXPECT_EQ(plan->apply(90.0, 0.0).status, ApplyStatus::out_of_range);
+  EXPECT_EQ(plan->apply(std::nan(""), 0.0, std::nullopt).status, ApplyStatus::invalid_input);
+  EXPECT_EQ(plan->apply(0.0, INFINITY, std::nullopt).status, ApplyStatus::invalid_input);
+  EXPECT_EQ(plan->apply(60.0, 60.0, std::nullopt).status, ApplyStatus::out_of_range);  // sin^2 sum > 1
+  EXPECT_EQ(plan->apply(90.0, 0.0, std::nullopt).status, ApplyStatus::out_of_range);
 }
 
 TEST(ApplyErrors, PlanIsCheapAndNamesItsCalibration) {
@@ -213,7 +213,7 @@ TEST(ApplyErrors, PlanIsCheapAndNamesItsCalibration) {
   const auto plan = ApplyPlan::make(s);
   ASSERT_TRUE(plan.has_value());
   const ApplyPlan& p = *plan;
-  static_assert(noexcept(p.apply(0.0, 0.0)), "apply() must be noexcept (poll path)");
+  static_assert(noexcept(p.apply(0.0, 0.0, std::nullopt)), "apply() must be noexcept (poll path)");
   EXPECT_EQ(plan->calibration_id(), "tower7-L2-2026-12-12");
   EXPECT_FALSE(plan->bracket_offset_known());
 }

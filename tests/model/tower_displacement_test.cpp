@@ -18,7 +18,7 @@ TEST(TowerDisplacement, HundredthOfADegreeOverFiftyMetres) {
   SensorSetup s;
   const auto plan = ApplyPlan::make(s);
   ASSERT_TRUE(plan.has_value());
-  const TowerTilt t = plan->apply(-0.01, 0.0);
+  const TowerTilt t = plan->apply(-0.01, 0.0, std::nullopt);
   const std::vector<LevelSlope> levels{{20.0, t.slope_xt, t.slope_yt}};
   const auto p = tower_profile(levels, 50.0, 0.0);
   ASSERT_TRUE(p.has_value());

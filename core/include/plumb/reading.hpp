@@ -20,6 +20,9 @@ enum QualityFlag : std::uint32_t {
   kQualityClockUnsynced = 1u << 4,// UTC time stamp from an unsynchronised clock
   kQualityAveraged = 1u << 5,     // mean of several device frames (J1939 at 10 ms)
   kQualityRecovered = 1u << 6,    // first good reading after a fault
+  // The sensor has temperature coefficients but the reading carried no temperature: its
+  // corrected values are without temperature compensation (docs/conventions.md §6).
+  kQualityNoTemperature = 1u << 7,
 };
 inline constexpr std::uint32_t kQualityBadMask =
     kQualityOutOfRange | kQualityNonFinite | kQualityJump;

@@ -79,6 +79,15 @@ struct BracketOffset {
   double yaw_correction_deg = 0.0;  // added to yaw_deg for the platform-to-tower rotation
 };
 
+// Temperature coefficients of a sensor's zero offsets (docs/conventions.md §6,
+// "Temperature"): X' = X - coeff_x (T - ref), Y' = Y - coeff_y (T - ref) on the mapped sensor
+// axes, applied before the calibration.
+struct TemperatureCoefficients {
+  double coeff_x_deg_per_c = 0.0;
+  double coeff_y_deg_per_c = 0.0;
+  double ref_c = 20.0;
+};
+
 struct Sensor {
   std::string id;
   std::string bus;
@@ -92,6 +101,7 @@ struct Sensor {
   double range_deg = 90.0;        // |angle| beyond this is flagged out of range
   double max_step_deg = 5.0;      // a step larger than this between polls is a jump
   std::optional<BracketOffset> bracket;  // absent: outputs say "bracket_offset: unknown"
+  std::optional<TemperatureCoefficients> temperature;  // absent: no temperature compensation
   int line = 0;                   // line of its [[sensor]] header, for messages
   std::string key;                // "sensor[0]", for messages
   std::map<std::string, int, std::less<>> key_lines;  // line of each key, for messages

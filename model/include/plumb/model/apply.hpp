@@ -3,6 +3,11 @@
 // Chain (geodesy.md "Applying a calibration to live readings", docs/conventions.md §4-§6):
 //  1. Axis mapping (conventions.md §4): sensor X = sign_x * device[src_x], Y = sign_y *
 //     device[src_y], each of X/Y one of +-device_x, +-device_y (configuration, never code).
+//  1b. Temperature compensation of the zero offsets (conventions.md §6, "Temperature"), when
+//     configured: X' = X - c_x (T - T_ref), Y' = Y - c_y (T - T_ref), in degrees, on the
+//     mapped sensor axes, before the calibration. c > 0: the axis reads higher when warmer.
+//     A reading without a temperature is corrected without it and says so
+//     (TowerTilt::temperature_missing).
 //  2. Up vector in the sensor frame u_S (conventions.md §4):
 //       asin type: u_S = (sin X, sin Y, sqrt(1 - sin^2 X - sin^2 Y));
 //       atan type: u_S = (tan X, tan Y, 1) / |(tan X, tan Y, 1)|.
@@ -79,9 +84,24 @@ struct BracketOffset {
   double yaw_correction_deg = 0.0;
 };
 
+// Per-sensor temperature coefficients of the zero offsets (conventions.md §6, "Temperature"):
+// the drift of the mapped sensor axes X, Y per degree Celsius above temp_ref_c.
+struct TemperatureCompensation {
+  double coeff_x_deg_per_c = 0.0;  // c_x: dX/dT of the zero offset
+  double coeff_y_deg_per_c = 0.0;  // c_y
+  double ref_c = 20.0;             // T_ref: the temperature at which the correction is zero
+};
+
+// X' = X - c (T - T_ref) for one axis (conventions.md §6, "Temperature").
+constexpr double compensate_temperature(double axis_deg, double coeff_deg_per_c,
+                                        double temperature_c, double ref_c) noexcept {
+  return axis_deg - coeff_deg_per_c * (temperature_c - ref_c);
+}
+
 struct SensorSetup {
   SensorType type = SensorType::asin_type;
   AxisMapping mapping;
+  std::optional<TemperatureCompensation> temperature;  // absent: no compensation
   SensorCalibration calibration;
   double platform_yaw_deg = 0.0;         // nominal yaw of N_PT from x_T, clockwise
   std::optional<BracketOffset> bracket;  // absent: "bracket_offset: unknown"
@@ -98,8 +118,11 @@ enum class ApplyStatus : std::uint8_t {
 struct TowerTilt {
   ApplyStatus status = ApplyStatus::ok;
   bool bracket_offset_known = false;
-  double sx_deg = 0.0;  // sensor X after mapping
-  double sy_deg = 0.0;  // sensor Y after mapping
+  // Temperature compensation is configured but the reading had no temperature: corrected
+  // without it (the pipeline flags the sample kQualityNoTemperature).
+  bool temperature_missing = false;
+  double sx_deg = 0.0;  // sensor X after mapping and temperature compensation
+  double sy_deg = 0.0;  // sensor Y after mapping and temperature compensation
   double xt_deg = 0.0;  // tower-frame axis tilts (+ end up)
   double yt_deg = 0.0;
   double tilt_deg = 0.0;            // tau
@@ -118,8 +141,12 @@ class ApplyPlan {
   // 45 deg) and precomputes sin/cos of every constant angle.
   static Result<ApplyPlan> make(const SensorSetup& setup);
 
-  // Raw device axes (device-native degrees, before mapping) -> corrected tower tilt.
-  TowerTilt apply(double device_x_deg, double device_y_deg) const noexcept;
+  // Raw device axes (device-native degrees, before mapping) and the reading's temperature
+  // (nullopt: the device reported none) -> corrected tower tilt.
+  TowerTilt apply(double device_x_deg, double device_y_deg,
+                  std::optional<double> temperature_c) const noexcept;
+
+  bool temperature_compensated() const noexcept { return temp_; }
 
   bool bracket_offset_known() const noexcept { return bracket_known_; }
   // The calibration id each corrected sample must name (conventions.md §6).
@@ -130,6 +157,8 @@ class ApplyPlan {
   SensorType type_ = SensorType::asin_type;
   bool x_from_y_ = false, y_from_y_ = true;
   double x_sign_ = 1.0, y_sign_ = 1.0;
+  bool temp_ = false;
+  double tcx_ = 0.0, tcy_ = 0.0, tref_c_ = 0.0;
   bool mounting_ = false;
   // additive: cos/sin of k_beta, k_gamma
   double ckb_ = 1.0, skb_ = 0.0, ckg_ = 1.0, skg_ = 0.0;

@@ -202,8 +202,8 @@ int run_tower(const Common& c) {
     print_json(r);
     return kExitOk;
   }
-  fmt::print("tower {} at {} (bracket offset {})\n", r.value("tower", ""), local_of(r["utc_ns"]),
-             r.value("bracket_offset", ""));
+  fmt::print("tower {} at {} (bracket offset {}, base {})\n", r.value("tower", ""),
+             local_of(r["utc_ns"]), r.value("bracket_offset", ""), r.value("base", "fixed"));
   fmt::print("{:<6} {:>9} {:>10} {:>10} {:>10} {:>10} {:>8}\n", "LEVEL", "height_m", "xt_deg",
              "yt_deg", "dn_mm", "de_mm", "SENSORS");
   for (const auto& l : r["levels"]) {

@@ -279,6 +279,11 @@ void read_tower(TableReader& root, Config& c, Problems& problems) {
   r.string("id", c.tower.id, true);
   r.number("x_azimuth_deg", c.tower.x_azimuth_deg, 0.0, 360.0, true);
   r.number("height_m", c.tower.height_m, 0.0, 2000.0, true);
+  // conventions.md §5, "Base segment": how the axis runs from the base up to the lowest level.
+  std::string base = "fixed";
+  static constexpr std::string_view kBases[] = {"fixed", "rotating"};
+  r.choice("base", base, kBases);
+  c.tower.base = base == "rotating" ? TowerBase::rotating : TowerBase::fixed;
   r.finish();
 }
 

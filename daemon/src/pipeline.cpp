@@ -18,6 +18,11 @@ std::optional<double> parameter(const storage::Calibration& c, std::string_view 
 
 }  // namespace
 
+model::BaseSegment base_segment(config::TowerBase base) noexcept {
+  return base == config::TowerBase::rotating ? model::BaseSegment::rotating
+                                             : model::BaseSegment::fixed;
+}
+
 Result<ActiveCalibration> from_stored(const storage::Calibration& stored) {
   ActiveCalibration a;
   a.id = stored.id;
@@ -179,8 +184,10 @@ std::optional<TowerSnapshot> Pipeline::tower(std::int64_t now_mono_ns,
     snap.levels.push_back(std::move(lt));
   }
   if (slopes.empty()) return std::nullopt;
-  auto profile = model::tower_profile(slopes, cfg_.tower.height_m, cfg_.tower.x_azimuth_deg);
+  auto profile = model::tower_profile(slopes, cfg_.tower.height_m, cfg_.tower.x_azimuth_deg,
+                                      base_segment(cfg_.tower.base));
   if (!profile) return std::nullopt;
+  snap.base = base_segment(cfg_.tower.base);
   snap.at_levels = profile->at_levels;
   snap.top = profile->top;
   return snap;

@@ -240,7 +240,8 @@ std::string RequestHandler::tower(const protocol::Request& r) {
                 {"utc", iso(snap->utc_ns)},
                 {"levels", levels},
                 {"top", displacement_json(snap->top)},
-                {"bracket_offset", snap->bracket_offset_known ? "known" : "unknown"}});
+                {"bracket_offset", snap->bracket_offset_known ? "known" : "unknown"},
+                {"base", model::to_string(snap->base)}});
 }
 
 // ---- worker side: from the SlowRequest and the worker's read connection only.

@@ -17,8 +17,12 @@ Displacement with_ne(double dx, double dy, double cos_at, double sin_at) {
 
 }  // namespace
 
+const char* to_string(BaseSegment b) noexcept {
+  return b == BaseSegment::rotating ? "rotating" : "fixed";
+}
+
 Result<TowerProfile> tower_profile(std::span<const LevelSlope> levels, double tower_height_m,
-                                   double tower_x_azimuth_deg) {
+                                   double tower_x_azimuth_deg, BaseSegment base) {
   if (levels.empty()) return fail(Errc::invalid_argument, "tower profile: no levels");
   if (!std::isfinite(tower_height_m) || !std::isfinite(tower_x_azimuth_deg))
     return fail(Errc::invalid_argument, "tower profile: height and azimuth must be finite");
@@ -39,8 +43,10 @@ Result<TowerProfile> tower_profile(std::span<const LevelSlope> levels, double to
   const double a = units::deg_to_rad(tower_x_azimuth_deg);
   const double ca = std::cos(a), sa = std::sin(a);
   TowerProfile p;
-  double dx = levels[0].height_m * levels[0].slope_xt;  // d_1 = h_1 t_1
-  double dy = levels[0].height_m * levels[0].slope_yt;
+  // Base segment (conventions.md §5): fixed, d_1 = h_1 (0 + t_1) / 2; rotating, d_1 = h_1 t_1.
+  const double w = base == BaseSegment::fixed ? 0.5 : 1.0;
+  double dx = w * levels[0].height_m * levels[0].slope_xt;
+  double dy = w * levels[0].height_m * levels[0].slope_yt;
   p.at_levels.push_back(with_ne(dx, dy, ca, sa));
   for (std::size_t k = 1; k < levels.size(); ++k) {
     const double dh = levels[k].height_m - levels[k - 1].height_m;
@@ -55,7 +61,8 @@ Result<TowerProfile> tower_profile(std::span<const LevelSlope> levels, double to
 
 Result<Displacement> displacement_change(std::span<const LevelSlope> now,
                                          std::span<const LevelSlope> reference,
-                                         double tower_height_m, double tower_x_azimuth_deg) {
+                                         double tower_height_m, double tower_x_azimuth_deg,
+                                         BaseSegment base) {
   if (now.size() != reference.size())
     return fail(Errc::invalid_argument, "displacement change: the epochs have " +
                                             std::to_string(now.size()) + " and " +
@@ -64,9 +71,9 @@ Result<Displacement> displacement_change(std::span<const LevelSlope> now,
     if (now[k].height_m != reference[k].height_m)
       return fail(Errc::invalid_argument, "displacement change: level " + std::to_string(k + 1) +
                                               " has a different height in the two epochs");
-  auto a = tower_profile(now, tower_height_m, tower_x_azimuth_deg);
+  auto a = tower_profile(now, tower_height_m, tower_x_azimuth_deg, base);
   if (!a) return unexpected(a.error());
-  auto b = tower_profile(reference, tower_height_m, tower_x_azimuth_deg);
+  auto b = tower_profile(reference, tower_height_m, tower_x_azimuth_deg, base);
   if (!b) return unexpected(b.error());
   return Displacement{a->top.dx_t_m - b->top.dx_t_m, a->top.dy_t_m - b->top.dy_t_m,
                       a->top.dn_m - b->top.dn_m, a->top.de_m - b->top.de_m};

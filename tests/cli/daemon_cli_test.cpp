@@ -372,7 +372,10 @@ TEST_F(DaemonCli, StatusSensorsLatestTower) {
   auto t = json::parse(tw.out);
   EXPECT_EQ(t["levels"].size(), 3u);
   EXPECT_TRUE(t["top"]["dn_m"].is_number());
-  EXPECT_EQ(ctl({"tower"}).exit_code, 0);
+  EXPECT_EQ(t["base"], "fixed");  // the example's [tower] base, conventions.md §5
+  const auto text = ctl({"tower"});
+  EXPECT_EQ(text.exit_code, 0);
+  EXPECT_NE(text.out.find("base fixed"), std::string::npos) << text.out;
 }
 
 TEST_F(DaemonCli, WatchHistoryEventsReload) {

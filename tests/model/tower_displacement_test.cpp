@@ -13,21 +13,23 @@ namespace {
 
 // geodesy.md / conventions.md §5: "0.01 deg of tilt over 50 m is 8.7 mm":
 // 50 m * tan(0.01 deg) = 50 * 1.745329e-4 = 8.7266e-3 m. Here through the whole chain: a
-// sensor at 20 m reading X = -0.01 deg (+x end down: the tower leans to +x_T).
+// sensor at 20 m reading X = -0.01 deg (+x end down: the tower leans to +x_T), the whole tower
+// leaning rigidly, i.e. on a rotating foundation (L1's slope held down to the base).
 TEST(TowerDisplacement, HundredthOfADegreeOverFiftyMetres) {
   SensorSetup s;
   const auto plan = ApplyPlan::make(s);
   ASSERT_TRUE(plan.has_value());
   const TowerTilt t = plan->apply(-0.01, 0.0, std::nullopt);
   const std::vector<LevelSlope> levels{{20.0, t.slope_xt, t.slope_yt}};
-  const auto p = tower_profile(levels, 50.0, 0.0);
+  const auto p = tower_profile(levels, 50.0, 0.0, BaseSegment::rotating);
   ASSERT_TRUE(p.has_value());
   EXPECT_NEAR(p->top.dx_t_m * 1000.0, 8.7266, 1e-4);
   EXPECT_NEAR(std::round(p->top.dx_t_m * 10000.0) / 10.0, 8.7, 1e-12);  // "8.7 mm"
   EXPECT_NEAR(p->top.dy_t_m, 0.0, 1e-15);
 }
 
-// Hand computation, three levels, H = 60 m, A_T = 90 deg (x_T points east):
+// Hand computation, three levels, H = 60 m, A_T = 90 deg (x_T points east), rotating
+// foundation (L1's slope held from L1 down to the base):
 //   h = 10, 30, 45 m; t_x = 1e-4, 3e-4, 2e-4; t_y = -2e-4, 0, 1e-4
 //   d_1 = 10 * (1e-4, -2e-4)                     = (1.0e-3, -2.0e-3)
 //   d_2 = d_1 + 20 * ((1e-4+3e-4)/2, (-2e-4+0)/2) = (1.0e-3 + 4.0e-3, -2.0e-3 - 2.0e-3)
@@ -36,9 +38,9 @@ TEST(TowerDisplacement, HundredthOfADegreeOverFiftyMetres) {
 //                                                 = (8.75e-3, -3.25e-3)
 //   top = d_3 + 15 * (2e-4, 1e-4)                 = (11.75e-3, -1.75e-3)
 //   N/E with A_T = 90: n = cos90 dx - sin90 dy = +1.75e-3, e = sin90 dx + cos90 dy = 11.75e-3.
-TEST(TowerDisplacement, TrapezoidHandComputed) {
+TEST(TowerDisplacement, TrapezoidHandComputedRotatingFoundation) {
   const std::vector<LevelSlope> levels{{10, 1e-4, -2e-4}, {30, 3e-4, 0}, {45, 2e-4, 1e-4}};
-  const auto p = tower_profile(levels, 60.0, 90.0);
+  const auto p = tower_profile(levels, 60.0, 90.0, BaseSegment::rotating);
   ASSERT_TRUE(p.has_value()) << p.error().message;
   ASSERT_EQ(p->at_levels.size(), 3u);
   EXPECT_NEAR(p->at_levels[0].dx_t_m, 1.0e-3, 1e-15);
@@ -53,36 +55,68 @@ TEST(TowerDisplacement, TrapezoidHandComputed) {
   EXPECT_NEAR(p->top.de_m, 11.75e-3, 1e-15);
 }
 
+// The same levels over a fixed base (the default): zero slope at height 0, so the base
+// segment is a trapezoid from 0 to t_1:
+//   d_1 = 10 * (0 + (1e-4, -2e-4)) / 2           = (0.5e-3, -1.0e-3)
+//   d_2 = d_1 + 20 * ((1e-4+3e-4)/2, (-2e-4+0)/2) = (4.5e-3, -3.0e-3)
+//   d_3 = d_2 + 15 * ((3e-4+2e-4)/2, (0+1e-4)/2)  = (8.25e-3, -2.25e-3)
+//   top = d_3 + 15 * (2e-4, 1e-4)                 = (11.25e-3, -0.75e-3)
+//   N/E with A_T = 90: n = -dy = 0.75e-3, e = dx = 11.25e-3.
+TEST(TowerDisplacement, TrapezoidHandComputedFixedBase) {
+  const std::vector<LevelSlope> levels{{10, 1e-4, -2e-4}, {30, 3e-4, 0}, {45, 2e-4, 1e-4}};
+  const auto p = tower_profile(levels, 60.0, 90.0, BaseSegment::fixed);
+  ASSERT_TRUE(p.has_value()) << p.error().message;
+  ASSERT_EQ(p->at_levels.size(), 3u);
+  EXPECT_NEAR(p->at_levels[0].dx_t_m, 0.5e-3, 1e-15);
+  EXPECT_NEAR(p->at_levels[0].dy_t_m, -1.0e-3, 1e-15);
+  EXPECT_NEAR(p->at_levels[1].dx_t_m, 4.5e-3, 1e-15);
+  EXPECT_NEAR(p->at_levels[1].dy_t_m, -3.0e-3, 1e-15);
+  EXPECT_NEAR(p->at_levels[2].dx_t_m, 8.25e-3, 1e-15);
+  EXPECT_NEAR(p->at_levels[2].dy_t_m, -2.25e-3, 1e-15);
+  EXPECT_NEAR(p->top.dx_t_m, 11.25e-3, 1e-15);
+  EXPECT_NEAR(p->top.dy_t_m, -0.75e-3, 1e-15);
+  EXPECT_NEAR(p->top.dn_m, 0.75e-3, 1e-15);
+  EXPECT_NEAR(p->top.de_m, 11.25e-3, 1e-15);
+  EXPECT_STREQ(to_string(BaseSegment::fixed), "fixed");
+  EXPECT_STREQ(to_string(BaseSegment::rotating), "rotating");
+}
+
 // Change since a reference epoch: constant slopes (built-in lean) cancel; only the change
-// integrates. Reference as above; now every t_x larger by 1e-4: change = 60 m * 1e-4 = 6 mm
-// along x_T (north with A_T = 0).
+// integrates. Reference as above; now every t_x larger by 1e-4: on a rotating foundation the
+// change is 60 m * 1e-4 = 6 mm along x_T (north with A_T = 0); over a fixed base the base
+// segment counts half: 1e-4 * (10/2 + 50) = 5.5 mm.
 TEST(TowerDisplacement, ChangeSinceReference) {
   const std::vector<LevelSlope> ref{{10, 1e-4, -2e-4}, {30, 3e-4, 0}, {45, 2e-4, 1e-4}};
   const std::vector<LevelSlope> now{{10, 2e-4, -2e-4}, {30, 4e-4, 0}, {45, 3e-4, 1e-4}};
-  const auto d = displacement_change(now, ref, 60.0, 0.0);
+  const auto d = displacement_change(now, ref, 60.0, 0.0, BaseSegment::rotating);
   ASSERT_TRUE(d.has_value());
   EXPECT_NEAR(d->dx_t_m, 6.0e-3, 1e-15);
   EXPECT_NEAR(d->dy_t_m, 0.0, 1e-15);
   EXPECT_NEAR(d->dn_m, 6.0e-3, 1e-15);
   EXPECT_NEAR(d->de_m, 0.0, 1e-15);
+  const auto f = displacement_change(now, ref, 60.0, 0.0, BaseSegment::fixed);
+  ASSERT_TRUE(f.has_value());
+  EXPECT_NEAR(f->dx_t_m, 5.5e-3, 1e-15);
+  EXPECT_NEAR(f->dy_t_m, 0.0, 1e-15);
   const std::vector<LevelSlope> fewer{{10, 2e-4, -2e-4}, {30, 4e-4, 0}};
-  EXPECT_FALSE(displacement_change(fewer, ref, 60.0, 0.0).has_value());
+  EXPECT_FALSE(displacement_change(fewer, ref, 60.0, 0.0, BaseSegment::fixed).has_value());
   const std::vector<LevelSlope> moved{{10, 2e-4, -2e-4}, {31, 4e-4, 0}, {45, 3e-4, 1e-4}};
-  EXPECT_FALSE(displacement_change(moved, ref, 60.0, 0.0).has_value());
+  EXPECT_FALSE(displacement_change(moved, ref, 60.0, 0.0, BaseSegment::fixed).has_value());
 }
 
 TEST(TowerDisplacement, InvalidInput) {
-  EXPECT_FALSE(tower_profile({}, 50.0, 0.0).has_value());
+  constexpr auto kFixed = BaseSegment::fixed;
+  EXPECT_FALSE(tower_profile({}, 50.0, 0.0, kFixed).has_value());
   const std::vector<LevelSlope> unordered{{30, 0, 0}, {10, 0, 0}};
-  EXPECT_FALSE(tower_profile(unordered, 50.0, 0.0).has_value());
+  EXPECT_FALSE(tower_profile(unordered, 50.0, 0.0, kFixed).has_value());
   const std::vector<LevelSlope> same{{10, 0, 0}, {10, 0, 0}};
-  EXPECT_FALSE(tower_profile(same, 50.0, 0.0).has_value());
+  EXPECT_FALSE(tower_profile(same, 50.0, 0.0, kFixed).has_value());
   const std::vector<LevelSlope> one{{40, 0, 0}};
-  EXPECT_FALSE(tower_profile(one, 30.0, 0.0).has_value());  // top below the level
+  EXPECT_FALSE(tower_profile(one, 30.0, 0.0, kFixed).has_value());  // top below the level
   const std::vector<LevelSlope> below{{-1, 0, 0}};
-  EXPECT_FALSE(tower_profile(below, 30.0, 0.0).has_value());
+  EXPECT_FALSE(tower_profile(below, 30.0, 0.0, kFixed).has_value());
   const std::vector<LevelSlope> nan{{10, std::nan(""), 0}};
-  EXPECT_FALSE(tower_profile(nan, 30.0, 0.0).has_value());
+  EXPECT_FALSE(tower_profile(nan, 30.0, 0.0, kFixed).has_value());
 }
 
 }  // namespace

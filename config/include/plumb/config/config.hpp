@@ -27,10 +27,17 @@ struct AxisSource {
 
 enum class SensorType { asin, atan };  // conventions.md §4
 
+// The tower's axis between its base and the lowest level (conventions.md §5, "Base segment").
+enum class TowerBase {
+  fixed,     // "fixed": zero slope at height 0 (default)
+  rotating,  // "rotating": the foundation rotates, L1's slope held down to the base
+};
+
 struct Tower {
   std::string id;
   double x_azimuth_deg = 0.0;  // A_T: azimuth of x_T, clockwise from north (§5)
   double height_m = 0.0;       // H: height of the top above the base
+  TowerBase base = TowerBase::fixed;
 };
 
 struct Level {

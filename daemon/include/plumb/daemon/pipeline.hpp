@@ -33,6 +33,9 @@ struct ActiveCalibration {
 // offset_x_deg, offset_y_deg (docs/conventions.md §6).
 Result<ActiveCalibration> from_stored(const storage::Calibration& stored);
 
+// The model's base segment for the configured tower base (conventions.md §5).
+model::BaseSegment base_segment(config::TowerBase base) noexcept;
+
 // The model's sensor setup for a configured sensor and calibration.
 model::SensorSetup sensor_setup(const config::Config& cfg, const config::Sensor& sensor,
                                 const ActiveCalibration& calibration);
@@ -53,6 +56,7 @@ struct TowerSnapshot {
   std::vector<model::Displacement> at_levels;  // displacement at each level's height
   model::Displacement top;
   bool bracket_offset_known = false;
+  model::BaseSegment base = model::BaseSegment::fixed;  // how d_1 was integrated
 };
 
 class Pipeline {

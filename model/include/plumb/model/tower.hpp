@@ -1,21 +1,32 @@
 // Tower top displacement from slope vectors measured at several heights (trapezoid rule).
 //
 // geodesy.md "Applying a calibration" and docs/conventions.md §5: levels at heights
-// h_1 < ... < h_n (m above the tower base, which is taken as fixed) with slope vectors
-// t_k = -(u_T,x, u_T,y) / u_T,z (ApplyPlan::apply's slope_xt / slope_yt):
-//     d_1 = h_1 t_1                                  (straight from the base)
+// h_1 < ... < h_n (m above the tower base, where the displacement is zero) with slope
+// vectors t_k = -(u_T,x, u_T,y) / u_T,z (ApplyPlan::apply's slope_xt / slope_yt). The base
+// segment (0 to h_1) is a configured choice (conventions.md §5, "Base segment"):
+//     fixed base (default):  slope 0 at height 0,  d_1 = h_1 (0 + t_1) / 2
+//     rotating foundation:   L1's slope down to 0, d_1 = h_1 t_1
+// then
 //     d_k = d_{k-1} + (h_k - h_{k-1}) (t_{k-1} + t_k) / 2
 //     d_top = d_n + (H - h_n) t_n
 // reported in the tower frame (dx_t, dy_t) and as north/east d_NE = R2(A_T) d_T, plus the
 // change since a reference epoch. 0.01 deg over 50 m is 8.7 mm.
 #pragma once
 
+#include <cstdint>
 #include <span>
 #include <vector>
 
 #include "plumb/result.hpp"
 
 namespace plumb::model {
+
+// How the tower's axis runs from the base (height 0) to the lowest level (conventions.md §5).
+enum class BaseSegment : std::uint8_t {
+  fixed,     // the base cannot rotate: zero slope at height 0, linear up to L1's slope
+  rotating,  // the foundation rotates with the tower: L1's slope held down to the base
+};
+const char* to_string(BaseSegment b) noexcept;  // "fixed", "rotating"
 
 struct LevelSlope {
   double height_m = 0.0;  // above the tower base
@@ -38,13 +49,14 @@ struct TowerProfile {
 // Errors (invalid_argument): no level, non-finite values, heights not strictly increasing,
 // h_1 < 0 or H < h_n.
 Result<TowerProfile> tower_profile(std::span<const LevelSlope> levels, double tower_height_m,
-                                   double tower_x_azimuth_deg);
+                                   double tower_x_azimuth_deg, BaseSegment base);
 
 // Change of the top displacement since a reference epoch (now - reference). Both epochs
 // must have levels at the same heights, so that a missing sensor cannot masquerade as
 // movement.
 Result<Displacement> displacement_change(std::span<const LevelSlope> now,
                                          std::span<const LevelSlope> reference,
-                                         double tower_height_m, double tower_x_azimuth_deg);
+                                         double tower_height_m, double tower_x_azimuth_deg,
+                                         BaseSegment base);
 
 }  // namespace plumb::model

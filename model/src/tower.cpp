@@ -79,4 +79,41 @@ Result<Displacement> displacement_change(std::span<const LevelSlope> now,
                       a->top.dn_m - b->top.dn_m, a->top.de_m - b->top.de_m};
 }
 
+Result<LevelSlope> slope_from_tilt(const LevelAxisTilt& l) {
+  if (!std::isfinite(l.height_m) || !std::isfinite(l.xt_deg) || !std::isfinite(l.yt_deg))
+    return fail(Errc::invalid_argument, "level tilt is not finite");
+  const double ux = std::sin(units::deg_to_rad(l.xt_deg));
+  const double uy = std::sin(units::deg_to_rad(l.yt_deg));
+  const double h2 = ux * ux + uy * uy;
+  if (!(h2 < 1.0)) return fail(Errc::invalid_argument, "level tilt has no up vector");
+  const double uz = std::sqrt(1.0 - h2);
+  return LevelSlope{l.height_m, -ux / uz, -uy / uz};  // conventions.md §5
+}
+
+Result<TowerChange> tower_change(std::span<const LevelAxisTilt> now,
+                                 std::span<const LevelAxisTilt> reference, double tower_height_m,
+                                 double tower_x_azimuth_deg, BaseSegment base) {
+  if (now.size() != reference.size())
+    return fail(Errc::invalid_argument, "tower change: the epochs have " +
+                                            std::to_string(now.size()) + " and " +
+                                            std::to_string(reference.size()) + " levels");
+  TowerChange c;
+  std::vector<LevelSlope> a, b;
+  for (std::size_t k = 0; k < now.size(); ++k) {
+    auto sa = slope_from_tilt(now[k]);
+    auto sb = slope_from_tilt(reference[k]);
+    if (!sa || !sb)
+      return fail(Errc::invalid_argument, "tower change: level " + std::to_string(k + 1) + ": " +
+                                              (sa ? sb.error().message : sa.error().message));
+    a.push_back(*sa);
+    b.push_back(*sb);
+    c.levels.push_back({now[k].height_m, now[k].xt_deg - reference[k].xt_deg,
+                        now[k].yt_deg - reference[k].yt_deg});
+  }
+  auto d = displacement_change(a, b, tower_height_m, tower_x_azimuth_deg, base);
+  if (!d) return unexpected(d.error());
+  c.top = *d;
+  return c;
+}
+
 }  // namespace plumb::model

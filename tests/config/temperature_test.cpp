@@ -29,8 +29,9 @@ TEST(ConfigTemperature, AbsentMeansNoCompensation) {
 }
 
 TEST(ConfigTemperature, AllThreeKeys) {
-  auto r = parse(witmotion() + "temp_coeff_x_deg_per_c = 0.0012\ntemp_coeff_y_deg_per_c = "
-                               "-0.0008\ntemp_ref_c = 21.5\n",
+  auto r = parse(witmotion() +
+                     "temp_coeff_x_deg_per_c = 0.0012\ntemp_coeff_y_deg_per_c = "
+                     "-0.0008\ntemp_ref_c = 21.5\n",
                  "t.toml");
   ASSERT_TRUE(r) << r.error().message();
   ASSERT_TRUE(r->sensors[0].temperature.has_value());

@@ -119,5 +119,51 @@ TEST(TowerDisplacement, InvalidInput) {
   EXPECT_FALSE(tower_profile(nan, 30.0, 0.0, kFixed).has_value());
 }
 
+// Change since a reference epoch from the levels' axis tilts (what the tower values store).
+// Two levels at 10 and 30 m, H = 40 m, A_T = 0. Reference X_T = -0.01, -0.02 deg, Y_T = 0.02,
+// 0; now X_T = -0.03, -0.05, Y_T = 0.02, 0.01. Tilt changes: L1 (-0.02, 0), L2 (-0.03, +0.01).
+// Slope changes (tan of the tilt change to 1e-10 at these angles, sign of §5: t_x = -u_x/u_z):
+// L1 dt = (tan 0.02 deg, 0) = (3.49066e-4, 0), L2 dt = (tan 0.03 deg, -tan 0.01 deg)
+// = (5.23599e-4, -1.74533e-4). Fixed base:
+//   dx = 10 (0 + 3.49066e-4)/2 + 20 (3.49066e-4 + 5.23599e-4)/2 + 10 * 5.23599e-4 = 1.570797e-2
+//   dy = 20 (0 - 1.74533e-4)/2 + 10 * (-1.74533e-4)                            = -3.49066e-3
+// Rotating foundation: dx + 10 * 3.49066e-4 / 2 = 1.745330e-2, dy unchanged.
+TEST(TowerDisplacement, TowerChangeFromStoredTilts) {
+  const std::vector<LevelAxisTilt> ref{{10, -0.01, 0.02}, {30, -0.02, 0.0}};
+  const std::vector<LevelAxisTilt> now{{10, -0.03, 0.02}, {30, -0.05, 0.01}};
+  const auto c = tower_change(now, ref, 40.0, 0.0, BaseSegment::fixed);
+  ASSERT_TRUE(c.has_value()) << c.error().message;
+  ASSERT_EQ(c->levels.size(), 2u);
+  EXPECT_NEAR(c->levels[0].dxt_deg, -0.02, 1e-15);
+  EXPECT_NEAR(c->levels[0].dyt_deg, 0.0, 1e-15);
+  EXPECT_NEAR(c->levels[1].dxt_deg, -0.03, 1e-15);
+  EXPECT_NEAR(c->levels[1].dyt_deg, 0.01, 1e-15);
+  EXPECT_DOUBLE_EQ(c->levels[1].height_m, 30.0);
+  EXPECT_NEAR(c->top.dx_t_m, 1.570797e-2, 1e-8);
+  EXPECT_NEAR(c->top.dy_t_m, -3.49066e-3, 1e-8);
+  EXPECT_NEAR(c->top.dn_m, c->top.dx_t_m, 1e-15);  // A_T = 0: x_T is north
+  const auto r = tower_change(now, ref, 40.0, 0.0, BaseSegment::rotating);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_NEAR(r->top.dx_t_m, 1.745330e-2, 1e-8);
+  EXPECT_NEAR(r->top.dy_t_m, -3.49066e-3, 1e-8);
+  // The reference against itself: no change at all.
+  const auto zero = tower_change(ref, ref, 40.0, 0.0, BaseSegment::fixed);
+  ASSERT_TRUE(zero.has_value());
+  EXPECT_EQ(zero->top.dx_t_m, 0.0);
+  EXPECT_EQ(zero->levels[0].dxt_deg, 0.0);
+  // Levels that differ between the epochs are refused, not compared.
+  const std::vector<LevelAxisTilt> fewer{{10, -0.03, 0.02}};
+  EXPECT_FALSE(tower_change(fewer, ref, 40.0, 0.0, BaseSegment::fixed).has_value());
+  const std::vector<LevelAxisTilt> moved{{10, -0.03, 0.02}, {31, -0.05, 0.01}};
+  EXPECT_FALSE(tower_change(moved, ref, 40.0, 0.0, BaseSegment::fixed).has_value());
+  const std::vector<LevelAxisTilt> bad{{10, NAN, 0.0}, {30, 0.0, 0.0}};
+  EXPECT_FALSE(tower_change(bad, ref, 40.0, 0.0, BaseSegment::fixed).has_value());
+  // slope_from_tilt follows §5: X_T < 0 (leaning to +x_T) gives t_x > 0.
+  const auto sl = slope_from_tilt({20, -0.5, 0.0});
+  ASSERT_TRUE(sl.has_value());
+  EXPECT_NEAR(sl->slope_xt, 8.72686779e-3, 1e-11);
+  EXPECT_NEAR(sl->slope_yt, 0.0, 1e-15);
+}
+
 }  // namespace
 }  // namespace plumb::model

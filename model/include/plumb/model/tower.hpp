@@ -59,4 +59,36 @@ Result<Displacement> displacement_change(std::span<const LevelSlope> now,
                                          double tower_height_m, double tower_x_azimuth_deg,
                                          BaseSegment base);
 
+// ---- change since a reference epoch (conventions.md §5, "Change since a reference epoch")
+
+// A level's corrected axis tilts at one epoch (the stored tower values' xt_deg / yt_deg).
+struct LevelAxisTilt {
+  double height_m = 0.0;
+  double xt_deg = 0.0;  // X_T, + end up (conventions.md §5)
+  double yt_deg = 0.0;
+};
+
+// The slope per unit height of a level from its axis tilts: u_T = (sin X_T, sin Y_T,
+// sqrt(1 - sin^2 X_T - sin^2 Y_T)), t_T = -(u_T,x, u_T,y) / u_T,z (conventions.md §5).
+// invalid_argument when not finite or sin^2 X_T + sin^2 Y_T >= 1.
+Result<LevelSlope> slope_from_tilt(const LevelAxisTilt& level);
+
+struct LevelTiltChange {
+  double height_m = 0.0;
+  double dxt_deg = 0.0;  // X_T(now) - X_T(reference)
+  double dyt_deg = 0.0;
+};
+
+struct TowerChange {
+  std::vector<LevelTiltChange> levels;  // bottom up, as given
+  Displacement top;                     // d_top(now) - d_top(reference), same integration
+};
+
+// Change of every level's tilt and of the top displacement since a reference epoch. Both
+// epochs are integrated with the same heights, tower and base (so a changed configuration
+// cannot masquerade as movement): the levels must have the same heights in both.
+Result<TowerChange> tower_change(std::span<const LevelAxisTilt> now,
+                                 std::span<const LevelAxisTilt> reference, double tower_height_m,
+                                 double tower_x_azimuth_deg, BaseSegment base);
+
 }  // namespace plumb::model

@@ -18,6 +18,11 @@ std::optional<double> parameter(const storage::Calibration& c, std::string_view 
 
 }  // namespace
 
+model::BaseSegment base_segment(config::TowerBase base) noexcept {
+  return base == config::TowerBase::rotating ? model::BaseSegment::rotating
+                                             : model::BaseSegment::fixed;
+}
+
 Result<ActiveCalibration> from_stored(const storage::Calibration& stored) {
   ActiveCalibration a;
   a.id = stored.id;
@@ -68,6 +73,11 @@ model::SensorSetup sensor_setup(const config::Config& cfg, const config::Sensor&
   };
   s.mapping.x = axis(sensor.x);
   s.mapping.y = axis(sensor.y);
+  if (sensor.temperature) {  // applied before the calibration (conventions.md §6)
+    s.temperature = model::TemperatureCompensation{sensor.temperature->coeff_x_deg_per_c,
+                                                   sensor.temperature->coeff_y_deg_per_c,
+                                                   sensor.temperature->ref_c};
+  }
   s.calibration = calibration.calibration;
   s.platform_yaw_deg = sensor.nominal_yaw_deg;
   s.tower_x_azimuth_deg = cfg.tower.x_azimuth_deg;
@@ -146,7 +156,8 @@ storage::Sample Pipeline::process(const RawReading& r) {
   auto it = sensors_.find(r.sensor_id);
   if (it == sensors_.end() || (r.quality & kQualityBadMask) != 0) return s;
   SensorState& st = it->second;
-  const model::TowerTilt t = st.plan.apply(r.x_deg, r.y_deg);
+  const model::TowerTilt t = st.plan.apply(r.x_deg, r.y_deg, r.temperature_c);
+  if (t.temperature_missing) s.quality |= kQualityNoTemperature;
   if (t.status != model::ApplyStatus::ok) {
     s.quality |= t.status == model::ApplyStatus::invalid_input ? kQualityNonFinite
                                                                : kQualityOutOfRange;
@@ -191,8 +202,10 @@ std::optional<TowerSnapshot> Pipeline::tower(std::int64_t now_mono_ns,
     snap.levels.push_back(std::move(lt));
   }
   if (slopes.empty()) return std::nullopt;
-  auto profile = model::tower_profile(slopes, cfg_.tower.height_m, cfg_.tower.x_azimuth_deg);
+  auto profile = model::tower_profile(slopes, cfg_.tower.height_m, cfg_.tower.x_azimuth_deg,
+                                      base_segment(cfg_.tower.base));
   if (!profile) return std::nullopt;
+  snap.base = base_segment(cfg_.tower.base);
   snap.at_levels = profile->at_levels;
   snap.top = profile->top;
   return snap;

@@ -503,7 +503,9 @@ void read_sections(TableReader& root, Config& c, Problems& problems) {
       r.integer("raw_retention_days", c.storage.raw_retention_days, 1, 36'500);
       r.integer("max_size_mb", c.storage.max_size_mb, 1, 1'000'000);
       r.integer("batch_max_samples", c.storage.batch_max_samples, 1, 100'000);
-      r.integer("batch_max_ms", c.storage.batch_max_ms, 1, 60'000);
+      r.integer("batch_max_ms", c.storage.batch_max_ms, 0, 60'000);
+      r.integer("durability_window_s", c.storage.durability_window_s, 1, 300);
+      r.number("card_endurance_tbw", c.storage.card_endurance_tbw, 0.0, 1e6);
       r.finish();
     }
   }

@@ -194,6 +194,10 @@ std::string RequestHandler::status(const protocol::Request& r, std::size_t clien
                  {"storage_error", h.storage_error},
                  {"scheduler_alive", h.scheduler_alive},
                  {"writer_alive", h.writer_alive}};
+  j["flash"] = {{"write_bytes", h.write_bytes},
+                {"write_bytes_per_day", h.write_bytes_per_day},
+                {"card_endurance_tbw", runtime_.config().storage.card_endurance_tbw},
+                {"card_life_years", h.card_life_years}};
   return ok(r, j);
 }
 

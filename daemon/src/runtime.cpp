@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "plumb/daemon/clock.hpp"
@@ -64,8 +65,24 @@ std::string Health::summary() const {
   return s;
 }
 
+namespace {
+// write_bytes of /proc/self/io (proc(5)): bytes this process caused to be sent to the
+// storage layer (page-cache pages it dirtied), all threads; 0 when unreadable.
+std::uint64_t proc_write_bytes() {
+  std::ifstream f("/proc/self/io");
+  std::string key;
+  std::uint64_t value = 0;
+  while (f >> key >> value) {
+    if (key == "write_bytes:") return value;
+  }
+  return 0;
+}
+}  // namespace
+
 Result<std::unique_ptr<Runtime>> Runtime::start(config::Config cfg, RuntimeOptions options) {
   std::unique_ptr<Runtime> rt(new Runtime(std::move(cfg), options));
+  rt->start_write_bytes_ = proc_write_bytes();
+  rt->start_mono_ns_ = monotonic_ns();
   if (auto s = rt->start_writer(); !s) return unexpected(std::move(s).error());
   rt->writer_->enqueue(make_event(storage::EventKind::daemon_start, "",
                                   fmt::format("config {}", rt->cfg_.source)));
@@ -85,7 +102,9 @@ Status Runtime::start_writer() {
   storage::WriterOptions w;
   w.db_path = cfg_.storage.path;
   w.batch_max_items = static_cast<std::size_t>(cfg_.storage.batch_max_samples);
-  w.batch_max_delay = std::chrono::milliseconds(cfg_.storage.batch_max_ms);
+  w.batch_max_delay = std::chrono::milliseconds(
+      cfg_.storage.batch_max_ms > 0 ? cfg_.storage.batch_max_ms
+                                    : cfg_.storage.durability_window_s * 1000);
   w.retention.raw_keep_s = cfg_.storage.raw_retention_days * 86'400;
   w.retention.max_db_bytes = cfg_.storage.max_size_mb * 1024 * 1024;
   std::error_code ec;
@@ -234,7 +253,11 @@ void Runtime::drain_once() {
     std::int64_t max_interval_ms = 1000;
     for (const auto& s : cfg_.sensors) max_interval_ms = std::max(max_interval_ms, s.poll_interval_ms);
     if (auto snap = pipeline_->tower(t, 3 * max_interval_ms * kNsPerMs)) {
-      for (auto& row : pipeline_->tower_rows(*snap)) writer_->enqueue(std::move(row));
+      if (last_tower_store_mono_ns_ == 0 ||
+          t - last_tower_store_mono_ns_ >= opt_.tower_store_period_ms * kNsPerMs) {
+        for (auto& row : pipeline_->tower_rows(*snap)) writer_->enqueue(std::move(row));
+        last_tower_store_mono_ns_ = t;
+      }
       tower_ = std::move(snap);
       last_tower_mono_ns_ = t;
     }
@@ -395,6 +418,13 @@ Health Runtime::health() const {
     }
     if (st.state == storage::WriterState::faulted) h.storage_error = st.last_error;
     h.writer_alive = st.state != storage::WriterState::stopped;
+  }
+  const std::uint64_t wb = proc_write_bytes();
+  h.write_bytes = wb >= start_write_bytes_ ? wb - start_write_bytes_ : 0;
+  const double up_s = static_cast<double>(t - start_mono_ns_) * 1e-9;
+  if (up_s >= 1.0) h.write_bytes_per_day = static_cast<double>(h.write_bytes) * 86400.0 / up_s;
+  if (cfg_.storage.card_endurance_tbw > 0 && h.write_bytes_per_day > 0) {
+    h.card_life_years = cfg_.storage.card_endurance_tbw * 1e12 / (h.write_bytes_per_day * 365.25);
   }
   return h;
 }

@@ -10,6 +10,7 @@ struct BulkLoader::State {
   std::int64_t rows_per_commit = 0;
   std::int64_t rows = 0;
   BucketMap buckets;
+  std::unordered_map<std::int64_t, std::int64_t> upto;  // rollup marks to advance
   bool in_tx = false;
 };
 
@@ -52,6 +53,8 @@ SqlStatus BulkLoader::add(const Sample& sample) {
   if (*inserted) {
     accumulate(s.buckets[{*key, kMinuteS, bucket_start_s(q.time.utc_ns, kMinuteS)}], q);
     accumulate(s.buckets[{*key, kHourS, bucket_start_s(q.time.utc_ns, kHourS)}], q);
+    auto& u = s.upto[*key];
+    u = std::max(u, q.time.utc_ns + 1);
   }
   if (++s.rows % s.rows_per_commit == 0) return flush();
   return {};
@@ -59,15 +62,19 @@ SqlStatus BulkLoader::add(const Sample& sample) {
 
 SqlStatus BulkLoader::flush() {
   State& s = *s_;
-  for (const auto& [key, acc] : s.buckets) {
-    if (acc.x.n == 0) continue;
-    if (auto st = s.impl->merge_rollup(key, acc); !st) return st;
+  // Every loaded sample is rolled up at once (with the writer's pending ones, if a crashed
+  // writer left any), and the rollup marks move past them (docs/storage.md §3).
+  std::unordered_map<std::int64_t, std::int64_t> upto;
+  if (s.in_tx) {
+    if (auto st = s.impl->flush_rollups(&s.buckets, &s.upto, upto); !st) return st;
   }
   s.buckets.clear();
+  s.upto.clear();
   if (s.in_tx) {
     if (auto st = s.impl->db.exec("COMMIT"); !st) return st;
     s.in_tx = false;
     s.impl->on_commit();
+    s.impl->rollups_flushed(upto);
   }
   return {};
 }

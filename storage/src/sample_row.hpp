@@ -8,11 +8,11 @@
 
 namespace plumb::storage {
 
-// Columns 0..12 of every sample query; FROM samples s JOIN boots b ON b.id = s.boot.
+// Columns 0..13 of every sample query (13 = the sensor key); FROM samples s JOIN boots b.
 inline constexpr const char* kSampleSelect =
     "SELECT s.utc_ns, s.utc_ns - b.utc_minus_mono_ns - s.mono_d_ns, b.boot_id, s.x_udeg, "
     "s.y_udeg, s.xt_udeg, s.yt_udeg, s.tilt_udeg, s.az_cdeg, s.temp_cc, s.quality, s.cal, "
-    "b.id FROM samples s JOIN boots b ON b.id = s.boot ";
+    "b.id, s.sensor FROM samples s JOIN boots b ON b.id = s.boot ";
 
 inline StoredSample decode_sample_row(const Stmt& st, const std::string& sensor_id) {
   using namespace codec;

@@ -103,13 +103,41 @@ INSERT INTO meta(key, value) VALUES ('angle_units_per_deg', '1000000'),
   ('azimuth_units_per_deg', '100'), ('temp_units_per_c', '100'), ('length_units_per_m', '1000000');
 )sql";
 
+// Version 2 (docs/storage.md §2, §3 "Pages a commit touches"): samples clustered by time,
+// so that a commit appends to the rightmost leaves instead of one leaf per sensor, and the
+// rollup marks: rollups hold exactly the samples of a sensor with utc_ns < upto_utc_ns; the
+// later ones are accumulated in memory and written once per rollup flush. A v1 file's
+// rollups were complete, so its marks start after each sensor's last sample.
+constexpr const char* kSchemaV2 = R"sql(
+CREATE TABLE samples_v2(
+  sensor INTEGER NOT NULL,
+  utc_ns INTEGER NOT NULL,
+  mono_d_ns INTEGER NOT NULL,
+  boot INTEGER NOT NULL,
+  x_udeg INTEGER, y_udeg INTEGER,
+  xt_udeg INTEGER, yt_udeg INTEGER, tilt_udeg INTEGER, az_cdeg INTEGER,
+  temp_cc INTEGER,
+  quality INTEGER NOT NULL,
+  cal INTEGER,
+  PRIMARY KEY(utc_ns, sensor)) WITHOUT ROWID;
+INSERT INTO samples_v2 SELECT sensor, utc_ns, mono_d_ns, boot, x_udeg, y_udeg, xt_udeg, yt_udeg,
+  tilt_udeg, az_cdeg, temp_cc, quality, cal FROM samples ORDER BY utc_ns, sensor;
+DROP TABLE samples;
+ALTER TABLE samples_v2 RENAME TO samples;
+CREATE TABLE rollup_marks(
+  sensor INTEGER PRIMARY KEY,
+  upto_utc_ns INTEGER NOT NULL);
+INSERT INTO rollup_marks(sensor, upto_utc_ns)
+  SELECT sensor, MAX(utc_ns) + 1 FROM samples GROUP BY sensor;
+)sql";
+
 struct Migration {
   int to_version;
   const char* sql;
 };
 // Migration i takes user_version to_version-1 to to_version. Append, never edit: fixture
 // databases of every earlier version live in tests/storage/fixtures/.
-constexpr std::array<Migration, 1> kMigrations{{{1, kSchemaV1}}};
+constexpr std::array<Migration, 2> kMigrations{{{1, kSchemaV1}, {2, kSchemaV2}}};
 static_assert(kMigrations.back().to_version == kSchemaVersion);
 
 std::string utc_stamp() {

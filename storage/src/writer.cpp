@@ -2,7 +2,10 @@
 #include "plumb/storage/writer.hpp"
 
 #include <spdlog/spdlog.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
 
+#include <algorithm>
 #include <fstream>
 
 #include "writer_db.hpp"
@@ -61,9 +64,15 @@ bool Writer::push(Item item, bool bounded) noexcept {
     std::lock_guard lk(mu_);
     if (stop_) return false;
     if (incoming_.empty()) oldest_incoming_ = std::chrono::steady_clock::now();
+    // Events and commands (calibrations, activations, sessions) are durable at once, whatever
+    // the durability window (docs/storage.md §3): they commit with everything queued before.
+    const bool immediate = std::holds_alternative<Event>(item) ||
+                           std::holds_alternative<std::unique_ptr<Command>>(item);
     incoming_.push_back(std::move(item));
     buffered_.fetch_add(1, std::memory_order_relaxed);
-    const bool wake = incoming_.size() == 1 || incoming_.size() >= options_.batch_max_items;
+    if (immediate) flush_ = true;
+    const bool wake =
+        immediate || incoming_.size() == 1 || incoming_.size() >= options_.batch_max_items;
     if (wake) cv_.notify_one();
     return true;
   } catch (...) {  // allocation failure: count as overflow rather than throw into the poll loop
@@ -105,6 +114,7 @@ void Writer::set_ack_callback(std::function<void(std::uint64_t)> callback) {
 bool Writer::wait_committed(std::uint64_t seq, std::chrono::milliseconds timeout) {
   std::unique_lock lk(mu_);
   flush_ = true;
+  flush_rollups_ = true;  // a caller that waits reads back what it wrote, rollups included
   cv_.notify_one();
   return committed_cv_.wait_for(lk, timeout, [&] { return committed_seq() >= seq; });
 }
@@ -128,6 +138,7 @@ WriterStats Writer::stats() const {
   s.pruned_rows = pruned_.load();
   s.buffered = buffered_.load();
   s.state = state_.load();
+  s.wal_budget_bytes = wal_budget_.load(std::memory_order_relaxed);
   std::lock_guard lk(mu_);
   s.last_error = last_error_;
   return s;
@@ -214,6 +225,7 @@ void Writer::enter_fault(const SqlError& error, const char* during) {
                                              " (sqlite code " + std::to_string(error.code) + ")");
   }
   const int primary = error.code & 0xff;
+  last_error_code_ = primary;
   // Full and busy leave the connection usable; anything else reopens it on the next try,
   // which repeats quick_check and so notices a file that went bad.
   if (primary != SQLITE_FULL && primary != SQLITE_BUSY && primary != SQLITE_LOCKED) impl_.reset();
@@ -232,14 +244,21 @@ void Writer::leave_fault() {
                                                      secs, overflowed_.load()));
 }
 
-SqlStatus Writer::commit_batch(std::size_t& taken) {
+SqlStatus Writer::commit_batch(std::size_t& taken, bool flush_rollups) {
   taken = 0;
   Impl& db = *impl_;
   Transaction tx(db.db);
   if (auto st = tx.begin_immediate(); !st) return st;
+  // Rollups (docs/storage.md §3): in-order samples join the pending rollups after COMMIT,
+  // written at the next rollup flush; a sample before its sensor's mark (a clock stepped
+  // back) is merged into its rows in this transaction, since recovery starts at the mark.
   BucketMap buckets;
+  BucketMap late;
+  std::unordered_map<std::int64_t, std::int64_t> upto;
+  std::unordered_map<std::int64_t, std::int64_t> new_marks;
   std::uint64_t last_seq = 0;
   std::uint64_t dups = 0;
+  std::size_t batch_rolled = 0;
   for (const auto& e : own_events_) {
     if (auto st = db.insert(e); !st) return st;
   }
@@ -253,8 +272,21 @@ SqlStatus Writer::commit_batch(std::size_t& taken) {
       auto inserted = db.insert(q, *key);
       if (!inserted) return unexpected(std::move(inserted).error());
       if (*inserted) {
-        accumulate(buckets[{*key, kMinuteS, bucket_start_s(q.time.utc_ns, kMinuteS)}], q);
-        accumulate(buckets[{*key, kHourS, bucket_start_s(q.time.utc_ns, kHourS)}], q);
+        std::int64_t mark = 0;
+        if (const auto m = db.marks.find(*key); m != db.marks.end()) {
+          mark = m->second;
+        } else {
+          mark = new_marks.try_emplace(*key, q.time.utc_ns).first->second;
+        }
+        const bool in_order = q.time.utc_ns >= mark;
+        BucketMap& target = in_order ? buckets : late;
+        accumulate(target[{*key, kMinuteS, bucket_start_s(q.time.utc_ns, kMinuteS)}], q);
+        accumulate(target[{*key, kHourS, bucket_start_s(q.time.utc_ns, kHourS)}], q);
+        if (in_order) {
+          auto& u = upto[*key];
+          u = std::max(u, q.time.utc_ns + 1);
+          ++batch_rolled;
+        }
       } else {
         ++dups;
       }
@@ -270,14 +302,31 @@ SqlStatus Writer::commit_batch(std::size_t& taken) {
     if (!st) return st;
     ++taken;
   }
-  for (const auto& [key, acc] : buckets) {
+  for (const auto& [key, acc] : late) {
     if (acc.x.n == 0) continue;
     if (auto st = db.merge_rollup(key, acc); !st) return st;
+  }
+  if (auto st = db.write_marks(new_marks); !st) return st;
+  std::unordered_map<std::int64_t, std::int64_t> flushed_upto;
+  if (flush_rollups) {
+    if (auto st = db.flush_rollups(&buckets, &upto, flushed_upto); !st) return st;
   }
   // "Atomic Commit In SQLite" / "Write-Ahead Logging": with synchronous=FULL the COMMIT
   // returns only after the WAL frames of this transaction were fsync'ed.
   if (auto st = tx.commit(); !st) return st;
   db.on_commit();
+  for (const auto& [sensor, m] : new_marks) db.marks.emplace(sensor, m);
+  if (flush_rollups) {
+    db.rollups_flushed(flushed_upto);
+    next_rollup_flush_ = std::chrono::steady_clock::now() + options_.rollup_flush_interval;
+  } else {
+    for (const auto& [key, acc] : buckets) db.pending_rollups[key].merge(acc);
+    for (const auto& [sensor, u] : upto) {
+      auto& p = db.pending_upto[sensor];
+      p = std::max(p, u);
+    }
+    db.pending_samples += batch_rolled;
+  }
   own_events_.clear();
   if (dups > 0) duplicates_.fetch_add(dups);
   batches_.fetch_add(1);
@@ -299,13 +348,19 @@ SqlStatus Writer::commit_batch(std::size_t& taken) {
 void Writer::run_command(Command& cmd) {
   Impl& db = *impl_;
   SqlStatus result;
+  std::unordered_map<std::int64_t, std::int64_t> flushed_upto;
   {
     Transaction tx(db.db);
     result = tx.begin_immediate();
+    // Pending rollups first: a re-correction rebuilds rollups from the stored samples.
+    if (result) result = db.flush_rollups(nullptr, nullptr, flushed_upto);
     if (result) result = cmd.run(db);
     if (result) result = tx.commit();
   }
-  if (result) db.on_commit();
+  if (result) {
+    db.on_commit();
+    db.rollups_flushed(flushed_upto);
+  }
   if (!result) {
     db.on_rollback();
     (void)db.load_open_sessions();
@@ -330,7 +385,7 @@ void Writer::maybe_prune() {
   {
     Transaction tx(db.db);
     if (!tx.begin_immediate()) return;
-    auto n = db.prune_step(options_.retention, options_.now_utc_ns());
+    auto n = db.prune_step(options_.retention, options_.now_utc_ns(), volume_low_);
     if (!n) {
       spdlog::warn("storage: retention step failed: {}", n.error().message);
       return;
@@ -338,10 +393,95 @@ void Writer::maybe_prune() {
     if (!tx.commit()) return;
     pruned_.fetch_add(static_cast<std::uint64_t>(*n));
   }
-  // Give free pages back to the file system a few at a time (auto_vacuum=INCREMENTAL).
-  const std::string vac =
-      "PRAGMA incremental_vacuum(" + std::to_string(options_.retention.vacuum_pages_per_step) + ")";
+  // Give free pages back to the file system a few at a time (auto_vacuum=INCREMENTAL). Each
+  // page moved is written to the WAL, so a step stays within a quarter of the WAL budget.
+  std::int64_t vac_pages = options_.retention.vacuum_pages_per_step;
+  if (applied_wal_budget_ > 0) {
+    vac_pages = std::clamp<std::int64_t>(applied_wal_budget_ / 4 / 4096, 4, vac_pages);
+  }
+  const std::string vac = "PRAGMA incremental_vacuum(" + std::to_string(vac_pages) + ")";
   (void)db.db.exec(vac.c_str());
+}
+
+// WAL budget (docs/storage.md §4, issue 17 item 1). A checkpoint copies the WAL's pages into
+// the database file, which may have to grow by up to the WAL's size, so the WAL must never
+// hold more than the volume can still absorb: the budget is 1/16 of the volume (64 KiB to
+// 4 MiB), and the oldest raw samples are pruned while less than twice the budget plus a
+// tenth of the volume would be free with the WAL at its budget. SQLite checkpoints when the
+// WAL reaches wal_autocheckpoint pages ("Write-Ahead Logging", automatic checkpoint) and
+// truncates the file back to journal_size_limit after it restarts ("PRAGMA
+// journal_size_limit"). Below the reserve the oldest raw samples are pruned.
+void Writer::budget_wal() {
+  constexpr std::int64_t kWalMinBytes = 64 * 1024;
+  constexpr std::int64_t kWalMaxBytes = 4 * 1024 * 1024;  // SQLite's default: 1000 4-KiB pages
+  Impl& db = *impl_;
+  auto wal = options_.db_path;
+  wal += "-wal";
+  struct stat wst {};
+  const std::int64_t wal_bytes = ::stat(wal.c_str(), &wst) == 0 ? wst.st_size : 0;
+  const auto dir = options_.db_path.has_parent_path() ? options_.db_path.parent_path()
+                                                      : std::filesystem::path(".");
+  struct statvfs vfs {};
+  if (::statvfs(dir.c_str(), &vfs) != 0) return;
+  const auto avail =
+      static_cast<std::int64_t>(vfs.f_bavail) * static_cast<std::int64_t>(vfs.f_frsize);
+  const auto volume =
+      static_cast<std::int64_t>(vfs.f_blocks) * static_cast<std::int64_t>(vfs.f_frsize);
+  // A fixed share of the volume, not of what is free now: a WAL file that grew while the
+  // volume was empty could not be checkpointed once the database has filled the rest.
+  std::int64_t budget = std::clamp(volume / 16, kWalMinBytes, kWalMaxBytes);
+  if (options_.retention.max_db_bytes > 0) {
+    budget = std::max(kWalMinBytes, std::min(budget, options_.retention.max_db_bytes / 8));
+  }
+  if (budget != applied_wal_budget_) {
+    const auto page = db.db.query_int("PRAGMA page_size");
+    const std::int64_t pages = std::max<std::int64_t>(8, budget / (page ? *page : 4096));
+    const std::string sql = "PRAGMA wal_autocheckpoint=" + std::to_string(pages) +
+                            "; PRAGMA journal_size_limit=" + std::to_string(budget);
+    if (db.db.exec(sql.c_str())) {
+      applied_wal_budget_ = budget;
+      wal_budget_.store(budget, std::memory_order_relaxed);
+    }
+  }
+  // A WAL already past the budget (the budget shrank, or readers held an old snapshot):
+  // checkpoint now and give the space back.
+  if (wal_bytes > budget) (void)db.db.exec("PRAGMA wal_checkpoint(TRUNCATE)");
+  // The WAL may use its budget, and its checkpoint as much again; what the volume has
+  // beyond that, counting the WAL as if it were at its budget, must stay above the reserve.
+  const std::int64_t reserve = options_.retention.volume_reserve_bytes < 0
+                                   ? volume / 10
+                                   : options_.retention.volume_reserve_bytes;
+  const std::int64_t spare = avail + wal_bytes - 2 * budget;
+  const bool low = reserve > 0 && spare < reserve;
+  const auto now = std::chrono::steady_clock::now();
+  if (low && !volume_low_ && now >= next_volume_warning_) {
+    next_volume_warning_ = now + std::chrono::minutes(10);  // it flaps while pruning keeps up
+    spdlog::warn(
+        "storage: {} KiB free on the volume beyond the WAL budget and its checkpoint, "
+        "below the reserve of {} KiB: pruning the oldest raw samples",
+        spare / 1024, reserve / 1024);
+  }
+  if (low && !volume_low_) next_prune_ = now;
+  volume_low_ = low;
+}
+
+void Writer::maybe_flush_rollups(bool stopping) {
+  Impl& db = *impl_;
+  if (db.pending_rollups.empty()) return;
+  if (!stopping && std::chrono::steady_clock::now() < next_rollup_flush_) return;
+  std::unordered_map<std::int64_t, std::int64_t> upto;
+  {
+    Transaction tx(db.db);
+    if (!tx.begin_immediate()) return;
+    if (auto st = db.flush_rollups(nullptr, nullptr, upto); !st) {
+      spdlog::warn("storage: rollup flush failed: {}", st.error().message);
+      return;
+    }
+    if (!tx.commit()) return;
+  }
+  db.on_commit();
+  db.rollups_flushed(upto);
+  next_rollup_flush_ = std::chrono::steady_clock::now() + options_.rollup_flush_interval;
 }
 
 void Writer::wait_retry() {
@@ -351,9 +491,10 @@ void Writer::wait_retry() {
 
 void Writer::run() {
   next_prune_ = std::chrono::steady_clock::now() + options_.retention.prune_interval;
+  next_rollup_flush_ = std::chrono::steady_clock::now() + options_.rollup_flush_interval;
   bool stopping = false;
   while (true) {
-    bool flush_now = false;
+    bool rollups_now = false;
     {
       std::unique_lock lk(mu_);
       const auto have_work = [&] {
@@ -369,10 +510,10 @@ void Writer::run() {
       for (auto& item : incoming_) pending_.push_back(std::move(item));
       incoming_.clear();
       stopping = stop_;
-      flush_now = flush_;
       flush_ = false;
+      rollups_now = flush_rollups_;
+      flush_rollups_ = false;
     }
-    (void)flush_now;
     if (!ensure_open()) {
       if (stopping) break;
       wait_retry();
@@ -394,7 +535,12 @@ void Writer::run() {
         }
         continue;
       }
-      if (auto st = commit_batch(taken); !st) {
+      // flush() / events commit at once but leave the rollups pending: they are recomputed
+      // from the committed samples after a crash (docs/storage.md §3 "Rollups").
+      const bool flush_rollups = stopping || rollups_now ||
+                                 std::chrono::steady_clock::now() >= next_rollup_flush_ ||
+                                 impl_->pending_samples >= options_.rollup_flush_samples;
+      if (auto st = commit_batch(taken, flush_rollups); !st) {
         if (impl_) impl_->on_rollback();
         enter_fault(st.error(), "commit");
         failed = true;
@@ -406,10 +552,21 @@ void Writer::run() {
       }
     }
     if (failed) {
+      // Disk full after all (a burst, or the volume shared with other files): the
+      // checkpoint in enter_fault() has emptied the WAL, so room is made by pruning the
+      // oldest raw samples now instead of waiting for space that may never come.
+      if (impl_ && state_.load() == WriterState::faulted &&
+          options_.retention.volume_reserve_bytes != 0 && last_error_code_ == SQLITE_FULL) {
+        volume_low_ = true;
+        next_prune_ = std::chrono::steady_clock::now();
+        maybe_prune();
+      }
       if (stopping) break;
       wait_retry();
       continue;
     }
+    if (impl_) maybe_flush_rollups(stopping || rollups_now);
+    if (impl_) budget_wal();
     if (impl_) maybe_prune();
     if (stopping) break;
   }

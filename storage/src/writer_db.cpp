@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "plumb/storage/codec.hpp"
@@ -116,6 +117,9 @@ SqlResult<std::unique_ptr<Writer::Impl>> Writer::Impl::create(Db db, const std::
       {&impl->upsert_rollup,
        "INSERT OR REPLACE INTO rollups VALUES(?1,?2,?3,?4,?5,?6,?7,?8,?9,?10,?11,?12,?13,?14,?15,"
        "?16,?17,?18,?19,?20,?21)"},
+      {&impl->upsert_mark,
+       "INSERT INTO rollup_marks(sensor, upto_utc_ns) VALUES(?1,?2) ON CONFLICT(sensor) DO "
+       "UPDATE SET upto_utc_ns=MAX(upto_utc_ns, excluded.upto_utc_ns)"},
       {&impl->insert_session_reading,
        "INSERT OR IGNORE INTO session_readings(session, utc_ns, mono_ns, x_udeg, y_udeg, temp_cc, "
        "quality) VALUES(?1,?2,?3,?4,?5,?6,?7)"},
@@ -158,8 +162,90 @@ SqlResult<std::unique_ptr<Writer::Impl>> Writer::Impl::create(Db db, const std::
     if (auto st = tx.commit(); !st) return unexpected(std::move(st).error());
   }
   if (auto st = impl->load_open_sessions(); !st) return unexpected(std::move(st).error());
+  if (auto st = impl->load_rollup_state(); !st) return unexpected(std::move(st).error());
   impl->on_commit();
   return impl;
+}
+
+SqlStatus Writer::Impl::load_rollup_state() {
+  marks.clear();
+  pending_rollups.clear();
+  pending_upto.clear();
+  pending_samples = 0;
+  std::int64_t lowest = std::numeric_limits<std::int64_t>::max();
+  {
+    auto st = db.prepare("SELECT sensor, upto_utc_ns FROM rollup_marks", false);
+    if (!st) return unexpected(std::move(st).error());
+    int rc;
+    while ((rc = st->step()) == SQLITE_ROW) {
+      marks[st->col_int(0)] = st->col_int(1);
+      lowest = std::min(lowest, st->col_int(1));
+    }
+    if (rc != SQLITE_DONE) return unexpected(db.error("load rollup marks"));
+  }
+  if (marks.empty()) return {};
+  // Samples committed after the last rollup flush (a crash or power cut): back into memory.
+  auto sel = db.prepare(std::string(kSampleSelect) + "WHERE s.utc_ns >= ?1", false);
+  if (!sel) return unexpected(std::move(sel).error());
+  sel->bind(1, lowest);
+  int rc;
+  while ((rc = sel->step()) == SQLITE_ROW) {
+    const std::int64_t sensor = sel->col_int(13);
+    const auto m = marks.find(sensor);
+    const std::int64_t utc = sel->col_int(0);
+    if (m == marks.end() || utc < m->second) continue;
+    const StoredSample s = decode_sample_row(*sel, {});
+    accumulate(pending_rollups[{sensor, kMinuteS, bucket_start_s(utc, kMinuteS)}], s.sample);
+    accumulate(pending_rollups[{sensor, kHourS, bucket_start_s(utc, kHourS)}], s.sample);
+    auto& up = pending_upto[sensor];
+    up = std::max(up, utc + 1);
+    ++pending_samples;
+  }
+  if (rc != SQLITE_DONE) return unexpected(db.error("recover pending rollups"));
+  if (pending_samples > 0) {
+    spdlog::info("storage: {} samples after the last rollup flush taken back into the rollups",
+                 pending_samples);
+  }
+  return {};
+}
+
+SqlStatus Writer::Impl::write_marks(const std::unordered_map<std::int64_t, std::int64_t>& m) {
+  for (const auto& [sensor, upto] : m) {
+    upsert_mark.bind(1, sensor);
+    upsert_mark.bind(2, upto);
+    auto r = db.run(upsert_mark, "upsert rollup mark");
+    upsert_mark.reset();
+    if (!r) return r;
+  }
+  return {};
+}
+
+SqlStatus Writer::Impl::flush_rollups(
+    const BucketMap* extra, const std::unordered_map<std::int64_t, std::int64_t>* extra_upto,
+    std::unordered_map<std::int64_t, std::int64_t>& upto) {
+  upto = pending_upto;
+  const BucketMap* all = &pending_rollups;
+  BucketMap merged;
+  if (extra != nullptr && !extra->empty()) {
+    merged = pending_rollups;
+    for (const auto& [key, acc] : *extra) merged[key].merge(acc);
+    all = &merged;
+  }
+  if (extra_upto != nullptr) {
+    for (const auto& [sensor, u] : *extra_upto) upto[sensor] = std::max(upto[sensor], u);
+  }
+  for (const auto& [key, acc] : *all) {
+    if (acc.x.n == 0) continue;
+    if (auto st = merge_rollup(key, acc); !st) return st;
+  }
+  return write_marks(upto);
+}
+
+void Writer::Impl::rollups_flushed(const std::unordered_map<std::int64_t, std::int64_t>& upto) {
+  pending_rollups.clear();
+  pending_upto.clear();
+  pending_samples = 0;
+  for (const auto& [sensor, u] : upto) marks[sensor] = std::max(marks[sensor], u);
 }
 
 void Writer::Impl::on_commit() noexcept {
@@ -442,8 +528,8 @@ SqlStatus Writer::Impl::recorrect(std::int64_t sensor, const std::vector<Recorre
   return rebuild_rollups(sensor, bucket_start_s(lo, kHourS), bucket_start_s(hi, kHourS) + kHourS);
 }
 
-SqlResult<std::int64_t> Writer::Impl::prune_step(const RetentionOptions& r,
-                                                 std::int64_t now_utc_ns) {
+SqlResult<std::int64_t> Writer::Impl::prune_step(const RetentionOptions& r, std::int64_t now_utc_ns,
+                                                 bool volume_low) {
   std::int64_t deleted = 0;
   std::vector<std::int64_t> sensors;
   {
@@ -505,15 +591,18 @@ SqlResult<std::int64_t> Writer::Impl::prune_step(const RetentionOptions& r,
     if (auto e = db.run(*st, "prune events"); !e) return unexpected(std::move(e).error());
     deleted += sqlite3_changes(db.get());
   }
-  if (r.max_db_bytes > 0) {
+  if (r.max_db_bytes > 0 || volume_low) {
     auto pages = db.query_int("PRAGMA page_count");
     auto free_pages = db.query_int("PRAGMA freelist_count");
     auto page_size = db.query_int("PRAGMA page_size");
     if (!pages || !free_pages || !page_size) return sql_fail(SQLITE_IOERR, "size query failed");
-    if ((*pages - *free_pages) * *page_size > r.max_db_bytes) {
+    // Low on the volume: free pages inside the file are reused first, so rows go only when
+    // the file has none left to give back.
+    const bool over = r.max_db_bytes > 0 && (*pages - *free_pages) * *page_size > r.max_db_bytes;
+    if (over || (volume_low && *free_pages < r.vacuum_pages_per_step)) {
       // Over the size bound: the sensor with the oldest raw sample loses its oldest rows.
-      auto st = db.prepare(
-          "SELECT sensor, MIN(utc_ns) FROM samples GROUP BY sensor ORDER BY 2 LIMIT 1", false);
+      // Samples are clustered by time (schema v2): the first row is the oldest.
+      auto st = db.prepare("SELECT sensor FROM samples ORDER BY utc_ns LIMIT 1", false);
       if (!st) return unexpected(std::move(st).error());
       if (st->step() == SQLITE_ROW) {
         const std::int64_t sensor = st->col_int(0);

@@ -37,8 +37,17 @@ struct Writer::Impl {
   std::unordered_map<std::int64_t, std::pair<std::int64_t, std::int64_t>>
       open_sessions;  // sensor -> (session, start)
 
+  // Rollups not yet written (docs/storage.md §3 "Rollups"): the rollups table holds exactly
+  // the samples of a sensor with utc_ns < marks[sensor] (table rollup_marks); later samples
+  // are accumulated here and written at the next rollup flush. Recomputed from the samples
+  // at open (load_rollup_state), so a crash loses none of them.
+  BucketMap pending_rollups;
+  std::unordered_map<std::int64_t, std::int64_t> pending_upto;  // sensor -> last utc_ns + 1
+  std::unordered_map<std::int64_t, std::int64_t> marks;         // committed rollup_marks
+  std::size_t pending_samples = 0;
+
   Stmt insert_boot, insert_sample, insert_sensor_name, select_sensor_key, upsert_sensor,
-      insert_event, insert_tower, select_rollup, upsert_rollup, insert_session_reading;
+      insert_event, insert_tower, select_rollup, upsert_rollup, insert_session_reading, upsert_mark;
 
   // Prepares statements and registers the boot; new_boot says whether it was unseen.
   static SqlResult<std::unique_ptr<Impl>> create(Db db, const std::string& boot_id, bool& new_boot);
@@ -59,13 +68,25 @@ struct Writer::Impl {
   // Recomputes minute and hour rollups of [from_s, to_s) (hour aligned) from samples.
   SqlStatus rebuild_rollups(std::int64_t sensor, std::int64_t from_s, std::int64_t to_s);
   SqlStatus load_open_sessions();
+  // Loads rollup_marks and accumulates the samples at or after each sensor's mark.
+  SqlStatus load_rollup_state();
+  SqlStatus write_marks(const std::unordered_map<std::int64_t, std::int64_t>& marks);
+  // Writes the pending rollups merged with `extra` (may be null) and advances the marks, in
+  // the caller's transaction; after its COMMIT call rollups_flushed(upto).
+  SqlStatus flush_rollups(const BucketMap* extra,
+                          const std::unordered_map<std::int64_t, std::int64_t>* extra_upto,
+                          std::unordered_map<std::int64_t, std::int64_t>& upto);
+  void rollups_flushed(const std::unordered_map<std::int64_t, std::int64_t>& upto);
 
   SqlResult<std::int64_t> add_calibration(const Calibration& c);
   SqlStatus activate(std::int64_t sensor, std::int64_t calibration, const std::string& who,
                      const std::string& reason, std::int64_t utc_ns);
   SqlStatus recorrect(std::int64_t sensor, const std::vector<Recorrection>& updates);
   // One retention step; returns rows deleted.
-  SqlResult<std::int64_t> prune_step(const RetentionOptions& r, std::int64_t now_utc_ns);
+  // volume_low: free space is below the reserve; the oldest raw samples go as with
+  // max_db_bytes.
+  SqlResult<std::int64_t> prune_step(const RetentionOptions& r, std::int64_t now_utc_ns,
+                                     bool volume_low = false);
   SqlStatus export_calibrations(const std::filesystem::path& json_path);
 };
 

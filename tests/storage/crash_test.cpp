@@ -15,6 +15,8 @@
 
 #include "plumb/storage/schema.hpp"
 #include "plumb/storage/sqlite.hpp"
+#include "plumb/storage/writer.hpp"
+#include "rollup_check.hpp"
 #include "test_util.hpp"
 
 namespace plumb::storage {
@@ -132,6 +134,24 @@ TEST(StorageCrash, SigkillAtRandomMomentsLosesNoAcknowledgedSample) {
             << " after at least one acknowledgement, " << total_acked
             << " acknowledged samples verified\n";
   EXPECT_GE(kills_after_ack, kKills / 2);
+  // The children never flushed their rollups (every ~10 min): the samples committed after
+  // the last flush are taken back into the rollups when a writer opens the file, so after
+  // an orderly stop the rollups equal a recomputation from the stored samples.
+  for (int d = 0; d * kKillsPerDatabase < kKills; ++d) {
+    const auto db = dir.path() / ("crash-" + std::to_string(d) + ".db");
+    {
+      WriterOptions o;
+      o.db_path = db;
+      o.boot_id = "crash-boot";
+      o.export_calibrations_json = false;
+      o.retention.raw_keep_s = 0;
+      auto w = Writer::start(o);
+      w->stop();
+    }
+    auto r = Reader::open(db);
+    ASSERT_TRUE(r) << r.error().message;
+    test::expect_rollups_match_raw(*r, "crash");
+  }
 }
 
 }  // namespace

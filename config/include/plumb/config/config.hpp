@@ -102,8 +102,12 @@ struct Storage {
   std::string path = "/var/lib/plumb/plumb.db";
   std::int64_t raw_retention_days = 400;
   std::int64_t max_size_mb = 4096;
-  std::int64_t batch_max_samples = 256;
-  std::int64_t batch_max_ms = 250;
+  // How much a sudden power cut may lose (docs/storage.md §3): samples commit at this
+  // window; events, calibration commands, reload and stop commit at once.
+  std::int64_t durability_window_s = 30;
+  std::int64_t batch_max_samples = 20'000;  // bound on one transaction (memory), not the policy
+  std::int64_t batch_max_ms = 0;            // 0 = the durability window; else overrides it (ms)
+  double card_endurance_tbw = 0;  // the card's rated endurance (TB written); 0 = not given
 };
 
 struct Socket {

@@ -44,12 +44,21 @@ struct Health {
   std::string storage_error;
   bool scheduler_alive = true;  // every poller and the pipeline ticked recently
   bool writer_alive = true;     // the writer commits (or has nothing to commit)
+  // Flash wear (docs/storage.md §9): the process's write_bytes (/proc/self/io: bytes it
+  // caused to be written to the block device) since start, the rate per day over that time,
+  // and, with [storage] card_endurance_tbw, the card life that rate projects (0 = unknown).
+  std::uint64_t write_bytes = 0;
+  double write_bytes_per_day = 0;
+  double card_life_years = 0;
   [[nodiscard]] std::string summary() const;  // one line, for STATUS= and logs
 };
 
 struct RuntimeOptions {
   std::int64_t pipeline_period_ms = 50;   // how often the pipeline drains the queues
-  std::int64_t tower_period_ms = 1000;    // tower values at most this often
+  std::int64_t tower_period_ms = 1000;    // tower values (live view) at most this often
+  // Tower values are stored at most this often (docs/storage.md §3, flash wear): they are
+  // derived from the stored samples and can be recomputed; the live view is not affected.
+  std::int64_t tower_store_period_ms = 60'000;
   std::int64_t stall_limit_ms = 10'000;   // a thread silent this long is not alive
   // Opens the [bus.gpio] lines; empty: libgpiod (tests pass one returning FakeOutputLine).
   GpioLineOpener open_gpio_line;
@@ -109,6 +118,9 @@ class Runtime {
   std::map<std::string, SensorView> views_;
   std::optional<TowerSnapshot> tower_;
   std::int64_t last_tower_mono_ns_ = 0;
+  std::int64_t last_tower_store_mono_ns_ = 0;
+  std::uint64_t start_write_bytes_ = 0;  // /proc/self/io write_bytes at start
+  std::int64_t start_mono_ns_ = 0;
 
   std::thread thread_;
   std::atomic<bool> stop_{false};

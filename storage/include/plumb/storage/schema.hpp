@@ -10,7 +10,7 @@
 namespace plumb::storage {
 
 // Version of the schema this build writes (PRAGMA user_version). Version 1 is the first.
-inline constexpr int kSchemaVersion = 1;
+inline constexpr int kSchemaVersion = 2;
 
 // Applies every migration from the file's user_version up to kSchemaVersion, each in its
 // own transaction. A file newer than this build is refused (never downgraded).

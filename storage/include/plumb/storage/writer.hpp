@@ -31,12 +31,21 @@ struct RetentionOptions {
   int prune_rows_per_step = 2000;                  // rows deleted per step (one short transaction)
   std::chrono::milliseconds prune_interval{2000};
   int vacuum_pages_per_step = 256;  // PRAGMA incremental_vacuum(N) per step
+  // Free space kept on the volume (docs/storage.md §4 "WAL budget"): below it the oldest raw
+  // samples are pruned, before the volume is full. -1 = automatic (twice the WAL budget, at
+  // least 1/20 of the volume), 0 = off.
+  std::int64_t volume_reserve_bytes = -1;
 };
 
 struct WriterOptions {
   std::filesystem::path db_path;
   std::size_t batch_max_items = 2000;              // commit when this many are queued ...
   std::chrono::milliseconds batch_max_delay{200};  // ... or the oldest waited this long
+  // (the durability window, docs/storage.md §3; events and commands commit at once)
+  // Rollups are written once per this interval (or this many samples), not per batch: the
+  // open buckets are kept in memory and recomputed from the samples after a crash.
+  std::chrono::milliseconds rollup_flush_interval{600'000};
+  std::size_t rollup_flush_samples = 100'000;
   std::size_t buffer_capacity = 200'000;           // items held in memory (queue + fault buffer)
   std::chrono::milliseconds retry_interval{1000};  // after a storage fault
   RetentionOptions retention;
@@ -58,7 +67,8 @@ struct WriterStats {
   std::uint64_t batches = 0;     // successful commits
   std::uint64_t faults = 0;      // entries into the faulted state
   std::uint64_t pruned_rows = 0;
-  std::size_t buffered = 0;  // items waiting in memory now
+  std::size_t buffered = 0;           // items waiting in memory now
+  std::int64_t wal_budget_bytes = 0;  // current WAL budget (docs/storage.md §4)
   WriterState state = WriterState::starting;
   std::string last_error;
 };
@@ -87,7 +97,8 @@ class Writer {
   // Called on the writer thread after each COMMIT with the new committed_seq(). Set before
   // enqueueing; keep it short.
   void set_ack_callback(std::function<void(std::uint64_t)> callback);
-  // Blocks (not for the poll thread) until seq is committed or the timeout passes.
+  // Blocks (not for the poll thread) until seq is committed or the timeout passes; commits
+  // now, pending rollups included (tests, tools: what was written is then readable).
   bool wait_committed(std::uint64_t seq, std::chrono::milliseconds timeout);
   // Ask for an immediate commit of everything queued.
   void flush() noexcept;
@@ -142,7 +153,9 @@ class Writer {
                                 std::function<void(const SqlStatus&)> then = {});
   void run();
   bool ensure_open();
-  SqlStatus commit_batch(std::size_t& taken);
+  SqlStatus commit_batch(std::size_t& taken, bool flush_rollups);
+  void maybe_flush_rollups(bool stopping);
+  void budget_wal();
   void run_command(Command& cmd);
   void enter_fault(const SqlError& error, const char* during);
   void leave_fault();
@@ -160,6 +173,7 @@ class Writer {
   std::chrono::steady_clock::time_point oldest_incoming_{};
   bool stop_ = false;
   bool flush_ = false;
+  bool flush_rollups_ = false;  // wait_committed(): the pending rollups too
   std::function<void(std::uint64_t)> ack_callback_;
   std::string last_error_;
 
@@ -173,14 +187,20 @@ class Writer {
   std::atomic<std::size_t> buffered_{0};
   std::atomic<WriterState> state_{WriterState::starting};
   std::atomic<std::int64_t> max_page_count_{0};
+  std::atomic<std::int64_t> wal_budget_{0};
 
   // Writer-thread only.
   std::deque<Item> pending_;
   std::unique_ptr<Impl> impl_;
   std::vector<Event> own_events_;  // faults etc., written with the next successful batch
   std::chrono::steady_clock::time_point next_prune_{};
+  std::chrono::steady_clock::time_point next_rollup_flush_{};
+  std::chrono::steady_clock::time_point next_volume_warning_{};
   std::chrono::steady_clock::time_point fault_since_{};
   std::int64_t applied_max_page_count_ = 0;
+  std::int64_t applied_wal_budget_ = 0;
+  bool volume_low_ = false;  // free space below the reserve: prune the oldest raw samples
+  int last_error_code_ = 0;  // primary SQLite code of the last fault
 };
 
 }  // namespace plumb::storage

@@ -552,15 +552,6 @@ void Writer::run() {
       }
     }
     if (failed) {
-      // Disk full after all (a burst, or the volume shared with other files): the
-      // checkpoint in enter_fault() has emptied the WAL, so room is made by pruning the
-      // oldest raw samples now instead of waiting for space that may never come.
-      if (impl_ && state_.load() == WriterState::faulted &&
-          options_.retention.volume_reserve_bytes != 0 && last_error_code_ == SQLITE_FULL) {
-        volume_low_ = true;
-        next_prune_ = std::chrono::steady_clock::now();
-        maybe_prune();
-      }
       if (stopping) break;
       wait_retry();
       continue;

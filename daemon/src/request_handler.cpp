@@ -212,6 +212,10 @@ std::string RequestHandler::status(const protocol::Request& r, std::size_t clien
   } else {
     j["health"]["storage_recovery"] = nullptr;
   }
+  j["flash"] = {{"write_bytes", h.write_bytes},
+                {"write_bytes_per_day", h.write_bytes_per_day},
+                {"card_endurance_tbw", runtime_.config().storage.card_endurance_tbw},
+                {"card_life_years", h.card_life_years}};
   return ok(r, j);
 }
 

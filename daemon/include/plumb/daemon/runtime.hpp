@@ -53,11 +53,20 @@ struct Health {
   // Set when storage started a new database after a corrupt one (this run).
   std::optional<storage::RecoveryReport> recovery;
   std::vector<std::string> uncalibrated_after_recovery;  // sensor ids
+  // Flash wear (docs/storage.md §9): the process's write_bytes (/proc/self/io: bytes it
+  // caused to be written to the block device) since start, the rate per day over that time,
+  // and, with [storage] card_endurance_tbw, the card life that rate projects (0 = unknown).
+  std::uint64_t write_bytes = 0;
+  double write_bytes_per_day = 0;
+  double card_life_years = 0;
   [[nodiscard]] std::string summary() const;  // one line, for STATUS= and logs
 };
 
 struct RuntimeOptions {
-  std::int64_t tower_period_ms = 1000;    // tower values at most this often
+  std::int64_t tower_period_ms = 1000;    // tower values (live view) at most this often
+  // Tower values are stored at most this often (docs/storage.md §3, flash wear): they are
+  // derived from the stored samples and can be recomputed; the live view is not affected.
+  std::int64_t tower_store_period_ms = 60'000;
   // How long the kernel's clock-sync state (adjtimex) is trusted before it is read again;
   // read only when readings are processed, so it costs no wake-up of its own.
   std::int64_t clock_sync_check_ms = 10'000;
@@ -142,6 +151,9 @@ class Runtime {
   Wakeup output_ready_;  // pollers -> pipeline thread: readings queued, or stop
   std::int64_t sync_checked_mono_ns_ = 0;
   bool unsynced_ = false;
+  std::int64_t last_tower_store_mono_ns_ = 0;
+  std::uint64_t start_write_bytes_ = 0;  // /proc/self/io write_bytes at start
+  std::int64_t start_mono_ns_ = 0;
 
   std::thread thread_;
   std::atomic<bool> stop_{false};

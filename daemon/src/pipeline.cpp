@@ -138,8 +138,9 @@ bool Pipeline::recorrect(storage::Sample& s) const {
   if ((s.quality & kQualityBadMask) != 0) return false;
   auto it = sensors_.find(s.sensor_id);
   if (it == sensors_.end() || it->second.calibration_id == 0) return false;
-  const model::TowerTilt t = it->second.plan.apply(s.x_deg, s.y_deg);
+  const model::TowerTilt t = it->second.plan.apply(s.x_deg, s.y_deg, s.temperature_c);
   if (t.status != model::ApplyStatus::ok) return false;
+  if (t.temperature_missing) s.quality |= kQualityNoTemperature;
   s.corrected = storage::CorrectedTilt{t.xt_deg, t.yt_deg, t.tilt_deg, t.lean_azimuth_deg,
                                        it->second.calibration_id};
   return true;

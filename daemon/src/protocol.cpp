@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <utility>
 
+#include "plumb/digest.hpp"
 #include "plumb/storage/reader.hpp"
 
 namespace plumb::daemon::protocol {
@@ -22,7 +23,7 @@ struct MethodName {
   const char* name;
   Access access;
 };
-constexpr std::array<MethodName, 12> kMethods{{
+constexpr std::array<MethodName, 21> kMethods{{
     {Method::status, "status", Access::read},
     {Method::sensors, "sensors", Access::read},
     {Method::latest, "latest", Access::read},
@@ -35,6 +36,15 @@ constexpr std::array<MethodName, 12> kMethods{{
     {Method::calib_rollback, "calib.rollback", Access::change},
     {Method::reload, "reload", Access::change},
     {Method::watch, "watch", Access::read},
+    {Method::calib_session_start, "calib.session.start", Access::change},
+    {Method::calib_session_mark, "calib.session.mark", Access::change},
+    {Method::calib_session_stop, "calib.session.stop", Access::change},
+    {Method::calib_session_upload, "calib.session.upload", Access::change},
+    {Method::calib_session_add, "calib.session.add", Access::change},
+    {Method::calib_session_show, "calib.session.show", Access::read},
+    {Method::calib_session_list, "calib.session.list", Access::read},
+    {Method::calib_solve, "calib.solve", Access::read},
+    {Method::calib_reprocess_status, "calib.reprocess.status", Access::read},
 }};
 
 Unexpected<ProtocolError> perr(ErrorCode code, std::string message) {
@@ -230,6 +240,35 @@ Result<storage::Calibration, ProtocolError> from_exported(const json& doc,
 
 std::string iso(std::int64_t utc_ns) { return storage::format_utc_ns(utc_ns); }
 
+Result<bool, ProtocolError> session_param(const json& params, bool required, std::int64_t& out) {
+  auto got = opt_int(params, "session", 1, std::numeric_limits<std::int64_t>::max(), out);
+  if (!got) return got;
+  if (!*got && required) return perr(ErrorCode::invalid_params, "'session' (an id) is required");
+  return got;
+}
+
+Result<bool, ProtocolError> sessions_param(const json& params, std::vector<std::int64_t>& out) {
+  const auto it = params.find("sessions");
+  if (it == params.end() || it->is_null()) return false;
+  if (!it->is_array() || it->size() > 1000)
+    return perr(ErrorCode::invalid_params, "'sessions' must be a list of session ids");
+  for (const auto& e : *it) {
+    if (!e.is_number_integer() || e.get<std::int64_t>() < 1)
+      return perr(ErrorCode::invalid_params, "'sessions' must be a list of session ids");
+    out.push_back(e.get<std::int64_t>());
+  }
+  return true;
+}
+
+Result<bool, ProtocolError> bounded_string(const json& params, const char* key, std::size_t max,
+                                           std::string& out) {
+  auto got = opt_string(params, key, out);
+  if (!got) return got;
+  if (out.size() > max)
+    return perr(ErrorCode::invalid_params, fmt::format("'{}' is longer than {} bytes", key, max));
+  return got;
+}
+
 }  // namespace
 
 const char* to_string(ErrorCode code) noexcept {
@@ -249,6 +288,8 @@ const char* to_string(ErrorCode code) noexcept {
     case ErrorCode::unavailable: return "unavailable";
     case ErrorCode::busy: return "busy";
     case ErrorCode::storage_timeout: return "storage_timeout";
+    case ErrorCode::session_rejected: return "session_rejected";
+    case ErrorCode::upload_mismatch: return "upload_mismatch";
   }
   return "unknown";
 }
@@ -383,13 +424,119 @@ Result<Request, ProtocolError> parse_request(std::string_view line, std::int64_t
       std::string model;
       PLUMB_TRY_PARAM(opt_string(p, "model", model));
       PLUMB_TRY_PARAM(opt_string(p, "reason", r.reason));
+      PLUMB_TRY_PARAM(sessions_param(p, r.session_ids));
+      if (const auto o = p.find("overrides"); o != p.end() && !o->is_null()) {
+        if (!o->is_array()) return perr(ErrorCode::invalid_params, "'overrides' must be a list");
+        for (const auto& e : *o) {
+          if (!e.is_string() || e.get<std::string>().empty() || e.get<std::string>().size() > 64)
+            return perr(ErrorCode::invalid_params, "'overrides' must be a list of gate names");
+          r.overrides.push_back(e.get<std::string>());
+        }
+      }
+      if (const auto f = p.find("reprocess_from_utc_ns"); f != p.end() && !f->is_null()) {
+        std::int64_t from = 0;
+        constexpr std::int64_t kMaxNs = std::numeric_limits<std::int64_t>::max() / 2;
+        PLUMB_TRY_PARAM(opt_int(p, "reprocess_from_utc_ns", 0, kMaxNs, from));
+        r.reprocess_from_utc_ns = from;
+      }
       const auto d = p.find("document");
+      if (!r.session_ids.empty()) {
+        // The daemon solves from its own sessions (provenance names them): no document.
+        if (d != p.end() && !d->is_null())
+          return perr(ErrorCode::invalid_params, "give 'document' or 'sessions', not both");
+        if (!model.empty() && model != "additive" && model != "mounting")
+          return perr(ErrorCode::invalid_params, "'model' must be \"additive\" or \"mounting\"");
+        r.calibration.sensor_id = r.sensor;
+        r.calibration.model = model;
+        break;
+      }
       if (d == p.end() || !d->is_object()) {
-        return perr(ErrorCode::invalid_params, "'document' (a JSON object) is required");
+        return perr(ErrorCode::invalid_params, "'document' (a JSON object) or 'sessions' is required");
       }
       auto c = calibration_from_document(d->dump(), r.sensor, model);
       if (!c) return unexpected(std::move(c).error());
       r.calibration = std::move(*c);
+      break;
+    }
+    case Method::calib_session_start:
+      PLUMB_TRY_PARAM(sensor_param(p, true, r.sensor));
+      PLUMB_TRY_PARAM(bounded_string(p, "label", 256, r.label));
+      break;
+    case Method::calib_session_mark:
+      PLUMB_TRY_PARAM(session_param(p, true, r.session_id));
+      PLUMB_TRY_PARAM(bounded_string(p, "note", 256, r.label));
+      break;
+    case Method::calib_session_stop:
+    case Method::calib_session_show:
+      PLUMB_TRY_PARAM(session_param(p, true, r.session_id));
+      break;
+    case Method::calib_session_list:
+    case Method::calib_reprocess_status:
+      PLUMB_TRY_PARAM(sensor_param(p, false, r.sensor));
+      break;
+    case Method::calib_solve:
+      PLUMB_TRY_PARAM(sensor_param(p, true, r.sensor));
+      PLUMB_TRY_PARAM(sessions_param(p, r.session_ids));
+      break;
+    case Method::calib_session_upload: {
+      PLUMB_TRY_PARAM(session_param(p, true, r.session_id));
+      PLUMB_TRY_PARAM(bounded_string(p, "upload", 64, r.upload_id));
+      PLUMB_TRY_PARAM(opt_int(p, "offset", 0, static_cast<std::int64_t>(kMaxSessionFileBytes),
+                              r.offset));
+      std::string b64;
+      PLUMB_TRY_PARAM(opt_string(p, "data", b64));
+      auto bytes = base64_decode(b64);
+      if (!bytes) return perr(ErrorCode::invalid_params, "'data' must be base64 (RFC 4648)");
+      if (bytes->size() > kMaxUploadChunkBytes) {
+        return perr(ErrorCode::invalid_params,
+                    fmt::format("a chunk is at most {} bytes", kMaxUploadChunkBytes));
+      }
+      r.data = std::move(*bytes);
+      break;
+    }
+    case Method::calib_session_add: {
+      PLUMB_TRY_PARAM(session_param(p, true, r.session_id));
+      PLUMB_TRY_PARAM(bounded_string(p, "upload", 64, r.upload_id));
+      if (r.upload_id.empty()) return perr(ErrorCode::invalid_params, "'upload' is required");
+      PLUMB_TRY_PARAM(bounded_string(p, "name", 255, r.file_name));
+      if (r.file_name.empty() || r.file_name.find('/') != std::string::npos)
+        return perr(ErrorCode::invalid_params, "'name' (the file's name, no directory) is required");
+      if (auto got = opt_int(p, "length", 0, static_cast<std::int64_t>(kMaxSessionFileBytes),
+                             r.length);
+          !got || !*got) {
+        return perr(ErrorCode::invalid_params, "'length' (bytes of the file) is required");
+      }
+      PLUMB_TRY_PARAM(bounded_string(p, "sha256", 64, r.sha256));
+      if (r.sha256.size() != 64) return perr(ErrorCode::invalid_params, "'sha256' (64 hex digits) is required");
+      PLUMB_TRY_PARAM(opt_string(p, "format", r.format));
+      if (!r.format.empty() && r.format != "gsi" && r.format != "csv")
+        return perr(ErrorCode::invalid_params, "'format' must be \"gsi\" or \"csv\"");
+      if (const auto l = p.find("layout"); l != p.end() && !l->is_null()) {
+        // [{prism, n_m, e_m, u_m}] in the platform frame (conventions §3), as plumbctl
+        // geodesy attitude --layout reads it.
+        if (!l->is_array() || l->size() > 64)
+          return perr(ErrorCode::invalid_params, "'layout' must be a list of at most 64 prisms");
+        for (const auto& e : *l) {
+          if (!e.is_object() || !e.contains("prism") || !e["prism"].is_string())
+            return perr(ErrorCode::invalid_params, "'layout': each prism needs 'prism' (a name)");
+          model::LayoutPoint lp;
+          lp.prism = e["prism"].get<std::string>();
+          const char* const axes[3] = {"n_m", "e_m", "u_m"};
+          for (std::size_t k = 0; k < 3; ++k) {
+            const auto v = e.find(axes[k]);
+            if (v == e.end() || !v->is_number() || !std::isfinite(v->get<double>()))
+              return perr(ErrorCode::invalid_params,
+                          fmt::format("'layout': prism {} needs a number '{}'", lp.prism, axes[k]));
+            lp.p_m[k] = v->get<double>();
+          }
+          r.layout_points.push_back(std::move(lp));
+        }
+      }
+      if (const auto o = p.find("omega_deg"); o != p.end() && !o->is_null()) {
+        if (!o->is_number() || !std::isfinite(o->get<double>()))
+          return perr(ErrorCode::invalid_params, "'omega_deg' must be a number");
+        r.omega_deg = o->get<double>();
+      }
       break;
     }
     case Method::calib_rollback:

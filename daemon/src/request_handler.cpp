@@ -2,6 +2,8 @@
 // worker (request_handler.hpp).
 #include "request_handler.hpp"
 
+#include "calib_session.hpp"
+
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -12,6 +14,7 @@
 
 #include "plumb/daemon/pipeline.hpp"
 #include "plumb/daemon/runtime.hpp"
+#include "plumb/digest.hpp"
 #include "plumb/time.hpp"
 
 namespace plumb::daemon {
@@ -72,9 +75,20 @@ std::optional<Lane> RequestHandler::lane_of(const protocol::Request& r) const {
     case Method::calib_show:
     case Method::calib_history:
       return Lane::read;
+    case Method::calib_session_show:
+    case Method::calib_session_list:
+    case Method::calib_solve:
+    case Method::calib_reprocess_status:
+      return Lane::read;
     case Method::calib_apply:
     case Method::calib_rollback:
+    case Method::calib_session_start:
+    case Method::calib_session_mark:
+    case Method::calib_session_stop:
+    case Method::calib_session_add:
       return Lane::change;
+    case Method::calib_session_upload:
+      return std::nullopt;  // into memory on the loop (bounded), no storage
     case Method::latest:
       // From memory, unless a sensor has not been polled since start (its last stored one).
       for (const auto& v : runtime_.sensors()) {
@@ -100,7 +114,31 @@ std::variant<std::string, SlowRequest> RequestHandler::handle(const protocol::Re
                fmt::format("no sensor '{}' in the configuration", r.sensor));
   }
   if (const auto lane = lane_of(r)) {
-    if (r.method == Method::calib_apply) {
+    if (r.method == Method::calib_session_add) {
+      const auto it = uploads_.find(r.upload_id);
+      if (it == uploads_.end() || it->second.session != r.session_id) {
+        return err(r, ErrorCode::upload_mismatch,
+                   fmt::format("no upload '{}' for session {} (expired after 10 min, or the "
+                               "daemon restarted): send the file again",
+                               r.upload_id, r.session_id));
+      }
+      const std::string& bytes = it->second.bytes;
+      if (static_cast<std::int64_t>(bytes.size()) != r.length) {
+        return err(r, ErrorCode::upload_mismatch,
+                   fmt::format("upload '{}' holds {} bytes, the file has {}", r.upload_id,
+                               bytes.size(), r.length));
+      }
+      if (const auto digest = sha256_hex(bytes); digest != r.sha256) {
+        return err(r, ErrorCode::upload_mismatch,
+                   fmt::format("upload '{}': sha256 {} is not the file's {}", r.upload_id,
+                               digest, r.sha256));
+      }
+      SlowRequest q = slow(r, peer, *lane);
+      q.file_content = std::move(it->second.bytes);
+      uploads_.erase(it);
+      return q;
+    }
+    if (r.method == Method::calib_apply && r.session_ids.empty()) {
       // Checked here, so that a document the pipeline cannot use never reaches storage.
       if (auto check = from_stored(r.calibration); !check) {
         return err(r, ErrorCode::calibration_rejected, check.error().message);
@@ -126,6 +164,8 @@ std::variant<std::string, SlowRequest> RequestHandler::handle(const protocol::Re
       return tower(r);
     case Method::reload:
       return ok(r, {{"reload", "requested"}});
+    case Method::calib_session_upload:
+      return upload(r);
     case Method::watch:
       return ok(
           r, {{"watching", true}, {"sensor", r.sensor.empty() ? json(nullptr) : json(r.sensor)}});
@@ -154,22 +194,85 @@ SlowRequest RequestHandler::slow(const protocol::Request& r, const PeerCredentia
     case protocol::Method::calib_show:
       for (const auto& v : runtime_.sensors()) q.pipeline_calibration_ids[v.id] = v.calibration_id;
       break;
-    case protocol::Method::calib_apply:
-      // Given to the writer now, on the loop: the writer belongs to this thread (reload may
-      // replace it), and changes reach storage in the order they arrived.
-      q.calibration = r.calibration;
-      q.calibration.applied_by = q.peer;
-      q.calibration.applied_utc_ns = utc_ns();
-      q.stored = runtime_.writer().add_calibration(
-          q.calibration, true, r.reason.empty() ? std::string("plumbctl calib apply") : r.reason);
-      break;
     case protocol::Method::calib_rollback:
       q.stored = runtime_.writer().rollback_calibration(r.sensor, q.peer);
+      break;
+    case protocol::Method::calib_session_start:
+      q.at_utc_ns = utc_ns();
+      q.stored = runtime_.writer().open_session(r.sensor, r.label, q.at_utc_ns);
+      break;
+    case protocol::Method::calib_session_mark:
+      q.at_utc_ns = utc_ns();
+      q.stored = runtime_.writer().mark_session(r.session_id, q.at_utc_ns, r.label);
+      break;
+    case protocol::Method::calib_session_stop:
+      q.at_utc_ns = utc_ns();
+      q.stored_status = runtime_.writer().close_session(r.session_id, q.at_utc_ns);
+      break;
+    case protocol::Method::calib_session_add:
+    case protocol::Method::calib_solve:
+    case protocol::Method::calib_apply:
+      q.config = std::make_shared<const config::Config>(cfg);
+      if (r.method == protocol::Method::calib_apply && !r.session_ids.empty()) break;
+      if (r.method == protocol::Method::calib_apply) {
+        // Given to the writer now, on the loop: the writer belongs to this thread (reload may
+        // replace it), and changes reach storage in the order they arrived.
+        q.calibration = r.calibration;
+        q.calibration.applied_by = q.peer;
+        q.calibration.applied_utc_ns = utc_ns();
+        q.stored = runtime_.writer().add_calibration(
+            q.calibration, true,
+            r.reason.empty() ? std::string("plumbctl calib apply") : r.reason);
+      }
       break;
     default:
       break;
   }
   return q;
+}
+
+// A chunk of a job file: appended when it continues the upload exactly (offset = bytes
+// received). Bounded: kMaxSessionFileBytes per file, 8 uploads at once, 10 min idle.
+std::string RequestHandler::upload(const protocol::Request& r) {
+  constexpr std::size_t kMaxUploads = 8;
+  constexpr auto kIdle = std::chrono::minutes(10);
+  const auto now = std::chrono::steady_clock::now();
+  for (auto it = uploads_.begin(); it != uploads_.end();) {
+    it = now - it->second.used > kIdle ? uploads_.erase(it) : std::next(it);
+  }
+  std::string id = r.upload_id;
+  if (id.empty()) {
+    if (r.offset != 0) {
+      return err(r, ErrorCode::upload_mismatch, "the first chunk (no 'upload' id) has offset 0");
+    }
+    if (uploads_.size() >= kMaxUploads) {
+      return err(r, ErrorCode::busy,
+                 fmt::format("{} uploads are in progress; try again shortly", kMaxUploads));
+    }
+    id = fmt::format("u{}-{}", ++upload_serial_, utc_ns() % 1'000'000'007);
+    uploads_[id] = Upload{r.session_id, {}, now};
+  }
+  const auto it = uploads_.find(id);
+  if (it == uploads_.end() || it->second.session != r.session_id) {
+    return err(r, ErrorCode::upload_mismatch,
+               fmt::format("no upload '{}' for session {} (expired after 10 min?): start again "
+                           "at offset 0 without an 'upload' id",
+                           id, r.session_id));
+  }
+  Upload& u = it->second;
+  if (static_cast<std::size_t>(r.offset) != u.bytes.size()) {
+    return err(r, ErrorCode::upload_mismatch,
+               fmt::format("chunk at offset {}, but upload '{}' has {} bytes: send from there",
+                           r.offset, id, u.bytes.size()));
+  }
+  if (u.bytes.size() + r.data.size() > protocol::kMaxSessionFileBytes) {
+    uploads_.erase(it);
+    return err(r, ErrorCode::invalid_params,
+               fmt::format("a job file is at most {} bytes", protocol::kMaxSessionFileBytes));
+  }
+  u.bytes += r.data;
+  u.used = now;
+  return ok(r, {{"upload", id}, {"session", r.session_id}, {"received", u.bytes.size()}});
 }
 
 std::string RequestHandler::status(const protocol::Request& r, std::size_t clients) {
@@ -364,7 +467,7 @@ std::string calib_history(const SlowRequest& q, storage::Reader* rd) {
 }
 
 // calib.apply once the writer has answered: the pipeline corrects new readings with it.
-std::string apply_stored(SlowRequest& q, storage::SqlResult<std::int64_t> id, Runtime& runtime) {
+std::string apply_stored_impl(SlowRequest& q, storage::SqlResult<std::int64_t> id, Runtime& runtime) {
   const auto& r = q.request;
   if (!id) return err(r, ErrorCode::storage_error, id.error().message);
   storage::Calibration c = q.calibration;
@@ -425,10 +528,14 @@ std::string latest(const SlowRequest& q, storage::Reader* rd) {
 
 }  // namespace
 
+std::string apply_stored(SlowRequest& q, storage::SqlResult<std::int64_t> id, Runtime& runtime) {
+  return apply_stored_impl(q, std::move(id), runtime);
+}
+
 std::string finish_change(SlowRequest& q, storage::Reader* reader, Runtime& runtime) {
   auto id = q.stored.get();
   if (q.request.method == protocol::Method::calib_apply)
-    return apply_stored(q, std::move(id), runtime);
+    return apply_stored_impl(q, std::move(id), runtime);
   return rollback_stored(q, std::move(id), reader, runtime);
 }
 
@@ -437,6 +544,7 @@ SlowAnswer answer_slow(SlowRequest& q, storage::Reader* reader, Runtime& runtime
                        const std::function<void()>& before_finish) {
   using protocol::Method;
   const auto& r = q.request;
+  if (auto a = answer_calib_session(q, reader, runtime, stopping)) return {std::move(*a)};
   switch (r.method) {
     case Method::history:
       return {history(r, reader)};

@@ -14,12 +14,14 @@
 #include <functional>
 #include <future>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
 #include <variant>
 #include <vector>
 
+#include "plumb/config/config.hpp"
 #include "plumb/daemon/peer_auth.hpp"
 #include "plumb/daemon/protocol.hpp"
 #include "plumb/storage/reader.hpp"
@@ -47,6 +49,14 @@ struct SlowRequest {
   // calib.apply / calib.rollback: the writer's answer (the calibration id to make active).
   std::future<storage::SqlResult<std::int64_t>> stored;
   std::chrono::milliseconds storage_wait{10'000};
+  // calib.session.stop: the writer's answer.
+  std::future<storage::SqlStatus> stored_status;
+  std::int64_t at_utc_ns = 0;  // calib.session.start/mark/stop: the time taken
+  // calib.session.add: the uploaded file (checked against length and sha256 on the loop).
+  std::string file_content;
+  // calib.session.add, calib.solve, calib.apply with sessions: the configuration (axis
+  // mapping of the sensor, its noise class) when the request arrived.
+  std::shared_ptr<const config::Config> config;
 };
 
 class RequestHandler {
@@ -69,6 +79,16 @@ class RequestHandler {
   std::string sensors(const protocol::Request& r);
   std::string tower(const protocol::Request& r);
   SlowRequest slow(const protocol::Request& r, const PeerCredentials& peer, Lane lane);
+  std::string upload(const protocol::Request& r);
+
+  // calib.session.upload: files arriving in chunks, by upload id (docs/protocol.md).
+  struct Upload {
+    std::int64_t session = 0;
+    std::string bytes;
+    std::chrono::steady_clock::time_point used;
+  };
+  std::map<std::string, Upload> uploads_;
+  std::uint64_t upload_serial_ = 0;
 
   Runtime& runtime_;
   std::int64_t started_utc_ns_;
@@ -91,5 +111,9 @@ SlowAnswer answer_slow(SlowRequest& request, storage::Reader* reader, Runtime& r
 // For a pending change whose writer answer is ready: makes the pipeline use it. Returns the
 // reply it would have had (for the log).
 std::string finish_change(SlowRequest& request, storage::Reader* reader, Runtime& runtime);
+// calib.apply once the writer answered with the new calibration's id: the pipeline uses
+// request.calibration (with that id) from now on. The reply line.
+std::string apply_stored(SlowRequest& request, storage::SqlResult<std::int64_t> id,
+                         Runtime& runtime);
 
 }  // namespace plumb::daemon

@@ -2,6 +2,8 @@
 // loop through an eventfd (request_worker.hpp).
 #include "request_worker.hpp"
 
+#include "plumb/daemon/runtime.hpp"
+
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 #include <sys/eventfd.h>
@@ -30,10 +32,13 @@ Result<std::unique_ptr<RequestWorker>> RequestWorker::start(
     return fail(Errc::io_error, fmt::format("eventfd: {}", std::strerror(errno)));
   w->read_.thread = std::thread([p = w.get()] { p->run(p->read_); });
   w->change_.thread = std::thread([p = w.get()] { p->run(p->change_); });
+  // Jobs left running by an earlier stop resume now.
+  w->reprocessor_ = std::make_unique<Reprocessor>(runtime, runtime.config());
   return w;
 }
 
 RequestWorker::~RequestWorker() {
+  reprocessor_.reset();
   {
     std::lock_guard lk(mu_);
     stop_.store(true);

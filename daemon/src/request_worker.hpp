@@ -22,6 +22,7 @@
 
 #include "plumb/drivers/serial_port.hpp"
 #include "plumb/result.hpp"
+#include "reprocess.hpp"
 #include "request_handler.hpp"
 
 namespace plumb::daemon {
@@ -84,6 +85,7 @@ class RequestWorker {
   LaneState change_;
   std::vector<WorkerDone> done_;
   std::atomic<bool> stop_{false};
+  std::unique_ptr<Reprocessor> reprocessor_;  // calib apply --reprocess-from jobs
 };
 
 }  // namespace plumb::daemon

@@ -258,6 +258,7 @@ Status Runtime::reload(config::Config cfg) {
     // first (the writer's last commit), then the new one is opened; its calibrations apply.
     writer_->enqueue(make_event(storage::EventKind::storage_note, "",
                                 fmt::format("storage moves to {} (reload)", cfg_.storage.path)));
+    std::lock_guard writer_lock(writer_mu_);
     writer_->stop();
     const auto st = writer_->stats();
     spdlog::warn("storage: moving from {} to {}: {} samples committed to the old database{}",
@@ -314,11 +315,19 @@ void Runtime::stop() {
   drain_once();
   pollers_.clear();
   writer_->enqueue(make_event(storage::EventKind::daemon_stop, "", "orderly stop"));
+  std::lock_guard writer_lock(writer_mu_);
   writer_->stop();
   const auto st = writer_->stats();
   spdlog::info("stopped: {} samples accepted, {} committed, {} buffered", st.accepted,
                st.committed, st.buffered);
   writer_.reset();
+}
+
+bool Runtime::with_writer(const std::function<void(storage::Writer&)>& fn) {
+  std::lock_guard lock(writer_mu_);
+  if (!writer_) return false;
+  fn(*writer_);
+  return true;
 }
 
 std::vector<SensorView> Runtime::sensors() const {

@@ -171,6 +171,12 @@ std::future<SqlResult<std::int64_t>> Writer::open_session(std::string sensor_id,
       [=](Impl& db) -> SqlStatus {
         auto key = db.sensor_key(sensor_id);
         if (!key) return unexpected(std::move(key).error());
+        // One open session per sensor: its readings are copied to exactly one session.
+        if (auto o = db.open_sessions.find(*key); o != db.open_sessions.end()) {
+          return sql_fail(SQLITE_CONSTRAINT, "sensor " + sensor_id + " already has session " +
+                                                 std::to_string(o->second.first) +
+                                                 " open; stop it first");
+        }
         auto st = db.db.prepare(
             "INSERT INTO calibration_sessions(sensor, start_utc_ns, label) VALUES(?1,?2,?3)",
             false);
@@ -202,11 +208,16 @@ std::future<SqlResult<std::int64_t>> Writer::open_session(std::string sensor_id,
 std::future<SqlStatus> Writer::close_session(std::int64_t session_id, std::int64_t end_utc_ns) {
   return submit(
       [=](Impl& db) -> SqlStatus {
-        auto st = db.db.prepare("UPDATE calibration_sessions SET end_utc_ns=?2 WHERE id=?1", false);
+        auto st = db.db.prepare(
+            "UPDATE calibration_sessions SET end_utc_ns=?2 WHERE id=?1 AND end_utc_ns=0", false);
         if (!st) return unexpected(std::move(st).error());
         st->bind(1, session_id);
         st->bind(2, end_utc_ns);
         if (auto r = db.db.run(*st, "close session"); !r) return r;
+        if (sqlite3_changes(db.db.get()) == 0) {
+          return sql_fail(SQLITE_NOTFOUND,
+                          "no open session " + std::to_string(session_id) + " (unknown or stopped)");
+        }
         // Readings copied while the close was queued behind later samples.
         auto trim =
             db.db.prepare("DELETE FROM session_readings WHERE session=?1 AND utc_ns >= ?2", false);
@@ -215,6 +226,117 @@ std::future<SqlStatus> Writer::close_session(std::int64_t session_id, std::int64
         trim->bind(2, end_utc_ns);
         if (auto r = db.db.run(*trim, "trim session readings"); !r) return r;
         return db.load_open_sessions();
+      },
+      false);
+}
+
+std::future<SqlResult<std::int64_t>> Writer::mark_session(std::int64_t session_id,
+                                                          std::int64_t utc_ns, std::string note) {
+  auto seq = std::make_shared<std::int64_t>(0);
+  auto answer = with_value(seq);
+  (void)submit(
+      [=](Impl& db) -> SqlStatus {
+        auto open = db.db.prepare("SELECT end_utc_ns FROM calibration_sessions WHERE id=?1", false);
+        if (!open) return unexpected(std::move(open).error());
+        open->bind(1, session_id);
+        if (open->step() != SQLITE_ROW)
+          return sql_fail(SQLITE_NOTFOUND, "no session " + std::to_string(session_id));
+        if (open->col_int(0) != 0)
+          return sql_fail(SQLITE_NOTFOUND,
+                          "session " + std::to_string(session_id) + " is stopped");
+        auto next = db.db.prepare(
+            "SELECT COALESCE(MAX(seq), 0) + 1 FROM session_marks WHERE session=?1", false);
+        if (!next) return unexpected(std::move(next).error());
+        next->bind(1, session_id);
+        if (next->step() != SQLITE_ROW) return unexpected(db.db.error("next mark"));
+        *seq = next->col_int(0);
+        auto st = db.db.prepare(
+            "INSERT INTO session_marks(session, seq, utc_ns, note) VALUES(?1,?2,?3,?4)", false);
+        if (!st) return unexpected(std::move(st).error());
+        st->bind(1, session_id);
+        st->bind(2, *seq);
+        st->bind(3, utc_ns);
+        st->bind(4, std::string_view(note));
+        return db.db.run(*st, "mark session");
+      },
+      false, std::move(answer.then));
+  return std::move(answer.future);
+}
+
+std::future<SqlResult<std::int64_t>> Writer::add_session_file(SessionFile file) {
+  auto id = std::make_shared<std::int64_t>(0);
+  auto answer = with_value(id);
+  (void)submit(
+      [file = std::move(file), id](Impl& db) -> SqlStatus {
+        auto st = db.db.prepare(
+            "INSERT INTO session_files(session, name, format, options_json, sha256, content, "
+            "added_by, added_utc_ns, result_json) VALUES(?1,?2,?3,?4,?5,?6,?7,?8,?9)",
+            false);
+        if (!st) return unexpected(std::move(st).error());
+        st->bind(1, file.session_id);
+        st->bind(2, std::string_view(file.name));
+        st->bind(3, std::string_view(file.format));
+        st->bind(4, std::string_view(file.options_json));
+        st->bind(5, std::string_view(file.sha256));
+        st->bind_blob(6, file.content);
+        st->bind(7, std::string_view(file.added_by));
+        st->bind(8, file.added_utc_ns);
+        st->bind(9, std::string_view(file.result_json));
+        if (auto r = db.db.run(*st, "add session file"); !r) return r;
+        *id = sqlite3_last_insert_rowid(db.db.get());
+        return {};
+      },
+      false, std::move(answer.then));
+  return std::move(answer.future);
+}
+
+namespace {
+SqlStatus write_job(Writer::Impl& db, const ReprocessJob& j, std::int64_t* id) {
+  auto st = db.db.prepare(
+      j.id == 0 ? "INSERT INTO reprocess_jobs(sensor, calibration, from_utc_ns, to_utc_ns, "
+                  "next_utc_ns, done_rows, total_rows, state, started_utc_ns, updated_utc_ns, "
+                  "error) VALUES(?2,?3,?4,?5,?6,?7,?8,?9,?10,?11,?12)"
+                : "INSERT OR REPLACE INTO reprocess_jobs(id, sensor, calibration, from_utc_ns, "
+                  "to_utc_ns, next_utc_ns, done_rows, total_rows, state, started_utc_ns, "
+                  "updated_utc_ns, error) VALUES(?1,?2,?3,?4,?5,?6,?7,?8,?9,?10,?11,?12)",
+      false);
+  if (!st) return unexpected(std::move(st).error());
+  if (j.id != 0) st->bind(1, j.id);
+  st->bind(2, std::string_view(j.sensor_id));
+  st->bind(3, j.calibration_id);
+  st->bind(4, j.from_utc_ns);
+  st->bind(5, j.to_utc_ns);
+  st->bind(6, j.next_utc_ns);
+  st->bind(7, j.done_rows);
+  st->bind(8, j.total_rows);
+  st->bind(9, std::string_view(j.state));
+  st->bind(10, j.started_utc_ns);
+  st->bind(11, j.updated_utc_ns);
+  st->bind(12, std::string_view(j.error));
+  if (auto r = db.db.run(*st, "save reprocess job"); !r) return r;
+  if (id != nullptr) *id = j.id != 0 ? j.id : sqlite3_last_insert_rowid(db.db.get());
+  return {};
+}
+}  // namespace
+
+std::future<SqlResult<std::int64_t>> Writer::save_reprocess_job(ReprocessJob job) {
+  auto id = std::make_shared<std::int64_t>(0);
+  auto answer = with_value(id);
+  (void)submit([job = std::move(job), id](Impl& db) -> SqlStatus { return write_job(db, job, id.get()); },
+               false, std::move(answer.then));
+  return std::move(answer.future);
+}
+
+std::future<SqlStatus> Writer::reprocess_chunk(ReprocessJob progress,
+                                               std::vector<Recorrection> updates) {
+  return submit(
+      [progress = std::move(progress), updates = std::move(updates)](Impl& db) -> SqlStatus {
+        if (!updates.empty()) {
+          auto key = db.sensor_key(progress.sensor_id);
+          if (!key) return unexpected(std::move(key).error());
+          if (auto st = db.recorrect(*key, updates); !st) return st;
+        }
+        return write_job(db, progress, nullptr);
       },
       false);
 }

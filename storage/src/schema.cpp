@@ -103,6 +103,45 @@ INSERT INTO meta(key, value) VALUES ('angle_units_per_deg', '1000000'),
   ('azimuth_units_per_deg', '100'), ('temp_units_per_c', '100'), ('length_units_per_m', '1000000');
 )sql";
 
+// Tables of the field calibration workflow (issue 11; docs/storage.md §2): marks, job files
+// and reprocess jobs. Created with CREATE TABLE IF NOT EXISTS after the versioned
+// migrations, on every open, in one transaction: they only add tables, so a file of any
+// schema version gets them without a version bump (another branch may bump the version for
+// the samples layout; both compose). A later version may fold them into a migration.
+constexpr const char* kWorkflowTables = R"sql(
+CREATE TABLE IF NOT EXISTS session_marks(
+  session INTEGER NOT NULL,
+  seq INTEGER NOT NULL,
+  utc_ns INTEGER NOT NULL,
+  note TEXT NOT NULL,
+  PRIMARY KEY(session, seq)) WITHOUT ROWID;
+CREATE TABLE IF NOT EXISTS session_files(
+  id INTEGER PRIMARY KEY,
+  session INTEGER NOT NULL,
+  name TEXT NOT NULL,
+  format TEXT NOT NULL,
+  options_json TEXT NOT NULL,
+  sha256 TEXT NOT NULL,
+  content BLOB NOT NULL,
+  added_by TEXT NOT NULL,
+  added_utc_ns INTEGER NOT NULL,
+  result_json TEXT NOT NULL);
+CREATE INDEX IF NOT EXISTS session_files_by_session ON session_files(session, id);
+CREATE TABLE IF NOT EXISTS reprocess_jobs(
+  id INTEGER PRIMARY KEY,
+  sensor TEXT NOT NULL,
+  calibration INTEGER NOT NULL,
+  from_utc_ns INTEGER NOT NULL,
+  to_utc_ns INTEGER NOT NULL,
+  next_utc_ns INTEGER NOT NULL,
+  done_rows INTEGER NOT NULL,
+  total_rows INTEGER NOT NULL,
+  state TEXT NOT NULL,
+  started_utc_ns INTEGER NOT NULL,
+  updated_utc_ns INTEGER NOT NULL,
+  error TEXT NOT NULL);
+)sql";
+
 struct Migration {
   int to_version;
   const char* sql;
@@ -243,7 +282,11 @@ SqlStatus migrate(Db& db) {
     if (auto st = tx.commit(); !st) return st;
     spdlog::info("storage: schema migrated to version {}", m.to_version);
   }
-  return {};
+  // Cheap when they exist: one read of sqlite_schema per statement.
+  Transaction tx(db);
+  if (auto st = tx.begin_immediate(); !st) return st;
+  if (auto st = db.exec(kWorkflowTables); !st) return st;
+  return tx.commit();
 }
 
 SqlResult<Db> open_for_writing(const std::filesystem::path& path, const OpenOptions& options,

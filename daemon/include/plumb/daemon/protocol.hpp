@@ -16,6 +16,7 @@
 #include <string_view>
 #include <vector>
 
+#include "plumb/model/geometry.hpp"
 #include "plumb/result.hpp"
 #include "plumb/storage/types.hpp"
 
@@ -27,6 +28,10 @@ inline constexpr std::size_t kMaxRequestBytes = 64 * 1024;
 inline constexpr std::int64_t kMaxHistoryPoints = 100'000;
 inline constexpr std::int64_t kDefaultHistoryPoints = 1000;
 inline constexpr std::int64_t kMaxEvents = 10'000;
+// calib.session.upload: a job file is sent in chunks of at most this many bytes (before
+// base64, which adds a third: 43,692 bytes on the line), up to kMaxSessionFileBytes in all.
+inline constexpr std::size_t kMaxUploadChunkBytes = 32 * 1024;
+inline constexpr std::size_t kMaxSessionFileBytes = 8 * 1024 * 1024;
 
 // Numbered error codes (docs/protocol.md "Errors"). Numbers are never reused.
 enum class ErrorCode : int {
@@ -45,6 +50,8 @@ enum class ErrorCode : int {
   unavailable = 13,        // the daemon cannot serve this now (e.g. no tower snapshot yet)
   busy = 14,               // the queue of requests that read or change storage is full
   storage_timeout = 15,    // the storage writer did not answer a change in time
+  session_rejected = 16,   // a calibration session step cannot be done (stopped, groups vs marks)
+  upload_mismatch = 17,    // an upload chunk out of order, or length / sha256 not as announced
 };
 const char* to_string(ErrorCode code) noexcept;
 
@@ -69,6 +76,15 @@ enum class Method : std::uint8_t {
   calib_rollback,
   reload,
   watch,
+  calib_session_start,
+  calib_session_mark,
+  calib_session_stop,
+  calib_session_upload,
+  calib_session_add,
+  calib_session_show,
+  calib_session_list,
+  calib_solve,
+  calib_reprocess_status,
 };
 const char* to_string(Method m) noexcept;  // the wire name, e.g. "calib.apply"
 std::optional<Method> method_from_string(std::string_view name) noexcept;
@@ -89,6 +105,21 @@ struct Request {
   std::int64_t limit = 1000;       // events: most recent first, at most this many
   storage::Calibration calibration;  // calib.apply: parsed from the document
   std::string reason;                // calib.apply / calib.rollback: free text for the log
+  // Field calibration (docs/protocol.md "Calibration sessions").
+  std::int64_t session_id = 0;              // calib.session.*: "session"
+  std::vector<std::int64_t> session_ids;    // calib.solve / calib.apply: "sessions"
+  std::string label;                        // calib.session.start "label", mark "note"
+  std::string upload_id;                    // calib.session.upload / add: "upload"
+  std::int64_t offset = 0;                  // calib.session.upload: byte offset of the chunk
+  std::string data;                         // calib.session.upload: the chunk (decoded)
+  std::string file_name;                    // calib.session.add: "name"
+  std::int64_t length = -1;                 // calib.session.add: announced size
+  std::string sha256;                       // calib.session.add: announced hex digest
+  std::string format;                       // calib.session.add: "gsi" | "csv" | "" (by name)
+  std::vector<model::LayoutPoint> layout_points;  // calib.session.add: "layout" (optional)
+  std::optional<double> omega_deg;          // calib.session.add: "omega_deg"
+  std::vector<std::string> overrides;       // calib.apply: quality gates overridden
+  std::optional<std::int64_t> reprocess_from_utc_ns;  // calib.apply: 0 = all stored samples
 };
 
 // Parses and validates one request line (without '\n'). now_utc_ns fills defaults such as

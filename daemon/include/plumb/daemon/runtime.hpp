@@ -7,6 +7,7 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -80,6 +81,9 @@ class Runtime {
   [[nodiscard]] std::optional<TowerSnapshot> tower() const;
   [[nodiscard]] const config::Config& config() const { return cfg_; }
   storage::Writer& writer() { return *writer_; }
+  // For threads other than the main one (socket workers, the reprocess job): runs fn with the
+  // writer while reload cannot replace it; false when there is none (stopping).
+  bool with_writer(const std::function<void(storage::Writer&)>& fn);
 
   // Test hook: makes the pipeline thread stop ticking (a stalled scheduler) so that a test can
   // show the watchdog is no longer fed.
@@ -99,6 +103,7 @@ class Runtime {
   config::Config cfg_;
   RuntimeOptions opt_;
   std::unique_ptr<storage::Writer> writer_;
+  std::mutex writer_mu_;  // held by with_writer() and while writer_ is replaced or reset
   // GPIO lines of the buses: declared before the pollers, which borrow them.
   std::vector<std::unique_ptr<drivers::OutputLine>> gpio_lines_;
   std::vector<std::unique_ptr<poller::BusPoller>> pollers_;

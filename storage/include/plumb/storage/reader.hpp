@@ -41,6 +41,15 @@ class Reader {
                                                   std::int64_t from_utc_ns, std::int64_t to_utc_ns);
   SqlResult<std::vector<CalibrationSession>> sessions(const std::string& sensor_id);
   SqlResult<std::vector<SessionReading>> session_readings(std::int64_t session_id);
+  // One session by id (any sensor), nullopt when there is none.
+  SqlResult<std::optional<CalibrationSession>> session(std::int64_t session_id);
+  // Every session of every sensor, oldest first.
+  SqlResult<std::vector<CalibrationSession>> all_sessions();
+  SqlResult<std::vector<SessionMark>> session_marks(std::int64_t session_id);
+  // Files of a session, oldest first; with_content false leaves content empty.
+  SqlResult<std::vector<SessionFile>> session_files(std::int64_t session_id, bool with_content);
+  // Reprocess jobs, oldest first (sensor empty: all).
+  SqlResult<std::vector<ReprocessJob>> reprocess_jobs(const std::string& sensor_id);
   // CSV with the names of docs/conventions.md §7; time as ISO 8601 UTC with Z.
   SqlStatus export_csv(const std::string& sensor_id, std::int64_t from_utc_ns,
                        std::int64_t to_utc_ns, std::ostream& out);

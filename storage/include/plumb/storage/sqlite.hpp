@@ -53,6 +53,9 @@ class Stmt {
       bind_null(i);
   }
   void bind_null(int i) noexcept { sqlite3_bind_null(s_.get(), i); }
+  void bind_blob(int i, std::string_view v) noexcept {
+    sqlite3_bind_blob(s_.get(), i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+  }
 
   // SQLITE_ROW, SQLITE_DONE or an error code.
   int step() noexcept { return sqlite3_step(s_.get()); }

@@ -133,6 +133,47 @@ struct SessionReading {
   std::uint32_t quality = 0;
 };
 
+// A pointing epoch of a session: one per platform position (plumbctl calib session mark).
+struct SessionMark {
+  std::int64_t session_id = 0;
+  std::int64_t seq = 0;  // 1, 2, ... in the order marked
+  std::int64_t utc_ns = 0;
+  std::string note;
+};
+
+// A total-station job file added to a session: its bytes and name are the provenance, and
+// result_json the per-position table computed from it (docs/protocol.md calib.session.add).
+struct SessionFile {
+  std::int64_t id = 0;
+  std::int64_t session_id = 0;
+  std::string name;          // as the technician named it (no path)
+  std::string format;        // "gsi" or "csv"
+  std::string options_json;  // layout, omega_deg, ...
+  std::string sha256;        // hex of content
+  std::string content;       // the file's bytes
+  std::string added_by;
+  std::int64_t added_utc_ns = 0;
+  std::string result_json;
+};
+
+// A background re-correction of stored samples under a calibration (calib apply
+// --reprocess-from). next_utc_ns is where the next chunk starts; progress commits with the
+// chunk, so a restart resumes exactly there.
+struct ReprocessJob {
+  std::int64_t id = 0;
+  std::string sensor_id;
+  std::int64_t calibration_id = 0;
+  std::int64_t from_utc_ns = 0;
+  std::int64_t to_utc_ns = 0;  // exclusive; the calibration's applied time
+  std::int64_t next_utc_ns = 0;
+  std::int64_t done_rows = 0;
+  std::int64_t total_rows = 0;
+  std::string state;  // "running", "done", "failed"
+  std::int64_t started_utc_ns = 0;
+  std::int64_t updated_utc_ns = 0;
+  std::string error;
+};
+
 // New corrected values for one stored sample (re-correction of a range).
 struct Recorrection {
   std::int64_t utc_ns = 0;

@@ -106,6 +106,17 @@ class Writer {
   std::future<SqlResult<std::int64_t>> open_session(std::string sensor_id, std::string label,
                                                     std::int64_t start_utc_ns);
   std::future<SqlStatus> close_session(std::int64_t session_id, std::int64_t end_utc_ns);
+  // Records the next pointing epoch of an open session; answers its sequence number (1..).
+  // Fails (SQLITE_NOTFOUND) when the session does not exist or is closed.
+  std::future<SqlResult<std::int64_t>> mark_session(std::int64_t session_id, std::int64_t utc_ns,
+                                                    std::string note);
+  // Stores a job file of a session (bytes, name, result); answers its id.
+  std::future<SqlResult<std::int64_t>> add_session_file(SessionFile file);
+  // Inserts (id 0) or replaces a reprocess job row; answers its id.
+  std::future<SqlResult<std::int64_t>> save_reprocess_job(ReprocessJob job);
+  // One bounded chunk of a reprocess job: the re-correction (as recorrect, without an event
+  // per chunk) and the job's progress in one transaction.
+  std::future<SqlStatus> reprocess_chunk(ReprocessJob progress, std::vector<Recorrection> updates);
   // Replaces corrected values of stored samples and rebuilds the rollups of the hours
   // touched.
   std::future<SqlStatus> recorrect(std::string sensor_id, std::vector<Recorrection> updates);

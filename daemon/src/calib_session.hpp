@@ -1,0 +1,21 @@
+// Worker side of the field calibration methods (docs/protocol.md "Calibration sessions"):
+// calib.session.start|mark|stop|add|show|list, calib.solve, calib.apply with sessions and
+// calib.reprocess.status. Private to plumb::daemon; runs on a worker lane with that lane's
+// read connection, and reaches the storage writer only through Runtime::with_writer.
+#pragma once
+
+#include <atomic>
+#include <string>
+
+#include "request_handler.hpp"
+
+namespace plumb::daemon {
+
+class Runtime;
+
+// The answer of one field calibration request (nullopt: not one of those methods).
+std::optional<std::string> answer_calib_session(SlowRequest& q, storage::Reader* reader,
+                                                Runtime& runtime,
+                                                const std::atomic<bool>& stopping);
+
+}  // namespace plumb::daemon

@@ -32,6 +32,9 @@ using json = nlohmann::ordered_json;
 
 struct SolveArgs {
   std::string file;
+  std::string sensor;                 // --sensor: solve from plumbd's sessions instead of FILE
+  std::vector<std::int64_t> session;  // --session (repeatable; default: all with a file)
+  std::string socket;
   bool json = false;
   bool csv = false;
   double mad_factor = pm::EstimatorOptions{}.mad_factor;
@@ -278,14 +281,50 @@ void print_csv(const std::vector<pm::CalibrationSession>& s, const pm::Calibrati
                x.additive_roll_outlier ? 1 : 0, x.mounting_outlier ? 1 : 0);
 }
 
+// The position pairs of plumbd's sessions (calib.solve, docs/protocol.md), as the rows the
+// FILE form reads; *details = the daemon's "sessions" array (pairing details).
+plumb::Result<std::vector<pm::CalibrationSession>> daemon_sessions(const SolveArgs& a, json* details,
+                                                                   int* exit_code) {
+  json p = {{"sensor", a.sensor}};
+  if (!a.session.empty()) p["sessions"] = a.session;
+  json r;
+  *exit_code = daemon_call(a.socket, "calib.solve", p, &r);
+  if (*exit_code != 0) return plumb::fail(plumb::Errc::unsupported, "");
+  *details = r["sessions"];
+  std::vector<pm::CalibrationSession> out;
+  auto opt = [](const json& v) { return v.is_number() ? std::optional<double>(v.get<double>()) : std::nullopt; };
+  for (const auto& q : r["pairs"]) {
+    pm::CalibrationSession s;
+    s.id = q.value("session", "");
+    s.measured_pitch_deg = q.value("measured_pitch_deg", 0.0);
+    s.measured_roll_deg = q.value("measured_roll_deg", 0.0);
+    s.geodetic_pitch_deg = q.value("geodetic_pitch_deg", 0.0);
+    s.geodetic_roll_deg = q.value("geodetic_roll_deg", 0.0);
+    s.measured_pitch_std_deg = opt(q.value("measured_pitch_std_deg", json()));
+    s.measured_roll_std_deg = opt(q.value("measured_roll_std_deg", json()));
+    s.geodetic_pitch_sigma_deg = opt(q.value("geodetic_pitch_sigma_deg", json()));
+    s.geodetic_roll_sigma_deg = opt(q.value("geodetic_roll_sigma_deg", json()));
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
 int run_solve(const SolveArgs& a) {
-  auto sessions = load_sessions(a.file);
+  if (a.sensor.empty() == a.file.empty()) {
+    spdlog::error("calib solve: give FILE (offline) or --sensor SENSOR (plumbd's sessions)");
+    return kExitUsage;
+  }
+  json details;
+  int daemon_exit = 0;
+  const std::string source = a.sensor.empty() ? a.file : "plumbd sensor " + a.sensor;
+  auto sessions = a.sensor.empty() ? load_sessions(a.file) : daemon_sessions(a, &details, &daemon_exit);
+  if (daemon_exit != 0) return daemon_exit;
   if (!sessions) {
     spdlog::error("{}", sessions.error().message);
     return kExitInput;
   }
   if (sessions->size() < 2) {
-    spdlog::error("{}: {} session(s): a calibration needs at least 2 (3 for the yaw)", a.file,
+    spdlog::error("{}: {} session(s): a calibration needs at least 2 (3 for the yaw)", source,
                   sessions->size());
     return kExitCompute;
   }
@@ -294,15 +333,17 @@ int run_solve(const SolveArgs& a) {
   o.significance_level = a.alpha;
   auto rep = pm::estimate_calibration(*sessions, o);
   if (!rep) {
-    spdlog::error("{}: {} ({})", a.file, rep.error().message, plumb::to_string(rep.error().code));
+    spdlog::error("{}: {} ({})", source, rep.error().message, plumb::to_string(rep.error().code));
     return rep.error().code == plumb::Errc::invalid_argument ? kExitInput : kExitCompute;
   }
   if (a.json) {
-    fmt::print("{}\n", report_json(a.file, *sessions, *rep, o).dump(2));
+    json j = report_json(source, *sessions, *rep, o);
+    if (!a.sensor.empty()) j["sessions"] = details;  // pairing details (docs/protocol.md)
+    fmt::print("{}\n", j.dump(2));
   } else if (a.csv) {
     print_csv(*sessions, *rep);
   } else {
-    print_table(a.file, *sessions, *rep, o);
+    print_table(source, *sessions, *rep, o);
   }
   return kExitOk;
 }
@@ -315,7 +356,10 @@ void register_calib(CLI::App& app, int* exit_code) {
   auto sa = std::make_shared<SolveArgs>();
   CLI::App* solve = cal->add_subcommand(
       "solve", "additive and mounting models, per-session residuals and a recommendation");
-  solve->add_option("FILE", sa->file, "sessions CSV")->required();
+  solve->add_option("FILE", sa->file, "sessions CSV (offline)");
+  solve->add_option("--sensor", sa->sensor, "solve from plumbd's sessions of this sensor instead");
+  solve->add_option("--session", sa->session, "only these sessions (repeatable; with --sensor)");
+  solve->add_option("--socket", sa->socket, "plumbd's socket (with --sensor)");
   auto* json_flag = solve->add_flag("--json", sa->json, "JSON output");
   auto* csv_flag = solve->add_flag("--csv", sa->csv, "CSV residual table (summary in # lines)");
   json_flag->excludes(csv_flag);

@@ -1,6 +1,13 @@
 // plumbctl command groups: each registers its subcommands on the root CLI11 app.
 #pragma once
 
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "plumb/model/geometry.hpp"
+#include "plumb/result.hpp"
+
 namespace CLI {
 class App;
 }
@@ -25,5 +32,11 @@ void register_probe(CLI::App& app, int* exit_code);  // probe_cmd.cpp (needs plu
 // daemon_cmd.cpp: status, sensors, ... and calib show|history|apply|rollback (after
 // register_calib, onto its group).
 void register_daemon(CLI::App& app, int* exit_code);
+// A prism layout CSV `prism,n_m,e_m,u_m` (geodesy_cmd.cpp; errors name FILE:LINE:COL).
+plumb::Result<std::vector<plumb::model::LayoutPoint>> load_layout_file(const std::string& path);
+// One request to plumbd (daemon_cmd.cpp): *result = the reply's "result", or the failure is
+// printed on stderr and its exit code returned (0 = ok). socket empty = the default.
+int daemon_call(const std::string& socket, const std::string& method,
+                const nlohmann::ordered_json& params, nlohmann::ordered_json* result);
 
 }  // namespace plumbctl

@@ -7,12 +7,15 @@
 // permission denied, 70 protocol violation.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -21,6 +24,7 @@
 
 #include "commands.hpp"
 #include "daemon_client.hpp"
+#include "plumb/digest.hpp"
 #include "plumb/time.hpp"
 
 namespace plumbctl {
@@ -58,7 +62,9 @@ int exit_for_daemon_error(int code) {
     case 4:  // invalid_params
     case 7:  // not_found
       return kExitUsage;
-    case 9:  // calibration_rejected
+    case 9:   // calibration_rejected
+    case 16:  // session_rejected
+    case 17:  // upload_mismatch
       return kExitInput;
     case 6:  // permission_denied
       return kExitPermission;
@@ -434,9 +440,21 @@ struct ApplyArgs {
   std::string file;
   std::string model;
   std::string reason;
+  std::vector<std::int64_t> sessions;
+  std::vector<std::string> overrides;
+  std::string reprocess_from;
+  bool no_wait = false;
 };
 
+int follow_reprocess(const Common& c, std::int64_t job_id);
+int run_calib_apply_sessions(const Common& c, const ApplyArgs& a);
+
 int run_calib_apply(const Common& c, const ApplyArgs& a) {
+  if (!a.sessions.empty()) return run_calib_apply_sessions(c, a);
+  if (a.file.empty()) {
+    fmt::print(stderr, "plumbctl: calib apply: give --file FILE or --session ID\n");
+    return kExitUsage;
+  }
   std::ifstream in(a.file);
   if (!in) {
     fmt::print(stderr, "plumbctl: {}: cannot read\n", a.file);
@@ -481,7 +499,341 @@ int run_calib_rollback(const Common& c, const std::string& sensor) {
   return kExitOk;
 }
 
+// ---- field calibration sessions (docs/protocol.md "Calibration sessions") ------------
+
+std::string session_line(const json& s) {
+  return fmt::format("session {} of sensor {} ({}), started {}{}{}", s.value("session", 0),
+                     s.value("sensor", ""), s.value("state", ""), local_of(s["start_utc_ns"]),
+                     s["end_utc_ns"].is_number() ? ", stopped " + local_of(s["end_utc_ns"]) : "",
+                     s.value("label", "").empty() ? "" : ", label \"" + s.value("label", "") + "\"");
+}
+
+struct SessionStartArgs {
+  std::string sensor;
+  std::string label;
+};
+
+int run_session_start(const Common& c, const SessionStartArgs& a) {
+  json p = {{"sensor", a.sensor}};
+  if (!a.label.empty()) p["label"] = a.label;
+  json r;
+  if (int e = call(c, "calib.session.start", p, &r); e != 0) return e;
+  if (c.json) {
+    print_json(r);
+    return kExitOk;
+  }
+  fmt::print("{}\n", session_line(r));
+  fmt::print("next: tilt the platform, let it settle, observe the prisms, then "
+             "'plumbctl calib session mark {}'\n", r.value("session", 0));
+  return kExitOk;
+}
+
+struct SessionIdArgs {
+  std::int64_t session = 0;
+  std::string note;
+};
+
+int run_session_mark(const Common& c, const SessionIdArgs& a) {
+  json p = {{"session", a.session}};
+  if (!a.note.empty()) p["note"] = a.note;
+  json r;
+  if (int e = call(c, "calib.session.mark", p, &r); e != 0) return e;
+  if (c.json) {
+    print_json(r);
+    return kExitOk;
+  }
+  fmt::print("session {}: position {} marked at {}\n", a.session, r.value("mark", 0),
+             local_of(r["utc_ns"]));
+  return kExitOk;
+}
+
+int run_session_stop(const Common& c, const SessionIdArgs& a) {
+  json r;
+  if (int e = call(c, "calib.session.stop", {{"session", a.session}}, &r); e != 0) return e;
+  if (c.json) {
+    print_json(r);
+    return kExitOk;
+  }
+  fmt::print("{}\n", session_line(r));
+  fmt::print("{} marks, {} readings kept\n", r.value("marks", 0), r.value("readings", 0));
+  return kExitOk;
+}
+
+struct SessionAddArgs {
+  std::int64_t session = 0;
+  std::string file;
+  std::string format;
+  std::string layout;
+  std::optional<double> omega_deg;
+};
+
+plumb::Result<std::string> read_file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return plumb::fail(plumb::Errc::io_error, path + ": cannot read");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) return plumb::fail(plumb::Errc::io_error, path + ": read error");
+  return ss.str();
+}
+
+void print_position_table(const json& table) {
+  if (!table.is_object()) {
+    fmt::print("no job file added yet ('plumbctl calib session add ID FILE')\n");
+    return;
+  }
+  fmt::print("grouping: {} ({})\n", table.value("grouping", ""), table.value("grouping_note", ""));
+  fmt::print("{:>3} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>8} {:>8} {:>5}  {}\n", "POS",
+             "geo_pitch", "geo_roll", "meas_pitch", "meas_roll", "d_pitch", "d_roll", "sigma_p",
+             "sigma_r", "n", "FLAGS");
+  for (const auto& p : table.value("positions", json::array())) {
+    std::string flags;
+    for (const auto& f : p.value("flags", json::array())) {
+      const std::string name = f.is_object() ? f.value("flag", "") : f.get<std::string>();
+      flags += (flags.empty() ? "" : ",") + name;
+    }
+    fmt::print("{:>3} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>8} {:>8} {:>5}  {}\n",
+               p.value("position", 0), num(p["geodetic_pitch_deg"]), num(p["geodetic_roll_deg"]),
+               num(p["measured_pitch_deg"]), num(p["measured_roll_deg"]), num(p["diff_pitch_deg"]),
+               num(p["diff_roll_deg"]), num(p["geodetic_pitch_sigma_deg"]),
+               num(p["geodetic_roll_sigma_deg"]), p.value("n", 0), flags.empty() ? "-" : flags);
+  }
+  if (table.contains("spread") && table["spread"].is_object()) {
+    fmt::print("tilt spread: {}\n", table["spread"].value("message", ""));
+  }
+}
+
+void print_gates(const json& gates) {
+  if (!gates.is_array() || gates.empty()) {
+    fmt::print("quality gates: all pass\n");
+    return;
+  }
+  fmt::print("quality gates that fail (calib apply refuses them unless --override FLAG):\n");
+  for (const auto& g : gates) fmt::print("  {}\n", g.value("message", ""));
+}
+
+int run_session_add(const Common& c, const SessionAddArgs& a) {
+  auto bytes = read_file_bytes(a.file);
+  if (!bytes) {
+    fmt::print(stderr, "plumbctl: {}\n", bytes.error().message);
+    return kExitInput;
+  }
+  json layout = json::array();
+  if (!a.layout.empty()) {
+    auto l = load_layout_file(a.layout);
+    if (!l) {
+      fmt::print(stderr, "plumbctl: {}\n", l.error().message);
+      return kExitInput;
+    }
+    for (const auto& lp : *l)
+      layout.push_back({{"prism", lp.prism}, {"n_m", lp.p_m[0]}, {"e_m", lp.p_m[1]}, {"u_m", lp.p_m[2]}});
+  }
+  // In chunks of 32 KiB (docs/protocol.md calib.session.upload): a request line is bounded
+  // by 64 KiB, real job files are not.
+  constexpr std::size_t kChunk = 32 * 1024;
+  std::string upload;
+  std::size_t offset = 0;
+  do {
+    const std::string_view chunk = std::string_view(*bytes).substr(offset, kChunk);
+    json p = {{"session", a.session}, {"offset", offset}, {"data", plumb::base64_encode(chunk)}};
+    if (!upload.empty()) p["upload"] = upload;
+    json r;
+    if (int e = call(c, "calib.session.upload", p, &r); e != 0) return e;
+    upload = r.value("upload", "");
+    offset += chunk.size();
+  } while (offset < bytes->size());
+  json p = {{"session", a.session},
+            {"upload", upload},
+            {"name", std::filesystem::path(a.file).filename().string()},
+            {"length", bytes->size()},
+            {"sha256", plumb::sha256_hex(*bytes)}};
+  if (!a.format.empty()) p["format"] = a.format;
+  if (!layout.empty()) p["layout"] = layout;
+  if (a.omega_deg) p["omega_deg"] = *a.omega_deg;
+  json r;
+  if (int e = call(c, "calib.session.add", p, &r); e != 0) return e;
+  if (c.json) {
+    print_json(r);
+    return kExitOk;
+  }
+  fmt::print("session {}: {} ({} bytes, sha256 {}) stored as file {}\n", a.session,
+             r["file"].value("name", ""), r["file"].value("length", 0),
+             r["file"].value("sha256", "").substr(0, 12), r["file"].value("file", 0));
+  print_position_table(r["table"]);
+  print_gates(r["gates"]);
+  return kExitOk;
+}
+
+struct SessionShowArgs {
+  std::int64_t session = 0;
+  bool csv = false;
+};
+
+int run_session_show(const Common& c, const SessionShowArgs& a) {
+  json r;
+  if (int e = call(c, "calib.session.show", {{"session", a.session}}, &r); e != 0) return e;
+  if (c.json) {
+    print_json(r);
+    return kExitOk;
+  }
+  if (a.csv) {
+    if (!r["solve_csv"].is_string()) {
+      fmt::print(stderr, "plumbctl: session {} has no job file yet\n", a.session);
+      return kExitCompute;
+    }
+    fmt::print("{}", r["solve_csv"].get<std::string>());
+    return kExitOk;
+  }
+  fmt::print("{}\n", session_line(r));
+  fmt::print("{} marks, {} readings", r["marks"].size(), r.value("readings", 0));
+  for (const auto& f : r["files"]) {
+    fmt::print("; file {} {} ({} bytes, added {})", f.value("file", 0), f.value("name", ""),
+               f.value("length", 0), local_of(f["added_utc_ns"]));
+  }
+  fmt::print("\n");
+  print_position_table(r["table"]);
+  if (r.contains("gates")) print_gates(r["gates"]);
+  return kExitOk;
+}
+
+int run_session_list(const Common& c, const std::string& sensor) {
+  json p = json::object();
+  if (!sensor.empty()) p["sensor"] = sensor;
+  json r;
+  if (int e = call(c, "calib.session.list", p, &r); e != 0) return e;
+  if (c.json) {
+    print_json(r);
+    return kExitOk;
+  }
+  fmt::print("{:>7} {:<14} {:<8} {:<19} {:<19} {:>5} {:>5}  {}\n", "SESSION", "SENSOR", "STATE",
+             "STARTED", "STOPPED", "MARKS", "FILES", "LABEL");
+  for (const auto& s : r["sessions"]) {
+    fmt::print("{:>7} {:<14} {:<8} {:<19} {:<19} {:>5} {:>5}  {}\n", s.value("session", 0),
+               s.value("sensor", ""), s.value("state", ""), local_of(s["start_utc_ns"]),
+               local_of(s["end_utc_ns"]), s.value("marks", 0), s.value("files", 0),
+               s.value("label", ""));
+  }
+  return kExitOk;
+}
+
+void print_job_progress(const json& j, bool terminal) {
+  const double f = j.value("fraction", 0.0);
+  if (!terminal) {
+    fmt::print("{}\n", j.dump());
+    std::fflush(stdout);
+    return;
+  }
+  const int width = 40;
+  const int filled = static_cast<int>(f * width + 0.5);
+  fmt::print("\rreprocess job {} [{}{}] {:5.1f}% {}/{} {}", j.value("job", 0),
+             std::string(static_cast<std::size_t>(filled), '#'),
+             std::string(static_cast<std::size_t>(width - filled), '.'), f * 100.0,
+             j.value("done", 0), j.value("total", 0), j.value("state", ""));
+  std::fflush(stdout);
+}
+
+// Polls calib.reprocess.status until the job is done or failed: a bar on a terminal, one
+// JSON object per line otherwise.
+int follow_reprocess(const Common& c, std::int64_t job_id) {
+  const bool terminal = isatty(STDOUT_FILENO) != 0 && !c.json;
+  for (;;) {
+    json r;
+    if (int e = call(c, "calib.reprocess.status", json::object(), &r); e != 0) return e;
+    const json* job = nullptr;
+    for (const auto& j : r["jobs"]) {
+      if (j.value("job", 0) == job_id) job = &j;
+    }
+    if (job == nullptr) {
+      fmt::print(stderr, "plumbctl: reprocess job {} not found\n", job_id);
+      return kExitUsage;
+    }
+    print_job_progress(*job, terminal);
+    const std::string state = job->value("state", "");
+    if (state == "done" || state == "failed") {
+      if (terminal) fmt::print("\n");
+      if (state == "failed") {
+        fmt::print(stderr, "plumbctl: reprocess job {} failed: {}\n", job_id, job->value("error", ""));
+        return kExitUnavailable;
+      }
+      return kExitOk;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+}
+
+int run_calib_apply_sessions(const Common& c, const ApplyArgs& a) {
+  json p = {{"sensor", a.sensor}, {"sessions", a.sessions}};
+  if (!a.model.empty()) p["model"] = a.model;
+  if (!a.overrides.empty()) p["overrides"] = a.overrides;
+  p["reason"] = a.reason.empty() ? "plumbctl calib apply --session" : a.reason;
+  if (!a.reprocess_from.empty()) {
+    if (a.reprocess_from == "all") {
+      p["reprocess_from_utc_ns"] = 0;
+    } else {
+      auto t = parse_time_arg(a.reprocess_from, plumb::utc_ns());
+      if (!t) {
+        fmt::print(stderr, "plumbctl: --reprocess-from: {} (or 'all')\n", t.error().message);
+        return kExitUsage;
+      }
+      p["reprocess_from_utc_ns"] = *t;
+    }
+  }
+  json r;
+  if (int e = call(c, "calib.apply", p, &r); e != 0) return e;
+  if (c.json) {
+    fmt::print("{}\n", a.no_wait || !r["reprocess"].is_object() ? r.dump(2) : r.dump());
+  } else {
+    fmt::print("sensor {}: calibration {} ({}: {}) active from {}\n", a.sensor,
+               r.value("calibration_id", 0), r["calibration"].value("model", ""),
+               params_text(r["calibration"]["parameters"]), local_of(r["effective_utc_ns"]));
+  }
+  if (r["reprocess"].is_object() && !a.no_wait) {
+    return follow_reprocess(c, r["reprocess"].value("job", std::int64_t{0}));
+  }
+  return kExitOk;
+}
+
+struct ReprocessStatusArgs {
+  std::string sensor;
+  bool follow = false;
+};
+
+int run_reprocess_status(const Common& c, const ReprocessStatusArgs& a) {
+  json p = json::object();
+  if (!a.sensor.empty()) p["sensor"] = a.sensor;
+  json r;
+  if (int e = call(c, "calib.reprocess.status", p, &r); e != 0) return e;
+  if (a.follow) {
+    std::int64_t last = 0;
+    for (const auto& j : r["jobs"]) last = j.value("job", std::int64_t{0});
+    if (last == 0) {
+      fmt::print("no reprocess job\n");
+      return kExitOk;
+    }
+    return follow_reprocess(c, last);
+  }
+  if (c.json) {
+    print_json(r);
+    return kExitOk;
+  }
+  fmt::print("{:>4} {:<14} {:>6} {:<8} {:>7} {:>10} {:>10}  {:<19}  {}\n", "JOB", "SENSOR", "CALIB",
+             "STATE", "DONE%", "DONE", "TOTAL", "FROM", "ERROR");
+  for (const auto& j : r["jobs"]) {
+    fmt::print("{:>4} {:<14} {:>6} {:<8} {:>6.1f}% {:>10} {:>10}  {:<19}  {}\n", j.value("job", 0),
+               j.value("sensor", ""), j.value("calibration_id", 0), j.value("state", ""),
+               j.value("fraction", 0.0) * 100.0, j.value("done", 0), j.value("total", 0),
+               local_of(j["from_utc_ns"]), j.value("error", ""));
+  }
+  return kExitOk;
+}
+
 }  // namespace
+
+int daemon_call(const std::string& socket, const std::string& method,
+                const nlohmann::ordered_json& params, nlohmann::ordered_json* result) {
+  Common c;
+  c.socket = socket;
+  return call(c, method, params, result);
+}
 
 void register_daemon(CLI::App& app, int* exit_code) {
   const char* footer =
@@ -565,7 +917,16 @@ void register_daemon(CLI::App& app, int* exit_code) {
   auto aa = std::make_shared<ApplyArgs>();
   auto* apply = cal->add_subcommand("apply", "store and activate a calibration document (plumbd, admin)");
   apply->add_option("SENSOR", aa->sensor, "sensor id")->required();
-  apply->add_option("--file,-f", aa->file, "calib solve --json output, or an exported calibration")->required();
+  auto* apply_file =
+      apply->add_option("--file,-f", aa->file, "calib solve --json output, or an exported calibration");
+  auto* apply_session = apply->add_option(
+      "--session", aa->sessions, "solve from these sessions on plumbd (repeatable; provenance)");
+  apply_file->excludes(apply_session);
+  apply->add_option("--override", aa->overrides,
+                    "accept a failed quality gate by name (recorded with the calibration)");
+  apply->add_option("--reprocess-from", aa->reprocess_from,
+                    "then re-correct stored samples from TIME (forms as for history) or 'all'");
+  apply->add_flag("--no-wait", aa->no_wait, "do not follow the reprocess job's progress");
   apply->add_option("--model", aa->model, "additive or mounting (default: the document's recommendation)")
       ->check(CLI::IsMember({"additive", "mounting"}));
   apply->add_option("--reason", aa->reason, "recorded with the activation");
@@ -577,6 +938,62 @@ void register_daemon(CLI::App& app, int* exit_code) {
   add_common(rollback, *common);
   rollback->callback([common, cs, exit_code] { *exit_code = run_calib_rollback(*common, *cs); });
   for (auto* cmd : {show, hist, apply, rollback}) cmd->footer(footer);
+
+  // calib session start|mark|stop|add|show|list and calib reprocess-status.
+  auto* session = cal->add_subcommand("session", "field calibration sessions on plumbd");
+  session->require_subcommand(1);
+  auto ssa = std::make_shared<SessionStartArgs>();
+  auto* s_start = session->add_subcommand("start", "open a session: keep SENSOR's full-rate readings (admin)");
+  s_start->add_option("SENSOR", ssa->sensor, "sensor id")->required();
+  s_start->add_option("--label", ssa->label, "free text (site, technician, ...)");
+  add_common(s_start, *common);
+  s_start->callback([common, ssa, exit_code] { *exit_code = run_session_start(*common, *ssa); });
+
+  auto sia = std::make_shared<SessionIdArgs>();
+  auto* s_mark = session->add_subcommand("mark", "record a pointing epoch: one per platform position (admin)");
+  s_mark->add_option("ID", sia->session, "session id")->required();
+  s_mark->add_option("--note", sia->note, "free text for this position");
+  add_common(s_mark, *common);
+  s_mark->callback([common, sia, exit_code] { *exit_code = run_session_mark(*common, *sia); });
+
+  auto* s_stop = session->add_subcommand("stop", "close a session (admin)");
+  s_stop->add_option("ID", sia->session, "session id")->required();
+  add_common(s_stop, *common);
+  s_stop->callback([common, sia, exit_code] { *exit_code = run_session_stop(*common, *sia); });
+
+  auto saa = std::make_shared<SessionAddArgs>();
+  auto* s_add = session->add_subcommand(
+      "add", "send the total station's job file; plumbd computes the per-position table (admin)");
+  s_add->add_option("ID", saa->session, "session id")->required();
+  s_add->add_option("FILE", saa->file, "GSI-8/16 or CSV observation file")->required();
+  s_add->add_option("--format", saa->format, "gsi or csv (default: from the file)")
+      ->check(CLI::IsMember({"gsi", "csv"}));
+  s_add->add_option("--layout", saa->layout, "prism layout file: least-squares fit instead of three prisms");
+  s_add->add_option("--omega", saa->omega_deg, "circle orientation [deg] (only alpha depends on it)");
+  add_common(s_add, *common);
+  s_add->callback([common, saa, exit_code] { *exit_code = run_session_add(*common, *saa); });
+
+  auto sha = std::make_shared<SessionShowArgs>();
+  auto* s_show = session->add_subcommand("show", "a session's marks, files and per-position table");
+  s_show->add_option("ID", sha->session, "session id")->required();
+  add_common(s_show, *common);
+  s_show->add_flag("--csv", sha->csv, "exactly the CSV 'plumbctl calib solve FILE' reads")
+      ->excludes(s_show->get_option("--json"));
+  s_show->callback([common, sha, exit_code] { *exit_code = run_session_show(*common, *sha); });
+
+  auto sls = std::make_shared<std::string>();
+  auto* s_list = session->add_subcommand("list", "every session (of one sensor)");
+  s_list->add_option("SENSOR", *sls, "only this sensor");
+  add_common(s_list, *common);
+  s_list->callback([common, sls, exit_code] { *exit_code = run_session_list(*common, *sls); });
+
+  auto rsa = std::make_shared<ReprocessStatusArgs>();
+  auto* reproc = cal->add_subcommand("reprocess-status", "background re-correction jobs (calib apply --reprocess-from)");
+  reproc->add_option("SENSOR", rsa->sensor, "only this sensor");
+  reproc->add_flag("--follow", rsa->follow, "follow the latest job until it ends (bar or JSON lines)");
+  add_common(reproc, *common);
+  reproc->callback([common, rsa, exit_code] { *exit_code = run_reprocess_status(*common, *rsa); });
+  for (auto* cmd : {s_start, s_mark, s_stop, s_add, s_show, s_list, reproc}) cmd->footer(footer);
 }
 
 }  // namespace plumbctl

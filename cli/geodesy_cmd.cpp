@@ -614,6 +614,10 @@ void add_precision_options(CLI::App* cmd, pm::InstrumentPrecision* p) {
 
 }  // namespace
 
+plumb::Result<std::vector<plumb::model::LayoutPoint>> load_layout_file(const std::string& path) {
+  return load_layout(path);
+}
+
 void register_geodesy(CLI::App& app, int* exit_code) {
   CLI::App* geo =
       app.add_subcommand("geodesy", "platform attitude from total-station data (offline)");

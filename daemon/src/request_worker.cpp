@@ -2,6 +2,8 @@
 // loop through an eventfd (request_worker.hpp).
 #include "request_worker.hpp"
 
+#include "plumb/daemon/runtime.hpp"
+
 #include <fmt/format.h>
 #include <pthread.h>
 #include <spdlog/spdlog.h>
@@ -33,10 +35,13 @@ Result<std::unique_ptr<RequestWorker>> RequestWorker::start(
   w->change_.thread = std::thread([p = w.get()] { p->run(p->change_); });
   pthread_setname_np(w->read_.thread.native_handle(), "req-read");
   pthread_setname_np(w->change_.thread.native_handle(), "req-change");
+  // Jobs left running by an earlier stop resume now.
+  w->reprocessor_ = std::make_unique<Reprocessor>(runtime, runtime.config());
   return w;
 }
 
 RequestWorker::~RequestWorker() {
+  reprocessor_.reset();
   {
     std::lock_guard lk(mu_);
     stop_.store(true);

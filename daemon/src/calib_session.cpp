@@ -246,7 +246,7 @@ Result<std::vector<model::SessionReading>> mapped_readings(
     m.utc_ns = r.time.utc_ns;
     m.temperature_c = r.temperature_c;
     m.quality = r.quality;
-    const auto t = plan->apply(r.x_deg, r.y_deg);
+    const auto t = plan->apply(r.x_deg, r.y_deg, r.temperature_c);  // conventions §6
     if (t.status != model::ApplyStatus::ok) m.quality |= kQualityNonFinite;
     m.x_deg = t.sx_deg;
     m.y_deg = t.sy_deg;

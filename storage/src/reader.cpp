@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <ctime>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "plumb/reading.hpp"
@@ -17,6 +18,10 @@ namespace plumb::storage {
 namespace {
 
 constexpr std::int64_t kNsPerSecond = 1'000'000'000;
+// How far before the newest rollup mark latest() scans all sensors' rows (docs/storage.md
+// §5): the unflushed tail plus samples stamped up to this much before the last flush's
+// newest one and committed after it (poll latency, retries; the queue keeps them in order).
+constexpr std::int64_t kLatestTailMarginNs = 10 * 60 * kNsPerSecond;
 
 constexpr const char* kRollupSelect =
     "SELECT bucket_s, n, x_mean, x_m2, x_min, x_max, y_mean, y_m2, y_min, y_max, nc, xt_mean, "
@@ -72,17 +77,67 @@ SqlResult<std::optional<std::int64_t>> Reader::sensor_key(const std::string& sen
 }
 
 SqlResult<std::optional<StoredSample>> Reader::latest(const std::string& sensor_id) {
+  // Bounded without an index on (sensor, utc_ns) (docs/storage.md §5 "latest"): the newest
+  // sample of a sensor is either in the unflushed tail (rows since about the last rollup
+  // flush, read backwards), or it is the row at (upto_utc_ns - 1, sensor): a rollup flush
+  // moves a sensor's mark to its newest in-order sample + 1, whatever its quality.
   auto key = sensor_key(sensor_id);
   if (!key) return unexpected(std::move(key).error());
   if (!*key) return std::optional<StoredSample>();
-  auto st = db_.prepare(
-      std::string(kSampleSelect) + "WHERE s.sensor=?1 ORDER BY s.utc_ns DESC LIMIT 1", false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, **key);
-  const int rc = st->step();
-  if (rc == SQLITE_ROW) return std::optional<StoredSample>(decode_sample_row(*st, sensor_id));
+  // The newest flushed mark: a mark with its sample at mark - 1 (a sensor's first batch sets
+  // its mark to that first sample's own utc_ns, which has no row at mark - 1); one probe per
+  // sensor. Its boot tells which boots rows began after the last rollup flush.
+  auto marks = db_.prepare(
+      "SELECT (SELECT upto_utc_ns FROM rollup_marks WHERE sensor=?1), f.upto, "
+      "(SELECT boot FROM samples WHERE utc_ns = f.upto - 1 AND sensor = f.sensor) FROM "
+      "(SELECT m.sensor AS sensor, MAX(m.upto_utc_ns) AS upto FROM rollup_marks m WHERE EXISTS "
+      "(SELECT 1 FROM samples s WHERE s.utc_ns = m.upto_utc_ns - 1 AND s.sensor = m.sensor)) f",
+      false);
+  if (!marks) return unexpected(std::move(marks).error());
+  marks->bind(1, **key);
+  if (marks->step() != SQLITE_ROW) return unexpected(db_.error("latest (marks)"));
+  // Every sensor gets a mark with its first committed sample, so no mark means no sample.
+  if (marks->is_null(0)) return std::optional<StoredSample>();
+  const std::int64_t mark = marks->col_int(0);
+  // Nothing flushed yet (a young file): the whole table is the unflushed tail.
+  std::int64_t tail_from = std::numeric_limits<std::int64_t>::min();
+  if (!marks->is_null(1)) {
+    tail_from = marks->col_int(1) - kLatestTailMarginNs;
+    if (mark < tail_from) {
+      // A sample of this sensor in [mark, tail_from) would be unflushed yet older than the
+      // tail: only a wall clock behind the last flush stamps one (a step back, an RTC-less
+      // boot), and every such clock starts a boots row after the newest flushed sample's.
+      // Then the scan starts at the oldest such clock (docs/storage.md §5).
+      auto step = db_.prepare(
+          "SELECT MIN(first_utc_ns) FROM boots WHERE first_utc_ns < ?1 AND id > ?2", false);
+      if (!step) return unexpected(std::move(step).error());
+      step->bind(1, tail_from);
+      step->bind(2, marks->is_null(2) ? std::int64_t{0} : marks->col_int(2));
+      if (step->step() != SQLITE_ROW) return unexpected(db_.error("latest (boots)"));
+      if (!step->is_null(0)) tail_from = std::max(mark, std::min(tail_from, step->col_int(0)));
+    }
+  }
+  auto tail = db_.prepare(std::string(kSampleSelect) +
+                              "WHERE s.utc_ns >= ?2 AND s.sensor=?1 ORDER BY s.utc_ns DESC LIMIT 1",
+                          false);
+  if (!tail) return unexpected(std::move(tail).error());
+  tail->bind(1, **key);
+  tail->bind(2, tail_from);
+  int rc = tail->step();
+  if (rc == SQLITE_ROW) return std::optional<StoredSample>(decode_sample_row(*tail, sensor_id));
+  if (rc != SQLITE_DONE) return unexpected(db_.error("latest (tail)"));
+  if (mark - 1 >= tail_from) return std::optional<StoredSample>();  // the probe was scanned
+  // Not in the tail: its newest sample is the one its mark was set from. No row there means
+  // retention removed it, and with it every older one (oldest first).
+  auto probe =
+      db_.prepare(std::string(kSampleSelect) + "WHERE s.utc_ns = ?2 AND s.sensor=?1", false);
+  if (!probe) return unexpected(std::move(probe).error());
+  probe->bind(1, **key);
+  probe->bind(2, mark - 1);
+  rc = probe->step();
+  if (rc == SQLITE_ROW) return std::optional<StoredSample>(decode_sample_row(*probe, sensor_id));
   if (rc == SQLITE_DONE) return std::optional<StoredSample>();
-  return unexpected(db_.error("latest"));
+  return unexpected(db_.error("latest (mark)"));
 }
 
 SqlResult<std::vector<StoredSample>> Reader::samples(const std::string& sensor_id,

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "plumb/storage/codec.hpp"
 #include "sample_row.hpp"
@@ -529,10 +530,40 @@ SqlResult<std::int64_t> Writer::Impl::prune_step(const RetentionOptions& r, std:
     deleted += sqlite3_changes(db.get());
     return {};
   };
+  // The per-sensor deletes read the time-ordered key from the oldest row, skipping the other
+  // sensors' rows: without a bound, a sensor with fewer than prune_rows_per_step rows due
+  // (a silent one) would read every due row, or the whole table under the size bound. So
+  // each step reads at most the oldest prune_rows_per_step x sensors rows (docs/storage.md
+  // §3 "Retention"), computed only when something is due.
+  std::optional<std::int64_t> window_end;
+  auto window = [&]() -> SqlResult<std::int64_t> {
+    if (window_end) return *window_end;
+    auto st = db.prepare("SELECT utc_ns FROM samples ORDER BY utc_ns LIMIT 1 OFFSET ?1", false);
+    if (!st) return unexpected(std::move(st).error());
+    st->bind(1, std::max<std::int64_t>(1, r.prune_rows_per_step) *
+                    std::max<std::int64_t>(1, static_cast<std::int64_t>(sensors.size())));
+    const int rc = st->step();
+    if (rc == SQLITE_ROW) {
+      window_end = st->col_int(0) + 1;
+    } else if (rc == SQLITE_DONE) {
+      window_end = std::numeric_limits<std::int64_t>::max();
+    } else {
+      return unexpected(db.error("prune window"));
+    }
+    return *window_end;
+  };
+  std::optional<std::int64_t> oldest_raw;
+  {
+    auto st = db.prepare("SELECT utc_ns FROM samples ORDER BY utc_ns LIMIT 1", false);
+    if (!st) return unexpected(std::move(st).error());
+    if (st->step() == SQLITE_ROW) oldest_raw = st->col_int(0);
+  }
+  const std::int64_t raw_cutoff = now_utc_ns - r.raw_keep_s * 1'000'000'000;
   for (const auto sensor : sensors) {
-    if (r.raw_keep_s > 0) {
-      if (auto e = run_delete(*del_samples, sensor, now_utc_ns - r.raw_keep_s * 1'000'000'000, 0);
-          !e)
+    if (r.raw_keep_s > 0 && oldest_raw && *oldest_raw < raw_cutoff) {
+      auto end = window();
+      if (!end) return unexpected(std::move(end).error());
+      if (auto e = run_delete(*del_samples, sensor, std::min(raw_cutoff, *end), 0); !e)
         return unexpected(std::move(e).error());
     }
     if (r.minute_keep_s > 0) {
@@ -574,8 +605,9 @@ SqlResult<std::int64_t> Writer::Impl::prune_step(const RetentionOptions& r, std:
       if (!st) return unexpected(std::move(st).error());
       if (st->step() == SQLITE_ROW) {
         const std::int64_t sensor = st->col_int(0);
-        if (auto e = run_delete(*del_samples, sensor, std::numeric_limits<std::int64_t>::max(), 0);
-            !e)
+        auto end = window();
+        if (!end) return unexpected(std::move(end).error());
+        if (auto e = run_delete(*del_samples, sensor, *end, 0); !e)
           return unexpected(std::move(e).error());
       }
     }

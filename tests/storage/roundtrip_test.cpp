@@ -307,6 +307,36 @@ TEST(StorageRetention, PrunesOldRawInSmallStepsAndKeepsRollups) {
   EXPECT_EQ(w->stats().pruned_rows, 1400u);
 }
 
+// A silent sensor with fewer due rows than a step's limit (docs/storage.md §3 "Retention":
+// each step reads only the oldest prune_rows_per_step x sensors rows): it loses them in the
+// first step, the busy one keeps to the per-step limit, and exactly the due rows go.
+TEST(StorageRetention, SilentSensorWithFewDueRowsGoesInTheFirstStep) {
+  test::ScratchDir dir;
+  auto o = fast_options(dir.db());
+  o.retention.raw_keep_s = 600;
+  o.retention.prune_rows_per_step = 100;
+  o.retention.prune_interval = std::chrono::hours(1);  // only when asked
+  o.now_utc_ns = [] { return kT0Ns + 2000 * kSecondNs; };
+  auto w = Writer::start(o);
+  std::uint64_t seq = 0;
+  for (int i = 0; i < 2000; ++i) {
+    seq = w->enqueue(make_sample("busy", i));
+    if (i < 5) seq = w->enqueue(make_sample("quiet", i));
+  }
+  ASSERT_TRUE(w->wait_committed(seq, 10s));
+  ASSERT_TRUE(w->prune_now().get());
+  auto r = Reader::open(dir.db());
+  const auto all = std::numeric_limits<std::int64_t>::max();
+  EXPECT_TRUE(r->samples("quiet", 0, all)->empty());
+  EXPECT_EQ(r->samples("busy", 0, all)->size(), 1900u);
+  EXPECT_EQ(w->stats().pruned_rows, 105u);
+  for (int i = 0; i < 20; ++i) ASSERT_TRUE(w->prune_now().get());
+  auto left = r->samples("busy", 0, all);
+  ASSERT_EQ(left->size(), 600u);
+  EXPECT_EQ(left->front().sample.time.utc_ns, kT0Ns + 1400 * kSecondNs);
+  EXPECT_EQ(w->stats().pruned_rows, 1405u);
+}
+
 TEST(StorageRetention, SizeBoundRemovesOldestRawFirst) {
   test::ScratchDir dir;
   auto o = fast_options(dir.db());

@@ -251,6 +251,7 @@ bool Writer::ensure_open() {
     return false;
   }
   impl_ = std::move(*impl);
+  applied_wal_budget_ = 0;  // a new connection: apply the budget again
   applied_max_page_count_ = oo.max_page_count;
   if (new_boot) note_event(EventKind::power_cycle, "boot " + options_.boot_id);
   if (report.migrated_from > 0) {
@@ -260,6 +261,9 @@ bool Writer::ensure_open() {
   if (state_.load() == WriterState::starting) state_.store(WriterState::healthy);
   spdlog::info("storage: writing {}", options_.db_path.string());
   after_open(report);
+  // The WAL budget applies from the first commit (SQLite's default lets the WAL grow to
+  // 4 MiB, more than a small volume can checkpoint).
+  if (impl_) budget_wal();
   return true;
 }
 
@@ -280,7 +284,8 @@ void Writer::after_open(const OpenReport& report) {
           "restored from {}",
           r.calibrations_restored, r.activations_restored, r.restored_from.string());
       if (!r.unrestored_sensors.empty())
-        detail += fmt::format("; not restored for sensors {}", fmt::join(r.unrestored_sensors, ", "));
+        detail +=
+            fmt::format("; not restored for sensors {}", fmt::join(r.unrestored_sensors, ", "));
       if (!r.problem.empty()) detail += "; " + r.problem;
       spdlog::warn("storage: {}", detail);
       note_event(EventKind::calibration_change, detail);
@@ -343,6 +348,12 @@ void Writer::enter_fault(const SqlError& error, const char* during) {
   // page once into the database file and TRUNCATE gives the WAL's space back, which often
   // makes room by itself ("Write-Ahead Logging", checkpointing). Failure is harmless.
   if (primary == SQLITE_FULL && impl_) (void)impl_->db.exec("PRAGMA wal_checkpoint(TRUNCATE)");
+  // A full volume (not a max_page_count bound: budget_wal looks at the volume itself): the
+  // batch is rolled back and kept; make room now so that the retry can succeed.
+  if (primary == SQLITE_FULL && impl_) {
+    budget_wal();
+    if (volume_prune_rows_ > 0) maybe_prune(true);
+  }
 }
 
 void Writer::leave_fault() {
@@ -494,21 +505,48 @@ void Writer::run_command(Command& cmd) {
   cmd.answer(std::move(result));
 }
 
-void Writer::maybe_prune() {
+void Writer::maybe_prune(bool force) {
   const auto now = std::chrono::steady_clock::now();
-  if (now < next_prune_) return;
+  // Short of space on the volume: prune at once, not at the next retention interval (the
+  // feed of one interval may be more than the reserve holds).
+  const std::int64_t volume_rows = volume_prune_rows_;
+  if (!force && volume_rows == 0 && now < next_prune_) return;
   next_prune_ = now + options_.retention.prune_interval;
   Impl& db = *impl_;
-  {
+  // A delete dirties every leaf it empties, so a large step would write the WAL past its
+  // budget: the rows for the volume go in steps of at most an eighth of the WAL budget,
+  // each followed by a checkpoint, so that the WAL restarts small and the freed leaves are
+  // on the file's free list for the next commits to reuse.
+  const std::int64_t bps = std::max<std::int64_t>(16, bytes_per_sample_);
+  const std::int64_t step_rows = applied_wal_budget_ > 0
+                                     ? std::max<std::int64_t>(64, applied_wal_budget_ / 8 / bps)
+                                     : std::int64_t{options_.retention.prune_rows_per_step};
+  std::int64_t left = volume_rows;
+  bool first = true;
+  while (first || left > 0) {
+    const std::int64_t rows = std::min(left, step_rows);
+    if (rows > 0) (void)db.db.exec("PRAGMA wal_checkpoint(PASSIVE)");
     Transaction tx(db.db);
     if (!tx.begin_immediate()) return;
-    auto n = db.prune_step(options_.retention, options_.now_utc_ns(), volume_low_);
+    // The time-based retention once per call; the volume's rows in steps.
+    RetentionOptions r = options_.retention;
+    if (!first) r.raw_keep_s = r.minute_keep_s = r.hour_keep_s = r.events_keep_s = 0;
+    auto n = db.prune_step(r, options_.now_utc_ns(), rows);
     if (!n) {
       spdlog::warn("storage: retention step failed: {}", n.error().message);
       return;
     }
     if (!tx.commit()) return;
     pruned_.fetch_add(static_cast<std::uint64_t>(*n));
+    first = false;
+    left -= rows;
+    if (rows > 0 && *n == 0) break;  // nothing left to prune but the newest samples
+  }
+  if (volume_rows > 0) {
+    volume_prune_rows_ = 0;  // budget_wal measures again after the next pass
+    // Moving pages (incremental_vacuum) would only write the WAL again.
+    (void)db.db.exec("PRAGMA wal_checkpoint(PASSIVE)");
+    return;
   }
   // Give free pages back to the file system a few at a time (auto_vacuum=INCREMENTAL). Each
   // page moved is written to the WAL, so a step stays within a quarter of the WAL budget.
@@ -523,14 +561,36 @@ void Writer::maybe_prune() {
 // WAL budget (docs/storage.md §4, issue 17 item 1). A checkpoint copies the WAL's pages into
 // the database file, which may have to grow by up to the WAL's size, so the WAL must never
 // hold more than the volume can still absorb: the budget is 1/16 of the volume (64 KiB to
-// 4 MiB), and the oldest raw samples are pruned while less than twice the budget plus a
-// tenth of the volume would be free with the WAL at its budget. SQLite checkpoints when the
-// WAL reaches wal_autocheckpoint pages ("Write-Ahead Logging", automatic checkpoint) and
-// truncates the file back to journal_size_limit after it restarts ("PRAGMA
-// journal_size_limit"). Below the reserve the oldest raw samples are pruned.
+// 4 MiB). SQLite checkpoints when the WAL reaches wal_autocheckpoint pages ("Write-Ahead
+// Logging", automatic checkpoint) and truncates the file back to journal_size_limit after
+// it restarts ("PRAGMA journal_size_limit"). Space for new rows is what the volume has free
+// plus the file's free pages, less the WAL at its budget and the checkpoint's headroom (the
+// budget again); when it would fall below the reserve within the next pass (the buffered
+// samples plus a batch, twice: in the WAL, then in the file), enough of the oldest raw
+// samples are pruned at once to make up the deficit and one more pass.
+namespace {
+
+// sqlite3_wal_hook callback: frames = the WAL's frames after this commit.
+int checkpoint_within_budget(void* arg, sqlite3* db, const char* name, int frames) {
+  auto& h = *static_cast<WalBudgetHook*>(arg);
+  const int grew = frames >= h.last_frames ? frames - h.last_frames : frames;  // or restarted
+  // At most half the budget: one outsized commit (a recorrection) would otherwise make every
+  // later commit checkpoint.
+  h.max_commit_frames = std::min(std::max(h.max_commit_frames, grew), h.budget_frames / 2);
+  h.last_frames = frames;
+  if (h.budget_frames > 0 && frames + h.max_commit_frames > h.budget_frames) {
+    // PASSIVE: never waits for a reader; failure is harmless (tried again next commit).
+    (void)sqlite3_wal_checkpoint_v2(db, name, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
+  }
+  return SQLITE_OK;
+}
+
+}  // namespace
+
 void Writer::budget_wal() {
   constexpr std::int64_t kWalMinBytes = 64 * 1024;
   constexpr std::int64_t kWalMaxBytes = 4 * 1024 * 1024;  // SQLite's default: 1000 4-KiB pages
+  constexpr std::int64_t kGuessBytesPerSample = 64;       // until measured (§2 representation)
   Impl& db = *impl_;
   auto wal = options_.db_path;
   wal += "-wal";
@@ -544,6 +604,8 @@ void Writer::budget_wal() {
       static_cast<std::int64_t>(vfs.f_bavail) * static_cast<std::int64_t>(vfs.f_frsize);
   const auto volume =
       static_cast<std::int64_t>(vfs.f_blocks) * static_cast<std::int64_t>(vfs.f_frsize);
+  const auto page_q = db.db.query_int("PRAGMA page_size");
+  const std::int64_t page = page_q && *page_q > 0 ? *page_q : 4096;
   // A fixed share of the volume, not of what is free now: a WAL file that grew while the
   // volume was empty could not be checkpointed once the database has filled the rest.
   std::int64_t budget = std::clamp(volume / 16, kWalMinBytes, kWalMaxBytes);
@@ -551,10 +613,12 @@ void Writer::budget_wal() {
     budget = std::max(kWalMinBytes, std::min(budget, options_.retention.max_db_bytes / 8));
   }
   if (budget != applied_wal_budget_) {
-    const auto page = db.db.query_int("PRAGMA page_size");
-    const std::int64_t pages = std::max<std::int64_t>(8, budget / (page ? *page : 4096));
-    const std::string sql = "PRAGMA wal_autocheckpoint=" + std::to_string(pages) +
-                            "; PRAGMA journal_size_limit=" + std::to_string(budget);
+    // In place of wal_autocheckpoint (which checkpoints only after the commit that reached
+    // it, so the WAL may exceed it by a whole commit): a hook that checkpoints when the next
+    // commit would exceed the budget ("sqlite3_wal_hook").
+    db.wal_hook.budget_frames = static_cast<int>(std::max<std::int64_t>(8, budget / page));
+    sqlite3_wal_hook(db.db.get(), checkpoint_within_budget, &db.wal_hook);
+    const std::string sql = "PRAGMA journal_size_limit=" + std::to_string(budget);
     if (db.db.exec(sql.c_str())) {
       applied_wal_budget_ = budget;
       wal_budget_.store(budget, std::memory_order_relaxed);
@@ -563,23 +627,41 @@ void Writer::budget_wal() {
   // A WAL already past the budget (the budget shrank, or readers held an old snapshot):
   // checkpoint now and give the space back.
   if (wal_bytes > budget) (void)db.db.exec("PRAGMA wal_checkpoint(TRUNCATE)");
-  // The WAL may use its budget, and its checkpoint as much again; what the volume has
-  // beyond that, counting the WAL as if it were at its budget, must stay above the reserve.
   const std::int64_t reserve = options_.retention.volume_reserve_bytes < 0
                                    ? volume / 10
                                    : options_.retention.volume_reserve_bytes;
-  const std::int64_t spare = avail + wal_bytes - 2 * budget;
-  const bool low = reserve > 0 && spare < reserve;
-  const auto now = std::chrono::steady_clock::now();
-  if (low && !volume_low_ && now >= next_volume_warning_) {
-    next_volume_warning_ = now + std::chrono::minutes(10);  // it flaps while pruning keeps up
-    spdlog::warn(
-        "storage: {} KiB free on the volume beyond the WAL budget and its checkpoint, "
-        "below the reserve of {} KiB: pruning the oldest raw samples",
-        spare / 1024, reserve / 1024);
+  volume_prune_rows_ = 0;
+  if (reserve <= 0) return;
+  const auto free_pages = db.db.query_int("PRAGMA freelist_count");
+  const std::int64_t spare = avail + (free_pages ? *free_pages : 0) * page + wal_bytes - 2 * budget;
+  const auto growth_rows = static_cast<std::int64_t>(buffered_.load() + options_.batch_max_items);
+  auto deficit = [&](std::int64_t bytes_per_sample) {
+    return reserve + 2 * growth_rows * bytes_per_sample - spare;
+  };
+  const std::int64_t guess = bytes_per_sample_ > 0 ? bytes_per_sample_ : kGuessBytesPerSample;
+  // Near the reserve: measure what a stored sample costs (used pages per raw row).
+  if (deficit(2 * guess) > -reserve) {
+    const auto pages = db.db.query_int("PRAGMA page_count");
+    const auto rows = db.db.query_int("SELECT count(*) FROM samples");
+    if (pages && free_pages && rows && *rows > 0) {
+      bytes_per_sample_ = std::max<std::int64_t>(16, (*pages - *free_pages) * page / *rows);
+    }
   }
-  if (low && !volume_low_) next_prune_ = now;
-  volume_low_ = low;
+  const std::int64_t bps = bytes_per_sample_ > 0 ? bytes_per_sample_ : kGuessBytesPerSample;
+  const std::int64_t short_bytes = deficit(bps);
+  const auto now = std::chrono::steady_clock::now();
+  if (short_bytes > 0) {
+    // The step scales with the deficit, and takes one pass more, so that it does not run on
+    // every pass.
+    volume_prune_rows_ = short_bytes / bps + 1 + growth_rows;
+    if (now >= next_volume_warning_) {
+      next_volume_warning_ = now + std::chrono::minutes(10);
+      spdlog::warn(
+          "storage: {} KiB free on the volume beyond the WAL budget and its checkpoint, "
+          "{} KiB short of the reserve and the next pass: pruning the oldest raw samples",
+          spare / 1024, short_bytes / 1024);
+    }
+  }
 }
 
 void Writer::maybe_flush_rollups(bool stopping) {

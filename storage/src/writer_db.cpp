@@ -497,7 +497,7 @@ SqlStatus Writer::Impl::recorrect(std::int64_t sensor, const std::vector<Recorre
 }
 
 SqlResult<std::int64_t> Writer::Impl::prune_step(const RetentionOptions& r, std::int64_t now_utc_ns,
-                                                 bool volume_low) {
+                                                 std::int64_t volume_rows) {
   std::int64_t deleted = 0;
   std::vector<std::int64_t> sensors;
   {
@@ -559,15 +559,25 @@ SqlResult<std::int64_t> Writer::Impl::prune_step(const RetentionOptions& r, std:
     if (auto e = db.run(*st, "prune events"); !e) return unexpected(std::move(e).error());
     deleted += sqlite3_changes(db.get());
   }
-  if (r.max_db_bytes > 0 || volume_low) {
+  if (volume_rows > 0) {
+    // Short of space on the volume: the oldest rows of all sensors. Samples are clustered by
+    // time (schema v2), so these rows fill whole leaf pages, which go to the free list and
+    // are reused by the next commits; deleting one sensor's rows would free hardly a page.
+    auto st = db.prepare(
+        "DELETE FROM samples WHERE utc_ns < COALESCE((SELECT utc_ns FROM samples ORDER BY "
+        "utc_ns LIMIT 1 OFFSET ?1), (SELECT MAX(utc_ns) FROM samples))",
+        false);
+    if (!st) return unexpected(std::move(st).error());
+    st->bind(1, volume_rows);
+    if (auto e = db.run(*st, "prune for the volume"); !e) return unexpected(std::move(e).error());
+    deleted += sqlite3_changes(db.get());
+  }
+  if (r.max_db_bytes > 0) {
     auto pages = db.query_int("PRAGMA page_count");
     auto free_pages = db.query_int("PRAGMA freelist_count");
     auto page_size = db.query_int("PRAGMA page_size");
     if (!pages || !free_pages || !page_size) return sql_fail(SQLITE_IOERR, "size query failed");
-    // Low on the volume: free pages inside the file are reused first, so rows go only when
-    // the file has none left to give back.
-    const bool over = r.max_db_bytes > 0 && (*pages - *free_pages) * *page_size > r.max_db_bytes;
-    if (over || (volume_low && *free_pages < r.vacuum_pages_per_step)) {
+    if ((*pages - *free_pages) * *page_size > r.max_db_bytes) {
       // Over the size bound: the sensor with the oldest raw sample loses its oldest rows.
       // Samples are clustered by time (schema v2): the first row is the oldest.
       auto st = db.prepare("SELECT sensor FROM samples ORDER BY utc_ns LIMIT 1", false);

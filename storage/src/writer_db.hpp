@@ -22,8 +22,18 @@ Sample quantized(const Sample& s);
 using BucketKey = std::tuple<std::int64_t, std::int64_t, std::int64_t>;
 using BucketMap = std::map<BucketKey, BucketAcc>;
 
+// The WAL budget's checkpoint (docs/storage.md §4 "WAL budget"): after each commit, if the
+// next commit as large as the largest one seen would take the WAL past the budget, the WAL
+// is checkpointed now, so that it restarts before it grows past the budget.
+struct WalBudgetHook {
+  int budget_frames = 0;      // 0 = not set yet
+  int last_frames = 0;        // frames in the WAL after the previous commit
+  int max_commit_frames = 0;  // the largest commit seen, in frames
+};
+
 struct Writer::Impl {
   Db db;
+  WalBudgetHook wal_hook;
   std::string boot_id;
   // The boots row samples refer to: one per kernel boot and wall-clock epoch. utc - mono
   // is constant within a boot until the wall clock is stepped; samples store only their
@@ -83,10 +93,11 @@ struct Writer::Impl {
                      const std::string& reason, std::int64_t utc_ns);
   SqlStatus recorrect(std::int64_t sensor, const std::vector<Recorrection>& updates);
   // One retention step; returns rows deleted.
-  // volume_low: free space is below the reserve; the oldest raw samples go as with
-  // max_db_bytes.
+  // volume_rows: free space on the volume is short (docs/storage.md §4 "WAL budget"); at
+  // least this many of the oldest raw samples go, all sensors at once, oldest first (the
+  // newest time stamp is always kept).
   SqlResult<std::int64_t> prune_step(const RetentionOptions& r, std::int64_t now_utc_ns,
-                                     bool volume_low = false);
+                                     std::int64_t volume_rows = 0);
 
   // calibration_export.cpp (docs/storage.md §6).
   // Writes every calibration and activation to json_path (versioned: the file replaced is

@@ -274,9 +274,14 @@ std::int64_t bytes_of(const std::filesystem::path& p) {
   return ec ? 0 : static_cast<std::int64_t>(n);
 }
 
-// DISABLED: still fails (docs/storage.md §4 "WAL budget"): at this feed rate pruning does
-// not keep up and the volume fills (database 1.86 MB, WAL 200 KB at chunk 40).
-TEST_F(StorageSmallVolume, DISABLED_WalStaysWithinBudgetOldestSamplesArePrunedAndARestartKeepsAll) {
+// Fed 800 samples per commit as fast as the writer takes them (100 times the daemon's rate
+// of 8 samples/s), about 3 MB of rows into 2 MiB: the oldest raw samples must be pruned
+// before the volume fills, the WAL must stay within its budget, every enqueued sample must
+// be committed (stored or, oldest first, pruned: none lost), and a restart on the nearly
+// full volume keeps everything committed. Before pruning was driven by the deficit (one
+// sensor's oldest rows per retention interval freed hardly a page of the time-clustered
+// table) it ended in "disk full" at chunk 40 (database 1.86 MB, WAL 200 KB).
+TEST_F(StorageSmallVolume, WalStaysWithinBudgetOldestSamplesArePrunedAndARestartKeepsAll) {
   const auto db = mnt_ / "plumb.db";
   auto wal = db;
   wal += "-wal";
@@ -287,6 +292,7 @@ TEST_F(StorageSmallVolume, DISABLED_WalStaysWithinBudgetOldestSamplesArePrunedAn
   const std::vector<std::string> sensors{"a", "b", "c", "d", "e", "f", "g", "h"};
   std::int64_t i = 0;
   std::int64_t max_wal = 0;
+  std::uint64_t pruned = 0;
   {
     auto w = Writer::start(o);
     // 8 sensors x 8,000 samples: about 3 MB of rows, more than the volume holds.
@@ -306,6 +312,8 @@ TEST_F(StorageSmallVolume, DISABLED_WalStaysWithinBudgetOldestSamplesArePrunedAn
     std::cout << "[small volume] db " << bytes_of(db) << " B, max wal " << max_wal
               << " B, wal budget " << w->stats().wal_budget_bytes << " B, pruned "
               << w->stats().pruned_rows << " rows, faults " << w->stats().faults << "\n";
+    pruned = w->stats().pruned_rows;
+    EXPECT_EQ(w->stats().accepted, static_cast<std::uint64_t>(i) * sensors.size());
   }
   // A restart on the nearly full volume keeps every committed sample: the newest of each
   // sensor is there, and writing goes on.
@@ -323,6 +331,15 @@ TEST_F(StorageSmallVolume, DISABLED_WalStaysWithinBudgetOldestSamplesArePrunedAn
     ASSERT_TRUE(before);
     EXPECT_EQ(before->size(), 500u) << s << ": the newest committed samples were kept";
   }
+  // Nothing lost: every sample enqueued is in the file or was pruned (oldest first).
+  w->flush();
+  pruned += w->stats().pruned_rows;
+  std::int64_t stored = 0;
+  for (const auto& s : sensors) stored += count_samples(db, s);
+  const auto enqueued = static_cast<std::int64_t>((i + 1) * std::ssize(sensors));
+  std::cout << "[small volume] restart: " << stored << " samples stored, " << pruned << " pruned, "
+            << enqueued - stored - static_cast<std::int64_t>(pruned) << " lost\n";
+  EXPECT_EQ(stored + static_cast<std::int64_t>(pruned), enqueued) << "samples lost";
 }
 
 }  // namespace

@@ -34,8 +34,8 @@ struct RetentionOptions {
   std::chrono::milliseconds prune_interval{2000};
   int vacuum_pages_per_step = 256;  // PRAGMA incremental_vacuum(N) per step
   // Free space kept on the volume (docs/storage.md §4 "WAL budget"): below it the oldest raw
-  // samples are pruned, before the volume is full. -1 = automatic (twice the WAL budget, at
-  // least 1/20 of the volume), 0 = off.
+  // samples are pruned, before the volume is full. -1 = automatic (1/10 of the volume, kept
+  // beyond the WAL budget and the checkpoint's headroom), 0 = off.
   std::int64_t volume_reserve_bytes = -1;
 };
 
@@ -92,8 +92,8 @@ class RetryBackoff {
 // What the writer did after finding the database corrupt and starting a new one (at most
 // once per Writer): the file moved aside and what came back from the calibration export.
 struct RecoveryReport {
-  std::filesystem::path moved_aside;  // empty: no recovery in this writer's life
-  std::string corruption;             // quick_check's complaint
+  std::filesystem::path moved_aside;    // empty: no recovery in this writer's life
+  std::string corruption;               // quick_check's complaint
   std::filesystem::path restored_from;  // the export used; empty: none was usable
   std::int64_t calibrations_restored = 0;
   std::int64_t activations_restored = 0;
@@ -225,7 +225,7 @@ class Writer {
   // unstored_events(): a memo of the events not committed yet. Queued ones leave it in queue
   // order as their batch commits; the writer's own all at once (they go in every batch).
   void forget_stored_events(std::size_t queued_committed, bool own_committed);
-  void maybe_prune();
+  void maybe_prune(bool now = false);
   void wait_retry();
   void after_open(const OpenReport& report);
 
@@ -275,8 +275,11 @@ class Writer {
   std::int64_t applied_max_page_count_ = 0;
   RetryBackoff backoff_{options_.retry_interval, options_.retry_interval_max};
   std::int64_t applied_wal_budget_ = 0;
-  bool volume_low_ = false;  // free space below the reserve: prune the oldest raw samples
-  int last_error_code_ = 0;  // primary SQLite code of the last fault
+  // Oldest raw samples to prune for the volume at the next step (docs/storage.md §4 "WAL
+  // budget"): the deficit below the reserve plus the projected growth, in rows; 0 = none.
+  std::int64_t volume_prune_rows_ = 0;
+  std::int64_t bytes_per_sample_ = 0;  // last measured (used pages / raw rows); 0 = unknown
+  int last_error_code_ = 0;            // primary SQLite code of the last fault
 };
 
 }  // namespace plumb::storage

@@ -639,8 +639,11 @@ void Writer::budget_wal() {
     return reserve + 2 * growth_rows * bytes_per_sample - spare;
   };
   const std::int64_t guess = bytes_per_sample_ > 0 ? bytes_per_sample_ : kGuessBytesPerSample;
-  // Near the reserve: measure what a stored sample costs (used pages per raw row).
-  if (deficit(2 * guess) > -reserve) {
+  // Near the reserve: measure what a stored sample costs (used pages per raw row), at most
+  // once a minute (count(*) reads the whole table; the cost per row hardly changes).
+  const auto now = std::chrono::steady_clock::now();
+  if (deficit(2 * guess) > -reserve && (bytes_per_sample_ == 0 || now >= next_sample_measure_)) {
+    next_sample_measure_ = now + std::chrono::minutes(1);
     const auto pages = db.db.query_int("PRAGMA page_count");
     const auto rows = db.db.query_int("SELECT count(*) FROM samples");
     if (pages && free_pages && rows && *rows > 0) {
@@ -649,7 +652,6 @@ void Writer::budget_wal() {
   }
   const std::int64_t bps = bytes_per_sample_ > 0 ? bytes_per_sample_ : kGuessBytesPerSample;
   const std::int64_t short_bytes = deficit(bps);
-  const auto now = std::chrono::steady_clock::now();
   if (short_bytes > 0) {
     // The step scales with the deficit, and takes one pass more, so that it does not run on
     // every pass.

@@ -331,8 +331,9 @@ TEST_F(StorageSmallVolume, WalStaysWithinBudgetOldestSamplesArePrunedAndARestart
     ASSERT_TRUE(before);
     EXPECT_EQ(before->size(), 500u) << s << ": the newest committed samples were kept";
   }
-  // Nothing lost: every sample enqueued is in the file or was pruned (oldest first).
-  w->flush();
+  // Nothing lost: every sample enqueued is in the file or was pruned (oldest first). The
+  // writer is stopped first: it may still prune, and the count must match its tally.
+  w->stop();
   pruned += w->stats().pruned_rows;
   std::int64_t stored = 0;
   for (const auto& s : sensors) stored += count_samples(db, s);

@@ -279,7 +279,8 @@ class Writer {
   // budget"): the deficit below the reserve plus the projected growth, in rows; 0 = none.
   std::int64_t volume_prune_rows_ = 0;
   std::int64_t bytes_per_sample_ = 0;  // last measured (used pages / raw rows); 0 = unknown
-  int last_error_code_ = 0;            // primary SQLite code of the last fault
+  std::chrono::steady_clock::time_point next_sample_measure_{};  // count(*) scans the table
+  int last_error_code_ = 0;  // primary SQLite code of the last fault
 };
 
 }  // namespace plumb::storage

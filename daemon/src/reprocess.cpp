@@ -63,7 +63,9 @@ Result<std::vector<storage::Recorrection>> correct_chunk(const config::Config& c
     storage::Recorrection r;
     r.utc_ns = s.time.utc_ns;
     if ((s.quality & kQualityBadMask) == 0) {
-      const auto t = plan->apply(s.x_deg, s.y_deg);
+      // As the pipeline corrects a fresh sample: temperature compensation first
+      // (docs/conventions.md §6).
+      const auto t = plan->apply(s.x_deg, s.y_deg, s.temperature_c);
       if (t.status == model::ApplyStatus::ok) {
         r.corrected = storage::CorrectedTilt{t.xt_deg, t.yt_deg, t.tilt_deg, t.lean_azimuth_deg,
                                              job.calibration_id};

@@ -359,6 +359,8 @@ plumb::Result<std::vector<pm::CalibrationSession>> daemon_sessions(const SolveAr
     s.measured_roll_std_deg = opt(q.value("measured_roll_std_deg", json()));
     s.geodetic_pitch_sigma_deg = opt(q.value("geodetic_pitch_sigma_deg", json()));
     s.geodetic_roll_sigma_deg = opt(q.value("geodetic_roll_sigma_deg", json()));
+    // As the FILE form reads the CSV's temperature_c column (calib session show --csv).
+    s.temperature_c = opt(q.value("temperature_c", json()));
     out.push_back(std::move(s));
   }
   return out;

@@ -596,6 +596,8 @@ struct SessionAddArgs {
   std::string format;
   std::string layout;
   std::optional<double> omega_deg;
+  std::optional<double> window_s;
+  std::optional<double> group_gap_s;
 };
 
 plumb::Result<std::string> read_file_bytes(const std::string& path) {
@@ -680,6 +682,8 @@ int run_session_add(const Common& c, const SessionAddArgs& a) {
   if (!a.format.empty()) p["format"] = a.format;
   if (!layout.empty()) p["layout"] = layout;
   if (a.omega_deg) p["omega_deg"] = *a.omega_deg;
+  if (a.window_s) p["window_s"] = *a.window_s;
+  if (a.group_gap_s) p["group_gap_s"] = *a.group_gap_s;
   json r;
   if (int e = call(c, "calib.session.add", p, &r); e != 0) return e;
   if (c.json) {
@@ -1001,6 +1005,12 @@ void register_daemon(CLI::App& app, int* exit_code) {
       ->check(CLI::IsMember({"gsi", "csv"}));
   s_add->add_option("--layout", saa->layout, "prism layout file: least-squares fit instead of three prisms");
   s_add->add_option("--omega", saa->omega_deg, "circle orientation [deg] (only alpha depends on it)");
+  s_add->add_option("--window", saa->window_s,
+                    "settled window [s] before each mark (default 60; docs/calibration.md §4)")
+      ->check(CLI::PositiveNumber);
+  s_add->add_option("--group-gap", saa->group_gap_s,
+                    "file times: a gap above this [s] starts a position (default 120)")
+      ->check(CLI::PositiveNumber);
   add_common(s_add, *common);
   s_add->callback([common, saa, exit_code] { *exit_code = run_session_add(*common, *saa); });
 

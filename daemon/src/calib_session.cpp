@@ -150,6 +150,16 @@ std::string session_list(const SlowRequest& q, storage::Reader* rd) {
   return ok(r, {{"sessions", a}});
 }
 
+json gates_json(const std::vector<model::GateFailure>& gates) {
+  json a = json::array();
+  for (const auto& g : gates) {
+    a.push_back({{"position", g.position ? json(*g.position + 1) : json(nullptr)},
+                 {"flag", g.flag},
+                 {"message", g.message}});
+  }
+  return a;
+}
+
 // The session, its marks and files, and the table of its latest file.
 std::string session_show(const SlowRequest& q, storage::Reader* rd) {
   const auto& r = q.request;
@@ -175,10 +185,22 @@ std::string session_show(const SlowRequest& q, storage::Reader* rd) {
     fa.push_back(file_json(f, length));
   }
   j["files"] = fa;
+  // The latest file's table, its failed quality gates (those calib apply refuses unless
+  // overridden) and the CSV the offline `calib solve FILE` reads (model::to_solve_csv), so
+  // that the two solve paths can be compared (docs/protocol.md calib.session.show).
   j["table"] = nullptr;
+  j["gates"] = nullptr;
+  j["solve_csv"] = nullptr;
   if (!files->empty()) {
     json t = json::parse(files->back().result_json, nullptr, false);
     if (!t.is_discarded()) j["table"] = t;
+    auto table = model::field_session_from_json(files->back().result_json);
+    if (!table) {
+      return err(r, ErrorCode::internal,
+                 fmt::format("session {}: stored table: {}", r.session_id, table.error().message));
+    }
+    j["gates"] = gates_json(model::failed_gates(*table));
+    j["solve_csv"] = model::to_solve_csv(*table);
   }
   if (auto n = rd->db().query_int(
           fmt::format("SELECT count(*) FROM session_readings WHERE session={}", r.session_id)
@@ -246,23 +268,15 @@ Result<std::vector<model::SessionReading>> mapped_readings(
     m.utc_ns = r.time.utc_ns;
     m.temperature_c = r.temperature_c;
     m.quality = r.quality;
-    const auto t = plan->apply(r.x_deg, r.y_deg);
+    // The configured temperature compensation applies before the calibration, as in the
+    // pipeline (docs/conventions.md), so the solve sees what the calibration will correct.
+    const auto t = plan->apply(r.x_deg, r.y_deg, r.temperature_c);
     if (t.status != model::ApplyStatus::ok) m.quality |= kQualityNonFinite;
     m.x_deg = t.sx_deg;
     m.y_deg = t.sy_deg;
     out.push_back(m);
   }
   return out;
-}
-
-json gates_json(const std::vector<model::GateFailure>& gates) {
-  json a = json::array();
-  for (const auto& g : gates) {
-    a.push_back({{"position", g.position ? json(*g.position + 1) : json(nullptr)},
-                 {"flag", g.flag},
-                 {"message", g.message}});
-  }
-  return a;
 }
 
 std::string session_add(SlowRequest& q, storage::Reader* rd, Runtime& runtime,
@@ -289,6 +303,8 @@ std::string session_add(SlowRequest& q, storage::Reader* rd, Runtime& runtime,
 
   model::FieldSessionOptions o;
   o.omega_deg = r.omega_deg;
+  if (r.window_s) o.window_s = *r.window_s;  // docs/calibration.md §4, default 60 s
+  if (r.group_gap_s) o.group_gap_s = *r.group_gap_s;  // docs/calibration.md "Grouping", 120 s
   o.sensor_type =
       sc->type == config::SensorType::atan ? model::SensorType::atan_type : model::SensorType::asin_type;
   if (!r.layout_points.empty()) o.layout = r.layout_points;
@@ -304,7 +320,9 @@ std::string session_add(SlowRequest& q, storage::Reader* rd, Runtime& runtime,
   const std::string table_text = model::to_json(*table);
   json options = {{"format", model::to_string(table->format)},
                   {"omega_deg", r.omega_deg ? json(*r.omega_deg) : json(nullptr)},
-                  {"layout_points", r.layout_points.size()}};
+                  {"layout_points", r.layout_points.size()},
+                  {"window_s", o.window_s},
+                  {"group_gap_s", o.group_gap_s}};
   storage::SessionFile f;
   f.session_id = r.session_id;
   f.name = r.file_name;

@@ -537,6 +537,16 @@ Result<Request, ProtocolError> parse_request(std::string_view line, std::int64_t
           return perr(ErrorCode::invalid_params, "'omega_deg' must be a number");
         r.omega_deg = o->get<double>();
       }
+      if (const auto w = p.find("window_s"); w != p.end() && !w->is_null()) {
+        if (!w->is_number() || !std::isfinite(w->get<double>()) || w->get<double>() <= 0.0)
+          return perr(ErrorCode::invalid_params, "'window_s' must be a number of seconds > 0");
+        r.window_s = w->get<double>();
+      }
+      if (const auto g = p.find("group_gap_s"); g != p.end() && !g->is_null()) {
+        if (!g->is_number() || !std::isfinite(g->get<double>()) || g->get<double>() <= 0.0)
+          return perr(ErrorCode::invalid_params, "'group_gap_s' must be a number of seconds > 0");
+        r.group_gap_s = g->get<double>();
+      }
       break;
     }
     case Method::calib_rollback:

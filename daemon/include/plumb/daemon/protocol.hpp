@@ -118,6 +118,8 @@ struct Request {
   std::string format;                       // calib.session.add: "gsi" | "csv" | "" (by name)
   std::vector<model::LayoutPoint> layout_points;  // calib.session.add: "layout" (optional)
   std::optional<double> omega_deg;          // calib.session.add: "omega_deg"
+  std::optional<double> window_s;           // calib.session.add: "window_s" (settled window)
+  std::optional<double> group_gap_s;        // calib.session.add: "group_gap_s" (file times)
   std::vector<std::string> overrides;       // calib.apply: quality gates overridden
   std::optional<std::int64_t> reprocess_from_utc_ns;  // calib.apply: 0 = all stored samples
 };

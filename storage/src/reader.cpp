@@ -187,15 +187,17 @@ SqlResult<History> Reader::history(const std::string& sensor_id, std::int64_t fr
     if (i < 0 || i >= static_cast<std::int64_t>(buckets.size())) return nullptr;
     return &buckets[static_cast<std::size_t>(i)];
   };
-  if (h.source == HistorySource::raw) {
+  // Raw samples of [lo, hi) into the buckets; bad quality and non-finite axes are skipped
+  // like the rollups skip them.
+  auto add_raw = [&](std::int64_t lo, std::int64_t hi) -> SqlStatus {
     auto st = db_.prepare(
         "SELECT utc_ns, x_udeg, y_udeg, xt_udeg, yt_udeg, quality FROM samples WHERE sensor=?1 AND "
         "utc_ns >= ?2 AND utc_ns < ?3",
         false);
     if (!st) return unexpected(std::move(st).error());
     st->bind(1, **key);
-    st->bind(2, from);
-    st->bind(3, to);
+    st->bind(2, lo);
+    st->bind(3, hi);
     int rc;
     while ((rc = st->step()) == SQLITE_ROW) {
       if (st->is_null(1) || st->is_null(2)) continue;
@@ -210,6 +212,10 @@ SqlResult<History> Reader::history(const std::string& sensor_id, std::int64_t fr
       }
     }
     if (rc != SQLITE_DONE) return unexpected(db_.error("history (raw)"));
+    return {};
+  };
+  if (h.source == HistorySource::raw) {
+    if (auto st = add_raw(from, to); !st) return unexpected(std::move(st).error());
   } else {
     const std::int64_t period = h.source == HistorySource::hour ? kHourS : kMinuteS;
     auto st = db_.prepare(kRollupSelect, false);
@@ -225,6 +231,27 @@ SqlResult<History> Reader::history(const std::string& sensor_id, std::int64_t fr
       if (b != nullptr) b->merge(read_bucket(*st));
     }
     if (rc != SQLITE_DONE) return unexpected(db_.error("history (rollups)"));
+    // The rollups hold exactly the samples before the sensor's rollup mark (docs/storage.md
+    // §3); the later ones wait in the writer's memory for the next rollup flush, so they are
+    // read raw here: a history is never behind the committed samples. Without a mark the
+    // sensor's rollups are empty and its samples are all in the unflushed tail, which starts
+    // at most kLatestTailMarginNs before the newest flushed mark of any sensor.
+    auto marks = db_.prepare(
+        "SELECT (SELECT upto_utc_ns FROM rollup_marks WHERE sensor=?1), "
+        "(SELECT MAX(upto_utc_ns) FROM rollup_marks)",
+        false);
+    if (!marks) return unexpected(std::move(marks).error());
+    marks->bind(1, **key);
+    if (marks->step() != SQLITE_ROW) return unexpected(db_.error("history (rollup marks)"));
+    std::int64_t tail = from;
+    if (!marks->is_null(0)) {
+      tail = std::max(from, marks->col_int(0));
+    } else if (!marks->is_null(1)) {
+      tail = std::max(from, marks->col_int(1) - kLatestTailMarginNs);
+    }
+    if (tail < to) {
+      if (auto s2 = add_raw(tail, to); !s2) return unexpected(std::move(s2).error());
+    }
   }
   const std::int64_t step_s = h.step_ns / kNsPerSecond;
   for (std::size_t i = 0; i < buckets.size(); ++i) {

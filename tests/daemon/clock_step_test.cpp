@@ -103,21 +103,26 @@ TEST(ClockStep, WatchHistoryAndEventsAcrossAStepBackOfOneDay) {
       << steps[0].dump();
   EXPECT_LT(steps[0]["utc_ns"].get<std::int64_t>(), before_step_utc_ns - kDayNs / 2);
 
-  // History over both sides answers, and has points on both sides.
-  std::this_thread::sleep_for(1s);  // a few samples on the stepped side are committed first
-  auto h = plumb::testing::request(d.socket(), "history",
-                                   {{"sensor", "jy"},
-                                    {"values", "raw"},
-                                    {"from_utc_ns", before_step_utc_ns - 2 * kDayNs},
-                                    {"to_utc_ns", before_step_utc_ns + kDayNs},
-                                    {"points", 100000}},
-                                   10s);
-  ASSERT_TRUE(h) << d.log();
-  ASSERT_TRUE(h->value("ok", false)) << h->dump();
+  // History over both sides answers, and has points on both sides (samples on the stepped
+  // side are committed within the fixture's 1 s durability window: wait for them).
   int old_side = 0, stepped_side = 0;
-  for (const auto& p : (*h)["result"]["points"]) {
-    const auto t = p["utc_ns"].get<std::int64_t>();
-    (t < before_step_utc_ns - kDayNs / 2 ? stepped_side : old_side) += p["count"].get<int>();
+  std::optional<json> h;
+  for (int attempt = 0; attempt < 100 && stepped_side == 0; ++attempt) {
+    if (attempt > 0) std::this_thread::sleep_for(100ms);
+    h = plumb::testing::request(d.socket(), "history",
+                                {{"sensor", "jy"},
+                                 {"values", "raw"},
+                                 {"from_utc_ns", before_step_utc_ns - 2 * kDayNs},
+                                 {"to_utc_ns", before_step_utc_ns + kDayNs},
+                                 {"points", 100000}},
+                                10s);
+    ASSERT_TRUE(h) << d.log();
+    ASSERT_TRUE(h->value("ok", false)) << h->dump();
+    old_side = stepped_side = 0;
+    for (const auto& p : (*h)["result"]["points"]) {
+      const auto t = p["utc_ns"].get<std::int64_t>();
+      (t < before_step_utc_ns - kDayNs / 2 ? stepped_side : old_side) += p["count"].get<int>();
+    }
   }
   EXPECT_GT(old_side, 0) << h->dump();
   EXPECT_GT(stepped_side, 0) << h->dump();

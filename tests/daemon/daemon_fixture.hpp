@@ -67,6 +67,7 @@ address = 1
 poll_interval_ms = 200
 [storage]
 path = ")" + dir_ / "state/plumb.db" + R"("
+durability_window_s = 1
 [socket]
 path = ")" + socket() + R"("
 )" + socket_extra;

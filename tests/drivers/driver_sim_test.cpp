@@ -588,8 +588,16 @@ TEST(DriverSimJingYan, CheckedAgainOnReconnectAndAfterAFailure) {
   EXPECT_TRUE(back->quality & kQualityRecovered);
 
   // Reconnect: the port goes away and comes back with the device in single-axis mode.
+  // plumbsim takes a disconnect between two exchanges, so a poll racing the request may still
+  // be answered: wait until the outage shows (a failed poll), then change the mode while the
+  // port is away. From then on no reading may be taken.
+  rig.sim->disconnect_for(300);
+  const std::int64_t outage_by = monotonic_ns() + 3 * kNsPerS;
+  bool outage = false;
+  while (!outage && monotonic_ns() < outage_by)
+    outage = !rig.bus->poll(0, monotonic_ns() + kNsPerS);
+  ASSERT_TRUE(outage) << "the simulated port never went away";
   ASSERT_TRUE(rig.sim->set_jingyan_setup(1, 0, 0));
-  rig.sim->disconnect_for(200);
   const std::int64_t give_up = monotonic_ns() + 3 * kNsPerS;
   bool refused = false;
   while (!refused && monotonic_ns() < give_up) {

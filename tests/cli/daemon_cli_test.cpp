@@ -146,7 +146,8 @@ class Conn {
         return j;
       }
       const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-                            deadline - std::chrono::steady_clock::now()).count();
+                            deadline - std::chrono::steady_clock::now())
+                            .count();
       if (left <= 0) return std::nullopt;
       pollfd p{fd_, POLLIN, 0};
       if (poll(&p, 1, static_cast<int>(left)) <= 0) return std::nullopt;
@@ -194,6 +195,9 @@ class DaemonCli : public ::testing::Test {
     };
     replace("read_group = \"plumb\"", "read_group = \"" + read_group_ + "\"");
     replace("admin_group = \"plumb-admin\"", "admin_group = \"" + admin_group_ + "\"");
+    // These tests read back what the daemon stored (history, events); a short durability
+    // window keeps them quick and independent of when an event happens to force a commit.
+    replace("durability_window_s = 30", "durability_window_s = 2");
     config_ = dir_ + "/plumbd.toml";
     std::ofstream(config_) << cfg;
 
@@ -276,7 +280,9 @@ class DaemonCli : public ::testing::Test {
       users_reason_ = "not running as root: cannot create test users";
       return;
     }
-    auto sh = [](const std::string& cmd) { return std::system((cmd + " >/dev/null 2>&1").c_str()); };
+    auto sh = [](const std::string& cmd) {
+      return std::system((cmd + " >/dev/null 2>&1").c_str());
+    };
     if (sh("groupadd " + read_group_) != 0 || sh("groupadd " + admin_group_) != 0) {
       users_reason_ = "groupadd failed";
       return;
@@ -293,7 +299,9 @@ class DaemonCli : public ::testing::Test {
   }
 
   static void teardown_users() {
-    auto sh = [](const std::string& cmd) { return std::system((cmd + " >/dev/null 2>&1").c_str()); };
+    auto sh = [](const std::string& cmd) {
+      return std::system((cmd + " >/dev/null 2>&1").c_str());
+    };
     if (users_created_) {
       sh("userdel " + reader_user_);
       sh("userdel " + nobody_user_);
@@ -317,7 +325,8 @@ class DaemonCli : public ::testing::Test {
     return u;
   }
 
-  static RunResult ctl(std::vector<std::string> args, const std::optional<AsUser>& as = std::nullopt) {
+  static RunResult ctl(std::vector<std::string> args,
+                       const std::optional<AsUser>& as = std::nullopt) {
     args.insert(args.begin(), PLUMBCTL_PATH);
     args.push_back("--socket");
     args.push_back(socket_);
@@ -410,7 +419,9 @@ TEST_F(DaemonCli, WatchHistoryEventsReload) {
     h = ctl_json({"history", "L1-wit", "--from", "-1h", "--points", "100"});
     raw = ctl_json({"history", "L1-wit", "--from", "-1h", "--raw"});
     return h["points"].size() >= 1u && raw["points"].size() >= 1u;
-  }));
+  })) << h.dump()
+      << "\n"
+      << raw.dump();
   EXPECT_GE(h["points"].size(), 1u);
   EXPECT_EQ(h["values"], "corrected");
   ASSERT_GE(raw["points"].size(), 1u);
@@ -454,7 +465,8 @@ TEST_F(DaemonCli, CalibApplyRollbackHistory) {
 
   // First an exported calibration with zero corrections (rollback needs an earlier one).
   const std::string zero = dir_ + "/zero.json";
-  std::ofstream(zero) << R"({"model":"additive","parameters":[{"name":"pitch_correction_deg","value":0},{"name":"roll_correction_deg","value":0}]})";
+  std::ofstream(zero)
+      << R"({"model":"additive","parameters":[{"name":"pitch_correction_deg","value":0},{"name":"roll_correction_deg","value":0}]})";
   auto z = ctl({"calib", "apply", "L1-wit", "--file", zero, "--json"});
   ASSERT_EQ(z.exit_code, 0) << z.err;
   const std::int64_t id_before = json::parse(z.out)["calibration_id"];
@@ -545,7 +557,8 @@ TEST_F(DaemonCli, MalformedOversizeInterleaved) {
   ASSERT_TRUE(r);
   EXPECT_EQ((*r)["v"], 1);
   EXPECT_EQ((*r)["error"]["code"], 1);
-  ASSERT_TRUE(c.send_raw("[1,2]\n{\"method\":\"nope\",\"id\":\"x\"}\n{\"method\":\"history\",\"id\":3}\n"));
+  ASSERT_TRUE(
+      c.send_raw("[1,2]\n{\"method\":\"nope\",\"id\":\"x\"}\n{\"method\":\"history\",\"id\":3}\n"));
   EXPECT_EQ((*c.reply())["error"]["code"], 2);
   auto unknown = c.reply();
   EXPECT_EQ((*unknown)["error"]["code"], 3);
@@ -594,8 +607,9 @@ TEST_F(DaemonCli, MalformedOversizeInterleaved) {
 TEST_F(DaemonCli, HalfClosedClientGetsEveryReply) {
   Conn c(socket_);
   ASSERT_TRUE(c.ok());
-  ASSERT_TRUE(c.send_raw("{\"id\":1,\"method\":\"status\"}\n{\"id\":2,\"method\":\"events\"}\n"
-                         "{\"id\":3,\"method\":\"sensors\"}"));
+  ASSERT_TRUE(
+      c.send_raw("{\"id\":1,\"method\":\"status\"}\n{\"id\":2,\"method\":\"events\"}\n"
+                 "{\"id\":3,\"method\":\"sensors\"}"));
   ASSERT_EQ(::shutdown(c.fd(), SHUT_WR), 0);
   for (int id = 1; id <= 3; ++id) {
     auto r = c.reply();
@@ -644,8 +658,10 @@ TEST_F(DaemonCli, FiftyClientsPollRateKept) {
           if (!g || (*g)["error"]["code"] != 1) ++bad;
         }
         auto r = c.call(i % 2 == 0 ? "latest" : "status");
-        if (r && (*r)["ok"].get<bool>()) ++good;
-        else ++bad;
+        if (r && (*r)["ok"].get<bool>())
+          ++good;
+        else
+          ++bad;
         std::this_thread::sleep_for(20ms);
       }
     });
@@ -683,10 +699,13 @@ TEST_F(DaemonCli, PermissionsFromPeerCredentials) {
     EXPECT_EQ(r.exit_code, 0) << cmd[0] << ": " << r.err;
   }
   const std::string doc = dir_ + "/perm.json";
-  std::ofstream(doc) << R"({"model":"additive","parameters":{"pitch_correction_deg":0.1,"roll_correction_deg":-0.2}})";
+  std::ofstream(doc)
+      << R"({"model":"additive","parameters":{"pitch_correction_deg":0.1,"roll_correction_deg":-0.2}})";
   chmod(doc.c_str(), 0644);
-  for (const auto& cmd : std::vector<std::vector<std::string>>{
-           {"calib", "apply", "L1-wit", "--file", doc}, {"calib", "rollback", "L1-wit"}, {"reload"}}) {
+  for (const auto& cmd :
+       std::vector<std::vector<std::string>>{{"calib", "apply", "L1-wit", "--file", doc},
+                                             {"calib", "rollback", "L1-wit"},
+                                             {"reload"}}) {
     auto r = ctl(cmd, reader);
     EXPECT_EQ(r.exit_code, 6) << cmd[0] << ": " << r.err;
     EXPECT_NE(r.err.find(admin_group_), std::string::npos) << r.err;

@@ -39,6 +39,12 @@ using namespace std::chrono_literals;
 // peak RSS stays under 32 MiB, other clients are still answered, and after they leave the
 // memory is given back. Before the fix one such client took RSS from 9.4 to 34.6 MB.
 TEST(SocketLimits, NonReadingClientsCostBoundedMemory) {
+#if defined(__SANITIZE_ADDRESS__)
+  // ASan keeps freed memory in its quarantine (256 MiB by default) and pads every block, so
+  // the daemon's RSS measures the sanitizer, not plumbd's buffers: the bound is checked in
+  // the ordinary build only.
+  GTEST_SKIP() << "RSS bounds are meaningless under AddressSanitizer";
+#endif
   Daemon d("max_clients = 80\n");
   ASSERT_TRUE(d.ready()) << d.log();
   const long base_kb = status_kb(d.pid(), "VmRSS");

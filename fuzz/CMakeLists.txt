@@ -27,7 +27,7 @@ endforeach()
 # and time formatting it calls.
 add_executable(fuzz_protocol protocol_fuzz.cpp ${PROJECT_SOURCE_DIR}/daemon/src/protocol.cpp)
 target_include_directories(fuzz_protocol PRIVATE ${PROJECT_SOURCE_DIR}/daemon/include)
-target_link_libraries(fuzz_protocol PRIVATE plumb::storage plumb::core nlohmann_json::nlohmann_json
+target_link_libraries(fuzz_protocol PRIVATE plumb::storage plumb::model plumb::core nlohmann_json::nlohmann_json
                       fmt::fmt plumb::warnings)
 # -UNDEBUG: nlohmann-json's own assertions (JSON_ASSERT, e.g. operator[] of a missing key on a
 # const object, which is undefined behaviour without them) abort under the fuzzer.

@@ -270,6 +270,11 @@ SqlResult<Db> open_checked(const std::filesystem::path& path, const OpenOptions&
   // costs no extra I/O, so retention does not double the writes to the SD card.
   if (auto st = db->exec("PRAGMA secure_delete=FAST"); !st)
     return unexpected(std::move(st).error());
+  // The writer's page cache, bounded at 1 MiB (docs/storage.md "Memory"). Every page a
+  // commit writes stays in the cache, so SQLite's default of 2 MiB fills at the rate the
+  // file grows: in the soak (bench/README.md "soak") that was most of the RSS growth after
+  // warm-up. A commit touches the right edge of a few B-trees, far less than 1 MiB.
+  if (auto st = db->exec("PRAGMA cache_size=-1024"); !st) return unexpected(std::move(st).error());
   if (options.max_page_count > 0) {
     const std::string sql = "PRAGMA max_page_count=" + std::to_string(options.max_page_count);
     if (auto st = db->exec(sql.c_str()); !st) return unexpected(std::move(st).error());
@@ -339,9 +344,11 @@ SqlResult<Db> open_for_reading(const std::filesystem::path& path, const std::str
   auto db = Db::open(path.string(), SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX, vfs);
   if (!db) return db;
   sqlite3_busy_timeout(db->get(), 2000);
-  // 8 MiB page cache per reader (default 2 MiB): a year of hour rollups of one sensor
-  // (~1.5 MB) stays cached between history requests.
-  if (auto st = db->exec("PRAGMA cache_size=-8192"); !st) return unexpected(std::move(st).error());
+  // 1 MiB page cache per reader (SQLite's default is 2 MiB; this was 8 MiB). The daemon
+  // keeps a reader per socket lane plus the runtime's, and each cache fills with every page
+  // it has read, so their sum is the bound on SQLite's share of RSS (docs/storage.md
+  // "Memory"). A page not cached is one pread from the kernel's page cache.
+  if (auto st = db->exec("PRAGMA cache_size=-1024"); !st) return unexpected(std::move(st).error());
   return db;
 }
 

@@ -309,6 +309,9 @@ TEST_F(StorageSmallVolume, WalStaysWithinBudgetOldestSamplesArePrunedAndARestart
     EXPECT_GT(w->stats().pruned_rows, 0u);
     EXPECT_GT(w->stats().wal_budget_bytes, 0);
     EXPECT_LE(max_wal, 2 * 1024 * 1024 / 16 + 64 * 1024) << "WAL past its budget";
+    // Stopped before its tally is read: the writer's last pass on the way out may still
+    // prune for the volume (under ASan it did: 616 rows missing from a tally read early).
+    w->stop();
     std::cout << "[small volume] db " << bytes_of(db) << " B, max wal " << max_wal
               << " B, wal budget " << w->stats().wal_budget_bytes << " B, pruned "
               << w->stats().pruned_rows << " rows, faults " << w->stats().faults << "\n";

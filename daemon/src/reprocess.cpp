@@ -93,6 +93,18 @@ void Reprocessor::run() {
     cv_.wait_for(lk, std::chrono::milliseconds(ms), [&] { return woken_ || stop_.load(); });
     woken_ = false;
   };
+  // With no job running the thread sleeps until calib.apply queues one (wake()): no periodic
+  // look at the table, which would wake the gateway once a second for nothing (issue 12),
+  // and no reader kept open between jobs. A reader held open while the database's -shm is
+  // read-only keeps SQLite's wal-index of the file read-only for every connection of the
+  // process, so the writer could not resume after the file's mode is fixed (issue 17 item
+  // 4; StorageRecoveryDaemon.ReadOnlyDatabaseFixedByChmodIsCommittedWithoutARestart).
+  auto idle_until_woken = [&] {
+    rd.reset();
+    std::unique_lock lk(mu_);
+    cv_.wait(lk, [&] { return woken_ || stop_.load(); });
+    woken_ = false;
+  };
   while (!stop_.load()) {
     if (!rd) {
       auto r = storage::Reader::open(config_.storage.path);
@@ -116,7 +128,7 @@ void Reprocessor::run() {
       }
     }
     if (!job) {
-      idle(options_.idle_poll_ms);
+      idle_until_woken();
       continue;
     }
     auto finish = [&](const std::string& state, const std::string& error) {
@@ -181,6 +193,7 @@ void Reprocessor::run() {
     if (!wait(f, stop_)) return;  // stopping: the job resumes at the next start
     if (auto st = f.get(); !st) {
       spdlog::warn("reprocess job {}: chunk not written ({}); retrying", job->id, st.error().message);
+      rd.reset();  // reopened for the retry: storage may have been reopened meanwhile
       idle(options_.idle_poll_ms);
       continue;
     }

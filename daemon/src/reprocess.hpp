@@ -27,7 +27,7 @@ class Runtime;
 
 struct ReprocessOptions {
   std::int64_t chunk_samples = 2000;   // samples per writer command
-  std::int64_t idle_poll_ms = 1000;    // how often the table is looked at when idle
+  std::int64_t idle_poll_ms = 1000;    // retry delay while the table cannot be read
   std::int64_t pause_between_ms = 5;   // between chunks, after the writer answered
 };
 
@@ -38,7 +38,7 @@ class Reprocessor {
   Reprocessor(const Reprocessor&) = delete;
   Reprocessor& operator=(const Reprocessor&) = delete;
 
-  void wake();  // a new job was queued
+  void wake();  // a new job was queued: the thread sleeps until then
 
  private:
   void run();

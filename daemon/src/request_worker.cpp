@@ -31,17 +31,16 @@ Result<std::unique_ptr<RequestWorker>> RequestWorker::start(
   w->event_ = drivers::UniqueFd(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
   if (!w->event_.valid())
     return fail(Errc::io_error, fmt::format("eventfd: {}", std::strerror(errno)));
+  // Jobs left running by an earlier stop resume now. Made before the lanes run: they wake it.
+  w->reprocessor_ = std::make_unique<Reprocessor>(runtime, runtime.config());
   w->read_.thread = std::thread([p = w.get()] { p->run(p->read_); });
   w->change_.thread = std::thread([p = w.get()] { p->run(p->change_); });
   pthread_setname_np(w->read_.thread.native_handle(), "req-read");
   pthread_setname_np(w->change_.thread.native_handle(), "req-change");
-  // Jobs left running by an earlier stop resume now.
-  w->reprocessor_ = std::make_unique<Reprocessor>(runtime, runtime.config());
   return w;
 }
 
 RequestWorker::~RequestWorker() {
-  reprocessor_.reset();
   {
     std::lock_guard lk(mu_);
     stop_.store(true);
@@ -50,6 +49,7 @@ RequestWorker::~RequestWorker() {
   for (auto* l : {&read_, &change_}) {
     if (l->thread.joinable()) l->thread.join();
   }
+  reprocessor_.reset();  // after the lanes, which wake it
 }
 
 bool RequestWorker::full(Lane lane) const {
@@ -118,6 +118,8 @@ void RequestWorker::finish_late(LaneState& lane) {
     spdlog::info("socket: {} of {} by {} completed after its timeout: {}",
                  protocol::to_string(job.request.request.method), job.request.request.sensor,
                  job.request.peer, reply.substr(0, std::min<std::size_t>(reply.size(), 200)));
+    if (job.request.request.method == protocol::Method::calib_apply && reprocessor_)
+      reprocessor_->wake();
     lane.late.pop_front();
   }
 }
@@ -157,6 +159,10 @@ void RequestWorker::run(LaneState& lane) {
     if (lane.reader && ::access((lane.reader_path + "-shm").c_str(), W_OK) != 0) {
       lane.reader.reset();
     }
+    // A calib.apply with reprocess_from has stored its job by now: the reprocessor, asleep
+    // until a job exists, looks at the table.
+    if (change && job->request.request.method == protocol::Method::calib_apply && reprocessor_)
+      reprocessor_->wake();
     WorkerDone done{job->client_key, job->client_serial, std::move(answer.reply)};
     if (answer.pending) lane.late.push_back(std::move(*job));
     post(std::move(done));

@@ -4,7 +4,9 @@
 // and a sensor whose calibration could not come back is shown as such.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -268,6 +270,101 @@ TEST_F(StorageRecoveryDaemon, SensorsWithoutARestoredCalibrationAreShownAsLost) 
   EXPECT_EQ((*st2)["health"]["uncalibrated_after_recovery"], nlohmann::json({"b"}));
   daemon->signal(SIGTERM);
   ASSERT_EQ(daemon->wait(30s), 0) << log();
+}
+
+// Item 4 against the daemon, as the reproduction ran it: a user that is not root (plumbd as
+// `nobody` under setpriv when the test runs as root) with `chmod 444 plumb.db`, so SQLite
+// makes -wal and -shm read-only too, and clients asking for status meanwhile (their reads
+// open connections during the fault). `chmod 644` on the three files must be picked up
+// while plumbd runs: the samples buffered meanwhile are committed without a restart or a
+// SIGTERM, so that a SIGKILL after that loses none of them. Before the fix status still
+// said "attempt to write a readonly database" 30 s later, and the buffered samples were
+// committed only at SIGTERM.
+TEST_F(StorageRecoveryDaemon, ReadOnlyDatabaseFixedByChmodIsCommittedWithoutARestart) {
+  std::vector<std::string> as_user;
+  if (::geteuid() == 0) {
+    // Root ignores file modes: plumbd runs as nobody, which owns the state and the socket's
+    // directory and may open the simulated bus.
+    const std::string setpriv = "/usr/bin/setpriv";
+    if (::access(setpriv.c_str(), X_OK) != 0)
+      GTEST_SKIP() << "setpriv (util-linux) is not installed";
+    const uid_t nobody = 65534;
+    std::filesystem::permissions(dir_.path(), std::filesystem::perms::owner_all |
+                                                  std::filesystem::perms::group_read |
+                                                  std::filesystem::perms::group_exec |
+                                                  std::filesystem::perms::others_read |
+                                                  std::filesystem::perms::others_exec);
+    ASSERT_EQ(::chown(dir_.path().c_str(), nobody, nobody), 0) << std::strerror(errno);
+    ASSERT_EQ(::chown((dir_ / "state").c_str(), nobody, nobody), 0);
+    ASSERT_EQ(::chmod((dir_ / "bus/bus0").c_str(), 0666), 0) << std::strerror(errno);
+    as_user = {setpriv, "--reuid=65534", "--regid=65534", "--clear-groups"};
+  }
+  auto text = config_text(dir_, sock_, db_);
+  const std::string batch = "batch_max_ms = 100\n";
+  text.replace(text.find(batch), batch.size(), batch + "durability_window_s = 1\n");
+  write(dir_ / "plumbd.toml", text);
+  auto start = [&] {
+    auto argv = as_user;
+    argv.push_back(PLUMBD_PATH);
+    argv.push_back("--config");
+    argv.push_back(dir_ / "plumbd.toml");
+    return std::make_unique<Child>(argv, std::map<std::string, std::string>{}, dir_ / "d.out",
+                                   dir_ / "d.err");
+  };
+  {
+    auto first = start();
+    ASSERT_TRUE(wait_healthy(sock_, 10, 60s)) << log();
+    first->signal(SIGTERM);
+    ASSERT_EQ(first->wait(30s), 0) << log();
+  }
+  ASSERT_FALSE(std::filesystem::exists(db_ + "-wal")) << "a clean stop removes the WAL";
+  ASSERT_EQ(::chmod(db_.c_str(), 0444), 0);
+  auto daemon = start();
+  std::uint64_t accepted = 0;
+  const auto end = std::chrono::steady_clock::now() + 40s;
+  while (std::chrono::steady_clock::now() < end) {
+    auto r = result(sock_, "status");
+    (void)result(sock_, "latest");  // a read during the fault, as a technician's would be
+    if (r && (*r)["health"]["storage_state"] == "faulted" &&
+        (*r)["health"]["samples_accepted"].get<std::uint64_t>() >= 30) {
+      accepted = (*r)["health"]["samples_accepted"].get<std::uint64_t>();
+      EXPECT_NE((*r)["health"].dump().find("readonly"), std::string::npos) << r->dump();
+      break;
+    }
+    std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_GE(accepted, 30u) << "storage never faulted read-only\n" << log();
+  for (const char* suffix : {"", "-wal", "-shm"}) {
+    const std::string p = db_ + suffix;
+    if (std::filesystem::exists(p)) {
+      ASSERT_EQ(::chmod(p.c_str(), 0644), 0) << p;
+    }
+  }
+  // Writing resumes within the writer's back-off (at most 8 s between retries) and the
+  // buffered samples are committed, while the clients go on reading.
+  std::uint64_t committed = 0;
+  const auto fixed_by = std::chrono::steady_clock::now() + 40s;
+  while (std::chrono::steady_clock::now() < fixed_by) {
+    if (auto r = result(sock_, "status"); r && (*r)["health"]["storage_state"] == "healthy") {
+      committed = (*r)["health"]["samples_committed"].get<std::uint64_t>();
+      if (committed >= accepted) break;
+    }
+    std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_GE(committed, accepted) << "the fixed file was not picked up\n" << log();
+  // No SIGTERM: what was reported committed is in the file after a SIGKILL.
+  daemon->signal(SIGKILL);
+  (void)daemon->wait(10s);
+  auto reader = plumb::storage::Reader::open(db_);
+  ASSERT_TRUE(reader);
+  std::size_t stored = 0;
+  for (const char* id : {"a", "b"}) {
+    auto rows = reader->samples(id, 0, std::numeric_limits<std::int64_t>::max());
+    ASSERT_TRUE(rows);
+    stored += rows->size();
+  }
+  // The first run's samples plus at least every one this run had accepted when fixed.
+  EXPECT_GE(stored, accepted + 10) << log();
 }
 
 }  // namespace

@@ -1,4 +1,5 @@
-// The driver seam: a bus owning one serial port, sensors on it, one transaction per poll.
+// The driver seam: a bus owning one link (a serial port, or a CAN channel: can_bus.hpp),
+// sensors on it, one transaction per poll.
 //
 // An RS-485 bus is half duplex, so a Bus object owns the port and serialises every
 // transaction; several sensors (slave addresses) share it. A poller (issue 5) owns one Bus
@@ -8,7 +9,8 @@
 // Drivers are selected by name (the preset names of presets.hpp, e.g. "witmotion-wt901c-485")
 // from plain option structs; an unknown name or option key is an invalid_config error whose
 // message lists the valid ones. The per-sensor driver name decides the bus protocol family
-// ("modbus-rtu" or "bcd"); all sensors of one Bus share a family.
+// ("modbus-rtu" or "bcd" on a serial port, "canopen" or "j1939" on CAN: can_bus.hpp); all
+// sensors of one Bus share a family.
 #pragma once
 
 #include <cstddef>
@@ -101,7 +103,7 @@ struct SerialSettings {
 
 // Bus-level options: the port and the timing every transaction on it obeys.
 struct BusOptions {
-  std::string protocol;  // "modbus-rtu" or "bcd"; protocol_of(driver name) gives it
+  std::string protocol;  // serial: "modbus-rtu" or "bcd"; protocol_of(driver name) gives it
   SerialSettings serial;
   std::int64_t response_timeout_ms = 500;   // libmodbus 3.1.6 default (devices.md §1)
   std::int64_t byte_timeout_ms = 500;       // libmodbus 3.1.6 default (devices.md §1)
@@ -134,7 +136,7 @@ class Bus {
   Bus(const Bus&) = delete;
   Bus& operator=(const Bus&) = delete;
 
-  // "modbus-rtu" or "bcd".
+  // "modbus-rtu", "bcd", "canopen" or "j1939".
   [[nodiscard]] virtual std::string_view protocol() const noexcept = 0;
 
   // Adds a sensor (configuration time). Returns its index for poll().

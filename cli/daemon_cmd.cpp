@@ -478,6 +478,23 @@ struct ApplyArgs {
 };
 
 int follow_reprocess(const Common& c, std::int64_t job_id);
+
+// --reprocess-from TIME|all as calib.apply's reprocess_from_utc_ns (0 = every stored sample);
+// false (after the message) when TIME does not parse.
+bool reprocess_param(const ApplyArgs& a, json& p) {
+  if (a.reprocess_from.empty()) return true;
+  if (a.reprocess_from == "all") {
+    p["reprocess_from_utc_ns"] = 0;
+    return true;
+  }
+  auto t = parse_time_arg(a.reprocess_from, plumb::utc_ns());
+  if (!t) {
+    fmt::print(stderr, "plumbctl: --reprocess-from: {} (or 'all')\n", t.error().message);
+    return false;
+  }
+  p["reprocess_from_utc_ns"] = *t;
+  return true;
+}
 int run_calib_apply_sessions(const Common& c, const ApplyArgs& a);
 
 int run_calib_apply(const Common& c, const ApplyArgs& a) {
@@ -502,15 +519,19 @@ int run_calib_apply(const Common& c, const ApplyArgs& a) {
   json p = {{"sensor", a.sensor}, {"document", doc},
             {"reason", a.reason.empty() ? fmt::format("plumbctl calib apply --file {}", a.file) : a.reason}};
   if (!a.model.empty()) p["model"] = a.model;
+  if (!reprocess_param(a, p)) return kExitUsage;
   json r;
   if (int e = call(c, "calib.apply", p, &r); e != 0) return e;
   if (c.json) {
-    print_json(r);
-    return kExitOk;
+    fmt::print("{}\n", a.no_wait || !r["reprocess"].is_object() ? r.dump(2) : r.dump());
+  } else {
+    fmt::print("sensor {}: calibration {} ({}: {}) active from {}\n", a.sensor,
+               r.value("calibration_id", 0), r["calibration"].value("model", ""),
+               params_text(r["calibration"]["parameters"]), local_of(r["effective_utc_ns"]));
   }
-  fmt::print("sensor {}: calibration {} ({}: {}) active from {}\n", a.sensor,
-             r.value("calibration_id", 0), r["calibration"].value("model", ""),
-             params_text(r["calibration"]["parameters"]), local_of(r["effective_utc_ns"]));
+  if (r["reprocess"].is_object() && !a.no_wait) {
+    return follow_reprocess(c, r["reprocess"].value("job", std::int64_t{0}));
+  }
   return kExitOk;
 }
 
@@ -800,18 +821,7 @@ int run_calib_apply_sessions(const Common& c, const ApplyArgs& a) {
   if (!a.model.empty()) p["model"] = a.model;
   if (!a.overrides.empty()) p["overrides"] = a.overrides;
   p["reason"] = a.reason.empty() ? "plumbctl calib apply --session" : a.reason;
-  if (!a.reprocess_from.empty()) {
-    if (a.reprocess_from == "all") {
-      p["reprocess_from_utc_ns"] = 0;
-    } else {
-      auto t = parse_time_arg(a.reprocess_from, plumb::utc_ns());
-      if (!t) {
-        fmt::print(stderr, "plumbctl: --reprocess-from: {} (or 'all')\n", t.error().message);
-        return kExitUsage;
-      }
-      p["reprocess_from_utc_ns"] = *t;
-    }
-  }
+  if (!reprocess_param(a, p)) return kExitUsage;
   json r;
   if (int e = call(c, "calib.apply", p, &r); e != 0) return e;
   if (c.json) {

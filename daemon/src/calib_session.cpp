@@ -544,6 +544,15 @@ std::string apply_sessions(SlowRequest& q, storage::Reader* rd, Runtime& runtime
     return err(r, ErrorCode::unavailable, "storage is stopping");
   if (!wait_writer(q.stored, q, stopping)) return timeout(q);
   std::string reply = apply_stored(q, q.stored.get(), runtime);
+  return queue_reprocess(q, rd, runtime, stopping, std::move(reply));
+}
+
+}  // namespace
+
+std::string queue_reprocess(SlowRequest& q, storage::Reader* rd, Runtime& runtime,
+                            const std::atomic<bool>& stopping, std::string reply) {
+  const auto& r = q.request;
+  const storage::Calibration& c = q.calibration;
   if (!r.reprocess_from_utc_ns) return reply;
   json j = json::parse(reply, nullptr, false);
   if (j.is_discarded() || !j.value("ok", false)) return reply;
@@ -582,8 +591,6 @@ std::string apply_sessions(SlowRequest& q, storage::Reader* rd, Runtime& runtime
   j["result"]["reprocess"] = job_json(job);
   return protocol::ok_reply(q.request.id_json, dump(j["result"]));
 }
-
-}  // namespace
 
 std::optional<std::string> answer_calib_session(SlowRequest& q, storage::Reader* reader,
                                                 Runtime& runtime,

@@ -18,4 +18,12 @@ std::optional<std::string> answer_calib_session(SlowRequest& q, storage::Reader*
                                                 Runtime& runtime,
                                                 const std::atomic<bool>& stopping);
 
+// After a calib.apply (sessions or document) stored and activated the calibration
+// (q.calibration, `reply` the ok reply): with reprocess_from_utc_ns, queues the background
+// re-correction of the sensor's stored samples from that time to the calibration's
+// applied_utc_ns, and adds the job to the reply as `reprocess`. Without it, or when `reply`
+// is an error, returns `reply` unchanged.
+std::string queue_reprocess(SlowRequest& q, storage::Reader* rd, Runtime& runtime,
+                            const std::atomic<bool>& stopping, std::string reply);
+
 }  // namespace plumb::daemon

@@ -639,6 +639,10 @@ SlowAnswer answer_slow(SlowRequest& q, storage::Reader* reader, Runtime& runtime
         }
       }
       if (before_finish) before_finish();
+      if (r.method == Method::calib_apply) {
+        // A document's calibration may be reprocessed as a session's is (calib_session.hpp).
+        return {queue_reprocess(q, reader, runtime, stopping, finish_change(q, reader, runtime))};
+      }
       return {finish_change(q, reader, runtime)};
     }
     default:

@@ -511,6 +511,11 @@ void read_sensor(TableReader& r, Config& c, Problems& problems) {
   r.number("yaw_deg", s.nominal_yaw_deg, -360.0, 360.0);
   r.number("range_deg", s.range_deg, 0.001, 180.0);
   r.number("max_step_deg", s.max_step_deg, 0.0001, 180.0);
+  if (r.has("calibration_noise_deg")) {
+    double noise = 0.0;
+    r.number("calibration_noise_deg", noise, 1e-5, 1.0);
+    if (noise > 0.0) s.calibration_noise_deg = noise;
+  }
   read_bracket_offset(r, s, problems);
   read_temperature(r, s, problems);
   std::string type = "asin";
@@ -605,6 +610,15 @@ void read_sections(TableReader& root, Config& c, Problems& problems) {
                                  "expected fewer than max_clients",
                                  c.socket.reserved_admin_clients, c.socket.max_clients));
       }
+      r.finish();
+    }
+  }
+  if (const toml::node* n = root.get("calibration")) {
+    if (const auto* t = n->as_table()) {
+      TableReader r(*t, "calibration", problems);
+      r.number("settled_window_s", c.calibration.settled_window_s, 1.0, 3600.0);
+      r.number("sensor_noise_deg", c.calibration.sensor_noise_deg, 1e-5, 1.0);
+      r.number("max_sigma_deg", c.calibration.max_sigma_deg, 1e-4, 1.0);
       r.finish();
     }
   }

@@ -303,7 +303,12 @@ std::string session_add(SlowRequest& q, storage::Reader* rd, Runtime& runtime,
 
   model::FieldSessionOptions o;
   o.omega_deg = r.omega_deg;
-  if (r.window_s) o.window_s = *r.window_s;  // docs/calibration.md §4, default 60 s
+  // The configured defaults ([calibration], a sensor's calibration_noise_deg;
+  // docs/calibration.md "Configuration"), then the request's own window.
+  o.window_s = q.config->calibration.settled_window_s;
+  o.sensor_noise_deg = sc->calibration_noise_deg.value_or(q.config->calibration.sensor_noise_deg);
+  o.max_sigma_deg = q.config->calibration.max_sigma_deg;
+  if (r.window_s) o.window_s = *r.window_s;           // docs/calibration.md §4
   if (r.group_gap_s) o.group_gap_s = *r.group_gap_s;  // docs/calibration.md "Grouping", 120 s
   o.sensor_type =
       sc->type == config::SensorType::atan ? model::SensorType::atan_type : model::SensorType::asin_type;
@@ -322,7 +327,9 @@ std::string session_add(SlowRequest& q, storage::Reader* rd, Runtime& runtime,
                   {"omega_deg", r.omega_deg ? json(*r.omega_deg) : json(nullptr)},
                   {"layout_points", r.layout_points.size()},
                   {"window_s", o.window_s},
-                  {"group_gap_s", o.group_gap_s}};
+                  {"group_gap_s", o.group_gap_s},
+                  {"sensor_noise_deg", o.sensor_noise_deg},
+                  {"max_sigma_deg", o.max_sigma_deg}};
   storage::SessionFile f;
   f.session_id = r.session_id;
   f.name = r.file_name;

@@ -109,6 +109,9 @@ struct Sensor {
   double max_step_deg = 5.0;      // a step larger than this between polls is a jump
   std::optional<BracketOffset> bracket;  // absent: outputs say "bracket_offset: unknown"
   std::optional<TemperatureCoefficients> temperature;  // absent: no temperature compensation
+  // Noise class of this sensor for field calibration (1-sigma of one reading, deg;
+  // docs/calibration.md "Configuration"); absent: [calibration] sensor_noise_deg.
+  std::optional<double> calibration_noise_deg;
   int line = 0;                   // line of its [[sensor]] header, for messages
   std::string key;                // "sensor[0]", for messages
   std::map<std::string, int, std::less<>> key_lines;  // line of each key, for messages
@@ -139,6 +142,14 @@ struct Socket {
   std::int64_t idle_timeout_s = 600;      // a silent non-watch connection is closed; 0: never
 };
 
+// [calibration]: the field session computation's defaults (docs/calibration.md
+// "Configuration"; model::FieldSessionOptions).
+struct Calibration {
+  double settled_window_s = 60.0;  // settled window before each mark (s)
+  double sensor_noise_deg = 0.01;  // noise class: movement rule (5x) and moved/spread gates
+  double max_sigma_deg = 0.01;     // gate: predicted geodetic pitch/roll 1-sigma above this
+};
+
 struct Logging {
   std::string level = "info";  // trace, debug, info, warning, error
   std::int64_t repeat_suppress_s = 60;  // identical messages logged at most once per window
@@ -160,6 +171,7 @@ struct Config {
   Storage storage;
   Socket socket;
   Logging logging;
+  Calibration calibration;
 
   [[nodiscard]] const Bus* find_bus(std::string_view name) const;
   [[nodiscard]] const Level* find_level(std::string_view name) const;

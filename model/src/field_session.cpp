@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -179,6 +180,56 @@ void check_agreement(const Group& g, const FieldSessionOptions& opt, PositionRow
   }
 }
 
+// What the technician can change when the sigma gate fails (docs/calibration.md §5,
+// "Geometry"): the smallest prism spacing S against the mean sight distance D, the spacing
+// that level sights need for the limit, S >= sqrt(2) sigma_angle D / limit, and how far the
+// sights are from level (the distance error enters through cos z).
+std::string geometry_note(const std::vector<ReducedObservation>& obs,
+                          const FieldSessionOptions& opt, double tilt_deg) {
+  struct P {
+    double n, e, u;
+  };
+  std::vector<P> pts;
+  double mean_s = 0.0, max_cos_z = 0.0;
+  for (const auto& o : obs) {
+    const double z = units::deg_to_rad(o.v_deg), hz = units::deg_to_rad(o.hz_deg);
+    const double h = o.s_m * std::sin(z);
+    pts.push_back({h * std::cos(hz), h * std::sin(hz), o.s_m * std::cos(z)});
+    mean_s += o.s_m / static_cast<double>(obs.size());
+    max_cos_z = std::max(max_cos_z, std::fabs(std::cos(z)));
+  }
+  double spacing = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    for (std::size_t j = i + 1; j < pts.size(); ++j)
+      spacing = std::min(spacing,
+                         std::hypot(pts[i].n - pts[j].n, pts[i].e - pts[j].e, pts[i].u - pts[j].u));
+  if (pts.size() < 2 || !(mean_s > 0.0)) return "prisms too close for the distance";
+  const double ratio_needed = std::sqrt(2.0) *
+                              units::deg_to_rad(units::arcsec_to_deg(opt.precision.angle_arcsec)) /
+                              units::deg_to_rad(opt.max_sigma_deg);
+  const double steep_deg = units::rad_to_deg(std::asin(std::min(1.0, max_cos_z)));
+  std::string note = "prisms " + fmt_fixed(spacing, 2) + " m apart at " + fmt_fixed(mean_s, 1) +
+                     " m (" + fmt_fixed(spacing / mean_s, 3) + " x distance)";
+  if (spacing / mean_s < ratio_needed) {
+    note += ", too close for the distance: " + fmt_fixed(opt.max_sigma_deg, 4) +
+            " deg needs at least " + fmt_fixed(ratio_needed, 3) + " x distance (" +
+            fmt_fixed(ratio_needed * mean_s, 2) + " m here) with level sights";
+  }
+  note += "; sights up to " + fmt_fixed(steep_deg, 1) + " deg from level";
+  if (steep_deg > 1.0) note += " (steep sights add the distance error: level the station)";
+  // A tilted platform turns the distance error along the prism baselines into pitch/roll:
+  // about sqrt(2) tan(tilt) sigma_dist / S (docs/calibration.md §5 "Geometry").
+  const double sd_m = (opt.precision.dist_mm + opt.precision.dist_ppm * mean_s * 1e-3) * 1e-3;
+  const double tilt_term_deg =
+      units::rad_to_deg(std::sqrt(2.0) * std::tan(units::deg_to_rad(tilt_deg)) * sd_m / spacing);
+  if (tilt_term_deg > 0.5 * opt.max_sigma_deg) {
+    note += "; the platform's " + fmt_fixed(tilt_deg, 1) + " deg tilt adds up to " +
+            fmt_fixed(tilt_term_deg, 4) +
+            " deg from the distance error (widen the prisms or tilt less)";
+  }
+  return note;
+}
+
 void compute_geodetic(const Group& g, const FieldSessionOptions& opt, PositionRow* row) {
   std::vector<Observation> obs;
   for (const auto* o : g.obs) obs.push_back({o->point, o->hz_deg, o->v_deg, o->s_m, o->utc_ns});
@@ -261,7 +312,10 @@ void compute_geodetic(const Group& g, const FieldSessionOptions& opt, PositionRo
              "predicted geodetic sigma " + fmt_fixed(row->geodetic_pitch_sigma_deg, 4) + " / " +
                  fmt_fixed(row->geodetic_roll_sigma_deg, 4) +
                  " deg (pitch / roll) above the limit " + fmt_fixed(opt.max_sigma_deg, 4) +
-                 " deg: prisms too close for the distance (docs/calibration.md \"Gates\")");
+                 " deg: " +
+                 geometry_note(*reduced, opt,
+                               std::hypot(row->geodetic_pitch_deg, row->geodetic_roll_deg)) +
+                 " (docs/calibration.md §5)");
 }
 
 void compute_measured(std::span<const SessionReading> readings, const FieldSessionOptions& opt,

@@ -14,6 +14,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <limits>
@@ -227,9 +228,13 @@ TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
     EXPECT_TRUE(p["usable"].get<bool>()) << p.dump();
     EXPECT_GE(p["n"].get<int>(), 5) << p.dump();
   }
-  // The gates of show = the flags of the table's positions. The rig's prisms (0.3 m apart at
-  // 6 m) predict a geodetic sigma above the 0.01 deg default limit, so sigma_above_limit must
-  // be there; calib apply below overrides each failed gate by name, which is recorded.
+  // The gates of show = the flags of the table's positions. The rig is set up as
+  // docs/calibration.md §5 "Geometry" asks (prisms 1.0 m apart at 5 m, baselines 45 deg from
+  // the sight, level sights), so every predicted geodetic sigma is below the 0.01 deg default
+  // limit and sigma_above_limit must not be there. The one gate that fails is
+  // face_disagreement: the seeded instrument noise gives one prism a face I/II distance
+  // difference just above 3 sigma, the chance a 126-test session at 3 sigma runs (§5). calib
+  // apply below overrides it by name, which is recorded.
   ASSERT_TRUE(shown["gates"].is_array()) << ho;
   std::set<std::string> gate_flags, table_flags;
   for (const auto& g : shown["gates"]) {
@@ -239,7 +244,13 @@ TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
   for (const auto& p : shown["table"]["positions"])
     for (const auto& f : p["flags"]) table_flags.insert(f.get<std::string>());
   EXPECT_EQ(gate_flags, table_flags);
-  EXPECT_EQ(gate_flags.count("sigma_above_limit"), 1u) << shown["gates"].dump();
+  EXPECT_EQ(gate_flags, std::set<std::string>{"face_disagreement"}) << shown["gates"].dump();
+  for (const auto& p : shown["table"]["positions"]) {
+    EXPECT_LT(std::max(p["geodetic_pitch_sigma_deg"].get<double>(),
+                       p["geodetic_roll_sigma_deg"].get<double>()),
+              0.01)
+        << p.dump();
+  }
   std::string overrides;
   for (const auto& f : gate_flags) overrides += " --override " + f;
   ASSERT_TRUE(shown["solve_csv"].is_string()) << ho;

@@ -221,6 +221,51 @@ TEST(FieldSession, SigmaGateFollowsSpacingAndDistance) {
   EXPECT_FALSE(has_flag(compute_ok(s, wide).positions[0], PositionFlag::sigma_above_limit));
 }
 
+// docs/calibration.md §5 "Geometry": spacing >= 0.079 x distance with level sights passes the
+// 0.01 deg limit; prisms too close, a station too far or steep sights fail, and the message
+// says which.
+TEST(FieldSession, SigmaGateMessageSaysWhatGeometryToChange) {
+  struct Case {
+    double spacing_m, distance_m, height_m;
+    bool fails;
+    const char* says;
+  };
+  for (const auto& c :
+       {Case{0.6, 5.0, -0.05, false, ""},  // 0.12 x distance, level sights
+        Case{0.2, 10.0, -0.05, true,
+             "(0.020 x distance), too close for the distance: 0.0100 deg "
+             "needs at least 0.079 x distance (0.79 m here) with level sights"},
+        Case{0.6, 15.0, -0.05, true, "x distance), too close for the distance: 0.0100 deg needs"},
+        Case{0.6, 5.0, -0.6, true, "steep sights add the distance error: level the station"}}) {
+    SCOPED_TRACE(std::to_string(c.spacing_m) + " m at " + std::to_string(c.distance_m) + " m, " +
+                 std::to_string(c.height_m) + " m");
+    SimOptions o;
+    o.spacing_m = c.spacing_m;
+    o.distance_m = c.distance_m;
+    o.station_height_m = c.height_m;
+    o.precision = {0, 0, 0};  // noise-free file; the sigma is predicted from the defaults
+    std::mt19937_64 rng(5);
+    const FieldSessionTable t = compute_ok(testsim::simulate(kTruth, o, rng));
+    ASSERT_EQ(t.positions.size(), o.positions);
+    for (const auto& p : t.positions) {
+      ASSERT_TRUE(p.has_geodetic);
+      const double worst = std::max(p.geodetic_pitch_sigma_deg, p.geodetic_roll_sigma_deg);
+      EXPECT_EQ(has_flag(p, PositionFlag::sigma_above_limit), c.fails) << worst;
+      if (!c.fails) continue;
+      for (const auto& n : p.flags) {
+        if (n.flag != PositionFlag::sigma_above_limit) continue;
+        EXPECT_NE(n.message.find(c.says), std::string::npos) << n.message;
+        EXPECT_NE(n.message.find("docs/calibration.md"), std::string::npos) << n.message;
+        if (c.height_m > -0.1) {
+          EXPECT_EQ(n.message.find("steep"), std::string::npos) << n.message;
+        } else {
+          EXPECT_EQ(n.message.find("too close"), std::string::npos) << n.message;
+        }
+      }
+    }
+  }
+}
+
 TEST(FieldSession, LayoutUsesTheRigidFit) {
   const SimSession s = noise_free();
   FieldSessionOptions o;

@@ -27,6 +27,7 @@ struct SimOptions {
   std::size_t positions = 14;
   double distance_m = 10.0;
   double spacing_m = 1.0;
+  double station_height_m = -0.4;  // the platform's pivot relative to the instrument (U)
   double tilt_range_deg = 2.0;  // pitch and roll uniform in [-range, range]
   InstrumentPrecision precision{};
   double sensor_noise_deg = 0.003;  // 1-sigma per reading
@@ -71,7 +72,7 @@ inline SimSession simulate(const Truth& tr, const SimOptions& o, std::mt19937_64
   s.file.setups = 1;
   s.file.times_in_file = true;
   const auto lay = layout(o.spacing_m);
-  const Vec3 origin{o.distance_m * std::cos(0.3), o.distance_m * std::sin(0.3), -0.4};
+  const Vec3 origin{o.distance_m * std::cos(0.3), o.distance_m * std::sin(0.3), o.station_height_m};
   std::size_t line = 1;
   const double sa = units::deg_to_rad(units::arcsec_to_deg(o.precision.angle_arcsec));
   for (std::size_t k = 0; k < o.positions; ++k) {

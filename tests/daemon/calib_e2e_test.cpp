@@ -66,6 +66,9 @@ batch_max_ms = 100
 [socket]
 path = ")" +
          dir / "plumbd.sock" + R"("
+[calibration]
+settled_window_s = 1.2
+sensor_noise_deg = 0.008
 )";
 }
 
@@ -214,12 +217,22 @@ TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
     EXPECT_TRUE(nlohmann::json::parse(lo)["files"].empty()) << lo;
   }
 
-  // Settled window 1.2 s before each mark: the rig holds a position settle_s + 6 pointings =
-  // 1.9 s before its `observed` event, and the mark comes after it.
-  auto [as, ao] = plumbctl(dir, "calib session add " + session_id + " '" + dir / "job.gsi" +
-                                    "' --group-gap 1.5 --window 1.2 --json");
+  // Settled window 1.2 s before each mark, from the configuration ([calibration]
+  // settled_window_s, docs/calibration.md §9): the rig holds a position settle_s + 6
+  // pointings = 1.9 s before its `observed` event, and the mark comes after it. The
+  // configured noise class and the default sigma limit are recorded with the file.
+  auto [as, ao] = plumbctl(
+      dir, "calib session add " + session_id + " '" + dir / "job.gsi" + "' --group-gap 1.5 --json");
   ASSERT_EQ(as, 0) << ao << ctl_err();
-  EXPECT_EQ(nlohmann::json::parse(ao)["grouping"], "file_times") << ao;
+  {
+    const auto added = nlohmann::json::parse(ao);
+    EXPECT_EQ(added["grouping"], "file_times") << ao;
+    auto options = added["file"]["options"];
+    if (options.is_string()) options = nlohmann::json::parse(options.get<std::string>());
+    EXPECT_DOUBLE_EQ(options.value("window_s", 0.0), 1.2) << ao;
+    EXPECT_DOUBLE_EQ(options.value("sensor_noise_deg", 0.0), 0.008) << ao;
+    EXPECT_DOUBLE_EQ(options.value("max_sigma_deg", 0.0), 0.01) << ao;
+  }
   auto [hs, ho] = plumbctl(dir, "calib session show " + session_id + " --json");
   ASSERT_EQ(hs, 0) << ho << ctl_err();
   const auto shown = nlohmann::json::parse(ho);

@@ -567,12 +567,13 @@ Result<FieldSessionTable> compute_field_session(const ObservationFile& file,
                                                 ": the file cannot be grouped by its times");
     groups = group_by_times(file, opt.group_gap_s);
     if (groups.size() != m)
-      return fail(Errc::invalid_argument,
-                  "the file has " + std::to_string(groups.size()) +
-                      " groups by its block times (a gap of more than " +
-                      fmt_fixed(opt.group_gap_s, 0) + " s or a new setup starts a group), the " +
-                      "session has " + std::to_string(m) +
-                      " marks: they must match one to one (docs/calibration.md \"Grouping\")");
+      return fail(
+          Errc::invalid_argument,
+          "the file has " + std::to_string(groups.size()) +
+              " groups by its block times (a gap of more than " +
+              fmt_fixed(opt.group_gap_s, opt.group_gap_s == std::round(opt.group_gap_s) ? 0 : 1) +
+              " s or a new setup starts a group), the " + "session has " + std::to_string(m) +
+              " marks: they must match one to one (docs/calibration.md \"Grouping\")");
     std::vector<double> offsets;
     for (std::size_t i = 0; i < m; ++i) {
       double mean = 0;
@@ -585,7 +586,8 @@ Result<FieldSessionTable> compute_field_session(const ObservationFile& file,
     t.clock_offset_s = median(offsets);
     t.grouping_note =
         std::to_string(m) + " groups from the file's block times (gap > " +
-        fmt_fixed(opt.group_gap_s, 0) + " s or a new setup), matched to the " + std::to_string(m) +
+        fmt_fixed(opt.group_gap_s, opt.group_gap_s == std::round(opt.group_gap_s) ? 0 : 1) +
+        " s or a new setup), matched to the " + std::to_string(m) +
         " marks in order; file clock - mark = " + fmt_fixed(*t.clock_offset_s, 1) + " s (median)";
   } else {
     t.grouping = GroupingRule::marks;

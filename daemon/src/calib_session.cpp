@@ -303,7 +303,12 @@ std::string session_add(SlowRequest& q, storage::Reader* rd, Runtime& runtime,
 
   model::FieldSessionOptions o;
   o.omega_deg = r.omega_deg;
-  if (r.window_s) o.window_s = *r.window_s;  // docs/calibration.md §4, default 60 s
+  // The configured defaults ([calibration], a sensor's calibration_noise_deg;
+  // docs/calibration.md "Configuration"), then the request's own window.
+  o.window_s = q.config->calibration.settled_window_s;
+  o.sensor_noise_deg = sc->calibration_noise_deg.value_or(q.config->calibration.sensor_noise_deg);
+  o.max_sigma_deg = q.config->calibration.max_sigma_deg;
+  if (r.window_s) o.window_s = *r.window_s;           // docs/calibration.md §4
   if (r.group_gap_s) o.group_gap_s = *r.group_gap_s;  // docs/calibration.md "Grouping", 120 s
   o.sensor_type =
       sc->type == config::SensorType::atan ? model::SensorType::atan_type : model::SensorType::asin_type;
@@ -322,7 +327,9 @@ std::string session_add(SlowRequest& q, storage::Reader* rd, Runtime& runtime,
                   {"omega_deg", r.omega_deg ? json(*r.omega_deg) : json(nullptr)},
                   {"layout_points", r.layout_points.size()},
                   {"window_s", o.window_s},
-                  {"group_gap_s", o.group_gap_s}};
+                  {"group_gap_s", o.group_gap_s},
+                  {"sensor_noise_deg", o.sensor_noise_deg},
+                  {"max_sigma_deg", o.max_sigma_deg}};
   storage::SessionFile f;
   f.session_id = r.session_id;
   f.name = r.file_name;
@@ -544,6 +551,15 @@ std::string apply_sessions(SlowRequest& q, storage::Reader* rd, Runtime& runtime
     return err(r, ErrorCode::unavailable, "storage is stopping");
   if (!wait_writer(q.stored, q, stopping)) return timeout(q);
   std::string reply = apply_stored(q, q.stored.get(), runtime);
+  return queue_reprocess(q, rd, runtime, stopping, std::move(reply));
+}
+
+}  // namespace
+
+std::string queue_reprocess(SlowRequest& q, storage::Reader* rd, Runtime& runtime,
+                            const std::atomic<bool>& stopping, std::string reply) {
+  const auto& r = q.request;
+  const storage::Calibration& c = q.calibration;
   if (!r.reprocess_from_utc_ns) return reply;
   json j = json::parse(reply, nullptr, false);
   if (j.is_discarded() || !j.value("ok", false)) return reply;
@@ -582,8 +598,6 @@ std::string apply_sessions(SlowRequest& q, storage::Reader* rd, Runtime& runtime
   j["result"]["reprocess"] = job_json(job);
   return protocol::ok_reply(q.request.id_json, dump(j["result"]));
 }
-
-}  // namespace
 
 std::optional<std::string> answer_calib_session(SlowRequest& q, storage::Reader* reader,
                                                 Runtime& runtime,

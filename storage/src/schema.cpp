@@ -132,10 +132,11 @@ INSERT INTO rollup_marks(sensor, upto_utc_ns)
 )sql";
 
 // Tables of the field calibration workflow (issue 11; docs/storage.md §2): marks, job files
-// and reprocess jobs. Created with CREATE TABLE IF NOT EXISTS after the versioned
-// migrations, on every open, in one transaction: they only add tables, so a file of any
-// schema version gets them without a version bump (another branch may bump the version for
-// the samples layout; both compose). A later version may fold them into a migration.
+// and reprocess jobs; and the towers' reference epochs (tower_references, conventions.md
+// §5). Created with CREATE TABLE IF NOT EXISTS after the versioned migrations, on every
+// open, in one transaction: they only add tables, so a file of any schema version gets them
+// without a version bump (another branch may bump the version for the samples layout; both
+// compose). A later version may fold them into a migration.
 constexpr const char* kWorkflowTables = R"sql(
 CREATE TABLE IF NOT EXISTS session_marks(
   session INTEGER NOT NULL,
@@ -168,6 +169,22 @@ CREATE TABLE IF NOT EXISTS reprocess_jobs(
   started_utc_ns INTEGER NOT NULL,
   updated_utc_ns INTEGER NOT NULL,
   error TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS tower_references(
+  id INTEGER PRIMARY KEY,
+  tower TEXT NOT NULL,
+  epoch_utc_ns INTEGER NOT NULL,
+  values_utc_ns INTEGER NOT NULL,
+  set_utc_ns INTEGER NOT NULL,
+  set_by TEXT NOT NULL);
+CREATE INDEX IF NOT EXISTS tower_references_by_tower ON tower_references(tower, id);
+CREATE TABLE IF NOT EXISTS tower_reference_levels(
+  reference INTEGER NOT NULL,
+  level INTEGER NOT NULL,
+  xt_udeg INTEGER NOT NULL,
+  yt_udeg INTEGER NOT NULL,
+  PRIMARY KEY(reference, level)) WITHOUT ROWID;
+CREATE TRIGGER IF NOT EXISTS tower_references_never_updated BEFORE UPDATE ON tower_references
+  BEGIN SELECT RAISE(ABORT, 'tower references are never overwritten'); END;
 )sql";
 
 struct Migration {

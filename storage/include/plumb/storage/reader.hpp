@@ -39,6 +39,20 @@ class Reader {
   SqlResult<std::vector<SensorInfo>> sensors();
   SqlResult<std::vector<TowerValue>> tower_values(const std::string& tower_id,
                                                   std::int64_t from_utc_ns, std::int64_t to_utc_ns);
+  // A tower's reference epochs (docs/conventions.md §5), oldest first; the last is current.
+  SqlResult<std::vector<TowerReference>> tower_references(const std::string& tower_id);
+  // The current (newest) reference of a tower; nullopt when none was set.
+  SqlResult<std::optional<TowerReference>> tower_reference(const std::string& tower_id);
+  // The stored tower values (levels 1..n) nearest utc_ns, at most tolerance_ns away, as an
+  // unstored reference (id 0); nullopt when there are none that near.
+  SqlResult<std::optional<TowerReference>> tower_values_near(const std::string& tower_id,
+                                                             std::int64_t utc_ns,
+                                                             std::int64_t tolerance_ns);
+  // Per-level means of the stored tower values in [from, to), in buckets of step_ns from
+  // `from`; empty buckets are left out.
+  SqlResult<std::vector<TowerBucket>> tower_buckets(const std::string& tower_id,
+                                                    std::int64_t from_utc_ns,
+                                                    std::int64_t to_utc_ns, std::int64_t step_ns);
   SqlResult<std::vector<CalibrationSession>> sessions(const std::string& sensor_id);
   SqlResult<std::vector<SessionReading>> session_readings(std::int64_t session_id);
   // One session by id (any sensor), nullopt when there is none.

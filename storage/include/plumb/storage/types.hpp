@@ -49,6 +49,33 @@ struct TowerValue {
   double de_m = 0.0;
 };
 
+// A tower's per-level axis tilts at one stored instant (tower_values, levels 1..n).
+struct TowerLevelTilt {
+  int level = 0;  // 1..n, bottom up
+  double xt_deg = 0.0;
+  double yt_deg = 0.0;
+};
+
+// A tower's reference epoch for the change since it (docs/conventions.md §5, docs/storage.md
+// "tower_references"): the stored tower values nearest the epoch asked for, copied. Never
+// overwritten: setting a new reference adds a row, and the newest is the current one.
+struct TowerReference {
+  std::int64_t id = 0;  // 0: not stored (values looked up for a time, tower --since TIME)
+  std::string tower_id;
+  std::int64_t epoch_utc_ns = 0;   // the epoch asked for
+  std::int64_t values_utc_ns = 0;  // the stored tower values used (nearest to the epoch)
+  std::int64_t set_utc_ns = 0;
+  std::string set_by;                  // the peer that set it (PeerCredentials::describe)
+  std::vector<TowerLevelTilt> levels;  // bottom up
+};
+
+// Per-level means of the stored tower values of one time bucket (tower.history).
+struct TowerBucket {
+  std::int64_t start_utc_ns = 0;
+  std::int64_t count = 0;              // stored instants in the bucket (of its lowest level)
+  std::vector<TowerLevelTilt> levels;  // means, bottom up
+};
+
 // Event kinds. The stored text is to_string(kind).
 enum class EventKind : std::uint8_t {
   sensor_state,  // a sensor changed state (ok, degraded, faulted, ...)
@@ -62,6 +89,7 @@ enum class EventKind : std::uint8_t {
   storage_note,        // storage housekeeping worth a line (corrupt file moved aside, ...)
   access_denied,       // the socket refused a request (peer credentials); detail says who
   clock_step,          // the wall clock was stepped (set) by more than the threshold; detail: size
+  tower_reference,     // a tower's reference epoch was set (docs/conventions.md §5); detail: which
   // Stored as text (events.kind): a new kind needs no migration; append here, and keep
   // event_kind_from_string's loop ending at the last one.
 };

@@ -182,6 +182,14 @@ class Writer {
   // Replaces corrected values of stored samples and rebuilds the rollups of the hours
   // touched.
   std::future<SqlStatus> recorrect(std::string sensor_id, std::vector<Recorrection> updates);
+  // Sets a tower's reference epoch (docs/conventions.md §5): copies the stored tower values
+  // (levels 1..n) nearest epoch_utc_ns, at most tolerance_ns away, into tower_references and
+  // records an event tower_reference, in one transaction; answers the stored reference.
+  // Fails with SQLITE_NOTFOUND (message for people) when no stored values are that near.
+  std::future<SqlResult<TowerReference>> set_tower_reference(std::string tower_id,
+                                                             std::int64_t epoch_utc_ns,
+                                                             std::int64_t tolerance_ns,
+                                                             std::string set_by);
   // Runs one retention step now (tests); the thread also does this periodically.
   std::future<SqlStatus> prune_now();
   // Lets tests and a configuration reload change PRAGMA max_page_count; applied at the next

@@ -1,4 +1,5 @@
-// plumbctl's daemon commands: status, sensors, latest, tower, watch, history, events, reload
+// plumbctl's daemon commands: status, sensors, latest, tower (set-reference, history), watch,
+// history, events, reload
 // and calib show|history|apply|rollback, over plumbd's socket (docs/protocol.md).
 //
 // Tables for people (local time), --json for scripts (the daemon's "result", times as
@@ -225,9 +226,44 @@ int run_latest(const Common& c, const std::string& sensor) {
   return kExitOk;
 }
 
-int run_tower(const Common& c) {
+struct TowerArgs {
+  std::string since;  // "", "reference" or a time (forms as for history --from)
+};
+
+// "since" for the daemon: "reference" or utc_ns; false (message printed) when not a time.
+bool since_param(const std::string& text, json& p) {
+  if (text == "reference") {
+    p["since"] = "reference";
+    return true;
+  }
+  auto t = parse_time_arg(text, plumb::utc_ns());
+  if (!t) {
+    fmt::print(stderr, "plumbctl: --since: {} (or \"reference\")\n", t.error().message);
+    return false;
+  }
+  p["since"] = *t;
+  return true;
+}
+
+std::string mm(const json& metres) {
+  return metres.is_number() ? fmt::format("{:.1f}", metres.get<double>() * 1000.0) : "-";
+}
+
+// "reference 3 set by uid 0 at ..., epoch ..., stored values of ..." (tower --since, history).
+std::string since_text(const json& s) {
+  std::string head = s["reference_id"].is_number()
+                         ? fmt::format("reference {} (set by {} at {})", s["reference_id"].dump(),
+                                       s.value("set_by", ""), local_of(s["set_utc_ns"]))
+                         : std::string("the stored values nearest the time");
+  return fmt::format("{}: epoch {}, stored values of {}", head, local_of(s["epoch_utc_ns"]),
+                     local_of(s["values_utc_ns"]));
+}
+
+int run_tower(const Common& c, const TowerArgs& a) {
   json r;
-  if (int e = call(c, "tower", json::object(), &r); e != 0) return e;
+  json p = json::object();
+  if (!a.since.empty() && !since_param(a.since, p)) return kExitUsage;
+  if (int e = call(c, "tower", p, &r); e != 0) return e;
   if (c.json) {
     print_json(r);
     return kExitOk;
@@ -248,6 +284,103 @@ int run_tower(const Common& c) {
   fmt::print("top displacement: dn {:.1f} mm, de {:.1f} mm (tower frame dx {:.1f} mm, dy {:.1f} mm)\n",
              t.value("dn_m", 0.0) * 1000.0, t.value("de_m", 0.0) * 1000.0,
              t.value("dx_t_m", 0.0) * 1000.0, t.value("dy_t_m", 0.0) * 1000.0);
+  if (r.contains("change")) {
+    const auto& ch = r["change"];
+    fmt::print("change since {} (base {}):\n", since_text(r["since"]), ch.value("base", ""));
+    fmt::print("{:<6} {:>9} {:>10} {:>10}\n", "LEVEL", "height_m", "dxt_deg", "dyt_deg");
+    for (const auto& l : ch["levels"]) {
+      fmt::print("{:<6} {:>9} {:>10} {:>10}\n", l.value("level", ""), num(l["height_m"], 1),
+                 num(l["dxt_deg"]), num(l["dyt_deg"]));
+    }
+    const auto& d = ch["top"];
+    fmt::print("top displacement change: dn {} mm, de {} mm (tower frame dx {} mm, dy {} mm)\n",
+               mm(d["dn_m"]), mm(d["de_m"]), mm(d["dx_t_m"]), mm(d["dy_t_m"]));
+  }
+  return kExitOk;
+}
+
+int run_tower_set_reference(const Common& c, const std::string& time) {
+  json p = json::object();
+  if (!time.empty()) {
+    auto t = parse_time_arg(time, plumb::utc_ns());
+    if (!t) {
+      fmt::print(stderr, "plumbctl: {}\n", t.error().message);
+      return kExitUsage;
+    }
+    p["utc_ns"] = *t;
+  }
+  json r;
+  if (int e = call(c, "tower.set_reference", p, &r); e != 0) return e;
+  if (c.json) {
+    print_json(r);
+    return kExitOk;
+  }
+  fmt::print("tower {}: {} (base {})\n", r.value("tower", ""), since_text(r), r.value("base", ""));
+  fmt::print("{:<6} {:>10} {:>10}\n", "LEVEL", "xt_deg", "yt_deg");
+  for (const auto& l : r["levels"]) {
+    fmt::print("{:<6} {:>10} {:>10}\n",
+               l["level"].is_string() ? l["level"].get<std::string>() : l["level"].dump(),
+               num(l["xt_deg"]), num(l["yt_deg"]));
+  }
+  return kExitOk;
+}
+
+struct TowerHistoryArgs {
+  std::string from = "-1d";
+  std::string to = "now";
+  std::string since = "reference";
+  std::int64_t points = 1000;
+  bool csv = false;
+};
+
+int run_tower_history(const Common& c, const TowerHistoryArgs& a) {
+  const std::int64_t now = plumb::utc_ns();
+  auto from = parse_time_arg(a.from, now);
+  auto to = parse_time_arg(a.to, now);
+  if (!from || !to) {
+    fmt::print(stderr, "plumbctl: {}\n", (!from ? from.error() : to.error()).message);
+    return kExitUsage;
+  }
+  json p = {{"from_utc_ns", *from}, {"to_utc_ns", *to}, {"points", a.points}};
+  if (!since_param(a.since, p)) return kExitUsage;
+  json r;
+  if (int e = call(c, "tower.history", p, &r); e != 0) return e;
+  if (c.json) {
+    print_json(r);
+    return kExitOk;
+  }
+  if (a.csv) {
+    fmt::print(
+        "utc,count,level,xt_deg,yt_deg,dxt_deg,dyt_deg,top_dx_t_m,top_dy_t_m,top_dn_m,top_de_m\n");
+    for (const auto& q : r["points"]) {
+      const auto& d = q["top_change"];
+      for (const auto& l : q["levels"]) {
+        fmt::print("{},{},{},{},{},{},{},{},{},{},{}\n",
+                   format_utc_iso(q["utc_ns"].get<std::int64_t>()), q.value("count", 0),
+                   l.value("level", ""), l["xt_deg"].dump(), l["yt_deg"].dump(),
+                   l["dxt_deg"].dump(), l["dyt_deg"].dump(), d["dx_t_m"].dump(), d["dy_t_m"].dump(),
+                   d["dn_m"].dump(), d["de_m"].dump());
+      }
+    }
+    return kExitOk;
+  }
+  fmt::print("tower {}, change since {} (base {}; {} points, step {} s)\n", r.value("tower", ""),
+             since_text(r["since"]), r.value("base", ""), r["points"].size(),
+             r.value("step_ns", std::int64_t{0}) / plumb::kNsPerS);
+  fmt::print("{:<19} {:>6} {:<6} {:>10} {:>10} {:>10} {:>10}\n", "TIME", "COUNT", "LEVEL",
+             "dxt_deg", "dyt_deg", "top_dn_mm", "top_de_mm");
+  for (const auto& q : r["points"]) {
+    const auto& d = q["top_change"];
+    for (const auto& l : q["levels"]) {
+      fmt::print("{:<19} {:>6} {:<6} {:>10} {:>10} {:>10} {:>10}\n", local_of(q["utc_ns"]),
+                 q.value("count", 0), l.value("level", ""), num(l["dxt_deg"]), num(l["dyt_deg"]),
+                 mm(d["dn_m"]), mm(d["de_m"]));
+    }
+  }
+  if (r.value("skipped", 0) > 0) {
+    fmt::print("{} points left out: their levels differ from the reference's\n",
+               r.value("skipped", 0));
+  }
   return kExitOk;
 }
 
@@ -891,9 +1024,37 @@ void register_daemon(CLI::App& app, int* exit_code) {
   add_common(latest, *common);
   latest->callback([common, latest_sensor, exit_code] { *exit_code = run_latest(*common, *latest_sensor); });
 
-  auto* tower = app.add_subcommand("tower", "per-level tilt and top displacement now");
+  auto ta = std::make_shared<TowerArgs>();
+  auto* tower = app.add_subcommand(
+      "tower", "per-level tilt and top displacement now (and the change since a reference)");
+  tower->add_option("--since", ta->since,
+                    "also the change since TIME (forms as for history --from) or since the stored "
+                    "reference: --since reference");
   add_common(tower, *common);
-  tower->callback([common, exit_code] { *exit_code = run_tower(*common); });
+  auto set_time = std::make_shared<std::string>();
+  auto* set_ref = tower->add_subcommand(
+      "set-reference",
+      "store the tower's reference epoch: now, or the stored values nearest TIME (admin)");
+  set_ref->add_option("TIME", *set_time, "the epoch (forms as for history --from); default now");
+  add_common(set_ref, *common);
+  set_ref->callback(
+      [common, set_time, exit_code] { *exit_code = run_tower_set_reference(*common, *set_time); });
+  auto tha = std::make_shared<TowerHistoryArgs>();
+  auto* tower_hist = tower->add_subcommand(
+      "history", "the change since the reference over a time span, from the stored tower values");
+  tower_hist->add_option("--from", tha->from, "start (forms as for history; default -1d)");
+  tower_hist->add_option("--to", tha->to, "end (default now)");
+  tower_hist->add_option("--since", tha->since, "reference (default) or a TIME");
+  tower_hist->add_option("--points", tha->points, "about this many points (default 1000)")
+      ->check(CLI::Range(1, 100000));
+  auto* tcsv = tower_hist->add_flag("--csv", tha->csv, "CSV, one line per point and level");
+  add_common(tower_hist, *common);
+  tcsv->excludes(tower_hist->get_option("--json"));
+  tower_hist->callback([common, tha, exit_code] { *exit_code = run_tower_history(*common, *tha); });
+  tower->callback([tower, common, ta, exit_code] {
+    if (!tower->get_subcommands().empty()) return;  // set-reference or history ran
+    *exit_code = run_tower(*common, *ta);
+  });
 
   auto wa = std::make_shared<WatchArgs>();
   auto* watch = app.add_subcommand("watch", "live corrected readings until interrupted");
@@ -928,7 +1089,9 @@ void register_daemon(CLI::App& app, int* exit_code) {
   add_common(reload, *common);
   reload->callback([common, exit_code] { *exit_code = run_reload(*common); });
 
-  for (auto* cmd : {status, sensors, latest, tower, watch, history, events, reload}) cmd->footer(footer);
+  for (auto* cmd :
+       {status, sensors, latest, tower, watch, history, events, reload, set_ref, tower_hist})
+    cmd->footer(footer);
 
   // calib show|history|apply|rollback join `calib solve` (calib_cmd.cpp) in one group.
   CLI::App* cal = nullptr;

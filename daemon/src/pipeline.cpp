@@ -213,10 +213,15 @@ std::optional<TowerSnapshot> Pipeline::tower(std::int64_t now_mono_ns,
 }
 
 std::vector<storage::TowerValue> Pipeline::tower_rows(const TowerSnapshot& snap) const {
+  return daemon::tower_rows(cfg_.tower.id, snap);
+}
+
+std::vector<storage::TowerValue> tower_rows(const std::string& tower_id,
+                                            const TowerSnapshot& snap) {
   std::vector<storage::TowerValue> rows;
   for (std::size_t i = 0; i < snap.levels.size(); ++i) {
     storage::TowerValue v;
-    v.tower_id = cfg_.tower.id;
+    v.tower_id = tower_id;
     v.utc_ns = snap.utc_ns;
     v.level = static_cast<int>(i + 1);
     v.xt_deg = snap.levels[i].xt_deg;
@@ -231,7 +236,7 @@ std::vector<storage::TowerValue> Pipeline::tower_rows(const TowerSnapshot& snap)
     rows.push_back(v);
   }
   storage::TowerValue top;
-  top.tower_id = cfg_.tower.id;
+  top.tower_id = tower_id;
   top.utc_ns = snap.utc_ns;
   top.level = 0;
   top.dx_t_m = snap.top.dx_t_m;

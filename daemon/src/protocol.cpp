@@ -23,7 +23,7 @@ struct MethodName {
   const char* name;
   Access access;
 };
-constexpr std::array<MethodName, 21> kMethods{{
+constexpr std::array<MethodName, 23> kMethods{{
     {Method::status, "status", Access::read},
     {Method::sensors, "sensors", Access::read},
     {Method::latest, "latest", Access::read},
@@ -45,6 +45,8 @@ constexpr std::array<MethodName, 21> kMethods{{
     {Method::calib_session_list, "calib.session.list", Access::read},
     {Method::calib_solve, "calib.solve", Access::read},
     {Method::calib_reprocess_status, "calib.reprocess.status", Access::read},
+    {Method::tower_set_reference, "tower.set_reference", Access::change},
+    {Method::tower_history, "tower.history", Access::read},
 }};
 
 Unexpected<ProtocolError> perr(ErrorCode code, std::string message) {
@@ -240,6 +242,23 @@ Result<storage::Calibration, ProtocolError> from_exported(const json& doc,
 
 std::string iso(std::int64_t utc_ns) { return storage::format_utc_ns(utc_ns); }
 
+// tower / tower.history "since": a utc_ns, or the string "reference".
+Result<bool, ProtocolError> since_param(const json& params, Request& r) {
+  const auto it = params.find("since");
+  if (it == params.end() || it->is_null()) return false;
+  if (it->is_string() && it->get<std::string>() == "reference") {
+    r.since_reference = true;
+    return true;
+  }
+  std::int64_t t = 0;
+  auto got = opt_int(params, "since", 0, std::numeric_limits<std::int64_t>::max() / 2, t);
+  if (!got) {
+    return perr(ErrorCode::invalid_params, "'since' must be a time (utc_ns) or \"reference\"");
+  }
+  r.since_utc_ns = t;
+  return true;
+}
+
 Result<bool, ProtocolError> session_param(const json& params, bool required, std::int64_t& out) {
   auto got = opt_int(params, "session", 1, std::numeric_limits<std::int64_t>::max(), out);
   if (!got) return got;
@@ -368,9 +387,41 @@ Result<Request, ProtocolError> parse_request(std::string_view line, std::int64_t
   switch (r.method) {
     case Method::status:
     case Method::sensors:
-    case Method::tower:
     case Method::reload:
       break;
+    case Method::tower:
+      PLUMB_TRY_PARAM(since_param(p, r));
+      break;
+    case Method::tower_history: {
+      r.to_utc_ns = now_utc_ns;
+      r.from_utc_ns = now_utc_ns - 86'400 * kNsPerS;
+      constexpr std::int64_t kMaxNs = std::numeric_limits<std::int64_t>::max() / 2;
+      PLUMB_TRY_PARAM(opt_int(p, "from_utc_ns", 0, kMaxNs, r.from_utc_ns));
+      PLUMB_TRY_PARAM(opt_int(p, "to_utc_ns", 0, kMaxNs, r.to_utc_ns));
+      if (r.to_utc_ns <= r.from_utc_ns) {
+        return perr(ErrorCode::invalid_params, "'to_utc_ns' must be after 'from_utc_ns'");
+      }
+      PLUMB_TRY_PARAM(opt_int(p, "points", 1, kMaxHistoryPoints, r.points));
+      PLUMB_TRY_PARAM(since_param(p, r));
+      if (!r.since_utc_ns) r.since_reference = true;  // the default: the stored reference
+      break;
+    }
+    case Method::tower_set_reference: {
+      constexpr std::int64_t kMaxNs = std::numeric_limits<std::int64_t>::max() / 2;
+      std::int64_t at = 0;
+      auto got = opt_int(p, "utc_ns", 0, kMaxNs, at);
+      PLUMB_TRY_PARAM(got);
+      if (*got) {
+        if (at > now_utc_ns) {
+          return perr(ErrorCode::invalid_params,
+                      fmt::format("'utc_ns' {} is in the future: a reference epoch must have "
+                                  "stored tower values",
+                                  iso(at)));
+        }
+        r.at_utc_ns = at;
+      }
+      break;
+    }
     case Method::latest:
     case Method::watch:
     case Method::calib_show:

@@ -3,6 +3,7 @@
 #include "request_handler.hpp"
 
 #include "calib_session.hpp"
+#include "tower_reference.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -48,10 +49,6 @@ json calibration_json(const storage::Calibration& c) {
   return j;
 }
 
-json displacement_json(const model::Displacement& d) {
-  return {{"dx_t_m", d.dx_t_m}, {"dy_t_m", d.dy_t_m}, {"dn_m", d.dn_m}, {"de_m", d.de_m}};
-}
-
 std::string err(const protocol::Request& r, ErrorCode code, std::string_view message) {
   return protocol::error_reply(r.id_json, code, message);
 }
@@ -69,7 +66,12 @@ bool RequestHandler::known_sensor(const std::string& id) const {
 
 std::optional<Lane> RequestHandler::lane_of(const protocol::Request& r) const {
   using protocol::Method;
+  if (r.method == Method::tower && is_tower_change_request(r)) return Lane::read;  // since
   switch (r.method) {
+    case Method::tower_history:
+      return Lane::read;
+    case Method::tower_set_reference:
+      return Lane::change;
     case Method::history:
     case Method::events:
     case Method::calib_show:
@@ -114,6 +116,11 @@ std::variant<std::string, SlowRequest> RequestHandler::handle(const protocol::Re
                fmt::format("no sensor '{}' in the configuration", r.sensor));
   }
   if (const auto lane = lane_of(r)) {
+    if (is_tower_change_request(r)) {
+      SlowRequest q = slow(r, peer, *lane);
+      if (auto e = prepare_tower_change(q, runtime_)) return std::move(*e);
+      return q;
+    }
     if (r.method == Method::calib_session_add) {
       const auto it = uploads_.find(r.upload_id);
       if (it == uploads_.end() || it->second.session != r.session_id) {
@@ -352,22 +359,7 @@ std::string RequestHandler::tower(const protocol::Request& r) {
     return err(r, ErrorCode::unavailable,
                "no tower values yet: every level needs a fresh good reading");
   }
-  json levels = json::array();
-  for (std::size_t i = 0; i < snap->levels.size(); ++i) {
-    const auto& l = snap->levels[i];
-    json j = {{"level", l.level},    {"height_m", l.height_m}, {"xt_deg", l.xt_deg},
-              {"yt_deg", l.yt_deg},  {"slope_xt", l.slope_xt}, {"slope_yt", l.slope_yt},
-              {"sensors", l.sensors}};
-    if (i < snap->at_levels.size()) j["displacement"] = displacement_json(snap->at_levels[i]);
-    levels.push_back(std::move(j));
-  }
-  return ok(r, {{"tower", runtime_.config().tower.id},
-                {"utc_ns", snap->utc_ns},
-                {"utc", iso(snap->utc_ns)},
-                {"levels", levels},
-                {"top", displacement_json(snap->top)},
-                {"bracket_offset", snap->bracket_offset_known ? "known" : "unknown"},
-                {"base", model::to_string(snap->base)}});
+  return ok(r, tower_snapshot_json(*snap, runtime_.config().tower.id));
 }
 
 // ---- worker side: from the SlowRequest and the worker's read connection only.
@@ -606,6 +598,7 @@ SlowAnswer answer_slow(SlowRequest& q, storage::Reader* reader, Runtime& runtime
   using protocol::Method;
   const auto& r = q.request;
   if (auto a = answer_calib_session(q, reader, runtime, stopping)) return {std::move(*a)};
+  if (auto a = answer_tower_change(q, reader, stopping)) return {std::move(*a)};
   switch (r.method) {
     case Method::history:
       return {history(r, reader)};

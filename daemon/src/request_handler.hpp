@@ -23,6 +23,7 @@
 
 #include "plumb/config/config.hpp"
 #include "plumb/daemon/peer_auth.hpp"
+#include "plumb/daemon/pipeline.hpp"
 #include "plumb/daemon/protocol.hpp"
 #include "plumb/storage/reader.hpp"
 #include "plumb/storage/sqlite.hpp"
@@ -59,6 +60,10 @@ struct SlowRequest {
   // calib.session.add, calib.solve, calib.apply with sessions: the configuration (axis
   // mapping of the sensor, its noise class) when the request arrived.
   std::shared_ptr<const config::Config> config;
+  // tower with "since", tower.history, tower.set_reference (tower_reference.hpp): the tower
+  // snapshot when the request arrived, and set_reference's writer answer.
+  std::optional<TowerSnapshot> tower_snapshot;
+  std::future<storage::SqlResult<storage::TowerReference>> stored_reference;
 };
 
 class RequestHandler {

@@ -36,15 +36,18 @@ inline const char* kScenario = R"({
   }]
 })";
 
-// plumbd polling one simulated sensor, with `socket_extra` appended to its [socket] table.
+// plumbd polling one simulated sensor, with `socket_extra` appended to its [socket] table;
+// `scenario` replaces kScenario (the same sensor "jy" on bus0, e.g. with a drift).
 class Daemon {
  public:
   explicit Daemon(const std::string& socket_extra,
-                  const std::map<std::string, std::string>& env = {}) {
+                  const std::map<std::string, std::string>& env = {},
+                  const std::string& scenario = kScenario)
+      : env_(env) {
     // The directory is searched by the unprivileged users of the access tests.
     ::chmod(dir_.path().c_str(), 0755);
     std::system(("mkdir -p '" + dir_ / "state" + "' '" + dir_ / "bus" + "'").c_str());
-    std::ofstream(dir_ / "scenario.json") << kScenario;
+    std::ofstream(dir_ / "scenario.json") << scenario;
     std::ofstream(dir_ / "plumbd.toml") << R"([tower]
 id = "limits"
 x_azimuth_deg = 0.0
@@ -76,18 +79,14 @@ path = ")" + socket() + R"("
                                  dir_ / "bus"},
         std::map<std::string, std::string>{}, dir_ / "sim.out", dir_ / "sim.err");
     if (!plumb::testing::wait_for_text(dir_ / "sim.out", "\"bus\":\"bus0\"", 20s)) return;
-    daemon_ = std::make_unique<Child>(
-        std::vector<std::string>{PLUMBD_PATH, "--config", dir_ / "plumbd.toml"}, env,
-        dir_ / "d.out", dir_ / "d.err");
-    const auto end = std::chrono::steady_clock::now() + 60s;
-    while (std::chrono::steady_clock::now() < end) {
-      auto r = plumb::testing::request(socket(), "latest", {}, 2s);
-      if (r && r->value("ok", false) && !(*r)["result"]["samples"].empty()) {
-        ready_ = true;
-        return;
-      }
-      std::this_thread::sleep_for(100ms);
-    }
+    start_daemon();
+  }
+  // Stops plumbd (SIGTERM) and starts it again on the same configuration and database;
+  // true when it is ready again.
+  bool restart() {
+    if (stop() != 0) return false;
+    start_daemon();
+    return ready_;
   }
   ~Daemon() {
     if (daemon_) {
@@ -114,6 +113,23 @@ path = ")" + socket() + R"("
   }
 
  private:
+  void start_daemon() {
+    ready_ = false;
+    daemon_ = std::make_unique<Child>(
+        std::vector<std::string>{PLUMBD_PATH, "--config", dir_ / "plumbd.toml"}, env_,
+        dir_ / "d.out", dir_ / "d.err");
+    const auto end = std::chrono::steady_clock::now() + 60s;
+    while (std::chrono::steady_clock::now() < end) {
+      auto r = plumb::testing::request(socket(), "latest", {}, 2s);
+      if (r && r->value("ok", false) && !(*r)["result"]["samples"].empty()) {
+        ready_ = true;
+        return;
+      }
+      std::this_thread::sleep_for(100ms);
+    }
+  }
+
+  std::map<std::string, std::string> env_;
   TempDir dir_;
   std::unique_ptr<Child> sim_;
   std::unique_ptr<Child> daemon_;

@@ -59,6 +59,10 @@ struct TowerSnapshot {
   model::BaseSegment base = model::BaseSegment::fixed;  // how d_1 was integrated
 };
 
+// A snapshot as storage rows of tower tower_id: one per level (1..n, bottom up) and 0 for
+// the top (Pipeline::tower_rows; tower.set_reference stores the snapshot it refers to).
+std::vector<storage::TowerValue> tower_rows(const std::string& tower_id, const TowerSnapshot& snap);
+
 class Pipeline {
  public:
   // Builds one ApplyPlan per sensor; calibrations maps sensor id -> its active calibration

@@ -28,6 +28,10 @@ inline constexpr std::size_t kMaxRequestBytes = 64 * 1024;
 inline constexpr std::int64_t kMaxHistoryPoints = 100'000;
 inline constexpr std::int64_t kDefaultHistoryPoints = 1000;
 inline constexpr std::int64_t kMaxEvents = 10'000;
+// tower.set_reference, tower / tower.history "since" a time: the stored tower values used are
+// the ones nearest the time, at most this far from it (docs/protocol.md "Tower reference
+// epochs"; tower values are stored once a minute, docs/storage.md §3).
+inline constexpr std::int64_t kTowerValuesToleranceNs = 600LL * 1'000'000'000;
 // calib.session.upload: a job file is sent in chunks of at most this many bytes (before
 // base64, which adds a third: 43,692 bytes on the line), up to kMaxSessionFileBytes in all.
 inline constexpr std::size_t kMaxUploadChunkBytes = 32 * 1024;
@@ -85,6 +89,8 @@ enum class Method : std::uint8_t {
   calib_session_list,
   calib_solve,
   calib_reprocess_status,
+  tower_set_reference,  // "tower.set_reference" (docs/protocol.md "Tower reference epochs")
+  tower_history,        // "tower.history"
 };
 const char* to_string(Method m) noexcept;  // the wire name, e.g. "calib.apply"
 std::optional<Method> method_from_string(std::string_view name) noexcept;
@@ -122,6 +128,11 @@ struct Request {
   std::optional<double> group_gap_s;        // calib.session.add: "group_gap_s" (file times)
   std::vector<std::string> overrides;       // calib.apply: quality gates overridden
   std::optional<std::int64_t> reprocess_from_utc_ns;  // calib.apply: 0 = all stored samples
+  // tower / tower.history "since": a time (utc_ns), or "reference" (the tower's stored
+  // reference epoch; tower.history's default). tower without either: no change reported.
+  std::optional<std::int64_t> since_utc_ns;
+  bool since_reference = false;
+  std::optional<std::int64_t> at_utc_ns;  // tower.set_reference "utc_ns"; absent = now
 };
 
 // Parses and validates one request line (without '\n'). now_utc_ns fills defaults such as

@@ -224,8 +224,15 @@ TEST(TowerReference, ChangeFollowsAKnownDrift) {
       static_cast<double>(res["utc_ns"].get<std::int64_t>() - ref_ns) / (3600.0 * plumb::kNsPerS);
   const auto& l = res["change"]["levels"][0];
   const double dxt = l["dxt_deg"].get<double>(), dyt = l["dyt_deg"].get<double>();
-  EXPECT_NEAR(dxt, kDriftX * dt_h, 0.003) << res.dump();
-  EXPECT_NEAR(dyt, kDriftY * dt_h, 0.003) << res.dump();
+  // The measured values, in the XML report (--gtest_output=xml).
+  RecordProperty("dt_s", std::to_string(dt_h * 3600.0));
+  RecordProperty("dxt_deg", std::to_string(dxt) + " expected " + std::to_string(kDriftX * dt_h));
+  RecordProperty("dyt_deg", std::to_string(dyt) + " expected " + std::to_string(kDriftY * dt_h));
+  RecordProperty("top_dx_t_mm",
+                 std::to_string(res["change"]["top"]["dx_t_m"].get<double>() * 1000.0));
+  // JingYan readings are quantised to 0.001 deg; noise 0.0005 deg per reading.
+  EXPECT_NEAR(dxt, kDriftX * dt_h, 0.004) << res.dump();
+  EXPECT_NEAR(dyt, kDriftY * dt_h, 0.004) << res.dump();
   // Small angles: t_T = -(X_T, Y_T) in radians to 1e-5 relative at 0.2 deg.
   const auto& top = res["change"]["top"];
   EXPECT_NEAR(top["dx_t_m"].get<double>(), -25.0 * rad(dxt), 1e-5) << res.dump();

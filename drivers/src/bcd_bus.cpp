@@ -9,6 +9,7 @@
 #include <algorithm>
 
 #include "bus_common.hpp"
+#include "plumb/drivers/paced_bus.hpp"
 #include "plumb/drivers/presets.hpp"
 #include "plumb/drivers/serial_port.hpp"
 
@@ -24,7 +25,7 @@ struct BcdSensor {
   std::string who;  // "id (slave N)" for messages
 };
 
-class BcdBus final : public Bus {
+class BcdBus final : public Bus, public PacedBus {
  public:
   explicit BcdBus(BusOptions o) : opt_(std::move(o)) {}
   ~BcdBus() override { close(); }
@@ -52,12 +53,15 @@ class BcdBus final : public Bus {
   }
   void close() noexcept override { port_.close(); }
   bool is_open() const noexcept override { return port_.valid(); }
+  // PacedBus: the poller waits for the pause (docs/devices.md "Between transactions").
+  std::int64_t ready_mono_ns() const noexcept override { return next_request_ns_; }
 
   DriverResult<RawReading> poll(std::size_t index, std::int64_t deadline) override {
     if (index >= sensors_.size())
       return driver_fail(DriverErrc::invalid_config, fmt::format("no sensor {}", index));
     auto& sensor = sensors_[index];
     auto r = poll_once(sensor, deadline);
+    line_clean_ = r.has_value();
     if (!r && port_.valid()) {
       switch (detail::after_failure(r.error().code)) {
         case detail::AfterFailure::close:
@@ -81,7 +85,11 @@ class BcdBus final : public Bus {
     }
     detail::sleep_until_mono(std::min(next_request_ns_, deadline));
     const std::string& who = sensor.who;  // built once in add_sensor
-    port_.flush_input();
+    // Stale input (a late or cut-off reply, noise) is discarded before the request, unless
+    // the last transaction ended with a complete, good reply: then nothing is pending, and
+    // a healthy poll saves the tcflush system call (issue 12 "CPU").
+    if (!line_clean_) port_.flush_input();
+    line_clean_ = false;
     if (opt_.direction) opt_.direction(true);
     auto w = port_.write_all(sensor.request, deadline);
     if (opt_.direction) {
@@ -154,6 +162,7 @@ class BcdBus final : public Bus {
   std::vector<BcdSensor> sensors_;
   SerialPort port_;
   std::int64_t next_request_ns_ = 0;
+  bool line_clean_ = false;  // the last poll ended with a complete, good reply
 };
 
 }  // namespace

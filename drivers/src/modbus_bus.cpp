@@ -14,6 +14,7 @@
 
 #include "bus_common.hpp"
 #include "plumb/drivers/modbus_codec.hpp"
+#include "plumb/drivers/paced_bus.hpp"
 #include "plumb/drivers/presets.hpp"
 #include "plumb/drivers/serial_port.hpp"
 
@@ -158,7 +159,7 @@ void custom_rts(modbus_t* ctx, int on) {
   if (hook != nullptr && *hook) (*hook)(on != 0);
 }
 
-class ModbusBus final : public Bus {
+class ModbusBus final : public Bus, public PacedBus {
  public:
   explicit ModbusBus(BusOptions o) : opt_(std::move(o)) {}
   ~ModbusBus() override { close(); }
@@ -219,6 +220,7 @@ class ModbusBus final : public Bus {
     // (read_reply), so libmodbus's response and byte timeouts are not used.
     modbus_set_error_recovery(ctx.get(), MODBUS_ERROR_RECOVERY_NONE);
     ctx_ = std::move(ctx);
+    line_clean_ = false;
     // A (re)connected port may lead to other devices, or to the same ones set up anew.
     for (auto& sensor : sensors_) sensor.setup_checked = false;
     return {};
@@ -234,6 +236,8 @@ class ModbusBus final : public Bus {
     lock_.reset();
   }
   bool is_open() const noexcept override { return static_cast<bool>(ctx_); }
+  // PacedBus: the poller waits for the pause (docs/devices.md "Between transactions").
+  std::int64_t ready_mono_ns() const noexcept override { return next_request_ns_; }
 
   DriverResult<RawReading> poll(std::size_t index, std::int64_t deadline) override {
     if (index >= sensors_.size())
@@ -344,7 +348,11 @@ class ModbusBus final : public Bus {
                                  static_cast<std::uint8_t>(blk.start & 0xFF),
                                  static_cast<std::uint8_t>(blk.count >> 8),
                                  static_cast<std::uint8_t>(blk.count & 0xFF)};
-    modbus_flush(ctx_.get());
+    // Stale input (a late or cut-off reply, noise) is discarded before the request, unless
+    // the last transaction ended with a complete, good reply: then nothing is pending, and
+    // a healthy poll saves the tcflush system call (issue 12 "CPU").
+    if (!line_clean_) modbus_flush(ctx_.get());
+    line_clean_ = false;
     if (modbus_send_raw_request(ctx_.get(), raw, sizeof raw) < 0)
       return unexpected(map_errno(errno, who));
     const std::int64_t sent = monotonic_ns();
@@ -369,6 +377,7 @@ class ModbusBus final : public Bus {
       e.message = fmt::format("{}: {}", who, e.message);
       return unexpected(std::move(e));
     }
+    line_clean_ = true;
     return regs;
   }
 
@@ -394,7 +403,8 @@ class ModbusBus final : public Bus {
   UniqueFd lock_;
   ModbusCtx ctx_;
   std::int64_t next_request_ns_ = 0;
-  bool dirty_ = false;  // a reply was cut off: its tail may still arrive
+  bool dirty_ = false;       // a reply was cut off: its tail may still arrive
+  bool line_clean_ = false;  // the last transaction ended with a complete, good reply
 };
 
 }  // namespace

@@ -8,7 +8,10 @@
 #include <algorithm>
 #include <chrono>
 #include <limits>
+#include <map>
+#include <mutex>
 
+#include "plumb/drivers/paced_bus.hpp"
 #include "plumb/time.hpp"
 
 namespace plumb::poller {
@@ -47,6 +50,20 @@ constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
 constexpr std::int64_t kOverrunSlackNs = 2 * kNsPerMs;
 // A power line that refused a change is tried again after this.
 constexpr std::int64_t kPowerRetryNs = 1000 * kNsPerMs;
+
+// The longest pause a bus may keep (config: inter_request_pause_ms <= 10,000).
+constexpr std::int64_t kMaxPauseNs = 10'000 * kNsPerMs;
+
+// When the bus may send its next request (drivers::PacedBus: the pause after the last
+// transaction); 0 for a bus that keeps no pause. A ready time further ahead than any pause
+// comes from another clock (a real driver under a test's VirtualClock): it is ignored, and
+// the driver keeps the pause itself.
+std::int64_t bus_ready_ns(const drivers::Bus& bus, std::int64_t now) noexcept {
+  const auto* paced = dynamic_cast<const drivers::PacedBus*>(&bus);
+  if (paced == nullptr) return 0;
+  const std::int64_t ready = paced->ready_mono_ns();
+  return ready - now > kMaxPauseNs ? 0 : ready;
+}
 }  // namespace
 
 struct BusPoller::Sensor {
@@ -172,25 +189,92 @@ void BusPoller::carry_over(const std::vector<SensorCarry>& previous) {
   }
 }
 
+namespace {
+
+// Pollers that tell one consumer about their output (the daemon's pipeline: every bus of a
+// gateway shares its Wakeup) tell it once per round rather than once per bus: a poller that
+// ends its burst while another poller of the group is still inside one leaves the notice to
+// that one, so with the buses' schedules aligned (they start together) the consumer wakes
+// once per cycle instead of once per bus (issue 12 "Wake-ups"). Output never waits for
+// longer than kMaxOutputWaitNs for a busy neighbour: any member announces it then, at its
+// next transaction. A group of one poller is told at the end of each of its bursts.
+constexpr std::int64_t kMaxOutputWaitNs = 1000 * kNsPerMs;
+
+struct OutputGroup {
+  int members = 0;
+  int busy = 0;                       // members inside a burst (awake)
+  bool pending = false;               // output queued and not announced yet
+  std::int64_t pending_since_ns = 0;  // when the oldest of it was queued
+};
+std::mutex g_output_mu;
+std::map<const Wakeup*, OutputGroup> g_output_groups;
+
+void output_join(Wakeup* w) {
+  std::lock_guard lock(g_output_mu);
+  auto& g = g_output_groups[w];
+  ++g.members;
+  ++g.busy;
+}
+
+void output_leave(Wakeup* w) {
+  {
+    std::lock_guard lock(g_output_mu);
+    auto it = g_output_groups.find(w);
+    if (it != g_output_groups.end() && --it->second.members == 0) g_output_groups.erase(it);
+    if (it != g_output_groups.end() && it->second.members > 0) {
+      --it->second.busy;
+      it->second.pending = false;
+    }
+  }
+  w->notify();  // a stopping poller's last output, and the consumer may be stopping too
+}
+
+// Adds this poller's new output (if any) to the group's and says whether to notify now:
+// at the end of a burst when no other member is inside one, or when output has waited for
+// kMaxOutputWaitNs. burst_end: the poller goes to sleep until a sensor is due.
+bool output_note(Wakeup* w, bool new_output, bool burst_end, std::int64_t now) {
+  std::lock_guard lock(g_output_mu);
+  auto& g = g_output_groups[w];
+  if (burst_end) --g.busy;
+  if (new_output && !g.pending) {
+    g.pending = true;
+    g.pending_since_ns = now;
+  }
+  if (!g.pending || (g.busy > 0 && now - g.pending_since_ns < kMaxOutputWaitNs)) return false;
+  g.pending = false;
+  return true;
+}
+
+void output_awake(Wakeup* w) {
+  std::lock_guard lock(g_output_mu);
+  ++g_output_groups[w].busy;
+}
+
+}  // namespace
+
 void BusPoller::run_thread() {
   // Named for top -H and the wake-up figures of bench/gateway (at most 15 characters).
   const std::string name = ("bus:" + opt_.name).substr(0, 15);
   pthread_setname_np(pthread_self(), name.c_str());
+  Wakeup* const out = opt_.output_ready;
+  if (out != nullptr) output_join(out);
   while (!stop_) {
     const std::int64_t next = run_once(clock_->now_ns());
-    if (next <= clock_->now_ns()) continue;
-    if (opt_.output_ready != nullptr) {
-      // Going to sleep: the consumer is told once about everything this burst queued.
-      const std::uint64_t out = readings_.pushed() + events_.pushed();
-      if (out != output_notified_) {
-        output_notified_ = out;
-        opt_.output_ready->notify();
-      }
+    const std::int64_t now = clock_->now_ns();
+    // Going to sleep at the end of a burst, not for the bus's pause inside one.
+    const bool burst_end = next > now && next != bus_ready_ns(*bus_, now);
+    if (out != nullptr) {
+      const std::uint64_t pushed = readings_.pushed() + events_.pushed();
+      const bool new_output = pushed != output_notified_;
+      output_notified_ = pushed;
+      if (output_note(out, new_output, burst_end, now)) out->notify();
     }
+    if (next <= now) continue;
     if (stop_) break;
-    clock_->wait_until(std::min<std::int64_t>(next, clock_->now_ns() + 3600 * kNsPerS), wake_);
+    clock_->wait_until(std::min<std::int64_t>(next, now + 3600 * kNsPerS), wake_);
+    if (out != nullptr && burst_end) output_awake(out);
   }
-  if (opt_.output_ready != nullptr) opt_.output_ready->notify();
+  if (out != nullptr) output_leave(out);
 }
 
 std::int64_t BusPoller::earliest_due(std::size_t except) const {
@@ -227,7 +311,14 @@ std::int64_t BusPoller::run_once(std::int64_t now) {
     if (!eligible(sensors_[i])) continue;
     if (!best || sensors_[i].st.next_due_mono_ns < sensors_[*best].st.next_due_mono_ns) best = i;
   }
+  // The bus's silence after the last transaction (inter_request_pause_ms, docs/devices.md
+  // "Between transactions") is waited for here, in the poller's one sleep, rather than in a
+  // second sleep inside the driver's poll(); the transaction deadline starts after it.
+  const std::int64_t ready = bus_ready_ns(*bus_, now);
   if (best && sensors_[*best].st.next_due_mono_ns <= now) {
+    if (ready > now) {
+      return ready;
+    }
     lock.unlock();
     attempt(*best, now, false);
     return clock_->now_ns();
@@ -238,7 +329,10 @@ std::int64_t BusPoller::run_once(std::int64_t now) {
   for (std::size_t i = 0; i < sensors_.size(); ++i) {
     const auto& s = sensors_[i];
     if (!s.retry_pending || !eligible(s)) continue;
-    if (now + deadline_ns <= next) {
+    if (std::max(now, ready) + deadline_ns <= next) {
+      if (ready > now) {
+        return ready;
+      }
       lock.unlock();
       attempt(i, now, true);
       return clock_->now_ns();

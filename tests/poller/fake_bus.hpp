@@ -14,6 +14,7 @@
 
 #include "plumb/clock.hpp"
 #include "plumb/drivers/driver.hpp"
+#include "plumb/drivers/paced_bus.hpp"
 #include "plumb/time.hpp"
 
 namespace plumb::poller::test {
@@ -37,7 +38,7 @@ inline void sleep_until_mono(std::int64_t t) {
 // Every sensor answers after latency_us unless its mode says otherwise. A timeout sleeps
 // until the deadline, as a real driver waiting for a silent slave does. Time is the given
 // clock's (the poller's): with a VirtualClock a transaction takes virtual time only.
-class FakeBus final : public drivers::Bus {
+class FakeBus final : public drivers::Bus, public drivers::PacedBus {
  public:
   explicit FakeBus(Clock* clock = nullptr) : clock_(clock != nullptr ? clock : &real_clock()) {}
 
@@ -73,6 +74,8 @@ class FakeBus final : public drivers::Bus {
 
   drivers::DriverResult<RawReading> poll(std::size_t i, std::int64_t deadline) override {
     Call c{i, clock_->now_ns(), 0, deadline, false};
+    // A request before the bus's pause is over would break the silence between frames.
+    if (c.start_ns < ready_.load()) early_calls_.fetch_add(1);
     auto& s = sensors_.at(i);
     const Mode m = s.mode.load();
     drivers::DriverResult<RawReading> out =
@@ -92,10 +95,18 @@ class FakeBus final : public drivers::Bus {
       c.ok = true;
     }
     c.end_ns = clock_->now_ns();
+    if (pause_us.load() > 0) ready_.store(c.end_ns + pause_us.load() * 1000);
     std::lock_guard lock(mu_);
     calls_.push_back(c);
     return out;
   }
+
+  std::int64_t ready_mono_ns() const noexcept override { return ready_.load(); }
+
+  // Silence the bus keeps after each transaction (drivers::BusOptions::inter_request_pause_ms);
+  // a poll() before it is over counts in early_calls() instead of sleeping.
+  std::atomic<std::int64_t> pause_us{0};
+  std::uint64_t early_calls() const { return early_calls_.load(); }
 
   Sensor& at(std::size_t i) { return sensors_.at(i); }
   std::vector<Call> calls() const {
@@ -117,6 +128,8 @@ class FakeBus final : public drivers::Bus {
   Wakeup sleep_;
   std::deque<Sensor> sensors_;  // stable addresses (atomics are not movable)
   bool open_ = false;
+  std::atomic<std::int64_t> ready_{0};
+  std::atomic<std::uint64_t> early_calls_{0};
   mutable std::mutex mu_;
   std::vector<Call> calls_;
 };

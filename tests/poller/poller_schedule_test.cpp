@@ -1,7 +1,11 @@
 // BusPoller scheduling: rates under a timing-out neighbour, end-of-cycle retries, creation checks.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <iostream>
+#include <mutex>
+#include <thread>
+#include <vector>
 
 #include "fake_bus.hpp"
 #include "plumb/poller/bus_poller.hpp"
@@ -89,6 +93,131 @@ TEST(PollerSchedule, HealthySensorsKeepTheirRateBesideATimingOutNeighbour) {
   EXPECT_EQ(st[1].state, SensorState::ok);
   EXPECT_EQ(st[2].state, SensorState::ok);
   EXPECT_EQ(st[1].failures, 0u);
+}
+
+TEST(PollerSchedule, TheBusPauseIsKeptInThePollersOwnSleep) {
+  // A bus that keeps a 5 ms silence after each transaction (inter_request_pause_ms, docs/
+  // devices.md "Between transactions"): four sensors due together are polled back to back,
+  // each request at least the pause after the previous reply, never earlier; the poller
+  // waits for it on its clock (the fake bus does not sleep for it), each transaction still
+  // gets its whole deadline, and the consumer is told once per burst, not once per pause.
+  VirtualClock clock;
+  Wakeup output;
+  PollerOptions opt;
+  opt.transaction_deadline_ms = 50;
+  opt.output_ready = &output;
+  auto rig = make_rig({"a", "b", "c", "d"}, {1000, 1000, 1000, 1000}, opt, &clock);
+  const std::int64_t pause_ns = 5 * kNsPerMs;
+  rig.bus->pause_us = pause_ns / 1000;
+  const std::int64_t t0 = clock.now_ns();
+  rig.poller->start();
+  int announced = 0;
+  for (int cycle = 0; cycle < 3; ++cycle) {
+    ASSERT_TRUE(clock.run_until(t0 + (1000 * cycle + 500) * kNsPerMs, kPollerThread));
+    if (clock.wait_until(clock.now_ns(), output)) ++announced;
+    EXPECT_EQ(rig.poller->readings().size(), 4u) << "cycle " << cycle;
+    std::vector<RawReading> rs;
+    rig.poller->readings().drain(rs);
+  }
+  test::stop_in_virtual_time(*rig.poller, clock);
+  EXPECT_EQ(announced, 3);
+  EXPECT_EQ(rig.bus->early_calls(), 0u);
+  const auto calls = rig.bus->calls();
+  ASSERT_EQ(calls.size(), 12u);
+  for (std::size_t k = 0; k < calls.size(); ++k) {
+    EXPECT_EQ(calls[k].deadline_ns - calls[k].start_ns, opt.transaction_deadline_ms * kNsPerMs);
+    if (k % 4 == 0) continue;  // the first of a burst: due 1 s after the previous burst
+    // In virtual time the poller sends exactly when the pause ends.
+    EXPECT_EQ(calls[k].start_ns, calls[k - 1].end_ns + pause_ns) << "call " << k;
+  }
+}
+
+// A consumer thread that counts its wake-ups on `output` and the virtual time of each.
+struct Consumer {
+  Consumer(VirtualClock& clock, Wakeup& output)
+      : output_(output), thread([this, &clock, &output] {
+          while (!stop.load()) {
+            if (!clock.wait_until(Clock::kForever, output)) continue;
+            std::lock_guard lock(mu);
+            wakes.push_back(clock.now_ns());
+          }
+        }) {}
+  ~Consumer() {
+    stop = true;
+    output_.notify();
+    thread.join();
+  }
+  std::vector<std::int64_t> times() {
+    std::lock_guard lock(mu);
+    return wakes;
+  }
+  Wakeup& output_;
+  std::atomic<bool> stop{false};
+  std::mutex mu;
+  std::vector<std::int64_t> wakes;
+  std::thread thread;
+};
+
+TEST(PollerSchedule, BusesSharingAConsumerAnnounceOncePerRound) {
+  // Two buses whose schedules start together and whose consumer (the daemon's pipeline) is
+  // one: it is told once per cycle, by the bus whose burst ends last, not once per bus
+  // (issue 12 "Wake-ups").
+  VirtualClock clock;
+  Wakeup output;
+  PollerOptions opt;
+  opt.output_ready = &output;
+  auto fast = make_rig({"a1", "a2"}, {1000, 1000}, opt, &clock);
+  auto slow = make_rig({"b1", "b2"}, {1000, 1000}, opt, &clock);
+  for (std::size_t i : {0u, 1u}) slow.bus->at(i).latency_us = 30'000;
+  const std::int64_t t0 = clock.now_ns();
+  fast.poller->start();
+  slow.poller->start();
+  std::vector<std::int64_t> wakes;
+  {
+    Consumer consumer(clock, output);
+    ASSERT_TRUE(clock.run_until(t0 + 3500 * kNsPerMs, 3));
+    wakes = consumer.times();
+  }
+  test::stop_in_virtual_time(*fast.poller, clock);
+  test::stop_in_virtual_time(*slow.poller, clock);
+  ASSERT_EQ(wakes.size(), 4u);  // cycles at 0, 1, 2 and 3 s
+  for (std::size_t k = 0; k < wakes.size(); ++k) {
+    // The slow bus's burst: two 30 ms transactions.
+    EXPECT_EQ(wakes[k], t0 + static_cast<std::int64_t>(k) * 1000 * kNsPerMs + 60 * kNsPerMs)
+        << "cycle " << k;
+  }
+  EXPECT_EQ(fast.poller->readings().size() + slow.poller->readings().size(), 16u);
+}
+
+TEST(PollerSchedule, OutputWaitsForABusyNeighbourAtMostASecond) {
+  // One bus's burst lasts 1.5 s (fifteen 100 ms transactions): the other bus's reading,
+  // queued at the start, is announced after at most 1 s plus one of those transactions,
+  // not at the end of the long burst.
+  VirtualClock clock;
+  Wakeup output;
+  PollerOptions opt;
+  opt.output_ready = &output;
+  opt.transaction_deadline_ms = 200;
+  auto quick = make_rig({"q"}, {5000}, opt, &clock);
+  std::vector<std::string> ids;
+  for (int i = 0; i < 15; ++i) ids.push_back("s" + std::to_string(i));
+  auto busy = make_rig(ids, std::vector<std::int64_t>(ids.size(), 5000), opt, &clock);
+  for (std::size_t i = 0; i < ids.size(); ++i) busy.bus->at(i).latency_us = 100'000;
+  const std::int64_t t0 = clock.now_ns();
+  quick.poller->start();
+  busy.poller->start();
+  std::vector<std::int64_t> wakes;
+  {
+    Consumer consumer(clock, output);
+    ASSERT_TRUE(clock.run_until(t0 + 2000 * kNsPerMs, 3));
+    wakes = consumer.times();
+  }
+  test::stop_in_virtual_time(*quick.poller, clock);
+  test::stop_in_virtual_time(*busy.poller, clock);
+  ASSERT_EQ(wakes.size(), 2u);
+  EXPECT_GE(wakes[0], t0 + 1000 * kNsPerMs);
+  EXPECT_LE(wakes[0], t0 + 1100 * kNsPerMs + 1 * kNsPerMs);
+  EXPECT_EQ(wakes[1], t0 + 1500 * kNsPerMs);  // the long burst's end
 }
 
 TEST(PollerSchedule, RetriesRunAtTheEndOfTheCycle) {

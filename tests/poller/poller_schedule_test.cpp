@@ -177,6 +177,8 @@ TEST(PollerSchedule, BusesSharingAConsumerAnnounceOncePerRound) {
     Consumer consumer(clock, output);
     ASSERT_TRUE(clock.run_until(t0 + 3500 * kNsPerMs, 3));
     wakes = consumer.times();
+    // Read before stopping: stopping one poller in virtual time lets the other run on.
+    EXPECT_EQ(fast.poller->readings().size() + slow.poller->readings().size(), 16u);
   }
   test::stop_in_virtual_time(*fast.poller, clock);
   test::stop_in_virtual_time(*slow.poller, clock);
@@ -186,7 +188,6 @@ TEST(PollerSchedule, BusesSharingAConsumerAnnounceOncePerRound) {
     EXPECT_EQ(wakes[k], t0 + static_cast<std::int64_t>(k) * 1000 * kNsPerMs + 60 * kNsPerMs)
         << "cycle " << k;
   }
-  EXPECT_EQ(fast.poller->readings().size() + slow.poller->readings().size(), 16u);
 }
 
 TEST(PollerSchedule, OutputWaitsForABusyNeighbourAtMostASecond) {

@@ -96,9 +96,9 @@ struct PollerOptions {
   // Time and the thread's sleep (plumb/clock.hpp); null: the real CLOCK_MONOTONIC clock.
   // Tests pass a VirtualClock, which the bus driver then has to use as well.
   Clock* clock = nullptr;
-  // Notified when the poller has queued readings or events and is about to sleep, so that
-  // a consumer can wait for output instead of polling the queues: one wake-up per burst of
-  // transactions, not one per reading. Borrowed; outlives the poller.
+  // Notified when the poller has queued output and ends its burst, so that a consumer waits
+  // instead of polling the queues; pollers sharing it notify once per round (the last burst
+  // to end; output waits <= 1 s for a busy one). Borrowed; outlives the poller.
   Wakeup* output_ready = nullptr;
 };
 

@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <signal.h>
+#include <sqlite3.h>
 #include <spdlog/spdlog.h>
 #include <sys/epoll.h>
 #include <sys/signalfd.h>
@@ -27,6 +28,9 @@
 #include "plumb/time.hpp"
 
 namespace {
+
+// SQLite heap bound for the whole daemon (docs/storage.md "Memory").
+constexpr sqlite3_int64 kSqliteHeapLimitBytes = 2 * 1024 * 1024;
 
 constexpr int kExitOk = 0;
 constexpr int kExitConfig = 1;  // invalid configuration (--check-config, start, never reload)
@@ -166,6 +170,12 @@ int main(int argc, char** argv) {
     spdlog::critical("signalfd: {}", std::strerror(errno));
     return kExitRuntime;
   }
+
+  // One bound on SQLite's heap for all connections together (docs/storage.md "Memory"):
+  // past it SQLite recycles page-cache pages instead of allocating more (sqlite.org,
+  // "sqlite3_soft_heap_limit64"; enforced on page-cache allocations since SQLite 3.7.3).
+  // Each connection's own cache_size (1 MiB) would allow about 5 MiB in all.
+  sqlite3_soft_heap_limit64(kSqliteHeapLimitBytes);
 
   plumb::daemon::Notifier notifier;
   spdlog::info("starting: tower {}, {} sensors on {} buses, configuration {}", cfg->tower.id,

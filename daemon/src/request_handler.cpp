@@ -7,10 +7,13 @@
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+#include <sqlite3.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "plumb/daemon/pipeline.hpp"
@@ -20,6 +23,16 @@
 
 namespace plumb::daemon {
 namespace {
+
+// VmRSS of this process in kB (proc(5)), -1 when unreadable.
+long resident_kb() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::strtol(line.c_str() + 6, nullptr, 10);
+  }
+  return -1;
+}
 
 using json = nlohmann::json;
 using protocol::ErrorCode;
@@ -326,6 +339,11 @@ std::string RequestHandler::status(const protocol::Request& r, std::size_t clien
                 {"write_bytes_per_day", h.write_bytes_per_day},
                 {"card_endurance_tbw", runtime_.config().storage.card_endurance_tbw},
                 {"card_life_years", h.card_life_years}};
+  // Memory (issue 17 item 10): the resident set, and SQLite's heap against its bound
+  // (docs/storage.md "Memory"), the part that grows with the database until the bound.
+  j["memory"] = {{"rss_kb", resident_kb()},
+                 {"sqlite_heap_bytes", sqlite3_memory_used()},
+                 {"sqlite_heap_limit_bytes", sqlite3_soft_heap_limit64(-1)}};
   return ok(r, j);
 }
 

@@ -407,6 +407,23 @@ TEST(ReprocessEndToEnd, HistoryRecorrectedRollupsRebuiltPollingNeverStalls) {
     EXPECT_GE(pairs, 2) << sensor;
     EXPECT_LE(worst, bound_ns) << sensor;
   }
+  // (d) memory: a million rows read and rewritten went through SQLite's page caches, which
+  // stay within the daemon's heap bound (docs/storage.md "Memory"; issue 17 item 10).
+  {
+    auto st = plumb::testing::request(dir / "plumbd.sock", "status", {}, 5s);
+    ASSERT_TRUE(st && st->value("ok", false));
+    const auto& m = (*st)["result"]["memory"];
+    const auto limit = m["sqlite_heap_limit_bytes"].get<std::int64_t>();
+    const auto used = m["sqlite_heap_bytes"].get<std::int64_t>();
+    std::fprintf(stderr, "reprocess e2e: SQLite heap %lld of %lld bytes, RSS %lld kB\n",
+                 static_cast<long long>(used), static_cast<long long>(limit),
+                 static_cast<long long>(m["rss_kb"].get<std::int64_t>()));
+    EXPECT_EQ(limit, 2 * 1024 * 1024);
+    EXPECT_GT(used, 0);
+    // "Soft": SQLite may pass it by what one statement holds at once; 25 % is far below the
+    // 5 MiB the per-connection caches alone would allow.
+    EXPECT_LE(used, limit + limit / 4) << m.dump();
+  }
   daemon.signal(SIGTERM);
   EXPECT_EQ(daemon.wait(20s), 0) << plumb::testing::read_file(dir / "d.err");
 }

@@ -22,6 +22,7 @@
 #include "plumb/daemon/clock_step.hpp"
 #include "plumb/daemon/logging.hpp"
 #include "plumb/daemon/notify.hpp"
+#include "plumb/daemon/power_fail.hpp"
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/daemon/socket_server.hpp"
 #include "plumb/time.hpp"
@@ -57,6 +58,12 @@ plumb::daemon::SocketServerOptions socket_options(const plumb::config::Config& c
   so.max_clients_per_uid = static_cast<std::size_t>(cfg.socket.max_clients_per_uid);
   so.idle_timeout_ms = cfg.socket.idle_timeout_s * plumb::kNsPerS / plumb::kNsPerMs;
   return so;
+}
+
+// The power-fail input's settings, to tell a reload that changes them (applied at restart).
+std::string power_fail_settings(const plumb::config::Config& cfg) {
+  return fmt::format("{}:{}:{}", cfg.storage.power_fail_chip, cfg.storage.power_fail_line,
+                     cfg.storage.power_fail_rising ? "rising" : "falling");
 }
 
 // The main loop: one epoll set, each source an fd with its handler; the thread sleeps until
@@ -217,6 +224,7 @@ int main(int argc, char** argv) {
   };
   auto reload = [&] {
     notifier.reloading();
+    const std::string power_fail_before = power_fail_settings(runtime.config());
     auto next = load(config_path);
     if (!next) {
       spdlog::error("reload refused: {} is invalid; the running configuration stays",
@@ -228,6 +236,9 @@ int main(int argc, char** argv) {
     } else {
       spdlog::info("configuration reloaded");
       move_socket();
+    }
+    if (power_fail_settings(runtime.config()) != power_fail_before) {
+      spdlog::warn("storage.power_fail_*: a changed power-fail input applies at restart");
     }
     notifier.ready();
   };
@@ -299,6 +310,21 @@ int main(int argc, char** argv) {
       runtime.writer().enqueue(plumb::daemon::clock_step_event(*step));
     }
   };
+
+  // The power-fail input ([storage] power_fail_chip, docs/storage.md §3): its line's event fd
+  // is one more source of this loop; on the asserting edge the writer commits and syncs at
+  // once. Opened once: a reload that changes it is applied at the next start.
+  std::unique_ptr<plumb::daemon::PowerFailWatch> power_watch;
+  if (auto input = plumb::daemon::open_power_fail_input(runtime.config())) {
+    power_watch = std::make_unique<plumb::daemon::PowerFailWatch>(
+        std::move(input),
+        [&](bool asserted, const std::string& detail) { runtime.power_fail(asserted, detail); });
+    const int pfd = power_watch->fd();
+    loop.add(pfd, [&, pfd] {
+      if (!power_watch->on_ready()) loop.remove(pfd);
+    });
+    power_watch->start();
+  }
 
   std::string last_status;
   std::int64_t last_status_ns = 0;

@@ -573,6 +573,25 @@ void read_sections(TableReader& root, Config& c, Problems& problems) {
       r.integer("batch_max_ms", c.storage.batch_max_ms, 0, 60'000);
       r.integer("durability_window_s", c.storage.durability_window_s, 1, 300);
       r.number("card_endurance_tbw", c.storage.card_endurance_tbw, 0.0, 1e6);
+      // The power-fail input: the line's asserting edge, electrical (a supervisor's PFO
+      // output is active-low: falling). Line and edge mean nothing without the chip; an
+      // empty chip ("${PLUMB_PF_CHIP:-}") is no input.
+      r.string("power_fail_chip", c.storage.power_fail_chip);
+      static constexpr std::string_view kEdges[] = {"falling", "rising"};
+      std::string edge = "falling";
+      r.choice("power_fail_edge", edge, kEdges);
+      c.storage.power_fail_rising = edge == "rising";
+      if (c.storage.power_fail_chip.empty()) {
+        for (std::string_view k : {"power_fail_line", "power_fail_edge"}) {
+          if (r.has(k)) {
+            (void)r.get(k);
+            problems.add(line_of(*t->get(k)), r.key_path(k), "needs power_fail_chip");
+          }
+        }
+      } else {
+        c.storage.power_fail_key_line = line_of(*t->get("power_fail_chip"));
+        r.integer("power_fail_line", c.storage.power_fail_line, 0, 1023, true);
+      }
       r.finish();
     }
   }

@@ -89,7 +89,7 @@ std::uint64_t proc_write_bytes() {
 Result<std::unique_ptr<Runtime>> Runtime::start(config::Config cfg, RuntimeOptions options) {
   std::unique_ptr<Runtime> rt(new Runtime(std::move(cfg), options));
   rt->start_write_bytes_ = proc_write_bytes();
-  rt->start_mono_ns_ = monotonic_ns();
+  rt->start_mono_ns_ = rt->clock_->now_ns();  // health() measures uptime on the same clock
   if (auto s = rt->start_writer(); !s) return unexpected(std::move(s).error());
   rt->writer_->enqueue(make_event(storage::EventKind::daemon_start, "",
                                   fmt::format("config {}", rt->cfg_.source)));
@@ -121,6 +121,7 @@ Status Runtime::start_writer() {
                                     : cfg_.storage.durability_window_s * 1000);
   w.retention.raw_keep_s = cfg_.storage.raw_retention_days * 86'400;
   w.retention.max_db_bytes = cfg_.storage.max_size_mb * 1024 * 1024;
+  w.clock = clock_;
   {
     std::lock_guard lock(mu_);
     stored_calibrations_.clear();
@@ -137,6 +138,8 @@ Status Runtime::start_writer() {
     spdlog::error("storage directory {}: {}", dir.string(), ec.message());
   }
   writer_ = storage::Writer::start(std::move(w));
+  // A reload that moves storage while the power is failing: the new writer commits at once.
+  if (power_failing_) writer_->set_commit_at_once(true);
   // Opening happens on the writer thread; wait briefly so that calibrations can be read.
   for (int i = 0; i < 250 && writer_->stats().state == storage::WriterState::starting; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -476,6 +479,18 @@ void Runtime::stop() {
   spdlog::info("stopped: {} samples accepted, {} committed, {} buffered", st.accepted,
                st.committed, st.buffered);
   writer_.reset();
+}
+
+void Runtime::power_fail(bool asserted, const std::string& detail) {
+  std::lock_guard writer_lock(writer_mu_);
+  power_failing_ = asserted;
+  if (!writer_) return;
+  // The event first: it commits with everything queued before it (events are immediate), and
+  // commit-at-once then covers everything after it.
+  writer_->enqueue(make_event(
+      asserted ? storage::EventKind::power_fail : storage::EventKind::power_restored, "", detail));
+  writer_->set_commit_at_once(asserted);
+  writer_->flush();
 }
 
 bool Runtime::with_writer(const std::function<void(storage::Writer&)>& fn) {

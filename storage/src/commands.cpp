@@ -74,12 +74,16 @@ const char* to_string(EventKind kind) noexcept {
       return "access_denied";
     case EventKind::clock_step:
       return "clock_step";
+    case EventKind::power_fail:
+      return "power_fail";
+    case EventKind::power_restored:
+      return "power_restored";
   }
   return "storage_note";
 }
 
 std::optional<EventKind> event_kind_from_string(const std::string& s) noexcept {
-  for (int i = 0; i <= static_cast<int>(EventKind::clock_step); ++i) {
+  for (int i = 0; i <= static_cast<int>(EventKind::power_restored); ++i) {
     const auto k = static_cast<EventKind>(i);
     if (s == to_string(k)) return k;
   }

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <utility>
 
 #include "writer_db.hpp"
 
@@ -37,7 +38,9 @@ std::unique_ptr<Writer> Writer::start(WriterOptions options) {
   return w;
 }
 
-Writer::Writer(WriterOptions options) : options_(std::move(options)) {
+Writer::Writer(WriterOptions options)
+    : options_(std::move(options)),
+      clock_(options_.clock != nullptr ? options_.clock : &real_clock()) {
   if (options_.boot_id.empty()) options_.boot_id = read_boot_id();
   if (!options_.now_utc_ns) options_.now_utc_ns = [] { return plumb::utc_ns(); };
   max_page_count_.store(options_.max_page_count);
@@ -51,7 +54,7 @@ void Writer::stop() {
     std::lock_guard lk(mu_);
     stop_ = true;
   }
-  cv_.notify_all();
+  wake_.notify();
   if (thread_.joinable()) thread_.join();
 }
 
@@ -64,17 +67,18 @@ bool Writer::push(Item item, bool bounded) noexcept {
   try {
     std::lock_guard lk(mu_);
     if (stop_) return false;
-    if (incoming_.empty()) oldest_incoming_ = std::chrono::steady_clock::now();
+    if (incoming_.empty()) oldest_incoming_ = steady_now();
     // Events and commands (calibrations, activations, sessions) are durable at once, whatever
     // the durability window (docs/storage.md §3): they commit with everything queued before.
-    const bool immediate = std::holds_alternative<Event>(item) ||
+    // So is every item while the power is failing (set_commit_at_once).
+    const bool immediate = commit_at_once_ || std::holds_alternative<Event>(item) ||
                            std::holds_alternative<std::unique_ptr<Command>>(item);
     incoming_.push_back(std::move(item));
     buffered_.fetch_add(1, std::memory_order_relaxed);
     if (immediate) flush_ = true;
     const bool wake =
         immediate || incoming_.size() == 1 || incoming_.size() >= options_.batch_max_items;
-    if (wake) cv_.notify_one();
+    if (wake) wake_.notify();
     return true;
   } catch (...) {  // allocation failure: count as overflow rather than throw into the poll loop
     return false;
@@ -90,12 +94,14 @@ std::uint64_t Writer::enqueue(Sample sample) noexcept {
   try {
     std::lock_guard lk(mu_);
     if (stop_) return 0;
-    if (incoming_.empty()) oldest_incoming_ = std::chrono::steady_clock::now();
+    if (incoming_.empty()) oldest_incoming_ = steady_now();
     const std::uint64_t seq = next_seq_.load(std::memory_order_relaxed) + 1;
     incoming_.push_back(SampleItem{seq, std::move(sample)});
     next_seq_.store(seq, std::memory_order_release);
     buffered_.fetch_add(1, std::memory_order_relaxed);
-    if (incoming_.size() == 1 || incoming_.size() >= options_.batch_max_items) cv_.notify_one();
+    if (commit_at_once_) flush_ = true;
+    if (commit_at_once_ || incoming_.size() == 1 || incoming_.size() >= options_.batch_max_items)
+      wake_.notify();
     return seq;
   } catch (...) {
     overflowed_.fetch_add(1, std::memory_order_relaxed);
@@ -155,7 +161,7 @@ bool Writer::wait_committed(std::uint64_t seq, std::chrono::milliseconds timeout
   std::unique_lock lk(mu_);
   flush_ = true;
   flush_rollups_ = true;  // a caller that waits reads back what it wrote, rollups included
-  cv_.notify_one();
+  wake_.notify();
   return committed_cv_.wait_for(lk, timeout, [&] { return committed_seq() >= seq; });
 }
 
@@ -164,7 +170,22 @@ void Writer::flush() noexcept {
     std::lock_guard lk(mu_);
     flush_ = true;
   }
-  cv_.notify_one();
+  wake_.notify();
+}
+
+void Writer::set_commit_at_once(bool on) noexcept {
+  {
+    std::lock_guard lk(mu_);
+    if (on && !commit_at_once_) power_sync_since_ns_ = clock_->now_ns();
+    commit_at_once_ = on;
+    if (on) flush_ = true;
+  }
+  wake_.notify();
+}
+
+bool Writer::commit_at_once() const noexcept {
+  std::lock_guard lk(mu_);
+  return commit_at_once_;
 }
 
 WriterStats Writer::stats() const {
@@ -332,7 +353,7 @@ void Writer::enter_fault(const SqlError& error, const char* during) {
   }
   if (first) {
     faults_.fetch_add(1);
-    fault_since_ = std::chrono::steady_clock::now();
+    fault_since_ = steady_now();
     state_.store(WriterState::faulted);
     spdlog::error("storage: fault during {}: {} (code {}); buffering in memory", during,
                   error.message, error.code);
@@ -357,8 +378,7 @@ void Writer::enter_fault(const SqlError& error, const char* during) {
 }
 
 void Writer::leave_fault() {
-  const auto secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - fault_since_).count();
+  const auto secs = std::chrono::duration<double>(steady_now() - fault_since_).count();
   spdlog::warn("storage: writing resumed after {:.1f} s", secs);
   note_event(EventKind::storage_resumed, fmt::format("writing resumed after {:.1f} s; {} samples "
                                                      "overflowed so far",
@@ -442,7 +462,7 @@ SqlStatus Writer::commit_batch(std::size_t& taken, bool flush_rollups) {
   for (const auto& [sensor, m] : new_marks) db.marks.emplace(sensor, m);
   if (flush_rollups) {
     db.rollups_flushed(flushed_upto);
-    next_rollup_flush_ = std::chrono::steady_clock::now() + options_.rollup_flush_interval;
+    next_rollup_flush_ = steady_now() + options_.rollup_flush_interval;
   } else {
     for (const auto& [key, acc] : buckets) db.pending_rollups[key].merge(acc);
     for (const auto& [sensor, u] : upto) {
@@ -506,7 +526,7 @@ void Writer::run_command(Command& cmd) {
 }
 
 void Writer::maybe_prune(bool force) {
-  const auto now = std::chrono::steady_clock::now();
+  const auto now = steady_now();
   // Short of space on the volume: prune at once, not at the next retention interval (the
   // feed of one interval may be more than the reserve holds).
   const std::int64_t volume_rows = volume_prune_rows_;
@@ -641,7 +661,7 @@ void Writer::budget_wal() {
   const std::int64_t guess = bytes_per_sample_ > 0 ? bytes_per_sample_ : kGuessBytesPerSample;
   // Near the reserve: measure what a stored sample costs (used pages per raw row), at most
   // once a minute (count(*) reads the whole table; the cost per row hardly changes).
-  const auto now = std::chrono::steady_clock::now();
+  const auto now = steady_now();
   if (deficit(2 * guess) > -reserve && (bytes_per_sample_ == 0 || now >= next_sample_measure_)) {
     next_sample_measure_ = now + std::chrono::minutes(1);
     const auto pages = db.db.query_int("PRAGMA page_count");
@@ -669,7 +689,7 @@ void Writer::budget_wal() {
 void Writer::maybe_flush_rollups(bool stopping) {
   Impl& db = *impl_;
   if (db.pending_rollups.empty()) return;
-  if (!stopping && std::chrono::steady_clock::now() < next_rollup_flush_) return;
+  if (!stopping && steady_now() < next_rollup_flush_) return;
   std::unordered_map<std::int64_t, std::int64_t> upto;
   {
     Transaction tx(db.db);
@@ -682,33 +702,51 @@ void Writer::maybe_flush_rollups(bool stopping) {
   }
   db.on_commit();
   db.rollups_flushed(upto);
-  next_rollup_flush_ = std::chrono::steady_clock::now() + options_.rollup_flush_interval;
+  next_rollup_flush_ = steady_now() + options_.rollup_flush_interval;
+}
+
+void Writer::wait_locked(std::unique_lock<std::mutex>& lk,
+                         std::chrono::steady_clock::time_point until,
+                         const std::function<bool()>& pred) {
+  // The Wakeup remembers a notification given between the check and the wait, so none is
+  // lost; a stale one only makes the loop check once more.
+  while (!pred()) {
+    const auto deadline_ns =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(until.time_since_epoch()).count();
+    if (clock_->now_ns() >= deadline_ns) return;
+    lk.unlock();
+    (void)clock_->wait_until(deadline_ns, wake_);
+    lk.lock();
+  }
 }
 
 void Writer::wait_retry() {
   const auto delay = backoff_.next();
   if (options_.on_retry_wait) options_.on_retry_wait(delay);
+  const auto until = steady_now() + delay;
   std::unique_lock lk(mu_);
-  cv_.wait_for(lk, delay, [&] { return stop_; });
+  wait_locked(lk, until, [&] { return stop_; });
 }
 
 void Writer::run() {
-  next_prune_ = std::chrono::steady_clock::now() + options_.retention.prune_interval;
-  next_rollup_flush_ = std::chrono::steady_clock::now() + options_.rollup_flush_interval;
+  next_prune_ = steady_now() + options_.retention.prune_interval;
+  next_rollup_flush_ = steady_now() + options_.rollup_flush_interval;
   bool stopping = false;
+  bool first_pass = true;  // opens the database at once, not after the first idle wait
   while (true) {
     bool rollups_now = false;
+    std::int64_t power_sync_since_ns = 0;  // a power-fail commit asked for at this time
     {
       std::unique_lock lk(mu_);
       const auto have_work = [&] {
         return stop_ || flush_ || incoming_.size() >= options_.batch_max_items;
       };
-      if (incoming_.empty() && pending_.empty()) {
-        cv_.wait_for(lk, options_.retention.prune_interval,
-                     [&] { return stop_ || flush_ || !incoming_.empty(); });
+      if (incoming_.empty() && pending_.empty() && !first_pass) {
+        wait_locked(lk, steady_now() + options_.retention.prune_interval,
+                    [&] { return stop_ || flush_ || !incoming_.empty(); });
       }
       if (!incoming_.empty() && !have_work()) {
-        cv_.wait_until(lk, oldest_incoming_ + options_.batch_max_delay, have_work);
+        wait_locked(lk, oldest_incoming_ + options_.batch_max_delay, have_work);
       }
       for (auto& item : incoming_) pending_.push_back(std::move(item));
       incoming_.clear();
@@ -716,8 +754,18 @@ void Writer::run() {
       flush_ = false;
       rollups_now = flush_rollups_;
       flush_rollups_ = false;
+      power_sync_since_ns = std::exchange(power_sync_since_ns_, 0);
     }
+    first_pass = false;
     if (!ensure_open()) {
+      if (power_sync_since_ns != 0) {
+        spdlog::error(
+            "storage: power failing, and the database cannot be opened: {} items are "
+            "only in memory",
+            buffered_.load());
+        std::lock_guard lk(mu_);
+        if (power_sync_since_ns_ == 0) power_sync_since_ns_ = power_sync_since_ns;
+      }
       if (stopping) break;
       wait_retry();
       continue;
@@ -740,8 +788,7 @@ void Writer::run() {
       }
       // flush() / events commit at once but leave the rollups pending: they are recomputed
       // from the committed samples after a crash (docs/storage.md §3 "Rollups").
-      const bool flush_rollups = stopping || rollups_now ||
-                                 std::chrono::steady_clock::now() >= next_rollup_flush_ ||
+      const bool flush_rollups = stopping || rollups_now || steady_now() >= next_rollup_flush_ ||
                                  impl_->pending_samples >= options_.rollup_flush_samples;
       if (auto st = commit_batch(taken, flush_rollups); !st) {
         if (impl_) impl_->on_rollback();
@@ -754,6 +801,21 @@ void Writer::run() {
         state_.store(WriterState::healthy);
       }
       backoff_.reset();
+    }
+    if (failed) {
+      if (power_sync_since_ns != 0) {
+        spdlog::error(
+            "storage: power failing, and the commit failed: {} items are only in "
+            "memory",
+            buffered_.load());
+        std::lock_guard lk(mu_);
+        if (power_sync_since_ns_ == 0) power_sync_since_ns_ = power_sync_since_ns;
+      }
+    } else if (power_sync_since_ns != 0) {
+      spdlog::warn(
+          "storage: power failing: everything accepted (up to sample {}) is committed "
+          "and synced, {:.1f} ms after the signal",
+          committed_seq(), static_cast<double>(clock_->now_ns() - power_sync_since_ns) * 1e-6);
     }
     if (failed) {
       if (stopping) break;

@@ -44,7 +44,7 @@ TEST(Logging, SuppressedCountIsReportedWhenTheWindowEnds) {
   ASSERT_EQ(pipe2(p, O_NONBLOCK), 0);
   plumb::daemon::setup_logging({"info", 1, p[1]});
   for (int i = 0; i < 5; ++i) spdlog::warn("port /dev/ttyUSB0 unavailable");
-  usleep(1'100'000);
+  usleep(1'100'000);  // real time is the point: the 1 s window runs on the sink's steady clock
   spdlog::warn("port /dev/ttyUSB0 unavailable");
   EXPECT_EQ(drain(p[0]),
             "<4>plumbd: warning: port /dev/ttyUSB0 unavailable\n"

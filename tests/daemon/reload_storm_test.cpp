@@ -101,7 +101,7 @@ TEST(ReloadStorm, SighupStormKeepsEachSensorsIntervalAndCounters) {
   const std::int64_t storm_start_utc_ns = plumb::utc_ns();
   for (int k = 0; k < 100; ++k) {
     daemon.signal(SIGHUP);
-    std::this_thread::sleep_for(50ms);
+    std::this_thread::sleep_for(50ms);  // paces the producer: a storm of 100 SIGHUPs over 5 s
   }
   // The daemon answers again once the last reload is done; then a few more polls.
   std::uint64_t after = 0;

@@ -78,7 +78,7 @@ TEST(SocketLimits, NonReadingClientsCostBoundedMemory) {
     }
     peak_kb = std::max(peak_kb, status_kb(d.pid(), "VmRSS"));
     if (all_sent) break;
-    std::this_thread::sleep_for(10ms);
+    std::this_thread::sleep_for(10ms);  // paces the producer while the daemon holds back replies
   }
   // The daemon goes on answering other clients while they wait.
   auto r = plumb::testing::request(d.socket(), "status", {}, 10s);

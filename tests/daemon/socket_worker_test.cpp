@@ -177,13 +177,14 @@ class SocketWorker : public ::testing::Test {
     const auto deadline = std::chrono::steady_clock::now() + 30s;
     bool ready = false;
     while (!ready && std::chrono::steady_clock::now() < deadline) {
-      std::this_thread::sleep_for(200ms);
       Conn c(socket_);
       auto s = c.call({{"id", 0}, {"method", "sensors"}});
-      if (!s || !(*s)["ok"].get<bool>()) continue;
-      ready = !(*s)["result"]["sensors"].empty();
-      for (const auto& v : (*s)["result"]["sensors"])
-        ready = ready && !v["latest_utc_ns"].is_null();
+      if (s && (*s)["ok"].get<bool>()) {
+        ready = !(*s)["result"]["sensors"].empty();
+        for (const auto& v : (*s)["result"]["sensors"])
+          ready = ready && !v["latest_utc_ns"].is_null();
+      }
+      if (!ready) std::this_thread::sleep_for(100ms);  // poll period of the wait
     }
     ASSERT_TRUE(ready) << "no sample from every sensor of plumbsim within 30 s";
   }
@@ -343,13 +344,14 @@ TEST_F(SocketWorker, StalledWriterGivesStorageTimeoutAndTheChangeLandsLater) {
   json last;
   const auto deadline = std::chrono::steady_clock::now() + 40s;
   while (!landed && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(200ms);
     auto show = c.call({{"id", 7}, {"method", "calib.show"}, {"params", {{"sensor", "L2-jy"}}}});
-    if (!show || !(*show)["ok"].get<bool>()) continue;
-    last = *show;
-    const auto& s = (*show)["result"]["sensors"][0];
-    landed = s["calibration_id"].get<std::int64_t>() != 0 &&
-             s["pipeline_calibration_id"] == s["calibration_id"] && !s["calibration"].is_null();
+    if (show && (*show)["ok"].get<bool>()) {
+      last = *show;
+      const auto& s = (*show)["result"]["sensors"][0];
+      landed = s["calibration_id"].get<std::int64_t>() != 0 &&
+               s["pipeline_calibration_id"] == s["calibration_id"] && !s["calibration"].is_null();
+    }
+    if (!landed) std::this_thread::sleep_for(100ms);  // poll period of the wait
   }
   ASSERT_TRUE(landed) << last.dump();
   const auto& cal = last["result"]["sensors"][0]["calibration"];

@@ -125,6 +125,13 @@ struct Storage {
   std::int64_t batch_max_samples = 20'000;  // bound on one transaction (memory), not the policy
   std::int64_t batch_max_ms = 0;            // 0 = the durability window; else overrides it (ms)
   double card_endurance_tbw = 0;  // the card's rated endurance (TB written); 0 = not given
+  // Power-fail input (docs/storage.md §3 "What a power cut can and cannot lose"): a GPIO line
+  // wired to a supply supervisor or supercap controller. On its asserting edge everything
+  // buffered is committed and synced at once, and until it is released every sample is.
+  std::string power_fail_chip;     // empty: no power-fail input
+  unsigned power_fail_line = 0;    // line offset on the chip
+  bool power_fail_rising = false;  // power_fail_edge: "falling" (default) or "rising"
+  int power_fail_key_line = 0;     // line of power_fail_chip in the file, for messages
 };
 
 struct Socket {

@@ -74,7 +74,8 @@ struct RuntimeOptions {
   std::int64_t stall_limit_ms = 10'000;   // a thread silent this long is not alive
   // Opens the [bus.gpio] lines; empty: libgpiod (tests pass one returning FakeOutputLine).
   GpioLineOpener open_gpio_line;
-  // Time and sleep of the pipeline thread and the pollers (plumb/clock.hpp); null: real.
+  // Time and sleep of the pipeline thread, the pollers and the storage writer (its durability
+  // window, rollup, retention and back-off timers; plumb/clock.hpp); null: real.
   Clock* clock = nullptr;
 };
 
@@ -106,6 +107,12 @@ class Runtime {
   // For threads other than the main one (socket workers, the reprocess job): runs fn with the
   // writer while reload cannot replace it; false when there is none (stopping).
   bool with_writer(const std::function<void(storage::Writer&)>& fn);
+
+  // The power-fail input changed (PowerFailWatch, docs/storage.md §3): asserted, the writer
+  // commits everything buffered and syncs at once, then every item as it arrives; released,
+  // the durability window applies again. Stored as a power_fail / power_restored event. The
+  // state survives a reload that replaces the writer. Main thread.
+  void power_fail(bool asserted, const std::string& detail);
 
   // Test hook: makes the pipeline thread stop ticking (a stalled scheduler) so that a test can
   // show the watchdog is no longer fed.
@@ -164,6 +171,7 @@ class Runtime {
   std::atomic<bool> stop_{false};
   std::atomic<bool> pipeline_idle_{false};  // blocked waiting for readings: not stalled
   std::atomic<bool> stall_{false};
+  bool power_failing_ = false;  // guarded by writer_mu_
   std::atomic<std::int64_t> pipeline_tick_mono_ns_{0};
   std::atomic<std::uint64_t> samples_dropped_{0};
 };

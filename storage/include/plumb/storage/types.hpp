@@ -62,6 +62,8 @@ enum class EventKind : std::uint8_t {
   storage_note,        // storage housekeeping worth a line (corrupt file moved aside, ...)
   access_denied,       // the socket refused a request (peer credentials); detail says who
   clock_step,          // the wall clock was stepped (set) by more than the threshold; detail: size
+  power_fail,          // the power-fail input was asserted: everything buffered was committed
+  power_restored,      // the power-fail input was released again (the cut did not come)
   // Stored as text (events.kind): a new kind needs no migration; append here, and keep
   // event_kind_from_string's loop ending at the last one.
 };

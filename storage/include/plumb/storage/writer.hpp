@@ -18,6 +18,7 @@
 #include <variant>
 #include <vector>
 
+#include "plumb/clock.hpp"
 #include "plumb/storage/schema.hpp"
 #include "plumb/storage/sqlite.hpp"
 #include "plumb/storage/types.hpp"
@@ -62,6 +63,10 @@ struct WriterOptions {
   std::chrono::milliseconds retry_interval_max{8000};
   // Test seam: told each back-off delay before the writer waits it out (virtual-time tests).
   std::function<void(std::chrono::milliseconds)> on_retry_wait;
+  // Time and wake-ups of the writer thread (plumb/clock.hpp): the durability window, the
+  // rollup flush and retention intervals and the fault back-off are measured and waited on
+  // this clock. Null: the real clock. A VirtualClock lets tests run the window in virtual time.
+  Clock* clock = nullptr;
   // Runs on the writer thread each time the database has been opened (at start, again after
   // a fault, late), before anything buffered is committed, with the active calibration of
   // every sensor that has one. It may return a function that the writer then applies to every
@@ -147,6 +152,12 @@ class Writer {
   bool wait_committed(std::uint64_t seq, std::chrono::milliseconds timeout);
   // Ask for an immediate commit of everything queued.
   void flush() noexcept;
+  // Power failing (docs/storage.md §3 "What a power cut can and cannot lose"): on, it commits
+  // everything buffered at once (COMMIT with synchronous=FULL: the WAL is synced) and, until
+  // turned off, every item as it arrives, as events are, whatever the durability window. The
+  // writer logs when the first such commit is durable.
+  void set_commit_at_once(bool on) noexcept;
+  [[nodiscard]] bool commit_at_once() const noexcept;
   void stop();
 
   [[nodiscard]] WriterStats stats() const;
@@ -227,18 +238,27 @@ class Writer {
   void forget_stored_events(std::size_t queued_committed, bool own_committed);
   void maybe_prune(bool now = false);
   void wait_retry();
+  // Waits (lk held on entry and return) until pred() or the deadline, on the clock.
+  void wait_locked(std::unique_lock<std::mutex>& lk, std::chrono::steady_clock::time_point until,
+                   const std::function<bool()>& pred);
+  [[nodiscard]] std::chrono::steady_clock::time_point steady_now() const noexcept {
+    return std::chrono::steady_clock::time_point{std::chrono::nanoseconds(clock_->now_ns())};
+  }
   void after_open(const OpenReport& report);
 
   WriterOptions options_;
+  Clock* clock_;
   std::thread thread_;
 
   mutable std::mutex mu_;  // guards incoming_, stop_, flush_, ack_callback_, last_error_
-  std::condition_variable cv_;
+  Wakeup wake_;            // producers -> writer thread (on clock_)
   std::condition_variable committed_cv_;
   std::vector<Item> incoming_;
   std::chrono::steady_clock::time_point oldest_incoming_{};
   bool stop_ = false;
   bool flush_ = false;
+  bool commit_at_once_ = false;           // power failing: every item commits as it arrives
+  std::int64_t power_sync_since_ns_ = 0;  // set_commit_at_once(true) not yet durable (clock_)
   bool flush_rollups_ = false;  // wait_committed(): the pending rollups too
   std::function<void(std::uint64_t)> ack_callback_;
   std::string last_error_;

@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <string>
 #include <vector>
@@ -280,6 +281,53 @@ TEST_F(RuntimeVirtualTime, PowerFailEdgeCommitsTheWindowAtOnce) {
   const auto kinds = event_kinds();
   EXPECT_EQ(std::count(kinds.begin(), kinds.end(), "power_fail"), 1);
   EXPECT_EQ(std::count(kinds.begin(), kinds.end(), "power_restored"), 1);
+}
+
+// The writer's fault back-off runs on the Runtime's clock too (docs/storage.md §4: 1 s,
+// doubling to 8 s): storage under a path that cannot be a directory (a regular file in the
+// way, which stops root as well) is retried at exactly those virtual delays, the samples
+// wait in memory, and once the path is fixed the next retry commits every one of them.
+TEST_F(RuntimeVirtualTime, StorageFaultBackOffInVirtualTime) {
+  rt_.reset();
+  const fs::path blocker = dir_ / "not-a-dir";
+  { std::ofstream(blocker) << "x"; }
+  auto cfg = plumb::config::parse(R"(
+[tower]
+id = "t"
+x_azimuth_deg = 0.0
+height_m = 10.0
+[[level]]
+name = "L1"
+height_m = 5.0
+)",
+                                  "vt.toml");
+  ASSERT_TRUE(cfg) << cfg.error().message();
+  cfg->storage.path = (blocker / "plumb.db").string();
+  plumb::daemon::RuntimeOptions opt;
+  opt.clock = &clock_;
+  auto rt = plumb::daemon::Runtime::start(std::move(*cfg), opt);
+  ASSERT_TRUE(rt) << rt.error().message;
+  rt_ = std::move(*rt);
+  ASSERT_TRUE(settle());
+  EXPECT_EQ(rt_->health().storage_state, "faulted");
+  const std::uint64_t last = sample(1);
+  ASSERT_GT(last, 0u);
+  // The pipeline waits without a deadline; the only deadline is the writer's next retry.
+  for (const std::int64_t delay_s : {1, 2, 4, 8, 8}) {
+    ASSERT_TRUE(settle());
+    EXPECT_EQ(clock_.next_deadline() - clock_.now_ns(), delay_s * kS);
+    ASSERT_TRUE(clock_.run_for(delay_s * kS, kThreads));
+  }
+  ASSERT_TRUE(settle());
+  EXPECT_EQ(rt_->writer().committed_seq(), 0u);
+  EXPECT_EQ(rt_->health().storage_state, "faulted");
+  // Fixed: the next retry (8 s later) opens the database and commits what waited.
+  fs::remove(blocker);
+  fs::create_directories(blocker);
+  ASSERT_TRUE(clock_.run_for(8 * kS, kThreads));
+  ASSERT_TRUE(settle());
+  EXPECT_EQ(rt_->writer().committed_seq(), last);
+  EXPECT_EQ(rt_->health().storage_state, "healthy");
 }
 
 }  // namespace

@@ -283,6 +283,33 @@ TEST_F(RuntimeVirtualTime, PowerFailEdgeCommitsTheWindowAtOnce) {
   EXPECT_EQ(std::count(kinds.begin(), kinds.end(), "power_restored"), 1);
 }
 
+// Rollups are written once per flush interval (WriterOptions::rollup_flush_interval, 600 s;
+// docs/storage.md §3 "Rollups"), not with every commit: in virtual time the committed
+// samples have no stored minute row until the interval since the writer started is over.
+TEST_F(RuntimeVirtualTime, RollupsAreStoredOncePerFlushInterval) {
+  const std::int64_t started = clock_.now_ns();
+  const std::uint64_t last = sample(1);
+  const std::int64_t utc = clock_.stamp().utc_ns;
+  ASSERT_TRUE(clock_.run_for(31 * kS, kThreads));  // past the window: committed
+  ASSERT_TRUE(settle());
+  ASSERT_EQ(rt_->writer().committed_seq(), last);
+  const auto minute_rows = [&] {
+    auto r = plumb::storage::Reader::open(db_);
+    EXPECT_TRUE(r) << r.error().message;
+    if (!r) return std::size_t{0};
+    auto rows = r->rollups("s1", 60, utc - 3600 * kS, utc + 3600 * kS);
+    EXPECT_TRUE(rows) << rows.error().message;
+    return rows ? rows->size() : std::size_t{0};
+  };
+  EXPECT_EQ(minute_rows(), 0u);
+  ASSERT_TRUE(clock_.run_until(started + 590 * kS, kThreads));
+  ASSERT_TRUE(settle());
+  EXPECT_EQ(minute_rows(), 0u) << "rollups written before the flush interval";
+  ASSERT_TRUE(clock_.run_until(started + 603 * kS, kThreads));
+  ASSERT_TRUE(settle());
+  EXPECT_EQ(minute_rows(), 1u);
+}
+
 // The writer's fault back-off runs on the Runtime's clock too (docs/storage.md §4: 1 s,
 // doubling to 8 s): storage under a path that cannot be a directory (a regular file in the
 // way, which stops root as well) is retried at exactly those virtual delays, the samples

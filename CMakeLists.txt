@@ -18,6 +18,8 @@ option(PLUMB_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 
 include(GNUInstallDirs)
 include(cmake/PlumbOptions.cmake)
+# project(VERSION) above is the one version; PlumbVersion adds the git suffix (plumb::version).
+include(cmake/PlumbVersion.cmake)
 
 # Every dependency is a Debian 12 package (scripts/install-deps); nothing is fetched.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -34,10 +36,22 @@ foreach(dir core model drivers storage poller config sim daemon cli systemd)
   endif()
 endforeach()
 
-# Documentation: the README, the contract pages and the annotated configuration example.
-install(FILES README.md docs/conventions.md docs/protocol.md docs/storage.md
-              config/plumbd.example.toml
-        DESTINATION ${CMAKE_INSTALL_DOCDIR})
+# The version header (cmake/PlumbVersion.cmake) for the three programs' --version and the
+# daemon's status reply; linked here so that the folders' own CMakeLists stay as they are.
+target_link_libraries(plumb_daemon PRIVATE plumb::version)
+foreach(program plumbd plumbctl plumbsim)
+  target_link_libraries(${program} PRIVATE plumb::version)
+endforeach()
+
+# Documentation (Debian: /usr/share/doc/plumb): the README, and the pages it links to as
+# docs/*.md beside it so that its links hold; the annotated configuration example.
+install(FILES README.md config/plumbd.example.toml DESTINATION ${CMAKE_INSTALL_DOCDIR})
+file(GLOB PLUMB_DOC_PAGES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/docs/*.md)
+install(FILES ${PLUMB_DOC_PAGES} DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)
+# The simulator's scenarios and README (Debian package plumb-sim).
+install(DIRECTORY sim/scenarios/ DESTINATION ${CMAKE_INSTALL_DATADIR}/plumb-sim/scenarios)
+install(FILES sim/README.md DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/plumb-sim)
+include(cmake/PlumbManPages.cmake)
 
 if(PLUMB_BUILD_TESTS)
   enable_testing()

@@ -154,6 +154,7 @@ int run_status(const Common& c) {
   fmt::print("plumbd pid {}, protocol {}, up since {}, tower {}\n", d.value("pid", 0),
              d.value("protocol", 0), local_of(d["started_utc_ns"]), r.value("tower", ""));
   fmt::print("configuration {}\n", d.value("config", ""));
+  fmt::print("version {} (commit {})\n", d.value("version", "?"), d.value("commit", "?"));
   fmt::print("{}\n", h.value("summary", ""));
   if (const auto& rec = h["storage_recovery"]; rec.is_object()) {
     fmt::print("storage recovered: corrupt database moved aside to {}; {} calibrations and {} "

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include "commands.hpp"
+#include "plumb/version.hpp"
 
 int main(int argc, char** argv) {
   // Diagnostics go to stderr; stdout is reserved for the command's output.
@@ -12,6 +13,8 @@ int main(int argc, char** argv) {
 
   CLI::App app{"plumbctl - tower tilt monitoring: geodesy, calibration and the plumbd client"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("plumbctl ") + plumb::kVersionLineSuffix,
+                       "print the version and the commit it was built from, and exit");
   int exit_code = plumbctl::kExitOk;
   plumbctl::register_geodesy(app, &exit_code);
   plumbctl::register_calib(app, &exit_code);
@@ -23,6 +26,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     app.exit(e);

@@ -12,6 +12,4 @@ target_include_directories(plumb_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(plumb_config PUBLIC plumb::core plumb::drivers
                       PRIVATE fmt::fmt plumb::warnings)
 target_compile_features(plumb_config PUBLIC cxx_std_20)
-# The absolute SYSCONFDIR is the one plumbd.service names (/etc for the /usr prefix).
-install(FILES plumbd.example.toml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/plumb
-        RENAME plumbd.toml)
+# Installed as /etc/plumb/plumbd.toml by systemd/install.cmake, beside the unit naming it.

@@ -25,6 +25,7 @@
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/daemon/socket_server.hpp"
 #include "plumb/time.hpp"
+#include "plumb/version.hpp"
 
 namespace {
 
@@ -123,6 +124,8 @@ int main(int argc, char** argv) {
                "print the embedded annotated default configuration and exit");
   app.add_option("--socket", socket_path,
                  "socket path, overriding the configuration's socket.path");
+  app.set_version_flag("--version", fmt::format("plumbd {}", plumb::kVersionLineSuffix),
+                       "print the version and the commit it was built from, and exit");
   app.add_flag("--test-stall-on-usr2", stall_hook,
                "testing only: SIGUSR2 stops the scheduler's heartbeat to exercise the watchdog");
   try {

@@ -16,6 +16,7 @@
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/digest.hpp"
 #include "plumb/time.hpp"
+#include "plumb/version.hpp"
 
 namespace plumb::daemon {
 namespace {
@@ -283,6 +284,8 @@ std::string RequestHandler::status(const protocol::Request& r, std::size_t clien
   json j;
   j["daemon"] = {{"pid", getpid()},
                  {"protocol", protocol::kProtocolVersion},
+                 {"version", plumb::kVersion},
+                 {"commit", plumb::kGitCommit},
                  {"started_utc_ns", started_utc_ns_},
                  {"started_utc", iso(started_utc_ns_)},
                  {"config", runtime_.config().source},

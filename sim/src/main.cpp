@@ -24,6 +24,7 @@
 #include "plumb/sim/scenario_json.hpp"
 #include "plumb/sim/sim_bus.hpp"
 #include "plumb/time.hpp"
+#include "plumb/version.hpp"
 
 namespace {
 
@@ -195,6 +196,8 @@ int main(int argc, char** argv) {
                  "calibration rig: write the total station's GSI-16 job here");
   app.add_option("--calib-truth", calib_truth_path,
                  "calibration rig: write the true mounting and attitudes here (JSON)");
+  app.set_version_flag("--version", std::string("plumbsim ") + plumb::kVersionLineSuffix,
+                       "print the version and the commit it was built from, and exit");
   app.add_option("--duration-s", duration_s, "stop after this many seconds (0: at SIGINT/SIGTERM)");
   CLI11_PARSE(app, argc, argv);
 

@@ -21,7 +21,9 @@ check -f "$prefix/lib/sysusers.d/plumb.conf"
 check -f "$prefix/lib/tmpfiles.d/plumb.conf"
 check -f "$prefix/lib/udev/rules.d/60-plumb-gpio.rules"
 check -f "$sysconfdir/plumb/plumbd.toml"
-for d in README.md conventions.md protocol.md storage.md plumbd.example.toml; do check -f "$docdir/$d"; done
+for d in README.md plumbd.example.toml docs/conventions.md docs/protocol.md docs/storage.md; do
+  check -f "$docdir/$d"
+done
 
 # The unit names the installed binary and configuration, and the installed docs.
 for want in "ExecStart=$bindir/plumbd --config $sysconfdir/plumb/plumbd.toml" \

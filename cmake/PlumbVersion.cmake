@@ -71,8 +71,10 @@ if(NOT _plumb_git_ok AND EXISTS ${_plumb_version_file})
     list(GET _lines 0 PLUMB_VERSION_FULL)
     list(GET _lines 1 PLUMB_GIT_COMMIT)
   endif()
-  set_property(DIRECTORY ${PROJECT_SOURCE_DIR} APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
-               ${_plumb_version_file})
+  if(NOT CMAKE_SCRIPT_MODE_FILE)
+    set_property(DIRECTORY ${PROJECT_SOURCE_DIR} APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+                 ${_plumb_version_file})
+  endif()
 endif()
 if(NOT PLUMB_VERSION_FULL MATCHES "^${PROJECT_VERSION}([+].*)?$")
   message(FATAL_ERROR "version ${PLUMB_VERSION_FULL} does not start with ${PROJECT_VERSION}")

@@ -234,7 +234,7 @@ plumb::Result<std::vector<pm::Observation>> load_observations_csv(
 
 // Observations from a file. One entry point per format: CSV today; a Leica GSI reader (model/)
 // plugs in here by extension (".gsi") without touching the rest of the command.
-// Leica GSI-8/16 (model/gsi.hpp, gsi.md): units are read per word, so --angle-unit does not
+// Leica GSI-8/16 (model/gsi.hpp, docs/gsi.md): units are read per word, so --angle-unit does not
 // apply. Plain polar blocks carry no time: the observations have none, and we say so.
 plumb::Result<std::vector<pm::Observation>> load_observations_gsi(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -418,7 +418,7 @@ int run_attitude(const AttitudeArgs& a) {
     out["theta_deg"] = s->theta_deg;
     out["x_p1_m"] = vec_json(s->x_p1_m);
     out["eq9_control"] =
-        "identity (S13, theta come from the same observations; geodesy.md erratum 10): use "
+        "identity (S13, theta come from the same observations; docs/geodesy.md erratum 10): use "
         "--layout for a real check";
   }
   out["alpha_deg"] = att.alpha_deg;
@@ -464,7 +464,7 @@ int run_attitude(const AttitudeArgs& a) {
   // Table for people.
   fmt::print("{}: {} ({} prisms, {} observations)\n", a.file,
              layout ? "least-squares rigid-body fit to the layout"
-                    : "three-prism method (geodesy.md eqs. 3-9)",
+                    : "three-prism method (docs/geodesy.md eqs. 3-9)",
              reduced->size(), obs->size());
   fmt::print("precision: {}\" angles, {} mm + {} ppm distances (1-sigma)\n\n",
              a.precision.angle_arcsec, a.precision.dist_mm, a.precision.dist_ppm);

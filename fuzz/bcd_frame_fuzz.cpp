@@ -19,7 +19,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto bytes = in.rest();
   (void)bcd::decode_frame(fr, bytes);
   (void)bcd::announced_length(bytes);
-  // The layouts of devices.md §2: 3-byte, 4-byte and temperature forms.
+  // The layouts of docs/devices.md §2: 3-byte, 4-byte and temperature forms.
   static const auto l3 = *bcd::parse_layout("x:3:2,y:3:2,skip:3");
   static const auto l4 = *bcd::parse_layout("x:4:4,y:4:4,skip:4");
   static const auto lt = *bcd::parse_layout("x:3:2,y:3:2,t:3:3");

@@ -26,7 +26,7 @@ namespace {
 using plumb::kNsPerS;
 using plumb::monotonic_ns;
 
-constexpr int kAddress = 0x50;          // WitMotion default slave (devices.md §1)
+constexpr int kAddress = 0x50;          // WitMotion default slave (docs/devices.md §1)
 constexpr std::uint16_t kStart = 0x3D;  // roll, pitch, yaw, temperature
 constexpr std::uint16_t kCount = 4;
 
@@ -176,7 +176,7 @@ int main(int argc, char** argv) {
     auto sim = plumb::sim::SimBus::create(spec, 1).value();
     sim->start();
     const std::string dev = sim->path();
-    // Physical limit (devices.md §1): request 8 + reply 5+2N characters, two 3.5-character
+    // Physical limit (docs/devices.md §1): request 8 + reply 5+2N characters, two 3.5-character
     // silences, plus the turnaround; 8N1 is 10 bits a character.
     const double char_s = 10.0 / baud;
     const double limit = 1.0 / ((8 + 3.5 + 5 + 2 * kCount + 3.5) * char_s + turnaround_ms * 1e-3);

@@ -25,7 +25,7 @@ const std::vector<double>& readings() {
   return r;
 }
 
-// Table 1 calibration of geodesy.md: additive +0.0978 / -0.2199; the mounting fit
+// Table 1 calibration of docs/geodesy.md: additive +0.0978 / -0.2199; the mounting fit
 // (plumbctl calib solve examples/calib/table1.csv): yaw -1.407, k_x -0.0606, k_y -0.1984.
 pm::ApplyPlan make_plan(pm::SensorType type, pm::CalibrationModelKind model) {
   pm::SensorSetup s;

@@ -13,7 +13,7 @@ namespace {
 
 namespace pm = plumb::model;
 
-// geodesy.md TV1 (rounded inputs).
+// docs/geodesy.md TV1 (rounded inputs).
 const std::vector<pm::Observation> kTv1 = {
     {"P1", 9.84113176, 92.01533623, 9.952512246, std::nullopt},
     {"P2", 10.23072649, 91.9543393, 10.14019569, std::nullopt},

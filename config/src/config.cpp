@@ -760,7 +760,7 @@ double estimated_transaction_ms(const Bus& bus, const Sensor& sensor) {
   const double char_ms = 1000.0 * bits / s.baud;
   const double silence_ms = s.baud > 19200 ? 1.75 : 3.5 * char_ms;
   // Frame sizes: Modbus read of 4 registers, request 8 bytes, reply 5 + 2*4 bytes
-  // (devices.md §1); BCD: request up to 8 bytes, reply up to 20 bytes (devices.md §2).
+  // (docs/devices.md §1); BCD: request up to 8 bytes, reply up to 20 bytes (docs/devices.md §2).
   const bool modbus = bus.protocol == "modbus-rtu";
   const double bytes = modbus ? 8.0 + 13.0 : 8.0 + 20.0;
   (void)sensor;

@@ -1,4 +1,4 @@
-// The Bewis / RION BCD bus over raw termios: read-XY transactions only (devices.md §2).
+// The Bewis / RION BCD bus over raw termios: read-XY transactions only (docs/devices.md §2).
 //
 // Nothing here sends the zero, address or baud commands: a daemon must never re-zero a
 // sensor on its own; those frames are built by bcd_codec.hpp for an explicit technician

@@ -1,4 +1,4 @@
-// Bewis / RION packed-BCD frame codecs (devices.md §2).
+// Bewis / RION packed-BCD frame codecs (docs/devices.md §2).
 #include "plumb/drivers/bcd_codec.hpp"
 
 #include <fmt/format.h>
@@ -42,7 +42,7 @@ std::vector<std::uint8_t> encode_frame(const Framing& framing, std::uint32_t add
                                        std::uint8_t command, std::span<const std::uint8_t> data) {
   std::vector<std::uint8_t> f;
   f.push_back(framing.header);
-  // LEN counts LEN, ADDR, CMD, DATA and CS: total length - 1 (devices.md §2).
+  // LEN counts LEN, ADDR, CMD, DATA and CS: total length - 1 (docs/devices.md §2).
   f.push_back(static_cast<std::uint8_t>(1 + framing.address_width + 1 + data.size() + 1));
   append_address(f, framing, address);
   f.push_back(command);
@@ -192,7 +192,7 @@ std::vector<std::uint8_t> build_read_xy(const Framing& framing, std::uint32_t ad
 
 std::vector<std::uint8_t> build_set_zero(const Framing& framing, std::uint32_t address,
                                          bool relative) {
-  const std::uint8_t mode = relative ? 0x01 : 0x00;  // devices.md §2: 00 absolute, 01 relative
+  const std::uint8_t mode = relative ? 0x01 : 0x00;  // docs/devices.md §2: 00 absolute, 01 relative
   return encode_frame(framing, address, kCmdSetZero, std::span(&mode, 1));
 }
 

@@ -1,4 +1,4 @@
-// candump -l log parsing, formatting and replay through a CanChannel (devices.md §5).
+// candump -l log parsing, formatting and replay through a CanChannel (docs/devices.md §5).
 #include "plumb/drivers/can_candump.hpp"
 
 #include <fmt/format.h>

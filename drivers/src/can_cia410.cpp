@@ -1,4 +1,4 @@
-// CANopen CiA 410 frame codecs (devices.md §3, CiA 301 v4.2).
+// CANopen CiA 410 frame codecs (docs/devices.md §3, CiA 301 v4.2).
 #include "plumb/drivers/can_cia410.hpp"
 
 #include <fmt/format.h>

@@ -1,4 +1,4 @@
-// SAE J1939 slope-sensor codecs and the averager (devices.md §4, J1939-71 ranges).
+// SAE J1939 slope-sensor codecs and the averager (docs/devices.md §4, J1939-71 ranges).
 #include "plumb/drivers/can_j1939.hpp"
 
 #include <fmt/format.h>

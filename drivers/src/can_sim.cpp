@@ -99,7 +99,7 @@ void CanSensorSim::send(const CanFrame& f) {
 }
 
 void CanSensorSim::send_tpdo(NodeState& n) {
-  // TPDO1 0x180 + node: 0x6010 then 0x6020, i16 little endian in resolution units (devices.md §3).
+  // TPDO1 0x180 + node: 0x6010 then 0x6020, i16 little endian in resolution units (docs/devices.md §3).
   const double unit = n.cfg.resolution_mdeg * 0.001;
   const auto x =
       static_cast<std::uint16_t>(static_cast<std::int16_t>(std::lround(n.cfg.long_deg / unit)));
@@ -155,7 +155,7 @@ void CanSensorSim::handle_sdo(NodeState& n, const CanFrame& f) {
 void CanSensorSim::handle(const CanFrame& f) {
   std::lock_guard lock(mu_);
   if (f.extended) return;
-  if (f.id == 0x000 && f.len >= 2) {  // NMT (devices.md §3)
+  if (f.id == 0x000 && f.len >= 2) {  // NMT (docs/devices.md §3)
     ++counters_.nmt_commands;
     for (auto& n : nodes_) {
       if (f.data[1] != 0 && f.data[1] != n.cfg.node) continue;
@@ -221,7 +221,7 @@ std::int64_t CanSensorSim::tick(std::int64_t now) {
     if (now >= s.next) {
       const double d = s.plus ? s.cfg.noise_deg : -s.cfg.noise_deg;
       s.plus = !s.plus;
-      // ID: priority 3, PGN, SA (devices.md §4); data little endian.
+      // ID: priority 3, PGN, SA (docs/devices.md §4); data little endian.
       if (!s.cfg.ssi2) {
         const auto p =
             static_cast<std::uint32_t>(std::lround((s.cfg.pitch_deg + d + 64.0) / 0.002));

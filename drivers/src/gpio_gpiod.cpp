@@ -1,4 +1,4 @@
-// OutputLine over libgpiod 1.6: chip lookup, output request, set, release (devices.md §6).
+// OutputLine over libgpiod 1.6: chip lookup, output request, set, release (docs/devices.md §6).
 #include "plumb/drivers/gpio_gpiod.hpp"
 
 #include <fmt/format.h>

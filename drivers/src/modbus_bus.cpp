@@ -200,7 +200,7 @@ class ModbusBus final : public Bus, public PacedBus {
                          fmt::format("{}: {}", s.device, modbus_strerror(e)));
     }
     if (opt_.rs485_mode && modbus_rtu_set_serial_mode(ctx.get(), MODBUS_RTU_RS485) != 0) {
-      // devices.md §1: the kernel RS-485 ioctl fails with ENOTTY on a pty or a plain UART.
+      // docs/devices.md §1: the kernel RS-485 ioctl fails with ENOTTY on a pty or a plain UART.
       spdlog::warn("{}: kernel RS-485 mode unavailable ({}); continuing in RS-232 mode", s.device,
                    modbus_strerror(errno));
     }

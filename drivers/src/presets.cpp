@@ -1,4 +1,4 @@
-// Device presets (devices.md §1, §2) and the resolution of a sensor's options against them.
+// Device presets (docs/devices.md §1, §2) and the resolution of a sensor's options against them.
 #include "plumb/drivers/presets.hpp"
 
 #include <fmt/format.h>
@@ -15,7 +15,7 @@ using modbus::ValueField;
 using modbus::ValueType;
 using modbus::WordOrder;
 
-// WitMotion WT901C-485 (devices.md §1): slave 0x50, function 0x03, 0x3D roll (X), 0x3E pitch
+// WitMotion WT901C-485 (docs/devices.md §1): slave 0x50, function 0x03, 0x3D roll (X), 0x3E pitch
 // (Y), 0x40 temperature in 0.01 degC, int16 big endian, angle = raw / 32768 * 180. One read
 // of 0x3D..0x40 (4 registers) carries X, Y and the temperature.
 RegisterMap witmotion_map() {
@@ -68,8 +68,8 @@ const std::vector<ModbusPreset>& modbus_table() {
   return t;
 }
 
-// Bewis / RION read-XY replies (devices.md §2 table). The measuring ranges of these models
-// are order options not given in devices.md: +-90 deg by default, configurable.
+// Bewis / RION read-XY replies (docs/devices.md §2 table). The measuring ranges of these models
+// are order options not given in docs/devices.md: +-90 deg by default, configurable.
 const std::vector<BcdPreset>& bcd_table() {
   static const std::vector<BcdPreset> t{
       {"bewis-bwm826",

@@ -1,4 +1,4 @@
-// Applying a calibration to one reading: the formulas of apply.hpp (geodesy.md "Applying a
+// Applying a calibration to one reading: the formulas of apply.hpp (docs/geodesy.md "Applying a
 // calibration to live readings", docs/conventions.md §4-§6), with constants precomputed.
 #include "plumb/model/apply.hpp"
 

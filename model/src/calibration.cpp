@@ -1,5 +1,5 @@
 // Calibration estimator: additive and mounting models, outlier screen, yaw F-test.
-// Model definitions and rules are in calibration.hpp (geodesy.md "Applying a calibration",
+// Model definitions and rules are in calibration.hpp (docs/geodesy.md "Applying a calibration",
 // docs/conventions.md §4-§6, the paper's Table 1).
 #include "plumb/model/calibration.hpp"
 

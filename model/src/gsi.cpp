@@ -101,7 +101,7 @@ class LineParser {
       }
     }
     if (any_dash) {
-      // '-----' placeholder (gsi.md pitfalls): only dashes after the zero padding.
+      // '-----' placeholder (docs/gsi.md pitfalls): only dashes after the zero padding.
       for (char c : w.data)
         if (c != '-' && c != '0')
           return fail(Errc::parse_error,
@@ -114,7 +114,7 @@ class LineParser {
     return Value{false, 0.0};
   }
 
-  // Angle words: unit codes 2, 3, 4, 5 (gsi.md "Unit codes").
+  // Angle words: unit codes 2, 3, 4, 5 (docs/gsi.md "Unit codes").
   Result<Value> angle(const Word& w) {
     long long iv = 0;
     auto r = integer_data(w, &iv);
@@ -160,7 +160,7 @@ class LineParser {
     return Value{false, sign * deg};
   }
 
-  // Length words: unit codes 0, 1, 6, 7, 8, in metres (gsi.md "Unit codes").
+  // Length words: unit codes 0, 1, 6, 7, 8, in metres (docs/gsi.md "Unit codes").
   Result<Value> length(const Word& w) const {
     long long iv = 0;
     auto r = integer_data(w, &iv);

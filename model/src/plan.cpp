@@ -38,7 +38,7 @@ GeoResult<bool> check_geometry(double distance_m, double spacing_m) {
 }
 
 double approx_sigma_deg(double distance_m, double spacing_m, const InstrumentPrecision& p) {
-  // geodesy.md "Precision": sigma_beta ~ sigma_gamma ~ sqrt(2) D sigma_z / S.
+  // docs/geodesy.md "Precision": sigma_beta ~ sigma_gamma ~ sqrt(2) D sigma_z / S.
   return units::rad_to_deg(std::sqrt(2.0) * distance_m * units::arcsec_to_rad(p.angle_arcsec) /
                            spacing_m);
 }

@@ -1,5 +1,5 @@
 // Attitude precision: point covariances, first-order (Jacobian) propagation, seeded Monte
-// Carlo and the closed forms of geodesy.md "Precision (first order, level sights)".
+// Carlo and the closed forms of docs/geodesy.md "Precision (first order, level sights)".
 #include "plumb/model/precision.hpp"
 
 #include <cmath>
@@ -172,7 +172,7 @@ GeoResult<MonteCarloResult> monte_carlo(std::span<const ReducedObservation> obse
 
 LevelSightSigma level_sight_sigma(const ReducedObservation& p1, const ReducedObservation& p2,
                                   const ReducedObservation& p3, const InstrumentPrecision& p) {
-  // geodesy.md "Precision": vertical error of one point, then pitch and roll closed forms.
+  // docs/geodesy.md "Precision": vertical error of one point, then pitch and roll closed forms.
   auto sigma_u_m = [&](const ReducedObservation& o) {
     const ObservationSigma s = observation_sigma(o, p);
     const double z = units::deg_to_rad(o.v_deg);

@@ -1,4 +1,4 @@
-// Tower top displacement by trapezoidal integration of slopes (tower.hpp, geodesy.md
+// Tower top displacement by trapezoidal integration of slopes (tower.hpp, docs/geodesy.md
 // "Applying a calibration", docs/conventions.md §5).
 #include "plumb/model/tower.hpp"
 

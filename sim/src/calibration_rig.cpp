@@ -47,7 +47,7 @@ double ramp(double u) { return 0.5 - 0.5 * std::cos(std::numbers::pi * std::clam
 
 Mat rig_rotation(double alpha_deg, double beta_deg, double gamma_deg) {
   // Paper eq. 1: the elementary rotations about U (alpha), E (beta) and N (gamma), on
-  // (N, E, U) triples (geodesy.md "Convention"). Ry's third row (-sin b, 0, cos b) makes
+  // (N, E, U) triples (docs/geodesy.md "Convention"). Ry's third row (-sin b, 0, cos b) makes
   // the N axis' U component -sin(beta): beta > 0 lowers +N_PT (conventions §3).
   const double a = alpha_deg * kRadPerDeg, b = beta_deg * kRadPerDeg, g = gamma_deg * kRadPerDeg;
   const Mat rz{Neu{std::cos(a), -std::sin(a), 0}, Neu{std::sin(a), std::cos(a), 0}, Neu{0, 0, 1}};
@@ -137,7 +137,7 @@ Status validate(CalibrationSpec& s) {
       return bad(fmt::format("positions[{}]: settle_s must be >= 0", k));
   }
   if (s.prisms.empty()) {
-    // The right-angle layout of geodesy.md's test vector TV1.
+    // The right-angle layout of docs/geodesy.md's test vector TV1.
     s.prisms = {{"P1", {0, 0, 0}}, {"P2", {0.2, 0, 0}}, {"P3", {0, 0.2, 0}}};
   }
   if (s.prisms.size() < 3) return bad("at least three prisms");

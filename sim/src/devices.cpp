@@ -1,4 +1,4 @@
-// Simulated device profiles and their reply encoders (devices.md §1 Modbus maps, §2 BCD).
+// Simulated device profiles and their reply encoders (docs/devices.md §1 Modbus maps, §2 BCD).
 #include "plumb/sim/devices.hpp"
 
 #include <algorithm>
@@ -8,12 +8,12 @@
 namespace plumb::sim {
 
 std::optional<DeviceProfile> find_profile(const std::string& preset) {
-  // devices.md §1: WitMotion default slave 0x50; JingYan example slave 1.
+  // docs/devices.md §1: WitMotion default slave 0x50; JingYan example slave 1.
   if (preset == "witmotion-wt901c-485")
     return DeviceProfile{preset, Family::modbus, 0x50, 0.01, 0, 0, {}};
   if (preset == "jingyan-tll90s") return DeviceProfile{preset, Family::modbus, 1, 0.001, 0, 0, {}};
   if (preset == "modbus-generic") return DeviceProfile{preset, Family::modbus, 1, 0.01, 0, 0, {}};
-  // devices.md §2 table; the examples use address 0.
+  // docs/devices.md §2 table; the examples use address 0.
   if (preset == "bewis-lis344")
     return DeviceProfile{
         preset, Family::bcd, 0, 0.01, 0x77, 1, {{'x', 3, 2}, {'y', 3, 2}, {'0', 3, 0}}};
@@ -86,7 +86,7 @@ std::uint32_t clamp_i32(double raw) {
 
 std::uint16_t bswap(std::uint16_t v) { return static_cast<std::uint16_t>((v << 8) | (v >> 8)); }
 
-// Registers (0..0x7F) of a WitMotion WT901C-485 (devices.md §1).
+// Registers (0..0x7F) of a WitMotion WT901C-485 (docs/devices.md §1).
 std::uint16_t witmotion_register(std::uint16_t reg, const DeviceValues& v) {
   switch (reg) {
     case 0x3D:
@@ -104,7 +104,7 @@ std::uint16_t witmotion_register(std::uint16_t reg, const DeviceValues& v) {
   }
 }
 
-// Registers of a JingYan TLL90S (devices.md §1).
+// Registers of a JingYan TLL90S (docs/devices.md §1).
 std::uint16_t jingyan_register(std::uint16_t reg, const DeviceValues& v) {
   const std::uint32_t x = clamp_i32(v.x_deg * 1000.0);
   const std::uint32_t y = clamp_i32(v.y_deg * 1000.0);
@@ -232,7 +232,7 @@ std::vector<std::uint8_t> bcd_reply(const DeviceProfile& p, std::uint32_t addres
       data.insert(data.end(), b.begin(), b.end());
     }
   } else {
-    data.push_back(0x00);  // devices.md §2: reply 00 ok
+    data.push_back(0x00);  // docs/devices.md §2: reply 00 ok
   }
   std::vector<std::uint8_t> out{
       p.header, static_cast<std::uint8_t>(1 + p.address_width + 1 + data.size() + 1)};

@@ -336,7 +336,7 @@ void SimBus::handle_modbus(std::vector<std::uint8_t>& buf) {
 
 void SimBus::handle_bcd(std::vector<std::uint8_t>& buf) {
   for (;;) {
-    // Resynchronise on a header byte of a device on this bus (devices.md §2: Bewis 0x77 and
+    // Resynchronise on a header byte of a device on this bus (docs/devices.md §2: Bewis 0x77 and
     // RION 0x68 share the framing, so one RS-485 bus may carry both).
     const auto is_header = [this](std::uint8_t b) {
       if (sensors_.empty()) return b == 0x77;
@@ -509,7 +509,7 @@ void SimBus::answer(Sensor& s, std::size_t request_bytes, std::uint8_t cmd, std:
   // Timing. Without byte timing the reply leaves after the turnaround. With it the line is
   // modelled: the request occupies request_bytes characters, then 3.5 characters of silence
   // (Serial Line §2.5.1.1), the device turnaround, the reply's characters, and 3.5 more
-  // before the line is free - the physical limit of devices.md §1 at zero turnaround.
+  // before the line is free - the physical limit of docs/devices.md §1 at zero turnaround.
   const double turnaround_ms = s.spec.turnaround_ms.value_or(spec_.turnaround_ms);
   const auto turnaround_ns = static_cast<std::int64_t>(turnaround_ms * 1e6 + extra_ms * 1e6);
   std::int64_t due = rx_mono_ns + turnaround_ns;

@@ -14,7 +14,7 @@ namespace plumb::sim {
 namespace {
 
 // Default noise per driver: one step of the device's resolution (CiA 410 0x6000 = 10, i.e.
-// 0.01 deg, as CanSensorSim's nodes; J1939 SSI 0.002 deg/bit, devices.md §4).
+// 0.01 deg, as CanSensorSim's nodes; J1939 SSI 0.002 deg/bit, docs/devices.md §4).
 double default_noise_deg(const std::string& preset) {
   return preset == drivers::kDriverCia410 ? 0.01 : 0.002;
 }

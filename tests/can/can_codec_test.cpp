@@ -1,4 +1,4 @@
-// CAN codecs byte by byte: CiA 410 (devices.md §3), J1939 SSI/SSI2 (§4), candump lines (§5).
+// CAN codecs byte by byte: CiA 410 (docs/devices.md §3), J1939 SSI/SSI2 (§4), candump lines (§5).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -154,7 +154,7 @@ TEST(J1939, IdentifierLayout) {
   EXPECT_EQ(id.source, 0x80);
   EXPECT_EQ(id.destination, 0xFF);
   EXPECT_EQ(encode_id(id), 0x0CF01380u);
-  const auto any = parse_id(0x18FF0203);  // devices.md §5 example
+  const auto any = parse_id(0x18FF0203);  // docs/devices.md §5 example
   EXPECT_EQ(any.priority, 6);
   EXPECT_EQ(any.pgn, 0xFF02u);
   EXPECT_EQ(any.source, 0x03);

@@ -65,7 +65,7 @@ TEST(CalibCli, Table1Json) {
   const auto j = nlohmann::json::parse(r.out);
   const auto& p = j["additive"]["pitch"];
   const auto& q = j["additive"]["roll"];
-  // The paper (geodesy.md Table 1): 0.0978 / 0.0343 (0.03436), -0.2199 / 0.0403, n 14.
+  // The paper (docs/geodesy.md Table 1): 0.0978 / 0.0343 (0.03436), -0.2199 / 0.0403, n 14.
   EXPECT_NEAR(p["mean_deg"].get<double>(), 0.0978, 5e-5);
   EXPECT_NEAR(p["std_deg"].get<double>(), 0.03436, 5e-5);
   EXPECT_NEAR(p["se_deg"].get<double>(), 0.0092, 1e-4);
@@ -174,7 +174,7 @@ TEST(CalibCli, ExitCodes) {
 }
 
 // `plumbctl geodesy attitude` reads Leica GSI through model/gsi.hpp (issue 3): TV1 of
-// geodesy.md written as GSI-16 with both faces (deg to 1e-5, distances to 0.01 mm), so
+// docs/geodesy.md written as GSI-16 with both faces (deg to 1e-5, distances to 0.01 mm), so
 // beta = -1.2 and gamma = 0.5 within the file's rounding (< 0.001 deg).
 TEST(GeodesyGsiCli, AttitudeFromGsiFile) {
   const std::string gsi = std::string(PLUMB_SOURCE_DIR) + "/tests/data/gsi/tv1_two_faces.gsi";

@@ -1,4 +1,4 @@
-// Bewis / RION BCD codec tests: the checked frames of devices.md §2 and every bad case.
+// Bewis / RION BCD codec tests: the checked frames of docs/devices.md §2 and every bad case.
 #include "plumb/drivers/bcd_codec.hpp"
 
 #include <gtest/gtest.h>
@@ -24,7 +24,7 @@ bcd::ReplyLayout layout_of(std::string_view name) {
 }
 
 TEST(BcdRequest, LiteralReadRequests) {
-  // devices.md §2 table.
+  // docs/devices.md §2 table.
   EXPECT_EQ(bcd::build_read_xy({0x77, 1, bcd::AddressOrder::big_endian}, 0),
             (Bytes{0x77, 0x04, 0x00, 0x04, 0x08}));
   EXPECT_EQ(bcd::build_read_xy({0x77, 2, bcd::AddressOrder::big_endian}, 0),

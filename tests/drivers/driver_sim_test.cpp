@@ -378,7 +378,7 @@ TEST(DriverSimScript, RandomFaultsRepeatWithTheSeed) {
 
 TEST(DriverSimTiming, ByteTimingMakesTheLineRate) {
   // 9600 8N1, 4 registers, zero turnaround: (8 + 3.5 + 13 + 3.5) characters of 10 bits
-  // = 29.2 ms per transaction (devices.md §1 with 10-bit characters); lower bound only.
+  // = 29.2 ms per transaction (docs/devices.md §1 with 10-bit characters); lower bound only.
   auto s = sensor_spec("witmotion-wt901c-485", 0x50);
   sim::BusSpec spec;
   spec.name = "timed";

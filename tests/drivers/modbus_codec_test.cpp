@@ -1,4 +1,4 @@
-// Modbus RTU codec tests: the literal frames of devices.md §1 and every bad case.
+// Modbus RTU codec tests: the literal frames of docs/devices.md §1 and every bad case.
 #include "plumb/drivers/modbus_codec.hpp"
 
 #include <gtest/gtest.h>
@@ -14,7 +14,7 @@ namespace {
 using Bytes = std::vector<std::uint8_t>;
 
 TEST(ModbusCrc, LiteralFramesOfDevicesMd) {
-  // devices.md §1: every frame ends with its CRC, low byte first.
+  // docs/devices.md §1: every frame ends with its CRC, low byte first.
   const std::vector<Bytes> frames{
       {0x50, 0x03, 0x00, 0x3D, 0x00, 0x02, 0x58, 0x46},  // WitMotion read roll+pitch
       {0x50, 0x03, 0x00, 0x3D, 0x00, 0x03, 0x99, 0x86},  // WitMotion roll+pitch+yaw
@@ -58,7 +58,7 @@ TEST(ModbusPlan, PresetsNeedOneRequest) {
   const auto wit = modbus::plan_reads(modbus_presets()[2].map);
   EXPECT_EQ(wit[0].start, 0x3D);
   EXPECT_EQ(wit[0].count, 4);
-  // JingYan: exactly the request of devices.md, 0x66 count 4.
+  // JingYan: exactly the request of docs/devices.md, 0x66 count 4.
   const auto jy = modbus::plan_reads(modbus_presets()[0].map);
   EXPECT_EQ(jy[0].start, 0x66);
   EXPECT_EQ(jy[0].count, 4);

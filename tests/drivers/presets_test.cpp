@@ -72,7 +72,7 @@ TEST(Registry, BadValues) {
   EXPECT_FALSE(resolve_bcd_sensor({"s", "bewis-lis344", 1, {{"address_width", "3"}}}));
   auto wit = resolve_modbus_sensor({"s", "witmotion-wt901c-485", -1, {}});
   ASSERT_TRUE(wit);
-  EXPECT_EQ(wit->address, 0x50);  // devices.md: default slave 0x50
+  EXPECT_EQ(wit->address, 0x50);  // docs/devices.md: default slave 0x50
 }
 
 TEST(Registry, MakeBus) {

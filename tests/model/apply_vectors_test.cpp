@@ -10,7 +10,7 @@ namespace plumb::model {
 namespace {
 
 // Each expected value below was computed with tests/model/apply_vectors_reference.py, written from
-// docs/conventions.md §4-§6 and geodesy.md "Applying a calibration" (not from apply.cpp):
+// docs/conventions.md §4-§6 and docs/geodesy.md "Applying a calibration" (not from apply.cpp):
 //   mapping: X = sign * device[src], Y likewise;
 //   asin: u_S = (sin X, sin Y, sqrt(1 - sin^2 X - sin^2 Y)); atan: (tan X, tan Y, 1)/norm;
 //   additive: beta_m = -asin(u_x), gamma_m = asin(u_y / cos beta_m), beta = beta_m + k_beta,

@@ -52,7 +52,7 @@ struct Coverage {
 void run_seeds(bool weighted, Coverage* cov) {
   constexpr int kSeeds = 200;
   constexpr int kSessions = 10;
-  // geodesy.md: ~0.04 deg geodetic scatter. Weighted runs give every session its own
+  // docs/geodesy.md: ~0.04 deg geodetic scatter. Weighted runs give every session its own
   // geodetic sigma (0.015-0.06 deg, as for different sight lengths) and state it.
   const double sigma_meas_deg = 0.01;
   for (int seed = 1; seed <= kSeeds; ++seed) {

@@ -1,4 +1,4 @@
-// Calibration estimator against the paper's Table 1 (geodesy.md, "Table 1 of the paper").
+// Calibration estimator against the paper's Table 1 (docs/geodesy.md, "Table 1 of the paper").
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -52,7 +52,7 @@ TEST(CalibTable1, AdditiveReproducesThePaper) {
   const auto rep = estimate_calibration(sessions);
   ASSERT_TRUE(rep.has_value()) << rep.error().message;
   const auto& a = rep->additive;
-  // Paper: pitch mean 0.0978, STD 0.0343 (0.03436 recomputed, geodesy.md); roll mean
+  // Paper: pitch mean 0.0978, STD 0.0343 (0.03436 recomputed, docs/geodesy.md); roll mean
   // -0.2199, STD 0.0403 (sample STD, erratum 13); SE 0.009 and 0.011; n 14.
   EXPECT_NEAR(a.pitch.mean_deg, 0.0978, 5e-5);
   EXPECT_NEAR(a.pitch.std_deg, 0.03436, 5e-5);
@@ -66,7 +66,7 @@ TEST(CalibTable1, AdditiveReproducesThePaper) {
   EXPECT_TRUE(a.screened);
   EXPECT_TRUE(a.pitch.outliers.empty());
   EXPECT_TRUE(a.roll.outliers.empty());
-  // geodesy.md: the pitch differences correlate with the measured roll, r = -0.72.
+  // docs/geodesy.md: the pitch differences correlate with the measured roll, r = -0.72.
   EXPECT_NEAR(a.r_dpitch_roll, -0.72, 5e-3);
 }
 

@@ -1,4 +1,4 @@
-// Tests of the corrected three-prism attitude (geodesy.md eqs. 3-9): TV1, signs, omega, round
+// Tests of the corrected three-prism attitude (docs/geodesy.md eqs. 3-9): TV1, signs, omega, round
 // trips.
 #include <gtest/gtest.h>
 
@@ -36,7 +36,7 @@ TEST(GeometryAttitude, Tv1FromRoundedInputs) {
 }
 
 TEST(GeometryAttitude, Tv1Intermediates) {
-  // geodesy.md TV1: d2 and d3 (eq. 4 differences) to the published digits (rounded inputs).
+  // docs/geodesy.md TV1: d2 and d3 (eq. 4 differences) to the published digits (rounded inputs).
   const auto o = tv1_observations();
   const Vec3 x1 = polar_to_neu(o[0].hz_deg, o[0].v_deg, o[0].s_m, 0.0);
   const Vec3 x2 = polar_to_neu(o[1].hz_deg, o[1].v_deg, o[1].s_m, 0.0);

@@ -15,7 +15,7 @@ using testing::reduced;
 using testing::tv1_observations;
 
 TEST(GeometryPrecision, Tv1FirstOrderSigmas) {
-  // geodesy.md TV1: 1-sigma with 2" and 2 mm + 2 ppm (the default InstrumentPrecision).
+  // docs/geodesy.md TV1: 1-sigma with 2" and 2 mm + 2 ppm (the default InstrumentPrecision).
   auto sig = propagate_first_order(reduced(tv1_observations()), 0.0);
   ASSERT_TRUE(sig) << sig.error().message;
   EXPECT_NEAR(sig->alpha_deg, 0.2818, 0.00005);
@@ -61,7 +61,7 @@ TEST(GeometryPrecision, PointCovarianceMatchesEq3Jacobian) {
 }
 
 TEST(GeometryPrecision, JacobianAgreesWithMonteCarloAt10m) {
-  // Planner geometry, D = 10 m, S = 0.2 m: about 0.040 deg for pitch and roll (geodesy.md).
+  // Planner geometry, D = 10 m, S = 0.2 m: about 0.040 deg for pitch and roll (docs/geodesy.md).
   const auto obs = reduced(plan_observations(10.0, 0.2));
   auto jac = propagate_first_order(obs, 0.0);
   ASSERT_TRUE(jac) << jac.error().message;
@@ -98,7 +98,7 @@ TEST(GeometryPrecision, JacobianAgreesWithMonteCarloOnTv1) {
 }
 
 TEST(GeometryPrecision, ClosedFormsMatchJacobianForLevelSights) {
-  // geodesy.md: within 4 % while S <= 0.1 D (right angle layout, level sights); the planner's
+  // docs/geodesy.md: within 4 % while S <= 0.1 D (right angle layout, level sights); the planner's
   // symmetric layout does better (~1 %).
   for (double d_m : {5.0, 10.0, 50.0, 150.0}) {
     for (double frac : {0.005, 0.02, 0.1}) {
@@ -129,7 +129,7 @@ TEST(GeometryPrecision, PlannerMinimumSpacingFor001DegAt10m) {
   ASSERT_TRUE(at && below);
   EXPECT_LE(std::max(at->sigma_beta_deg, at->sigma_gamma_deg), 0.01 * (1 + 1e-6));
   EXPECT_GT(std::max(below->sigma_beta_deg, below->sigma_gamma_deg), 0.01);
-  // geodesy.md: S >= 0.079 D scales with D.
+  // docs/geodesy.md: S >= 0.079 D scales with D.
   auto far = min_spacing(50.0, 0.01);
   ASSERT_TRUE(far);
   EXPECT_NEAR(far->spacing_m / 50.0, 0.079, 0.079 * 0.03);

@@ -1,5 +1,5 @@
 // Test-only copy of the paper's eqs. 4-8 AS PRINTED: proves they give wrong angles on TV1 and
-// that the product (solve_attitude) does not implement them (geodesy.md errata 6-9).
+// that the product (solve_attitude) does not implement them (docs/geodesy.md errata 6-9).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -17,7 +17,7 @@ struct Printed {
 };
 
 // Eqs. 4-8 literally, with only erratum 6 applied (alpha from the differences P2 - P1), as
-// geodesy.md describes: Rz(alpha) not transposed, the "-U'" of eq. 5, Ry(beta) and Rx(gamma)
+// docs/geodesy.md describes: Rz(alpha) not transposed, the "-U'" of eq. 5, Ry(beta) and Rx(gamma)
 // not transposed, gamma = atan(U'/E') (eq. 8's subscript read as P3).
 Printed printed_equations(const std::vector<Observation>& o) {
   const Vec3 x1 = polar_to_neu(o[0].hz_deg, o[0].v_deg, o[0].s_m, 0.0);

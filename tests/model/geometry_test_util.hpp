@@ -1,4 +1,4 @@
-// Shared fixtures for the geometry tests: test vector TV1 (geodesy.md) and random scenarios.
+// Shared fixtures for the geometry tests: test vector TV1 (docs/geodesy.md) and random scenarios.
 #pragma once
 
 #include <cmath>
@@ -12,7 +12,7 @@
 
 namespace plumb::model::testing {
 
-// geodesy.md "Test vector TV1": rounded published inputs (omega = 0).
+// docs/geodesy.md "Test vector TV1": rounded published inputs (omega = 0).
 inline std::vector<Observation> tv1_observations() {
   return {
       {"P1", 9.84113176, 92.01533623, 9.952512246, std::nullopt},

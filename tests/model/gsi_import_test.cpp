@@ -1,4 +1,4 @@
-// GSI-8/GSI-16 import: gsi.md's worked examples, every unit code, faces, line endings,
+// GSI-8/GSI-16 import: docs/gsi.md's worked examples, every unit code, faces, line endings,
 // placeholders, and malformed words reported with line and word.
 #include <gtest/gtest.h>
 
@@ -37,7 +37,7 @@ std::string parse_error(const std::string& text) {
   return r.error().message;
 }
 
-// gsi.md "Worked examples", GSI-8 (TPS400 manual, '21..022' read as '21.022').
+// docs/gsi.md "Worked examples", GSI-8 (TPS400 manual, '21..022' read as '21.022').
 TEST(GsiImport, WorkedExampleGsi8) {
   const GsiImport g = parse_ok(read_fixture("tps400_example.gsi"));
   ASSERT_EQ(g.observations.size(), 1u);
@@ -54,14 +54,14 @@ TEST(GsiImport, WorkedExampleGsi8) {
   EXPECT_NEAR(*o.reflector_height_m, 1.700, 1e-12);
   EXPECT_FALSE(o.instrument_height_m.has_value());
   EXPECT_FALSE(o.face_two);
-  // gsi.md check: HD = SD sin V = 6.638; dE = HD sin Hz = 3.341; dN = HD cos Hz = -5.736.
+  // docs/gsi.md check: HD = SD sin V = 6.638; dE = HD sin Hz = 3.341; dN = HD cos Hz = -5.736.
   const double hd = o.observation.s_m * std::sin(o.observation.v_deg * kRad);
   EXPECT_NEAR(hd, 6.638, 5e-4);
   EXPECT_NEAR(hd * std::sin(o.observation.hz_deg * kRad), 3.341, 5e-4);
   EXPECT_NEAR(hd * std::cos(o.observation.hz_deg * kRad), -5.736, 5e-4);
 }
 
-// gsi.md "Worked examples", GSI-16.
+// docs/gsi.md "Worked examples", GSI-16.
 TEST(GsiImport, WorkedExampleGsi16) {
   const GsiImport g = parse_ok(read_fixture("gsi16_example.gsi"));
   ASSERT_EQ(g.observations.size(), 1u);
@@ -77,7 +77,7 @@ TEST(GsiImport, WorkedExampleGsi16) {
   EXPECT_EQ(*o.addition_constant_mm, 0.0);
   EXPECT_NEAR(*o.reflector_height_m, 1.300, 1e-12);
   EXPECT_NEAR(*o.instrument_height_m, 1.324, 1e-12);
-  // gsi.md: E 8.0757244, N 11.2167420, Z = SD cos V + hi - hr = -0.2890493.
+  // docs/gsi.md: E 8.0757244, N 11.2167420, Z = SD cos V + hi - hr = -0.2890493.
   const double s = o.observation.s_m, v = o.observation.v_deg * kRad;
   const double hz = o.observation.hz_deg * kRad;
   EXPECT_NEAR(s * std::sin(v) * std::sin(hz), 8.0757244, 1e-7);
@@ -85,7 +85,7 @@ TEST(GsiImport, WorkedExampleGsi16) {
   EXPECT_NEAR(s * std::cos(v) + *o.instrument_height_m - *o.reflector_height_m, -0.2890493, 1e-7);
 }
 
-// One observation block per unit code (gsi.md "Unit codes"); expected values by hand.
+// One observation block per unit code (docs/gsi.md "Unit codes"); expected values by hand.
 TEST(GsiImport, EveryUnitCode) {
   struct Case {
     const char* hz_word;
@@ -147,7 +147,7 @@ TEST(GsiImport, MixedUnitsAndBothFaces) {
   EXPECT_TRUE(o[3].face_two);
   EXPECT_NEAR(o[3].observation.hz_deg, 189.84113, 1e-12);
   EXPECT_NEAR(o[3].observation.v_deg, 267.0 + 59.0 / 60 + 4.8 / 3600, 1e-12);
-  // Index error (gsi.md "Faces"): (360 - V1 - V2)/2 = (360 - 92.015334 - 267.98466667)/2
+  // Index error (docs/gsi.md "Faces"): (360 - V1 - V2)/2 = (360 - 92.015334 - 267.98466667)/2
   // = -3.3333e-7 deg: the two faces decode consistently.
   EXPECT_NEAR((360.0 - o[0].observation.v_deg - o[3].observation.v_deg) / 2, -3.3333e-7, 1e-10);
   EXPECT_FALSE(g.has_time_words);
@@ -172,7 +172,7 @@ TEST(GsiImport, LineEndingsAndBlanks) {
 }
 
 TEST(GsiImport, MissingFinalBlankAndZeroId) {
-  // The final blank is missing; an id of 0 stays "0" (gsi.md pitfalls).
+  // The final blank is missing; an id of 0 stays "0" (docs/gsi.md pitfalls).
   const GsiImport g = parse_ok("11....+00000000 21.003+01000000 22.003+09000000 31..00+00010000");
   ASSERT_EQ(g.observations.size(), 1u);
   EXPECT_EQ(g.observations[0].observation.prism, "0");

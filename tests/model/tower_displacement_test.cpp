@@ -1,4 +1,4 @@
-// Tower top displacement: trapezoid against hand-computed cases (tower.hpp, geodesy.md).
+// Tower top displacement: trapezoid against hand-computed cases (tower.hpp, docs/geodesy.md).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,7 +11,7 @@
 namespace plumb::model {
 namespace {
 
-// geodesy.md / conventions.md §5: "0.01 deg of tilt over 50 m is 8.7 mm":
+// docs/geodesy.md / conventions.md §5: "0.01 deg of tilt over 50 m is 8.7 mm":
 // 50 m * tan(0.01 deg) = 50 * 1.745329e-4 = 8.7266e-3 m. Here through the whole chain: a
 // sensor at 20 m reading X = -0.01 deg (+x end down: the tower leans to +x_T), the whole tower
 // leaning rigidly, i.e. on a rotating foundation (L1's slope held down to the base).

@@ -38,7 +38,7 @@ std::unique_ptr<drivers::Bus> make_modbus(const std::string& path,
   bo.protocol = "modbus-rtu";
   bo.serial.device = path;
   bo.serial.baud = 115200;
-  bo.rs485_mode = false;  // a pty has no RS-485 ioctl (devices.md §1)
+  bo.rs485_mode = false;  // a pty has no RS-485 ioctl (docs/devices.md §1)
   auto bus = drivers::make_bus(bo);
   EXPECT_TRUE(bus.has_value()) << bus.error().message;
   for (auto a : addresses) {
@@ -99,7 +99,7 @@ TEST(PollerModbusPty, HealthySlaveKeepsItsRateBesideASilentOne) {
   EXPECT_GE(st[0].attempts, 10u);
 }
 
-// libmodbus restarts its byte timeout on every byte (devices.md §1): a slave that trickles
+// libmodbus restarts its byte timeout on every byte (docs/devices.md §1): a slave that trickles
 // its reply byte by byte (13 bytes at 15 ms, ~195 ms) held a 60 ms transaction for
 // 183-288 ms through modbus_read_registers. The driver now reads the reply itself, bounded
 // by the deadline as a whole: the transaction ends at the deadline as a timeout, and a good

@@ -97,7 +97,7 @@ TEST(PollerSchedule, HealthySensorsKeepTheirRateBesideATimingOutNeighbour) {
 
 TEST(PollerSchedule, TheBusPauseIsKeptInThePollersOwnSleep) {
   // A bus that keeps a 5 ms silence after each transaction (inter_request_pause_ms, docs/
-  // devices.md "Between transactions"): four sensors due together are polled back to back,
+  // docs/devices.md "Between transactions"): four sensors due together are polled back to back,
   // each request at least the pause after the previous reply, never earlier; the poller
   // waits for it on its clock (the fake bus does not sleep for it), each transaction still
   // gets its whole deadline, and the consumer is told once per burst, not once per pause.

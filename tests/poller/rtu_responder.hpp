@@ -21,7 +21,7 @@
 
 namespace plumb::poller::test {
 
-inline constexpr std::uint8_t kGood = 0x50;     // WitMotion default slave (devices.md §1)
+inline constexpr std::uint8_t kGood = 0x50;     // WitMotion default slave (docs/devices.md §1)
 inline constexpr std::uint8_t kSilent = 0x51;   // never answers
 inline constexpr std::uint8_t kTrickle = 0x52;  // answers one byte every kTrickleByteMs
 

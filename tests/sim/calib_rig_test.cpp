@@ -52,7 +52,7 @@ TEST(RigForwardModel, RotationEqualsModelsEquationOne) {
 }
 
 TEST(RigForwardModel, GeodesyTestVectorTv1) {
-  // geodesy.md TV1: P1 at (9.8, 1.7, -0.35), right angle 0.2 m, alpha/beta/gamma 30/-1.2/0.5.
+  // docs/geodesy.md TV1: P1 at (9.8, 1.7, -0.35), right angle 0.2 m, alpha/beta/gamma 30/-1.2/0.5.
   CalibrationSpec s = base_spec();
   s.pivot_m = Neu{0, 0, 0};
   s.distance_m = std::hypot(9.8, 1.7);

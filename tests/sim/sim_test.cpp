@@ -62,7 +62,7 @@ TEST(Scenario, DriftSwayThermalAndDeviceAxes) {
 }
 
 TEST(SimEncoders, ReproduceTheCheckedFramesOfDevicesMd) {
-  // devices.md §2: the simulator's own encoders must produce the manuals' frames exactly.
+  // docs/devices.md §2: the simulator's own encoders must produce the manuals' frames exactly.
   const auto lis = *find_profile("bewis-lis344");
   EXPECT_EQ(
       bcd_reply(lis, 0, 0x04, {-26.80, 33.65, 0}),
@@ -75,7 +75,7 @@ TEST(SimEncoders, ReproduceTheCheckedFramesOfDevicesMd) {
   EXPECT_EQ(
       bcd_reply(rion, 0, 0x04, {-2.87, -0.85, 15.922}),
       (Bytes{0x68, 0x0D, 0x00, 0x84, 0x10, 0x02, 0x87, 0x10, 0x00, 0x85, 0x01, 0x59, 0x22, 0x3B}));
-  // devices.md §1 request CRCs through the simulator's own CRC.
+  // docs/devices.md §1 request CRCs through the simulator's own CRC.
   const Bytes req{0x50, 0x03, 0x00, 0x3D, 0x00, 0x02};
   EXPECT_EQ(sim_crc16(req), 0x4658);
 }

@@ -3,7 +3,7 @@
 // Serial buses (modbus-rtu, bcd) open their port through drivers::make_bus; CAN buses
 // (canopen, j1939) through drivers::make_can_bus on the configured interface — "can0" is a
 // CAN_RAW socket, "unix:PATH" a simulated segment (plumbsim) carrying struct can_frame
-// records. A [bus.gpio] section adds libgpiod lines (devices.md §6): de_re_line drives the
+// records. A [bus.gpio] section adds libgpiod lines (docs/devices.md §6): de_re_line drives the
 // RS-485 transceiver's DE/RE through BusOptions::direction (for UARTs without kernel RS-485
 // mode), power_line is the load switch the poller cycles for the bus's sensors
 // (poller::PowerSwitchPlan). The line opener is a parameter so that tests run this wiring

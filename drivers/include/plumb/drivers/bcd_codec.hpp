@@ -1,6 +1,6 @@
 // Pure codecs of the Bewis (0x77) / RION (0x68) packed-BCD inclinometer protocol.
 //
-// Frame (devices.md §2): HDR | LEN | ADDR (1, 2 or 4 bytes) | CMD | DATA... | CS, where
+// Frame (docs/devices.md §2): HDR | LEN | ADDR (1, 2 or 4 bytes) | CMD | DATA... | CS, where
 // LEN counts the bytes from LEN through CS, CS is the low 8 bits of the sum of LEN, ADDR,
 // CMD and DATA, and a reply's CMD is the request's CMD | 0x80. Values are packed BCD: the
 // high nibble of the first byte is the sign (0 +, 1 -), every other nibble a decimal digit,
@@ -18,12 +18,12 @@
 
 namespace plumb::drivers::bcd {
 
-inline constexpr std::uint8_t kHeaderBewis = 0x77;  // devices.md §2
-inline constexpr std::uint8_t kHeaderRion = 0x68;   // devices.md §2
+inline constexpr std::uint8_t kHeaderBewis = 0x77;  // docs/devices.md §2
+inline constexpr std::uint8_t kHeaderRion = 0x68;   // docs/devices.md §2
 inline constexpr std::uint8_t kReplyBit = 0x80;     // reply CMD = request CMD | 0x80
-inline constexpr std::uint8_t kCmdReadX = 0x01;     // devices.md §2 "other commands"
+inline constexpr std::uint8_t kCmdReadX = 0x01;     // docs/devices.md §2 "other commands"
 inline constexpr std::uint8_t kCmdReadY = 0x02;
-inline constexpr std::uint8_t kCmdReadXY = 0x04;      // devices.md §2 table
+inline constexpr std::uint8_t kCmdReadXY = 0x04;      // docs/devices.md §2 table
 inline constexpr std::uint8_t kCmdSetZero = 0x05;     // + 00 absolute | 01 relative
 inline constexpr std::uint8_t kCmdSetBaud = 0x0B;     // + model-specific code
 inline constexpr std::uint8_t kCmdAutoOutput = 0x0C;  // + rate, 00 = answer mode
@@ -37,7 +37,7 @@ enum class AddressOrder : std::uint8_t { big_endian, little_endian };
 struct Framing {
   std::uint8_t header = kHeaderBewis;
   std::size_t address_width = 1;  // 1, 2 or 4
-  // Not stated in devices.md for multi-byte addresses: configurable, big endian by default.
+  // Not stated in docs/devices.md for multi-byte addresses: configurable, big endian by default.
   AddressOrder address_order = AddressOrder::big_endian;
 };
 

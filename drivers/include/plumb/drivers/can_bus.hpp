@@ -13,7 +13,7 @@
 // - "j1939" (drivers "j1939-ssi" / "j1939-ssi2", address = source address): the sensors send
 //   every 10 ms; each poll returns the mean of the frames since the previous poll of that
 //   sensor with their standard deviation (kQualityAveraged), so the poll interval is the
-//   output rate. x_deg = pitch, y_deg = roll (device axes, devices.md §4).
+//   output rate. x_deg = pitch, y_deg = roll (device axes, docs/devices.md §4).
 // Frames of other nodes / source addresses are filtered out (kernel filters on CAN_RAW).
 #pragma once
 

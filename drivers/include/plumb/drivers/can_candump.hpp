@@ -1,6 +1,6 @@
 // candump -l log lines: parse, format, load a capture file, and replay it into a CanChannel.
 //
-// Format (devices.md §5, can-utils candump -l): `(1436509052.249713) can0
+// Format (docs/devices.md §5, can-utils candump -l): `(1436509052.249713) can0
 // 18FF0203#0102030405060708` — seconds.microseconds since the epoch, interface, identifier (3 hex
 // digits standard, 8 extended), '#', 0-8 data bytes in hex; `ID#R` (optionally `R<dlc>`) is a
 // remote frame. CAN FD lines (`##`) are not supported. Capture files may start with `# Key: value`

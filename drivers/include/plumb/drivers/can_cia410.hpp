@@ -1,6 +1,6 @@
 // Pure CANopen codecs for CiA 410 inclinometers: NMT, SYNC, SDO, TPDO1, heartbeat, EMCY.
 //
-// Sources: devices.md §3 (CiA 410 objects, predefined COB-IDs, SDO command bytes, NMT
+// Sources: docs/devices.md §3 (CiA 410 objects, predefined COB-IDs, SDO command bytes, NMT
 // commands) and CiA 301 v4.2 for what §3 does not list (heartbeat states §7.2.8.3.2.1, the
 // EMCY layout §7.2.7.3.1, the expedited upload without size 0x42 and SDO abort codes
 // §7.2.4.3.17). Standard 11-bit identifiers only: COB-ID = function code + node id.
@@ -16,7 +16,7 @@
 
 namespace plumb::drivers::canopen {
 
-// Predefined connection set (devices.md §3, CiA 301 §7.3.5).
+// Predefined connection set (docs/devices.md §3, CiA 301 §7.3.5).
 inline constexpr std::uint32_t kCobNmt = 0x000;
 inline constexpr std::uint32_t kCobSync = 0x080;
 inline constexpr std::uint32_t kCobEmcy = 0x080;       // + node
@@ -29,7 +29,7 @@ inline constexpr std::uint32_t kFunctionMask = 0x780;
 inline constexpr std::uint32_t kNodeMask = 0x07F;
 inline constexpr std::uint8_t kMaxNode = 127;  // CiA 301: node ids 1..127
 
-// NMT commands (devices.md §3).
+// NMT commands (docs/devices.md §3).
 enum class NmtCommand : std::uint8_t {
   start = 0x01,
   stop = 0x02,
@@ -47,7 +47,7 @@ enum class NmtState : std::uint8_t {
 };
 const char* to_string(NmtState s) noexcept;
 
-// SDO command bytes (devices.md §3; 0x42 from CiA 301 §7.2.4.3.3).
+// SDO command bytes (docs/devices.md §3; 0x42 from CiA 301 §7.2.4.3.3).
 inline constexpr std::uint8_t kSdoUploadRequest = 0x40;
 inline constexpr std::uint8_t kSdoUploadReply4 = 0x43;
 inline constexpr std::uint8_t kSdoUploadReplyUnsized = 0x42;
@@ -63,7 +63,7 @@ inline constexpr std::uint32_t kAbortNoObject = 0x06020000;    // object does no
 inline constexpr std::uint32_t kAbortNoSubindex = 0x06090011;  // sub-index does not exist
 inline constexpr std::uint32_t kAbortReadOnly = 0x06010002;    // attempt to write read-only
 
-// CiA 410 objects (devices.md §3) and the PDO communication parameters (CiA 301 §7.5.2.35).
+// CiA 410 objects (docs/devices.md §3) and the PDO communication parameters (CiA 301 §7.5.2.35).
 inline constexpr std::uint16_t kObjResolution = 0x6000;   // u16, in 0.001 deg
 inline constexpr std::uint16_t kObjSlopeLong16 = 0x6010;  // i16
 inline constexpr std::uint16_t kObjSlopeLateral16 = 0x6020;
@@ -71,10 +71,10 @@ inline constexpr std::uint16_t kObjTpdo1Comm =
     0x1800;  // sub 2 transmission type, sub 5 event timer
 inline constexpr std::uint8_t kTpdoSubTransmissionType = 2;
 inline constexpr std::uint8_t kTpdoSubEventTimer = 5;        // u16, ms
-inline constexpr std::uint8_t kTransmissionSync = 0x01;      // on every SYNC (devices.md §3)
-inline constexpr std::uint8_t kTransmissionEventMfr = 0xFE;  // timed (devices.md §3)
+inline constexpr std::uint8_t kTransmissionSync = 0x01;      // on every SYNC (docs/devices.md §3)
+inline constexpr std::uint8_t kTransmissionEventMfr = 0xFE;  // timed (docs/devices.md §3)
 inline constexpr std::uint8_t kTransmissionEventProfile = 0xFF;
-inline constexpr double kResolutionUnitDeg = 0.001;  // 0x6000 counts (devices.md §3)
+inline constexpr double kResolutionUnitDeg = 0.001;  // 0x6000 counts (docs/devices.md §3)
 
 CanFrame encode_nmt(NmtCommand command, std::uint8_t node);  // node 0: all nodes
 CanFrame encode_sync();
@@ -100,7 +100,7 @@ struct Slope {
   double lateral_deg = 0.0;  // 0x6020, device y
 };
 // TPDO1 with the factory mapping (bytes 0-1 0x6010, 2-3 0x6020, little endian, i16 scaled by
-// 0x6000: devices.md §3). resolution_mdeg is the 0x6000 value (1, 10, 100, 1000).
+// 0x6000: docs/devices.md §3). resolution_mdeg is the 0x6000 value (1, 10, 100, 1000).
 DriverResult<Slope> decode_tpdo1(const CanFrame& f, std::uint8_t node,
                                  std::uint16_t resolution_mdeg);
 // The inverse, for simulators and test frames (rounds to the nearest count; out_of_range

@@ -1,6 +1,6 @@
 // CAN frames and the fd-level CAN channel: a CAN_RAW socket, or any fd carrying can_frame records.
 //
-// devices.md §5: this kernel has no AF_CAN. Every CAN driver therefore talks to a CanChannel,
+// docs/devices.md §5: this kernel has no AF_CAN. Every CAN driver therefore talks to a CanChannel,
 // which reads and writes whole `struct can_frame` records (linux/can.h, 16 bytes) on an fd:
 // a CAN_RAW socket bound to an interface in production, one end of an AF_UNIX
 // SOCK_SEQPACKET socketpair in tests and under plumbsim. Filters are installed in the kernel
@@ -62,7 +62,7 @@ class CanChannel {
   explicit CanChannel(UniqueFd fd, std::vector<CanFilter> filters = {});
 
   // A CAN_RAW socket bound to `interface` with kernel filters. port_unavailable with the
-  // reason where the kernel has no AF_CAN (EAFNOSUPPORT, devices.md §5) or no such interface.
+  // reason where the kernel has no AF_CAN (EAFNOSUPPORT, docs/devices.md §5) or no such interface.
   static DriverResult<CanChannel> open_raw(const std::string& interface,
                                            std::vector<CanFilter> filters);
   // Two connected ends of an AF_UNIX SOCK_SEQPACKET socketpair (tests, plumbsim).

@@ -1,9 +1,9 @@
 // Pure SAE J1939 codecs for slope sensors: 29-bit identifiers, SSI and SSI2, and averaging.
 //
-// Sources: devices.md §4 (identifier layout, SSI PGN 61459 / SSI2 PGN 61481 byte layout and
+// Sources: docs/devices.md §4 (identifier layout, SSI PGN 61459 / SSI2 PGN 61481 byte layout and
 // scaling, 10 ms repeat, priority 3) and J1939-71's parameter ranges for the "error" and
 // "not available" values (2-byte parameters above 0xFAFF, 3-byte above 0xFAFFFF).
-// Byte numbers in devices.md count from 1; the code counts from 0.
+// Byte numbers in docs/devices.md count from 1; the code counts from 0.
 #pragma once
 
 #include <cstdint>
@@ -14,20 +14,20 @@
 
 namespace plumb::drivers::j1939 {
 
-inline constexpr std::uint32_t kPgnSsi = 61459;        // 0xF013 (devices.md §4)
-inline constexpr std::uint32_t kPgnSsi2 = 61481;       // 0xF029 (devices.md §4)
-inline constexpr std::uint8_t kDefaultPriority = 3;    // devices.md §4
-inline constexpr std::int64_t kRepeatMs = 10;          // devices.md §4
+inline constexpr std::uint32_t kPgnSsi = 61459;        // 0xF013 (docs/devices.md §4)
+inline constexpr std::uint32_t kPgnSsi2 = 61481;       // 0xF029 (docs/devices.md §4)
+inline constexpr std::uint8_t kDefaultPriority = 3;    // docs/devices.md §4
+inline constexpr std::int64_t kRepeatMs = 10;          // docs/devices.md §4
 inline constexpr std::uint8_t kPduBroadcastMin = 240;  // PF >= 240: PDU2, PS is group extension
-// SSI: 0.002 deg/bit, offset -64 deg (devices.md §4).
+// SSI: 0.002 deg/bit, offset -64 deg (docs/devices.md §4).
 inline constexpr double kSsiDegPerBit = 0.002;
 inline constexpr double kSsiOffsetDeg = -64.0;
 inline constexpr double kSsiRateDegPerSPerBit = 0.002;
 inline constexpr double kSsiRateOffsetDegPerS = -64.0;
-// SSI2: 1/32768 deg/bit, offset -250 deg (devices.md §4).
+// SSI2: 1/32768 deg/bit, offset -250 deg (docs/devices.md §4).
 inline constexpr double kSsi2DegPerBit = 1.0 / 32768.0;
 inline constexpr double kSsi2OffsetDeg = -250.0;
-inline constexpr double kLatencyMsPerBit = 0.5;  // byte 8 of both (devices.md §4)
+inline constexpr double kLatencyMsPerBit = 0.5;  // byte 8 of both (docs/devices.md §4)
 // J1939-71 parameter ranges: larger raw values signal an error or "not available".
 inline constexpr std::uint32_t kMaxValid16 = 0xFAFF;
 inline constexpr std::uint32_t kMaxValid24 = 0xFAFFFF;
@@ -46,7 +46,7 @@ struct SlopeSample {
   double pitch_deg = 0.0;
   double roll_deg = 0.0;
   std::optional<double> pitch_rate_deg_per_s;  // SSI only
-  std::uint8_t flags = 0;  // byte 7: 2-bit fields, kept raw (meanings not in devices.md)
+  std::uint8_t flags = 0;  // byte 7: 2-bit fields, kept raw (meanings not in docs/devices.md)
   double latency_ms = 0.0;
 };
 

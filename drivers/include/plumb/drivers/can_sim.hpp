@@ -1,6 +1,6 @@
 // A simulated CAN segment: CiA 410 nodes and J1939 slope sensors playing into a CanChannel.
 //
-// For tests and plumbsim (devices.md §5: no AF_CAN here). The simulator writes its frames
+// For tests and plumbsim (docs/devices.md §5: no AF_CAN here). The simulator writes its frames
 // byte by byte itself rather than through can_cia410.hpp / can_j1939.hpp, so that a codec
 // bug cannot hide by sitting on both ends of the socket. CANopen nodes boot pre-operational
 // (boot-up heartbeat 0x00, then 0x7F), answer SDO uploads of 0x6000/0x6010/0x6020 and
@@ -34,7 +34,7 @@ class CanSensorSim {
     double pitch_deg = 0.0;
     double roll_deg = 0.0;
     double noise_deg = 0.0;
-    std::int64_t period_ms = 10;  // devices.md §4
+    std::int64_t period_ms = 10;  // docs/devices.md §4
   };
   struct Counters {
     long syncs = 0;

@@ -105,15 +105,15 @@ struct SerialSettings {
 struct BusOptions {
   std::string protocol;  // serial: "modbus-rtu" or "bcd"; protocol_of(driver name) gives it
   SerialSettings serial;
-  std::int64_t response_timeout_ms = 500;   // libmodbus 3.1.6 default (devices.md §1)
-  std::int64_t byte_timeout_ms = 500;       // libmodbus 3.1.6 default (devices.md §1)
+  std::int64_t response_timeout_ms = 500;   // libmodbus 3.1.6 default (docs/devices.md §1)
+  std::int64_t byte_timeout_ms = 500;       // libmodbus 3.1.6 default (docs/devices.md §1)
   std::int64_t inter_request_pause_ms = 0;  // silence kept after each transaction
   bool rs485_mode = true;  // ask the kernel for RS-485 mode; failure is only a warning
   bool lock = true;        // flock + TIOCEXCL the port (never turn off in production)
   // RS-485 driver-enable hook for transceivers without kernel RS-485 support (a GPIO DE/RE
-  // line, devices.md §6): called with true before a request is sent and with false once it
+  // line, docs/devices.md §6): called with true before a request is sent and with false once it
   // has left the UART. Modbus: through libmodbus's custom RTS (modbus_rtu_set_custom_rts,
-  // devices.md §1; libmodbus then also waits one character per byte sent). Must not block.
+  // docs/devices.md §1; libmodbus then also waits one character per byte sent). Must not block.
   // The one DE/RE mechanism of plumb: bind a GPIO line with direction_hook (gpio.hpp).
   std::function<void(bool transmit)> direction;
 };

@@ -3,7 +3,7 @@
 // One DE/RE mechanism: BusOptions::direction (driver.hpp), here bound to a line by
 // direction_hook().
 //
-// devices.md §6: libgpiod 1.6 drives the real lines (gpio_gpiod.hpp); there is no gpio-sim
+// docs/devices.md §6: libgpiod 1.6 drives the real lines (gpio_gpiod.hpp); there is no gpio-sim
 // or gpio-mockup here, so everything above this interface is tested with FakeOutputLine,
 // which records every change with its CLOCK_MONOTONIC time.
 #pragma once
@@ -37,7 +37,7 @@ class OutputLine {
 
 // The RS-485 DE/RE hook for BusOptions::direction driving `line` (borrowed: it must outlive
 // the bus): active (transmit) while a request is sent, inactive (receive) otherwise. The
-// Modbus bus installs it as libmodbus's custom RTS (devices.md §1, §6), the BCD bus calls it
+// Modbus bus installs it as libmodbus's custom RTS (docs/devices.md §1, §6), the BCD bus calls it
 // around each write. A failing set() cannot be returned through the hook: the first failure
 // is logged with the line's name and every failure counted in `failures` (may be null).
 std::function<void(bool transmit)> direction_hook(OutputLine& line,

@@ -1,5 +1,5 @@
 // A GPIO input watched for edges (the power-fail input of docs/storage.md §3), over
-// libgpiod 1.6 (devices.md §6; the 2.x API differs).
+// libgpiod 1.6 (docs/devices.md §6; the 2.x API differs).
 //
 // The seam is the line's event file descriptor: libgpiod hands out the kernel's GPIO event
 // fd (gpiod_line_event_get_fd), which becomes readable when an edge was queued and yields

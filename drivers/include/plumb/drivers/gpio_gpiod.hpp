@@ -1,4 +1,4 @@
-// The libgpiod 1.6 implementation of OutputLine (devices.md §6; the 2.x API differs).
+// The libgpiod 1.6 implementation of OutputLine (docs/devices.md §6; the 2.x API differs).
 #pragma once
 
 #include <memory>

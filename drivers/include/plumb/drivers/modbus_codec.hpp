@@ -52,7 +52,7 @@ DriverResult<std::vector<std::uint16_t>> decode_read_response(std::span<const st
                                                               std::uint8_t function,
                                                               std::uint16_t count);
 
-// ---- register maps (devices.md §1: types int16/uint16/int32/uint32/float32, 4 orders) ----
+// ---- register maps (docs/devices.md §1: types int16/uint16/int32/uint32/float32, 4 orders) ----
 
 enum class ValueType : std::uint8_t { int16, uint16, int32, uint32, float32 };
 // Byte order of the 32-bit value A B C D (A most significant) across two registers as

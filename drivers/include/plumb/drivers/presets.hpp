@@ -1,4 +1,4 @@
-// Built-in device presets (register maps and BCD layouts from devices.md) and option parsing.
+// Built-in device presets (register maps and BCD layouts from docs/devices.md) and option parsing.
 #pragma once
 
 #include <map>

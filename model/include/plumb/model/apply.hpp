@@ -1,6 +1,6 @@
 // Applying a calibration to live readings: raw device axes -> corrected tower tilt.
 //
-// Chain (geodesy.md "Applying a calibration to live readings", docs/conventions.md §4-§6):
+// Chain (docs/geodesy.md "Applying a calibration to live readings", docs/conventions.md §4-§6):
 //  1. Axis mapping (conventions.md §4): sensor X = sign_x * device[src_x], Y = sign_y *
 //     device[src_y], each of X/Y one of +-device_x, +-device_y (configuration, never code).
 //  1b. Temperature compensation of the zero offsets (conventions.md §6, "Temperature"), when

@@ -1,5 +1,5 @@
 // Platform attitude (alpha, beta, gamma) from three prisms: the paper's method as corrected in
-// geodesy.md ("Corrected algorithm", eqs. 3-9), plus the forward model used to simulate it.
+// docs/geodesy.md ("Corrected algorithm", eqs. 3-9), plus the forward model used to simulate it.
 //
 // THE SIGN CONVENTION (written once here; docs/conventions.md §3 is the contract):
 //   x_TS(Pi) = x_TS(P1) + R p_i,  R = Rz(alpha) Ry(beta) Rx(gamma)  exactly as paper eq. 1,
@@ -49,7 +49,7 @@ struct SolveOptions {
   double min_sin_theta = 1e-3;     // |sin(theta)| below this: collinear (theta < 0.057 deg)
   double min_spacing_m = 0.01;     // S12, S13 and P3's distance from line P1P2 at least this
   // Observation-level functions also reject a spacing whose predicted first-order pitch or
-  // roll sigma (geodesy.md "Precision", level-sight formulas) exceeds this: the answer would
+  // roll sigma (docs/geodesy.md "Precision", level-sight formulas) exceeds this: the answer would
   // be noise. <= 0 disables the check.
   double max_predicted_sigma_deg = 1.0;
 };

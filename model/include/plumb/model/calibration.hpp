@@ -6,7 +6,7 @@
 // gamma > 0 when the +E_PT end is higher; a nominally aligned sensor reads
 // sin X = -sin(beta), sin Y = cos(beta) sin(gamma)).
 //
-// Every correction is a value ADDED to a reading (conventions.md §6, geodesy.md errata 13);
+// Every correction is a value ADDED to a reading (conventions.md §6, docs/geodesy.md errata 13);
 // differences are geodetic - measured.
 //
 // ---- The two models (this is the definition conventions.md cites) ----------------------
@@ -16,13 +16,13 @@
 //     gamma_true = gamma_measured + k_gamma,
 // k = mean of (geodetic - measured) over the sessions that pass the outlier screen.
 //
-// Mounting model (geodesy.md "Applying a calibration", conventions.md §6), in axis-tilt
+// Mounting model (docs/geodesy.md "Applying a calibration", conventions.md §6), in axis-tilt
 // (sine) space: with s = (sin X, sin Y) the measured axis-tilt sines of the sensor and
 // t = (sin X_P, sin Y_P) those of the platform axes N_PT, E_PT,
 //     t = R2(psi) (s + k),   R2(psi) = [[cos psi, -sin psi], [sin psi, cos psi]],
 // psi = yaw of the sensor axes relative to the platform axes: the angle from N_PT to x_S,
 // positive CLOCKWISE seen from above (conventions.md §5); k = (k_x, k_y) the zero offsets,
-// stated as angles: the sine-space offset is sin(k_x_deg), sin(k_y_deg). geodesy.md's c is
+// stated as angles: the sine-space offset is sin(k_x_deg), sin(k_y_deg). docs/geodesy.md's c is
 // -k. For a session the sines come from the CSV's pitch/roll exactly:
 //     s = (-sin beta_m, cos beta_m sin gamma_m),   t = (-sin beta_g, cos beta_g sin gamma_g).
 // The same model read in the pitch/roll plane (X = -beta is a reflection of the x axis, so
@@ -89,7 +89,7 @@ struct CalibrationSession {
   std::string id;                   // session label from the input, e.g. "1"
   double measured_pitch_deg = 0.0;  // beta_m from the mapped sensor X, Y (conv. §4)
   double measured_roll_deg = 0.0;   // gamma_m
-  double geodetic_pitch_deg = 0.0;  // beta_g (total station, geodesy.md)
+  double geodetic_pitch_deg = 0.0;  // beta_g (total station, docs/geodesy.md)
   double geodetic_roll_deg = 0.0;   // gamma_g
   std::optional<double> measured_pitch_std_deg;
   std::optional<double> measured_roll_std_deg;
@@ -124,7 +124,7 @@ struct AdditiveFit {
   AxisStats roll;
   bool screened = false;  // false when n < min_sessions_for_screening
   // Correlation of the pitch differences with the measured roll (and roll differences with
-  // the measured pitch): a yaw shows up as these (geodesy.md, Table 1: r = -0.72).
+  // the measured pitch): a yaw shows up as these (docs/geodesy.md, Table 1: r = -0.72).
   double r_dpitch_roll = 0.0;
   double r_droll_pitch = 0.0;
 };

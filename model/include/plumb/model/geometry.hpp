@@ -2,7 +2,7 @@
 // observations.
 //
 // Frames and signs are those of docs/conventions.md §2 (topocentric N-E-U, left-handed, V a
-// zenith angle, azimuth A = Hz + omega). Formulas cite geodesy.md ("Corrected algorithm").
+// zenith angle, azimuth A = Hz + omega). Formulas cite docs/geodesy.md ("Corrected algorithm").
 #pragma once
 
 #include <array>
@@ -93,7 +93,7 @@ double angle_to_deg(double value, AngleUnit unit);
 GeoResult<std::vector<ReducedObservation>> reduce_observations(
     std::span<const Observation> observations, const ReductionOptions& options = {});
 
-// Polar to topocentric, geodesy.md eq. 3 (corrected, erratum 3): with A = Hz + omega,
+// Polar to topocentric, docs/geodesy.md eq. 3 (corrected, erratum 3): with A = Hz + omega,
 // x = s (sin z cos A, sin z sin A, cos z). omega_deg = 0 leaves N along the circle zero.
 Vec3 polar_to_neu(double hz_deg, double v_deg, double s_m, double omega_deg);
 

@@ -6,7 +6,7 @@
 // horizontal distance from the instrument to the layout's centroid, which lies on the circle
 // zero; the platform is yawed by alpha_deg (default -45 deg: the bisector of the right angle
 // along the line of sight, P1 nearest at D - 0.47 S, P2 and P3 at about D + 0.24 S, 0.71 S
-// either side). For this symmetric layout geodesy.md's closed form sqrt(2) D sigma_z / S holds
+// either side). For this symmetric layout docs/geodesy.md's closed form sqrt(2) D sigma_z / S holds
 // within ~1 % for S <= 0.1 D. sigma comes from first-order propagation of the paper method
 // (precision.hpp), not from the closed form, which is reported beside it.
 #pragma once

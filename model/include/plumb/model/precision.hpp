@@ -1,6 +1,6 @@
 // Precision of the attitude: per-point covariance, first-order propagation and Monte Carlo.
 //
-// geodesy.md "Precision (first order, level sights)". The instrument's 1-sigma errors are
+// docs/geodesy.md "Precision (first order, level sights)". The instrument's 1-sigma errors are
 // sigma_Hz = sigma_V = angle_arcsec and sigma_s = dist_mm + dist_ppm * s (InstrumentPrecision);
 // an observation averaged from n readings (faces, repeats) gets sigma / sqrt(n) — random,
 // independent errors; systematic instrument errors are not modelled.
@@ -64,7 +64,7 @@ GeoResult<MonteCarloResult> monte_carlo(std::span<const ReducedObservation> obse
                                         const InstrumentPrecision& precision, std::size_t trials,
                                         std::uint64_t seed, const SolveOptions& options = {});
 
-// geodesy.md's closed forms (level-sight approximation) for the three-prism geometry:
+// docs/geodesy.md's closed forms (level-sight approximation) for the three-prism geometry:
 // sigma_Ui^2 = (D_i sigma_z)^2 + (cos z_i sigma_s)^2,
 // sigma_beta = sqrt(sU1^2 + sU2^2) / S12,
 // sigma_gamma = sqrt(sU3^2 + k^2 sU2^2 + (1-k)^2 sU1^2) / e3, k = S13 cos(theta)/S12,

@@ -1,13 +1,13 @@
 // Weighted least-squares rigid-body fit of a known platform layout to three or more prisms.
 //
-// Model (geodesy.md "Corrected algorithm", last paragraph; paper eq. 1 with erratum 4):
+// Model (docs/geodesy.md "Corrected algorithm", last paragraph; paper eq. 1 with erratum 4):
 //   x_i = t + R(alpha, beta, gamma) p_i + e_i,   e_i ~ N(0, C_i),
 // with p_i the layout (platform frame), x_i the eq. 3 points and C_i their covariance from the
 // instrument precision (precision.hpp). Started from Horn/Kabsch (SVD, det = +1), then
 // Gauss-Newton on (alpha, beta, gamma, t) minimising sum e_i^T C_i^-1 e_i.
 //
 // Why a layout check: the paper's eq. 9 "control" recomputes S13 and theta from the same
-// observations and is therefore an identity (geodesy.md erratum 10). The real check compares
+// observations and is therefore an identity (docs/geodesy.md erratum 10). The real check compares
 // the measured prism-to-prism distances with the independently known layout.
 #pragma once
 

@@ -1,6 +1,6 @@
 // Tower top displacement from slope vectors measured at several heights (trapezoid rule).
 //
-// geodesy.md "Applying a calibration" and docs/conventions.md §5: levels at heights
+// docs/geodesy.md "Applying a calibration" and docs/conventions.md §5: levels at heights
 // h_1 < ... < h_n (m above the tower base, where the displacement is zero) with slope
 // vectors t_k = -(u_T,x, u_T,y) / u_T,z (ApplyPlan::apply's slope_xt / slope_yt). The base
 // segment (0 to h_1) is a configured choice (conventions.md §5, "Base segment"):

@@ -61,7 +61,7 @@ struct CalibrationSpec {
   double alpha_deg = 30.0;  // platform yaw: azimuth of N_PT
   RigPosition home;         // where the platform rests before the first move
   std::vector<RigPosition> positions;
-  std::vector<RigPrism> prisms;  // default: right angle, 0.2 m (geodesy.md TV1 layout)
+  std::vector<RigPrism> prisms;  // default: right angle, 0.2 m (docs/geodesy.md TV1 layout)
   std::optional<Neu> pivot_m;    // platform coordinates of the tilt axis (default:
                                  // the prisms' centroid)
   // Station: the instrument sees the pivot at this horizontal distance and azimuth, at

@@ -20,7 +20,7 @@ struct BcdSimField {
   int decimals;
 };
 
-// What a preset is on the wire (devices.md §1, §2).
+// What a preset is on the wire (docs/devices.md §1, §2).
 struct DeviceProfile {
   std::string name;
   Family family = Family::modbus;
@@ -38,7 +38,7 @@ std::vector<std::string> profile_names();
 // CRC-16/MODBUS (Modbus over Serial Line v1.02 §6.2.2), written here a second time on purpose.
 std::uint16_t sim_crc16(std::span<const std::uint8_t> bytes) noexcept;
 void sim_append_crc(std::vector<std::uint8_t>& frame);
-// Packed BCD, sign nibble first (devices.md §2); clamps to the largest value that fits.
+// Packed BCD, sign nibble first (docs/devices.md §2); clamps to the largest value that fits.
 std::vector<std::uint8_t> sim_encode_bcd(double value, std::size_t bytes, int decimals);
 std::uint8_t sim_sum8(std::span<const std::uint8_t> bytes) noexcept;
 

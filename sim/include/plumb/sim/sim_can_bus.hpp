@@ -1,6 +1,6 @@
 // One simulated CAN segment: CiA 410 nodes or J1939 slope sensors behind a unix socket.
 //
-// devices.md §5: this kernel has no AF_CAN, so a simulated segment is an AF_UNIX
+// docs/devices.md §5: this kernel has no AF_CAN, so a simulated segment is an AF_UNIX
 // SOCK_SEQPACKET listener at a path, carrying struct can_frame records; plumbd and
 // `plumbctl probe` reach it as interface "unix:PATH" (drivers::CanChannel::open). Every
 // client that connects gets its own drivers::CanSensorSim playing the bus's sensors (a

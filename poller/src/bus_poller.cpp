@@ -219,11 +219,14 @@ void output_join(Wakeup* w) {
 void output_leave(Wakeup* w) {
   {
     std::lock_guard lock(g_output_mu);
-    auto it = g_output_groups.find(w);
-    if (it != g_output_groups.end() && --it->second.members == 0) g_output_groups.erase(it);
-    if (it != g_output_groups.end() && it->second.members > 0) {
-      --it->second.busy;
-      it->second.pending = false;
+    // (The last member erases the group: its iterator is not touched after that.)
+    if (auto it = g_output_groups.find(w); it != g_output_groups.end()) {
+      if (--it->second.members == 0) {
+        g_output_groups.erase(it);
+      } else {
+        --it->second.busy;
+        it->second.pending = false;
+      }
     }
   }
   w->notify();  // a stopping poller's last output, and the consumer may be stopping too

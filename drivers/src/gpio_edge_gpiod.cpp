@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstring>
 
+#include "gpiod_chip.hpp"
 #include "plumb/drivers/gpio_edge.hpp"
 
 namespace plumb::drivers {
@@ -62,10 +63,7 @@ class FdEdgeInput final : public EdgeInput {
   bool initially_;
 };
 
-struct ChipCloser {
-  void operator()(gpiod_chip* c) const noexcept { gpiod_chip_close(c); }
-};
-using Chip = std::unique_ptr<gpiod_chip, ChipCloser>;
+using detail::Chip;
 
 class GpiodEdgeInput final : public EdgeInput {
  public:
@@ -102,15 +100,9 @@ class GpiodEdgeInput final : public EdgeInput {
 
 DriverResult<std::unique_ptr<EdgeInput>> open_gpio_edge_input(const GpioEdgeConfig& c) {
   const std::string name = c.name.empty() ? fmt::format("{}:{}", c.chip, c.offset) : c.name;
-  Chip chip(gpiod_chip_open_lookup(c.chip.c_str()));
-  if (!chip)
-    return driver_fail(DriverErrc::port_unavailable, fmt::format("{}: no GPIO chip '{}': {}", name,
-                                                                 c.chip, std::strerror(errno)));
-  gpiod_line* line = gpiod_chip_get_line(chip.get(), c.offset);
-  if (line == nullptr)
-    return driver_fail(DriverErrc::port_unavailable,
-                       fmt::format("{}: chip {} has no line {}: {}", name, c.chip, c.offset,
-                                   std::strerror(errno)));
+  auto found = detail::find_gpio_line(c.chip, c.offset, name);
+  if (!found) return unexpected(found.error());
+  auto [chip, line] = std::move(*found);
   // Both edges, no active-low flag: the event types are electrical, mapped by c.edge.
   if (gpiod_line_request_both_edges_events(line, c.consumer.c_str()) != 0) {
     const int e = errno;

@@ -8,14 +8,13 @@
 #include <cstring>
 #include <filesystem>
 
+#include "gpiod_chip.hpp"
+
 namespace plumb::drivers {
 
 namespace {
 
-struct ChipCloser {
-  void operator()(gpiod_chip* c) const noexcept { gpiod_chip_close(c); }
-};
-using Chip = std::unique_ptr<gpiod_chip, ChipCloser>;
+using detail::Chip;
 
 class GpiodLine final : public OutputLine {
  public:
@@ -47,15 +46,9 @@ class GpiodLine final : public OutputLine {
 
 DriverResult<std::unique_ptr<OutputLine>> open_gpio_line(const GpioLineConfig& c) {
   const std::string name = c.name.empty() ? fmt::format("{}:{}", c.chip, c.offset) : c.name;
-  Chip chip(gpiod_chip_open_lookup(c.chip.c_str()));
-  if (!chip)
-    return driver_fail(DriverErrc::port_unavailable, fmt::format("{}: no GPIO chip '{}': {}", name,
-                                                                 c.chip, std::strerror(errno)));
-  gpiod_line* line = gpiod_chip_get_line(chip.get(), c.offset);
-  if (line == nullptr)
-    return driver_fail(DriverErrc::port_unavailable,
-                       fmt::format("{}: chip {} has no line {}: {}", name, c.chip, c.offset,
-                                   std::strerror(errno)));
+  auto found = detail::find_gpio_line(c.chip, c.offset, name);
+  if (!found) return unexpected(found.error());
+  auto [chip, line] = std::move(*found);
   const int flags = c.active_low ? GPIOD_LINE_REQUEST_FLAG_ACTIVE_LOW : 0;
   if (gpiod_line_request_output_flags(line, c.consumer.c_str(), flags, c.initial_active ? 1 : 0) !=
       0) {

@@ -242,6 +242,21 @@ Result<storage::Calibration, ProtocolError> from_exported(const json& doc,
 
 std::string iso(std::int64_t utc_ns) { return storage::format_utc_ns(utc_ns); }
 
+// history / tower.history: the span [from_utc_ns, to_utc_ns) (default: the last day) and
+// the number of points.
+Result<bool, ProtocolError> span_params(const json& params, std::int64_t now_utc_ns,
+                                        Request& r) {
+  r.to_utc_ns = now_utc_ns;
+  r.from_utc_ns = now_utc_ns - 86'400 * kNsPerS;
+  constexpr std::int64_t kMaxNs = std::numeric_limits<std::int64_t>::max() / 2;
+  if (auto e = opt_int(params, "from_utc_ns", 0, kMaxNs, r.from_utc_ns); !e) return e;
+  if (auto e = opt_int(params, "to_utc_ns", 0, kMaxNs, r.to_utc_ns); !e) return e;
+  if (r.to_utc_ns <= r.from_utc_ns) {
+    return perr(ErrorCode::invalid_params, "'to_utc_ns' must be after 'from_utc_ns'");
+  }
+  return opt_int(params, "points", 1, kMaxHistoryPoints, r.points);
+}
+
 // tower / tower.history "since": a utc_ns, or the string "reference".
 Result<bool, ProtocolError> since_param(const json& params, Request& r) {
   const auto it = params.find("since");
@@ -393,15 +408,7 @@ Result<Request, ProtocolError> parse_request(std::string_view line, std::int64_t
       PLUMB_TRY_PARAM(since_param(p, r));
       break;
     case Method::tower_history: {
-      r.to_utc_ns = now_utc_ns;
-      r.from_utc_ns = now_utc_ns - 86'400 * kNsPerS;
-      constexpr std::int64_t kMaxNs = std::numeric_limits<std::int64_t>::max() / 2;
-      PLUMB_TRY_PARAM(opt_int(p, "from_utc_ns", 0, kMaxNs, r.from_utc_ns));
-      PLUMB_TRY_PARAM(opt_int(p, "to_utc_ns", 0, kMaxNs, r.to_utc_ns));
-      if (r.to_utc_ns <= r.from_utc_ns) {
-        return perr(ErrorCode::invalid_params, "'to_utc_ns' must be after 'from_utc_ns'");
-      }
-      PLUMB_TRY_PARAM(opt_int(p, "points", 1, kMaxHistoryPoints, r.points));
+      PLUMB_TRY_PARAM(span_params(p, now_utc_ns, r));
       PLUMB_TRY_PARAM(since_param(p, r));
       if (!r.since_utc_ns) r.since_reference = true;  // the default: the stored reference
       break;
@@ -430,15 +437,7 @@ Result<Request, ProtocolError> parse_request(std::string_view line, std::int64_t
       break;
     case Method::history: {
       PLUMB_TRY_PARAM(sensor_param(p, true, r.sensor));
-      r.to_utc_ns = now_utc_ns;
-      r.from_utc_ns = now_utc_ns - 86'400 * kNsPerS;
-      constexpr std::int64_t kMaxNs = std::numeric_limits<std::int64_t>::max() / 2;
-      PLUMB_TRY_PARAM(opt_int(p, "from_utc_ns", 0, kMaxNs, r.from_utc_ns));
-      PLUMB_TRY_PARAM(opt_int(p, "to_utc_ns", 0, kMaxNs, r.to_utc_ns));
-      if (r.to_utc_ns <= r.from_utc_ns) {
-        return perr(ErrorCode::invalid_params, "'to_utc_ns' must be after 'from_utc_ns'");
-      }
-      PLUMB_TRY_PARAM(opt_int(p, "points", 1, kMaxHistoryPoints, r.points));
+      PLUMB_TRY_PARAM(span_params(p, now_utc_ns, r));
       std::string values;
       PLUMB_TRY_PARAM(opt_string(p, "values", values));
       if (values == "raw") {

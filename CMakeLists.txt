@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # plumb: tower-tilt monitoring daemon, its CLI, simulator, tests and benchmarks.
 cmake_minimum_required(VERSION 3.25)
 project(plumb VERSION 0.1.0 LANGUAGES CXX)

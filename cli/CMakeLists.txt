@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # plumbctl: the technician's command-line tool (offline commands and, later, the daemon
 # client). Each command group lives in its own *_cmd.cpp and registers itself in main.cpp;
 # every other .cpp here is support code in plumb_cli_support, which the tests link too.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbctl calib: inclinometer calibration from session pairs (additive and mounting models).
 //
 //   plumbctl calib solve FILE [--json|--csv] [--mad-factor K] [--alpha P]

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbctl command groups: each registers its subcommands on the root CLI11 app.
 #pragma once
 

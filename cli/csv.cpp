@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // A small CSV reader for plumbctl's input files (see csv.hpp).
 #include "csv.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // A small CSV reader for plumbctl's input files, with file:line:column in every error.
 //
 // Accepts a header line, comma-separated cells, optional double quotes around a cell ("" is a

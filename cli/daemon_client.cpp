@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbctl's socket client for plumbd and the daemon commands' time formats (daemon_client.hpp).
 #include "daemon_client.hpp"
 

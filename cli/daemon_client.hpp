@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbctl's client side of plumbd's socket protocol (docs/protocol.md): connecting with
 // clear failures, line I/O with timeouts, and the time formats of the daemon commands.
 #pragma once

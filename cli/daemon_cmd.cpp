@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbctl's daemon commands: status, sensors, latest, tower (set-reference, history), watch,
 // history, events, reload
 // and calib show|history|apply|rollback, over plumbd's socket (docs/protocol.md).

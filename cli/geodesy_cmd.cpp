@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbctl geodesy: platform attitude from total-station observations, and the survey planner.
 //
 //   plumbctl geodesy attitude FILE [--omega DEG] [--layout FILE] [--json|--csv] ...

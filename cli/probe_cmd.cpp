@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbctl probe: commissioning check that a sensor answers, using the daemon's own drivers.
 //
 //   plumbctl probe --driver NAME --device PATH [--baud N] [--parity N|E|O] [--address A]

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Man pages plumbd(8), plumbctl(1) and plumbsim(1), generated at build time by help2man from
 # the programs' --help and --version, with the sections help2man cannot know from
 # cmake/man/*.h2m. PLUMB_MAN_PAGES: AUTO (when help2man is installed), ON (required: the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Project-wide compile flags: warnings (fatal with PLUMB_WERROR) and sanitizers.
 add_library(plumb_warnings INTERFACE)
 add_library(plumb::warnings ALIAS plumb_warnings)

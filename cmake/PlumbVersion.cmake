@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # The version, in one place: project(VERSION) in the top-level CMakeLists.txt, plus where the
 # sources came from. At configure time:
 #   PLUMB_GIT_COMMIT    the commit (12 hex digits), "unknown" without git

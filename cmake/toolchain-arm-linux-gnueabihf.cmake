@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Cross build for 32-bit ARM gateways (i.MX6, Allwinner, 32-bit Raspberry Pi OS): Debian
 # armhf. 64-bit time_t and off_t (glibc's _TIME_BITS=64, which needs _FILE_OFFSET_BITS=64):
 # a gateway runs past 2038, and this build is where 32-bit time_t and long bugs show.

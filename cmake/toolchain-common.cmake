@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Shared by cmake/toolchain-*.cmake: a Debian multiarch cross build. PLUMB_TRIPLET and
 # PLUMB_QEMU are set by the including file. The compilers come from crossbuild-essential-*,
 # the libraries from the multiarch -dev packages (`dpkg --add-architecture`, scripts/cross),

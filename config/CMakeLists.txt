@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # plumb::config: plumbd's TOML configuration (toml++), validated against the drivers' presets.
 find_path(TOMLPP_INCLUDE_DIR toml++/toml.h REQUIRED)
 # The annotated example is also the embedded default: compile its text in.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # plumb::core: header-only shared vocabulary (Result, time stamps, units, readings).
 add_library(plumb_core INTERFACE)
 add_library(plumb::core ALIAS plumb_core)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # plumbd: the daemon's wiring (library plumb::daemon, shared with the tests) and its main.
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 file(GLOB PLUMB_DAEMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)

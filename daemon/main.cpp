@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbd entry point: configuration, signals (SIGTERM/SIGINT stop, SIGHUP reload), systemd
 // notifications and the watchdog around the Runtime.
 #include <CLI/CLI.hpp>

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # plumb::drivers: the driver seam, Modbus RTU (libmodbus) and Bewis/RION BCD bus drivers.
 if(NOT TARGET PkgConfig::MODBUS)
   # GLOBAL: bench/drivers links libmodbus directly for its minimal reference loop.

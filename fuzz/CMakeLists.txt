@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # libFuzzer targets, one per frame decoder (clang only; scripts/fuzz configures and runs them).
 #
 # The targets compile the pure codec sources themselves (not all of plumb::drivers with its

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: Bewis/RION BCD frames, read-XY replies and packed BCD fields.
 #include <cstdint>
 #include <string_view>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: candump -l lines and capture files; a parsed line must round-trip.
 #include <cstdint>
 #include <string_view>

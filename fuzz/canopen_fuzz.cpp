@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: CANopen CiA 410 decoders (SDO, TPDO1, heartbeat, EMCY) and can_frame records.
 #include <cstdint>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Helpers for the libFuzzer targets: take parameters from the front of the input.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: the Leica GSI-8/16 parser (model/include/plumb/model/gsi.hpp) and the
 // observation-file front end over it, which plumbd runs on job files sent over its socket.
 #include <cstddef>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: J1939 identifiers, SSI / SSI2 decoding and the averager.
 #include <cmath>
 #include <cstdint>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: Modbus RTU read request/response and register-field decoding.
 #include <cstdint>
 #include <vector>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: the observation CSV parser (model/include/plumb/model/field_session.hpp,
 // docs/calibration.md §7), which plumbd runs on files sent over its socket, and format
 // auto-detection.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: plumbd's socket request parser and calibration-document reader
 // (daemon/include/plumb/daemon/protocol.hpp).
 #include <cstdint>

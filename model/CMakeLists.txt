@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # plumb::model: geometry, precision and calibration maths, observation-file parsers and the
 # field-session computation. Depends on Eigen and (privately, header-only) nlohmann-json for
 # the session table's JSON form: no I/O, no logging, no globals, so the daemon, plumbctl and

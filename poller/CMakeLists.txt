@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # plumb::poller: one BusPoller per bus (schedule, deadlines, states, power cycling, queues).
 find_package(Threads REQUIRED)
 add_library(plumb_poller STATIC src/bus_poller.cpp src/validation.cpp)

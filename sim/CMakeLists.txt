@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # plumb::sim (the simulated tower over pseudo-terminals) and the plumbsim program.
 find_package(Threads REQUIRED)
 add_library(plumb_sim STATIC src/scenario.cpp src/devices.cpp src/sim_bus.cpp src/scenario_json.cpp

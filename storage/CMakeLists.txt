@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # plumb::storage: the SQLite database (schema, writer thread, readers, retention, faults).
 find_package(SQLite3 REQUIRED)
 file(GLOB PLUMB_STORAGE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)

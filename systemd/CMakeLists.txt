@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Installs plumbd's systemd unit, sysusers.d/tmpfiles.d snippets, the GPIO udev rule and the
 # configuration /etc/plumb/plumbd.toml (the annotated example, which is also the embedded
 # default). The unit names absolute paths, and `cmake --install --prefix P` may differ from

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Runs at install time (systemd/CMakeLists.txt): resolves the install directories against the
 # prefix of this install, configures plumbd.service with them and installs it and the
 # configuration. CMAKE_INSTALL_PREFIX is the one `cmake --install --prefix` gave, and

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Bus-rate benchmark: readings/s of plumb::drivers vs a minimal libmodbus loop vs mbpoll on
 // one plumbsim bus with byte timing, as a fraction of the physical limit (bench/README.md).
 #include <fcntl.h>

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Benchmarks of plumb::model (every *_bench.cpp in this folder, one executable).
 file(GLOB PLUMB_MODEL_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
 if(PLUMB_MODEL_BENCH_SOURCES)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Benchmark: applying a calibration to one reading (ApplyPlan::apply, apply.hpp), additive vs
 // mounting model, asin vs atan sensors, against trivial baselines, in the same run.
 #include <benchmark/benchmark.h>

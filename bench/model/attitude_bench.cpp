@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Benchmarks of one attitude solve: the corrected three-prism method vs the weighted
 // least-squares rigid-body fit (figures in bench/README.md).
 #include <benchmark/benchmark.h>

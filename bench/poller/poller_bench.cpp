@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Poller overhead per scheduled poll against Bus::poll called directly, and queue throughput.
 //
 // The bus answers at once (no I/O), so the numbers are the cost of the poller's own work:

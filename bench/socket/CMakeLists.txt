@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Socket request latency driver (plumbsim + in-process Runtime and SocketServer); results in
 # bench/README.md.
 add_executable(plumb_socket_bench socket_bench.cpp)

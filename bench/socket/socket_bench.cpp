@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Socket request latency (issue 8): p50/p99 of `latest` and of a 30-day `history` (1,000
 // points) with 1, 10 and 50 concurrent clients, against a bare `status` round trip with one
 // client measured in the same run. Results: bench/README.md.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Storage benchmark driver (ingest rate, history query latency, bytes per row); results in
 # bench/README.md. Large spans are outside CI: run by hand with --days.
 add_executable(plumb_storage_bench storage_bench.cpp)

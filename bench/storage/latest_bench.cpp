@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Reader::latest on a large time-clustered database: the unbounded backward scan used
 // before (docs/storage.md §5) against the bounded latest(), in the same run.
 //

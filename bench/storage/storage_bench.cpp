@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Storage benchmark: batched vs per-sample ingest, history latency vs span, bytes per row.
 //
 // plumb_storage_bench [--dir D] [--days N] [--sensors S] [--ingest-samples K]

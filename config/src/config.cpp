@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Loads and validates plumbd's TOML configuration (see config.hpp).
 #include "plumb/config/config.hpp"
 

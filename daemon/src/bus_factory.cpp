@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // One configured bus -> driver bus, GPIO lines, poller (bus_factory.hpp).
 #include "plumb/daemon/bus_factory.hpp"
 

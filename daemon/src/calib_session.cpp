@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Field calibration over the socket, worker side (calib_session.hpp; docs/protocol.md
 // "Calibration sessions", README "Calibrating a sensor").
 #include "calib_session.hpp"

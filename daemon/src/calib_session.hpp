@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Worker side of the field calibration methods (docs/protocol.md "Calibration sessions"):
 // calib.session.start|mark|stop|add|show|list, calib.solve, calib.apply with sessions and
 // calib.reprocess.status. Private to plumb::daemon; runs on a worker lane with that lane's

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Kernel clock synchronisation state through adjtimex(2) (see clock.hpp).
 #include "plumb/daemon/clock.hpp"
 

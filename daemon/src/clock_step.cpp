@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Wall-clock step detection (clock_step.hpp).
 #include "plumb/daemon/clock_step.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbd's logging sink: journald priority prefixes and repeat suppression (see logging.hpp).
 #include "plumb/daemon/logging.hpp"
 

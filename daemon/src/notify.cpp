@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // systemd service notifications through libsystemd's sd_notify (see notify.hpp).
 #include "plumb/daemon/notify.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Peer credentials of a Unix socket and the access they grant (peer_auth.hpp).
 #include "plumb/daemon/peer_auth.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The reading pipeline: mapping, calibration, corrected tilt, tower values (pipeline.hpp).
 #include "plumb/daemon/pipeline.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The power-fail input: edges of a GPIO line -> the writer commits at once (power_fail.hpp).
 #include "plumb/daemon/power_fail.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbd's socket protocol: request parsing/validation and reply framing (protocol.hpp).
 #include "plumb/daemon/protocol.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Background re-correction of stored samples under a new calibration (reprocess.hpp).
 #include "reprocess.hpp"
 

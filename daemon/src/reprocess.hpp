@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The background re-correction of `calib apply --reprocess-from` (docs/protocol.md
 // calib.reprocess.status; docs/storage.md reprocess_jobs). Private to plumb::daemon.
 //

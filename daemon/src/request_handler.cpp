@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The answers of the socket protocol's methods: from the Runtime on the loop, from storage on a
 // worker (request_handler.hpp).
 #include "request_handler.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Answers parsed protocol requests (private to plumb::daemon). Two halves:
 //  - RequestHandler runs on the socket server's loop (the main thread): it answers what the
 //    Runtime has in memory (status, sensors, latest, tower, watch, reload) at once, and turns

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The socket server's worker lanes: bounded queues, one thread each, answers posted to the
 // loop through an eventfd (request_worker.hpp).
 #include "request_worker.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The socket server's workers: requests that read or change storage run here, off the loop
 // (private to plumb::daemon; docs/protocol.md "Transport").
 //

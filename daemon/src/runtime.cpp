@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbd's runtime: pollers, pipeline thread, storage writer, health, reload (runtime.hpp).
 #include "plumb/daemon/runtime.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbd's Unix socket server: accept, non-blocking reads and writes, limits, watch streams
 // (socket_server.hpp).
 #include "plumb/daemon/socket_server.hpp"

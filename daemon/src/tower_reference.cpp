@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The tower's change since a reference epoch (tower_reference.hpp; docs/conventions.md §5
 // "Change since a reference epoch", docs/protocol.md "Tower reference epochs").
 #include "tower_reference.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The tower's change since a reference epoch over the socket (docs/conventions.md §5,
 // docs/protocol.md "Tower reference epochs"): tower with "since", tower.history and
 // tower.set_reference. Private to plumb::daemon. The loop side copies what the worker needs

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The Bewis / RION BCD bus over raw termios: read-XY transactions only (docs/devices.md §2).
 //
 // Nothing here sends the zero, address or baud commands: a daemon must never re-zero a

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Bewis / RION packed-BCD frame codecs (docs/devices.md §2).
 #include "plumb/drivers/bcd_codec.hpp"
 

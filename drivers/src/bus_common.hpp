@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Helpers shared by the two serial bus implementations (private to drivers/src): timing,
 // draining, and what a bus does with its port and its sensor after a failed transaction.
 #pragma once

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The CANopen CiA 410 bus: SDO set-up, NMT start, SYNC or event timer, TPDO1, heartbeat, EMCY.
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The J1939 slope-sensor bus (SSI / SSI2 averaged per poll) and the CAN bus factory.
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>

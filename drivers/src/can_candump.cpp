@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // candump -l log parsing, formatting and replay through a CanChannel (docs/devices.md §5).
 #include "plumb/drivers/can_candump.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // CANopen CiA 410 frame codecs (docs/devices.md §3, CiA 301 v4.2).
 #include "plumb/drivers/can_cia410.hpp"
 

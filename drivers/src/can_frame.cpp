@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // CanChannel: can_frame records over a CAN_RAW socket or a SOCK_SEQPACKET socketpair.
 #include "plumb/drivers/can_frame.hpp"
 

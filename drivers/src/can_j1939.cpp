@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // SAE J1939 slope-sensor codecs and the averager (docs/devices.md §4, J1939-71 ranges).
 #include "plumb/drivers/can_j1939.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // CanSensorSim: simulated CiA 410 nodes and J1939 slope sensors on a CAN channel.
 #include "plumb/drivers/can_sim.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // direction_hook: an OutputLine as the RS-485 DE/RE hook of BusOptions::direction (gpio.hpp).
 #include <spdlog/spdlog.h>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // EdgeInput over libgpiod 1.6: both-edge event request, the event fd, its records.
 #include <fcntl.h>
 #include <fmt/format.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // FakeOutputLine: the recording GPIO line the poller and DE/RE tests run against.
 #include <fmt/format.h>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // OutputLine over libgpiod 1.6: chip lookup, output request, set, release (docs/devices.md §6).
 #include "plumb/drivers/gpio_gpiod.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The libgpiod 1.6 chip handle and line lookup shared by the output lines (gpio_gpiod.cpp)
 // and the edge inputs (gpio_edge_gpiod.cpp) (docs/devices.md §6). Private to drivers/.
 #pragma once

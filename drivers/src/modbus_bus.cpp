@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The Modbus RTU bus over libmodbus 3.1.6: register-map reads of several slaves on one port.
 #include <fmt/format.h>
 #include <modbus/modbus.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Modbus RTU frame and register-map codecs (see modbus_codec.hpp for the spec sections).
 #include "plumb/drivers/modbus_codec.hpp"
 

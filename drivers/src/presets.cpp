@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Device presets (docs/devices.md §1, §2) and the resolution of a sensor's options against them.
 #include "plumb/drivers/presets.hpp"
 

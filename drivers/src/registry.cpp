@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // make_bus: the driver table, selected by protocol name (chrony-style refclock table).
 #include <fmt/format.h>
 

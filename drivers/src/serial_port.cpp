@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Port locking and raw termios I/O for the drivers (POSIX termios(3), flock(2), tty_ioctl(4)).
 #include "plumb/drivers/serial_port.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Applying a calibration to one reading: the formulas of apply.hpp (docs/geodesy.md "Applying a
 // calibration to live readings", docs/conventions.md §4-§6), with constants precomputed.
 #include "plumb/model/apply.hpp"

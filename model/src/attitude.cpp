@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The corrected three-prism attitude (docs/geodesy.md "Corrected algorithm", eqs. 3-9) and the
 // forward model x = x_P1 + R p (paper eq. 1) used as the simulator.
 #include "plumb/model/attitude.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Calibration estimator: additive and mounting models, outlier screen, yaw F-test.
 // Model definitions and rules are in calibration.hpp (docs/geodesy.md "Applying a calibration",
 // docs/conventions.md §4-§6, the paper's Table 1).

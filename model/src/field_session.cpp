@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Field calibration session computation (field_session.hpp; rules in docs/calibration.md).
 #include "plumb/model/field_session.hpp"
 

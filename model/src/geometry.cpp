@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Observation reduction (face II to face I, averaging) and polar <-> N-E-U (docs/geodesy.md eq. 3).
 #include "plumb/model/geometry.hpp"
 

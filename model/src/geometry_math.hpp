@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Private small-vector helpers for the geometry sources (Vec3/Mat3 arithmetic, no Eigen).
 #pragma once
 

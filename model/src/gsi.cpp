@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Leica GSI-8 / GSI-16 parser: word slicing, per-word units, blocks to Observations
 // (gsi.hpp; every rule and constant from docs/gsi.md).
 #include "plumb/model/gsi.hpp"

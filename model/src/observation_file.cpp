@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Observation files: GSI (gsi.hpp) or the observation CSV (docs/calibration.md
 // "Observation CSV") to FileObservation lists (field_session.hpp).
 #include <algorithm>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Survey planner: first-order pitch/roll sigma over spacings and distances (corrected paper
 // Fig. 5) and the minimum spacing for a target precision, by bisection.
 #include "plumb/model/plan.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Attitude precision: point covariances, first-order (Jacobian) propagation, seeded Monte
 // Carlo and the closed forms of docs/geodesy.md "Precision (first order, level sights)".
 #include "plumb/model/precision.hpp"

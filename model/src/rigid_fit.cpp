@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Weighted least-squares rigid-body fit (Horn/Kabsch start, Gauss-Newton on alpha, beta, gamma, t)
 // of a platform layout to measured prisms, with residuals, sigma0, covariance and layout check.
 #include "plumb/model/rigid_fit.hpp"

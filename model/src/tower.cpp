@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tower top displacement by trapezoidal integration of slopes (tower.hpp, docs/geodesy.md
 // "Applying a calibration", docs/conventions.md §5).
 #include "plumb/model/tower.hpp"

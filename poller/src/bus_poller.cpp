@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // BusPoller: the per-bus schedule, failure state machine, power cycling and output queues.
 #include "plumb/poller/bus_poller.hpp"
 

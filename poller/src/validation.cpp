@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // ReadingValidator: range, finiteness and jump checks of readings on the poll path.
 #include "plumb/poller/validation.hpp"
 

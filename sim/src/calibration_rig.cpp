@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The calibration rig's forward model and timeline (calibration_rig.hpp; sim/README.md
 // "Calibration rig").
 #include "plumb/sim/calibration_rig.hpp"

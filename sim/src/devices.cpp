@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Simulated device profiles and their reply encoders (docs/devices.md §1 Modbus maps, §2 BCD).
 #include "plumb/sim/devices.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // GSI-16 job writer of the simulated total station (gsi_writer.hpp, sim/README.md).
 #include "plumb/sim/gsi_writer.hpp"
 

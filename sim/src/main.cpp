@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbsim: a simulated tower of inclinometers on pseudo-terminals (usage in sim/README.md).
 #include <fmt/format.h>
 #include <poll.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The calibration rig's truth file (calibration_rig.hpp, sim/README.md "Truth file").
 #include <cmath>
 #include <cstdio>

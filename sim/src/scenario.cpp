@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Scenario maths of plumbsim: true tower tilt, mounting and device axes (scenario.hpp).
 #include "plumb/sim/scenario.hpp"
 

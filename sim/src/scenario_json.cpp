@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // JSON scenario loader for plumbsim (format in sim/README.md); strict about unknown keys.
 #include "plumb/sim/scenario_json.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The simulated bus: pty I/O, request framing, faults, line timing and records (sim_bus.hpp).
 #include "plumb/sim/sim_bus.hpp"
 

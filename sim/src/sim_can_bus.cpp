@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // SimCanBus: a unix SEQPACKET listener playing CAN sensors to each client (sim_can_bus.hpp).
 #include "plumb/sim/sim_can_bus.hpp"
 

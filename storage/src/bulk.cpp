@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Offline bulk loader: the writer's encoding and rollup merge in large unsynced transactions.
 #include "plumb/storage/bulk.hpp"
 

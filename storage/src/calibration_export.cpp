@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The calibration export next to the database (docs/storage.md §6): written after every
 // calibration change, versioned so that it is never replaced by one that holds fewer
 // calibrations, and read back into a new database after a corrupt one was moved aside.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Writer commands: calibrations (add, activate, rollback), sessions, re-correction, pruning.
 #include <functional>
 #include <future>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Read connections: latest sample, history from raw or rollups, events, calibrations, CSV.
 #include "plumb/storage/reader.hpp"
 

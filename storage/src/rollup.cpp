@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Rollup accumulation rules shared by the writer's incremental path and range rebuilds.
 #include "plumb/storage/rollup.hpp"
 

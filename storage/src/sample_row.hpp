@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // How samples and rollups rows are selected and decoded (shared by the writer and readers).
 #pragma once
 

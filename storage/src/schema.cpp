@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Schema v1, forward migrations, and the checked open (quick_check, corrupt file moved aside).
 #include "plumb/storage/schema.hpp"
 

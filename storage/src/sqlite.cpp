@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // RAII seam over sqlite3: open, prepare, exec and error reporting.
 #include "plumb/storage/sqlite.hpp"
 

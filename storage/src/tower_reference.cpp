@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Towers' reference epochs (docs/conventions.md §5 "Change since a reference epoch",
 // docs/storage.md "tower_references"): the writer command that sets one, and the reads of
 // references and of stored tower values (nearest an instant, per-level bucket means).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The writer thread: queue, batching by count or time, acknowledgements, faults, retention.
 #include "plumb/storage/writer.hpp"
 

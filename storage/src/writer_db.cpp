@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The writer connection's SQL: inserts, rollup merges and rebuilds, calibrations, retention.
 #include "writer_db.hpp"
 

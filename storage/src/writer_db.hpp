@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The writer's connection: prepared statements and the SQL of every write (internal header).
 #pragma once
 

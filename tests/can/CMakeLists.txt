@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # CAN tests: CiA 410 / J1939 / candump codecs with literal frames, the CAN buses over a
 # socketpair against the CAN simulator, and candump capture replay against goldens.
 include_guard(GLOBAL)  # also added from tests/poller/CMakeLists.txt

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbd's bus wiring (daemon/bus_factory.hpp, Runtime::start_pollers): the CAN and GPIO keys
 // of the configuration, GPIO lines opened through an injected opener and bound into the
 // RS-485 direction hook and the poller's power switch, and the errors that name chip and bus.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // CAN buses over a socketpair against CanSensorSim: CiA 410 set-up, SYNC / event timer,
 // heartbeat loss, EMCY, reboot; J1939 averaging and address filtering; the poller on top.
 #include "plumb/drivers/can_bus.hpp"

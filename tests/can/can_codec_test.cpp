@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // CAN codecs byte by byte: CiA 410 (docs/devices.md §3), J1939 SSI/SSI2 (§4), candump lines (§5).
 #include <gtest/gtest.h>
 

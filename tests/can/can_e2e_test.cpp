@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // End to end over CAN: plumbsim plays a CiA 410 node and a J1939 SSI2 sensor on unix
 // SEQPACKET segments, plumbd polls them as interface "unix:PATH", stores and serves the
 // samples (plumbctl latest/sensors), and `plumbctl probe --can` reads the node directly.

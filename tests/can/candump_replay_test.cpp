@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // candump -l captures replayed through a socketpair into the CAN buses, against goldens.
 //
 // PLUMB_UPDATE_GOLDENS=1 rewrites the .golden files; the commit must say why they changed.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbsim's CAN segment (sim/sim_can_bus.hpp): validation, the truth it plays, one simulated
 // segment per client, the socket file removed at the end.
 #include "plumb/sim/sim_can_bus.hpp"

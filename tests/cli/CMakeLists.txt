@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Tests of plumbctl: its support code and the real binary run as a child process.
 file(GLOB PLUMB_CLI_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 plumb_add_gtest(plumb_cli_tests SOURCES ${PLUMB_CLI_TEST_SOURCES}

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of `plumbctl calib solve`: the real binary against CSV files (output, exit codes).
 #include <gtest/gtest.h>
 #include <sys/wait.h>

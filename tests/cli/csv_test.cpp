@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of plumbctl's CSV reader: quoting, comments, line endings and located errors.
 #include "csv.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // System tests of plumbd's socket and plumbctl's daemon commands: plumbsim behind a live
 // plumbd, every command, permissions by peer credentials, malformed/oversize/interleaved
 // requests, 50 concurrent clients, calib apply/rollback (docs/protocol.md).

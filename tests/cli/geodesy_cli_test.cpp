@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Runs the real plumbctl binary: `geodesy attitude` JSON contract on TV1, exit codes, located
 // errors, face II / gon input, --layout, and `geodesy plan`.
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of the optional per-sensor bracket-to-tower offset keys (docs/conventions.md §6).
 #include <gtest/gtest.h>
 #include <stdlib.h>

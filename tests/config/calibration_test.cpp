@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // [calibration] and a sensor's calibration_noise_deg (docs/calibration.md §9): defaults,
 // values, and the FILE:LINE: key errors of out-of-range, mistyped and unknown keys.
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Shared by the config tests: a minimal valid configuration and its first error message.
 #pragma once
 

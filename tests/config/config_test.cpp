@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of plumbd's configuration loader: the embedded default and every error class.
 #include "plumb/config/config.hpp"
 

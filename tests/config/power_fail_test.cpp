@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // [storage] power_fail_chip / power_fail_line / power_fail_edge (docs/storage.md §3): the
 // values, their defaults, and every error with its file, line and key.
 #include <gtest/gtest.h>

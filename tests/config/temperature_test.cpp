@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The optional per-sensor temperature coefficients (docs/conventions.md §6, "Temperature").
 #include <gtest/gtest.h>
 #include <stdlib.h>

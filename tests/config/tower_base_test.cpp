@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The tower's base segment choice, [tower] base (docs/conventions.md §5, "Base segment").
 #include <gtest/gtest.h>
 

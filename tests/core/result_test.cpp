@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of plumb::Result: values, typed errors, void results, moves.
 #include "plumb/result.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of unit conversions (gon, DDD.MMSS, wrapping).
 #include "plumb/units.hpp"
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Tests of plumbd: wiring units, the pipeline, and the real binaries end to end.
 file(GLOB PLUMB_DAEMON_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 list(REMOVE_ITEM PLUMB_DAEMON_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/calib_e2e_test.cpp)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The configured bracket-to-tower offset reaches the pipeline: corrected tilt shifts by the
 // surveyed offset (docs/conventions.md §6, model/apply.hpp step 4) and tower values say
 // whether the offset is known.

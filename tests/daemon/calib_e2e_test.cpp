@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // End to end, the field calibration of issue 11 through the socket: the real plumbsim playing
 // the calibration rig (14 positions, one `next` per position on its stdin, its events on
 // stdout), the real plumbd polling the sensor, the real plumbctl. One run of the rig, then in

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Test shim, loaded with LD_PRELOAD into the real plumbd: shifts CLOCK_REALTIME (and
 // gettimeofday, time) by a number of seconds read from the file named by
 // $PLUMB_CLOCK_SHIFT_FILE, re-read whenever the file changes. Writing "-86400" into it steps

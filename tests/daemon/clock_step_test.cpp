@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The real plumbd with its wall clock stepped by an LD_PRELOAD shim (clock_shift_shim.cpp;
 // issue 17, item 5): `watch` goes on streaming across a step back of one day (it went
 // silent for as long as the step before), each step is an event of kind clock_step with its

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Test helper: the real plumbd polling one simulated sensor (plumbsim), for the socket and
 // clock fault tests, plus small raw-socket and /proc helpers.
 #pragma once

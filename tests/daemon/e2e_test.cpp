@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // End to end: the real plumbsim and plumbd binaries over ptys, a real SQLite file. With the
 // simulated mounting stored as a calibration, corrected values match the scenario's true tilt.
 #include <gtest/gtest.h>

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # `cmake --install` into a temporary DESTDIR puts every file where plumbd.service and the
 # README say: binaries, the systemd unit, sysusers.d/tmpfiles.d/udev snippets, the example
 # configuration under etc/plumb/ and the docs; the installed plumbd accepts the installed

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of plumbd's log sink: journald priority prefixes and repeat suppression.
 #include "plumb/daemon/logging.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of the sd_notify wrapper against the test's own NOTIFY_SOCKET.
 #include "plumb/daemon/notify.hpp"
 

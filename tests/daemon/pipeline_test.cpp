@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of the reading pipeline: a hand-computed corrected reading, bad readings, tower values.
 #include "plumb/daemon/pipeline.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The power-fail input (issue 12; docs/storage.md §3 "What a power cut can and cannot lose"),
 // tested at its fd seam: a pipe carries the kernel's GPIO event records (linux/gpio.h
 // struct gpioevent_data) where the line's event fd would, and is read by the same code

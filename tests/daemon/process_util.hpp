@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Test helper: run the real binaries (plumbd, plumbsim) as child processes with bounded waits.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // SIGHUP with a changed socket.path or storage.path: both are applied (the socket is bound
 // anew, the database switched after a flush); a socket path that cannot be bound leaves
 // the daemon on its old socket, with a log line saying so.

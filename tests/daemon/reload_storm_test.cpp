@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // A storm of SIGHUPs (issue 17 items 8 and 9): 100 reloads at 50 ms must not override the poll
 // interval, since each sensor keeps its schedule across a reload when its settings did not
 // change and reloads arriving during a reload are coalesced; and a sensor's reading counter

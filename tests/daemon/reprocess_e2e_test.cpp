@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The reprocess path of issue 11 end to end: a database pre-filled (BulkLoader, the writer's
 // encoding and rollups) with a long 1 Hz history of one sensor, the real plumbd polling two
 // simulated sensors of plumbsim, and the real plumbctl applying a calibration document with

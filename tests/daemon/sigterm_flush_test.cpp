@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // SIGTERM while plumbd writes heavily (six sensors polled every 25 ms, long batches) loses
 // no sample: every sample acknowledged before the signal (health.samples_committed) and
 // every one the socket showed (`latest`) is in the database afterwards, and the samples

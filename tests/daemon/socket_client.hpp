@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Test helper: one request to a running plumbd over its Unix socket (docs/protocol.md).
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The real plumbd and plumbsim binaries against greedy clients (issue 17, items 6 and 7):
 // clients that pipeline requests and never read their replies cost a bounded amount of
 // memory, given back when they leave; a read-only user cannot take the slots kept for root

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Unit tests of the socket protocol's pure functions: request parsing, validation, error
 // codes, calibration documents and reply framing (protocol.hpp, docs/protocol.md).
 #include "plumb/daemon/protocol.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The socket server in-process, with a real Runtime polling plumbsim over ptys and a real
 // SQLite file: storage requests run on worker lanes, so a held one does not delay `latest`
 // from another client, replies keep request order per client, a full lane answers busy, a

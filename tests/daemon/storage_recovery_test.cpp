@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Issue 17 items 2 and 3 against the real binaries (plumbsim, plumbd, plumbctl): storage
 // that opens late gets its calibrations into the pipeline, with no sample stored
 // uncalibrated meanwhile; a corrupt database gets its calibrations back from the export,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbd under a simulated service manager: the test binds its own NOTIFY_SOCKET and sets
 // WATCHDOG_USEC, then checks READY, STATUS, WATCHDOG, RELOADING/READY, the watchdog going
 // silent when the scheduler stalls (test hook), and STOPPING on SIGTERM.

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # `systemd-analyze verify` of the installed plumbd.service exits 0 with empty output, and
 # `systemd-analyze security --offline=yes` rates it (the exposure score is printed; the test
 # fails above 2.0, the unit's recorded 1.3 plus a margin for systemd versions).

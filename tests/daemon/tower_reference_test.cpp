@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The tower's change since a reference epoch end to end (docs/conventions.md §5,
 // docs/protocol.md "Tower reference epochs"): plumbsim, the real plumbd and plumbctl.
 #include <grp.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Shared by the pipeline tests: a raw-reading maker and one tower (A_T = 30 deg), two levels; sensor s1 at L1 mapped
 // X = -dev_y, Y = +dev_x and mounted at yaw 90 deg; s2 at L2 straight.
 #pragma once

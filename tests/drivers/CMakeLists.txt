@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Tests of plumb::drivers: codecs with literal frames, presets, and drivers against plumbsim.
 plumb_add_gtest(plumb_drivers_codec_tests
   SOURCES modbus_codec_test.cpp bcd_codec_test.cpp presets_test.cpp

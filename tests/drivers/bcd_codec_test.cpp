@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Bewis / RION BCD codec tests: the checked frames of docs/devices.md §2 and every bad case.
 #include "plumb/drivers/bcd_codec.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Real libmodbus and the BCD driver against plumbsim over ptys: every preset, every fault.
 #include <gtest/gtest.h>
 #include <unistd.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Modbus RTU codec tests: the literal frames of docs/devices.md §1 and every bad case.
 #include "plumb/drivers/modbus_codec.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Driver selection by name: unknown names and options are errors listing the valid ones.
 #include "plumb/drivers/presets.hpp"
 

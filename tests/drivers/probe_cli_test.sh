@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # System test of plumbsim --link-dir/--truth and plumbctl probe (text, --json, port lock).
 # Usage: probe_cli_test.sh PLUMBSIM PLUMBCTL
 set -euo pipefail

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Replay regression: tests/captures/*.cap (frames from manuals) decoded against goldens.
 //
 // PLUMB_UPDATE_GOLDENS=1 rewrites every NAME.cap.golden from the current decoders.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Temperature compensation of the zero offsets (apply.hpp step 1b, docs/conventions.md §6
 // "Temperature"): X' = X - c_x (T - T_ref) on the mapped sensor axes, before the calibration.
 #include <gtest/gtest.h>

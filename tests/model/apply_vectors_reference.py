@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Independent reference for apply_vectors_test.cpp (conventions.md §4-§6, geodesy.md "Applying a
 # calibration"): prints the literal vectors of that test. Run: python3 apply_vectors_reference.py
 import math

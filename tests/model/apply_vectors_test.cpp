@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Applying a calibration: hand-computed vectors for both sensor types and several axis
 // mappings, and the sign conventions of docs/conventions.md §4-§6 spelled out.
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Coverage of the stated standard errors (issue 11): over 1000 seeded simulated field
 // calibrations (14 positions, tilts up to +-2 deg in both axes, total station 2" and
 // 2 mm + 2 ppm on faces I and II at 10 m with 1 m prism spacing, sensor noise 0.003 deg per

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Calibration estimator: special functions, outlier screen, yaw estimability, input errors.
 #include <gtest/gtest.h>
 

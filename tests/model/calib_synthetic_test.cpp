@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Calibration estimator on synthetic sessions: honest standard errors over 200 seeds.
 #include <gtest/gtest.h>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Calibration estimator against the paper's Table 1 (docs/geodesy.md, "Table 1 of the paper").
 #include <gtest/gtest.h>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Temperature coefficients in the estimator (calibration.hpp TemperatureFit,
 // docs/calibration.md §8): recovered with a significant F-test when the sessions span enough
 // temperature, a non-significant F-test without drift, and "not estimated" with the reason

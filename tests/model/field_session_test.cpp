@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Field-session computation (field_session.hpp, docs/calibration.md): grouping by block times
 // and by marks, per-position attitude and settled-window statistics, gates, converters.
 #include "plumb/model/field_session.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // A simulated field calibration for the field-session tests: a platform with three prisms
 // tilted to N positions, observed by a total station with Gaussian noise (faces I and II), and
 // an inclinometer with a known mounting (yaw, offsets: calibration.hpp's model) read at 1 Hz.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of the corrected three-prism attitude (docs/geodesy.md eqs. 3-9): TV1, signs, omega, round
 // trips.
 #include <gtest/gtest.h>

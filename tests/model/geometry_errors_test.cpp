@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Every degenerate input of the geometry part gives its own GeometryErrc, never a NaN.
 #include <gtest/gtest.h>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of observation reduction (face II, averaging, Hz wrap-around) and eq. 3.
 #include <gtest/gtest.h>
 

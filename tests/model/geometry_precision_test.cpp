@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of the attitude precision: TV1 sigmas, Jacobian vs Monte Carlo vs closed forms, planner.
 #include <gtest/gtest.h>
 

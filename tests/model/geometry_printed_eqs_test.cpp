@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Test-only copy of the paper's eqs. 4-8 AS PRINTED: proves they give wrong angles on TV1 and
 // that the product (solve_attitude) does not implement them (docs/geodesy.md errata 6-9).
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tests of the weighted least-squares rigid-body fit: round trips, TV1, statistics, layout check.
 #include <gtest/gtest.h>
 

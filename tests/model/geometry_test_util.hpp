@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Shared fixtures for the geometry tests: test vector TV1 (docs/geodesy.md) and random scenarios.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // GSI-8/GSI-16 import: docs/gsi.md's worked examples, every unit code, faces, line endings,
 // placeholders, and malformed words reported with line and word.
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tower top displacement: trapezoid against hand-computed cases (tower.hpp, docs/geodesy.md).
 #include <gtest/gtest.h>
 

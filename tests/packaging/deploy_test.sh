@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # Deployment test (issue 15): the installed plumbd, started as the unit would start it
 # (--config /etc/plumb/plumbd.toml from the install, a NOTIFY_SOCKET), polls plumbsim from
 # the same install, reaches READY=1, and the installed plumbctl answers `status` with the

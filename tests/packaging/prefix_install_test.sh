@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # `cmake --install BUILD --prefix /usr` into a temporary DESTDIR (issue 15): the prefix given
 # at install time, not the configured one, decides the paths. The unit names /usr/bin/plumbd
 # and /etc/plumb/plumbd.toml (GNUInstallDirs: SYSCONFDIR is /etc for the /usr prefix), and

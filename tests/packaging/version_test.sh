@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # One version (issue 15): plumbd, plumbctl and plumbsim --version print
 # "NAME VERSION (commit C)" with the version cmake/PlumbVersion.cmake derived from
 # project(VERSION) and git (BUILD/plumb-version.txt, which the Debian package is stamped

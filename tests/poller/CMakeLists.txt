@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Tests of plumb::poller: scheduling, states, power cycling and queues on a scripted bus, and
 # the poller over the real Modbus driver against a pseudo-terminal responder.
 find_package(Threads REQUIRED)

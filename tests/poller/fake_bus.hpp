@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // A scripted drivers::Bus for the poller tests: sensors answer, time out or fail on command.
 #pragma once
 

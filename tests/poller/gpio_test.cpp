@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // GPIO seam: the recording fake, libgpiod (skipped without a chip), and the DE/RE direction hook.
 #include "plumb/drivers/gpio.hpp"
 

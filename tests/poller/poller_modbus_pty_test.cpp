@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // BusPoller over the real libmodbus driver against an in-test RTU responder on a pty.
 #include <fcntl.h>
 #include <gtest/gtest.h>

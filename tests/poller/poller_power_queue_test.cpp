@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // BusPoller power cycling on the fake GPIO line (order, timing, limit) and queue overflow.
 #include <gtest/gtest.h>
 

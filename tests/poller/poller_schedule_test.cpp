@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // BusPoller scheduling: rates under a timing-out neighbour, end-of-cycle retries, creation checks.
 #include <gtest/gtest.h>
 

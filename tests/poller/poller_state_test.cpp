@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // BusPoller states: ok -> degraded -> faulted, bounded exponential back-off, recovery, flags.
 #include <gtest/gtest.h>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Test support: a pty pair and a tiny Modbus RTU responder thread answering WitMotion reads.
 #pragma once
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Tests of plumb::sim (scenario maths, device encoders, scenario files).
 plumb_add_gtest(plumb_sim_tests SOURCES sim_test.cpp LIBS plumb::sim)
 # The calibration rig against model/'s attitude computation and GSI parser (two

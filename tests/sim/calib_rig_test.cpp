@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The calibration rig of plumbsim: its forward model against model/'s attitude computation
 // (two independent implementations), its GSI-16 job against model/'s parser, its noise,
 // timeline, scenario block and the sensor readings it drives.

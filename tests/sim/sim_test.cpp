@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbsim library tests: scenario maths, the devices' own encoders, scenario files, faults.
 #include <gtest/gtest.h>
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Tests of plumb::storage: round trips, rollups, migration, crash, power cut, faults.
 add_executable(plumb_storage_crash_child crash_child.cpp)
 target_link_libraries(plumb_storage_crash_child PRIVATE plumb::storage spdlog::spdlog plumb::warnings)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Crash-test child: writes samples continuously and reports each acknowledgement on fd 3.
 //
 // Usage: plumb_storage_crash_child DB RUN. Sample seq of run RUN has utc_ns =

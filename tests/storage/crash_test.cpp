@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Crash test: a child writes continuously and is SIGKILLed at random moments; after each
 // kill the database opens, passes integrity_check and holds every acknowledged sample.
 #include <fcntl.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Storage faults: corrupt or locked file at start, disk full, read-only; buffering and resume.
 #include <gtest/gtest.h>
 #include <sched.h>

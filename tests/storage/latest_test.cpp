@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Reader::latest on the time-clustered samples table (docs/storage.md §5 "latest"): found in
 // the unflushed tail, through a sensor's rollup mark when it is silent, for a sensor with
 // bad-quality last samples, a sensor with no samples, and after a wall-clock step back.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Writes the schema-v1 fixture database (tests/storage/fixtures/v1.db) through the Writer.
 //
 // Run once per schema version, before the schema changes: plumb_storage_make_fixture OUT.db.

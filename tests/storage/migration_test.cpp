@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Forward migration from the committed fixture databases of earlier schema versions.
 #include <gtest/gtest.h>
 

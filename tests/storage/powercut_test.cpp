@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Power-cut test: the "powercut" VFS drops every unsynced write at a random moment; after
 // reopening, every acknowledged sample is present and the database is consistent.
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The "powercut" SQLite VFS shim: unsynced writes live in memory and vanish at a cut.
 //
 // Model. The wrapped (real) file holds what is durable. xWrite and xTruncate are recorded

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Test VFS "powercut": keeps every write in memory until xSync, so a simulated power cut
 // loses exactly the writes that were never synced (model in docs/storage.md).
 #pragma once

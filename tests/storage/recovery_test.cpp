@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Recovery (issue 17): calibrations restored from the export after a corrupt database is
 // moved aside, versioned exports that never shrink, the on_open hook that lets the owner
 // correct samples buffered while the calibrations were unknown, and the retry back-off.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Recomputes rollups from the stored samples and compares them with the stored rollups
 // (shared by the rollup, crash and power-cut tests).
 #pragma once

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Rollups maintained incrementally equal a recomputation from raw samples, also after
 // re-correction of a range.
 #include "plumb/storage/rollup.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Round trip of every table through Writer and Reader, history sizing, CSV, retention.
 #include <gtest/gtest.h>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Towers' reference epochs (docs/storage.md "tower_references", conventions.md §5): the
 // writer command picks the stored values nearest the epoch, keeps every reference, records
 // an event, survives a restart and works on a database migrated from an earlier version.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The durability window (docs/storage.md §3): samples commit at the window, events and
 // calibration commands at once, with everything queued before them.
 #include <gtest/gtest.h>

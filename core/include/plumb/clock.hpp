@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The clock and the wake-up source of a scheduling thread, as one seam (issue 12, "Virtual
 // time for the poller and the runtime").
 //

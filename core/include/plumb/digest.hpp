@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // SHA-256 (FIPS 180-4) and base64 (RFC 4648 §4, with padding), header-only: plumbctl and
 // plumbd use them to move a total-station job file over the socket in chunks and check it
 // arrived whole (docs/protocol.md, calib.session.upload).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // A raw inclinometer reading as a driver returns it (device axes, before any mapping).
 #pragma once
 

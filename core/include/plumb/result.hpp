@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumb::Result<T, E>: a value or a typed error, without exceptions (std::expected-like).
 //
 // <expected> is C++23 and absent from clang 14's libstdc++ mode, so this is a small

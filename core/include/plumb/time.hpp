@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Time stamps: UTC nanoseconds for people and storage, monotonic nanoseconds for scheduling.
 //
 // The wall clock can jump (NTP, RTC-less boot); every sample therefore carries both. Neither

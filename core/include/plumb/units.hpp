@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Angle and length units: conversions with the unit in every name (docs/conventions.md).
 #pragma once
 

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: Apache-2.0
 # Writes the synthetic candump -l captures of this folder from devices.md §3/§4 layouts.
 # Independent of plumb's C++ codecs on purpose. No hardware capture exists yet: replace these
 # with real ones (same header) when a CiA 410 / J1939 sensor is on a bench.

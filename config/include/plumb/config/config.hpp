@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbd's configuration: the tower, its levels, buses and sensors, storage, socket, logging.
 //
 // Loaded from one TOML file (config/plumbd.example.toml is the annotated example and the

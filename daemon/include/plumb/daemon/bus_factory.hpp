@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Builds one configured bus for plumbd: the driver bus (serial or CAN), its GPIO lines and poller.
 //
 // Serial buses (modbus-rtu, bcd) open their port through drivers::make_bus; CAN buses

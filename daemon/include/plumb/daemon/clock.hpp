@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Whether the kernel considers the wall clock synchronised (adjtimex(2), STA_UNSYNC).
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Wall-clock steps seen by plumbd's main loop (issue 17; docs/storage.md "Clock steps").
 //
 // Two detectors, both cheap: a CLOCK_REALTIME timerfd armed with TFD_TIMER_CANCEL_ON_SET,

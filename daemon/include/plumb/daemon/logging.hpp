@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbd's logging: spdlog to stderr with journald priority prefixes, repeats rate-limited.
 //
 // systemd's journal reads a "<N>" prefix on a stderr line as its syslog priority

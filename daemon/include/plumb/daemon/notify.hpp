@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // systemd service notifications (sd_notify(3)): READY, RELOADING, STOPPING, STATUS, WATCHDOG.
 //
 // Outside systemd (no NOTIFY_SOCKET) every call is a cheap no-op, so plumbd runs the same

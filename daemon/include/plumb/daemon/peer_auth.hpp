@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Who is on the other end of a socket connection (SO_PEERCRED, SO_PEERGROUPS) and what the
 // socket protocol lets that peer do: read for root and the read group, change for root, the
 // daemon's own user and the admin group (docs/protocol.md "Authorisation"). Nothing the client says counts.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The reading pipeline: raw device reading -> axis mapping -> active calibration -> corrected
 // tower-frame tilt (a storage::Sample), and per-level tilt plus top displacement (TowerValue).
 //

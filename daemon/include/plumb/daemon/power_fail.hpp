@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The power-fail input of plumbd (issue 12; docs/storage.md §3 "What a power cut can and
 // cannot lose"): a GPIO line wired to a supply supervisor or a supercap controller, which
 // signals that the supply is failing some time (the hold-up time) before it is gone.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbd's local socket protocol, version 1: request parsing and validation, reply framing.
 //
 // Pure functions over text (no I/O, no Runtime), so that they are unit-tested line by line

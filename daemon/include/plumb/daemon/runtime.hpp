@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbd's runtime: buses and pollers from the configuration, the reading pipeline, the
 // storage writer, tower values, health for systemd, reload and orderly stop.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbd's local socket server: a Unix stream socket, non-blocking I/O on one epoll set,
 // peer-credential authorisation and the protocol of protocol.hpp (docs/protocol.md).
 //

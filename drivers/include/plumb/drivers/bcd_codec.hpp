@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Pure codecs of the Bewis (0x77) / RION (0x68) packed-BCD inclinometer protocol.
 //
 // Frame (docs/devices.md §2): HDR | LEN | ADDR (1, 2 or 4 bytes) | CMD | DATA... | CS, where

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // CAN buses behind the driver seam: CANopen CiA 410 and J1939 slope sensors over a CanChannel.
 //
 // The poller calls Bus::poll(index, deadline) as for a serial bus; a CAN bus answers from

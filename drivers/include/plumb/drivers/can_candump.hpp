@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // candump -l log lines: parse, format, load a capture file, and replay it into a CanChannel.
 //
 // Format (docs/devices.md §5, can-utils candump -l): `(1436509052.249713) can0

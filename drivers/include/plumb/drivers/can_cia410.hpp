@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Pure CANopen codecs for CiA 410 inclinometers: NMT, SYNC, SDO, TPDO1, heartbeat, EMCY.
 //
 // Sources: docs/devices.md §3 (CiA 410 objects, predefined COB-IDs, SDO command bytes, NMT

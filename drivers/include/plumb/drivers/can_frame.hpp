@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // CAN frames and the fd-level CAN channel: a CAN_RAW socket, or any fd carrying can_frame records.
 //
 // docs/devices.md §5: this kernel has no AF_CAN. Every CAN driver therefore talks to a CanChannel,

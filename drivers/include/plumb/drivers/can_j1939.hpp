@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Pure SAE J1939 codecs for slope sensors: 29-bit identifiers, SSI and SSI2, and averaging.
 //
 // Sources: docs/devices.md §4 (identifier layout, SSI PGN 61459 / SSI2 PGN 61481 byte layout and

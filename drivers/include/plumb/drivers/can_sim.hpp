@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // A simulated CAN segment: CiA 410 nodes and J1939 slope sensors playing into a CanChannel.
 //
 // For tests and plumbsim (docs/devices.md §5: no AF_CAN here). The simulator writes its frames

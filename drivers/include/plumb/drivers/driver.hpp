@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The driver seam: a bus owning one link (a serial port, or a CAN channel: can_bus.hpp),
 // sensors on it, one transaction per poll.
 //

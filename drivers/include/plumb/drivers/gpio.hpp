@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The GPIO output-line seam (RS-485 DE/RE direction, sensor power switches) and its test fake.
 //
 // One DE/RE mechanism: BusOptions::direction (driver.hpp), here bound to a line by

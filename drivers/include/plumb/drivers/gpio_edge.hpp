@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // A GPIO input watched for edges (the power-fail input of docs/storage.md §3), over
 // libgpiod 1.6 (docs/devices.md §6; the 2.x API differs).
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The libgpiod 1.6 implementation of OutputLine (docs/devices.md §6; the 2.x API differs).
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Pure Modbus RTU codecs: CRC-16, read requests/responses, exceptions, register-map decoding.
 //
 // References: Modbus over Serial Line v1.02 (§2.5.1.2 CRC, §2.5.1 RTU framing) and Modbus

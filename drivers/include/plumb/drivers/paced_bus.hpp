@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // A capability of a drivers::Bus that keeps a silence between transactions, so that the bus
 // poller can wait for it in its own sleep (issue 12 "Wake-ups").
 #pragma once

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Built-in device presets (register maps and BCD layouts from docs/devices.md) and option parsing.
 #pragma once
 

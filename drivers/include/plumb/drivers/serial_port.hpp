@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The fd-level seam under the drivers: a move-only fd, port locking and raw termios I/O.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Applying a calibration to live readings: raw device axes -> corrected tower tilt.
 //
 // Chain (docs/geodesy.md "Applying a calibration to live readings", docs/conventions.md §4-§6):

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Platform attitude (alpha, beta, gamma) from three prisms: the paper's method as corrected in
 // docs/geodesy.md ("Corrected algorithm", eqs. 3-9), plus the forward model used to simulate it.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Inclinometer calibration estimator: additive (paper) and mounting (offsets + yaw) models.
 //
 // Input: N calibration sessions, each a pair (inclinometer reading averaged over the

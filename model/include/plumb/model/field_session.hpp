@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Field calibration session: a technician's total-station file plus the daemon's marks and
 // raw readings -> one row per platform position (geodetic and measured pitch/roll, sigmas,
 // flags), quality gates, and converters to the estimator (calibration.hpp), to the CSV that

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Geometry vocabulary (typed errors, N-E-U vectors) and the reduction of total-station
 // observations.
 //

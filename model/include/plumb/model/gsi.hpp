@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Leica GSI-8 / GSI-16 observation import (text in, Observations out; no file I/O here).
 //
 // Every rule and constant is written down in docs/gsi.md (the project's GSI notes):

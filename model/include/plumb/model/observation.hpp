@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Total-station observations of the platform prisms (docs/conventions.md §2).
 #pragma once
 

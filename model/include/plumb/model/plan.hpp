@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Survey planner: pitch/roll precision over prism spacings and instrument distances (the
 // corrected paper Fig. 5) and the minimum spacing for a target precision.
 //

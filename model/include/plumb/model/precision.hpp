@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Precision of the attitude: per-point covariance, first-order propagation and Monte Carlo.
 //
 // docs/geodesy.md "Precision (first order, level sights)". The instrument's 1-sigma errors are

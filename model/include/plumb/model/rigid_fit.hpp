@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Weighted least-squares rigid-body fit of a known platform layout to three or more prisms.
 //
 // Model (docs/geodesy.md "Corrected algorithm", last paragraph; paper eq. 1 with erratum 4):

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Tower top displacement from slope vectors measured at several heights (trapezoid rule).
 //
 // docs/geodesy.md "Applying a calibration" and docs/conventions.md §5: levels at heights

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // A bounded multi-producer queue whose producers never wait: a full queue rejects and counts.
 //
 // The bus thread pushes readings and events; the consumer (storage writer, daemon) drains

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // BusPoller: schedules the sensors of one bus, bounds failing ones, validates and queues.
 //
 // One poller per bus (issue 5). An RS-485 bus is half duplex, so the poller runs one

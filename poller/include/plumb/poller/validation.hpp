@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Plausibility checks of one reading: measuring range, non-finite values, impossible jumps.
 //
 // A reading that fails a check is flagged (reading.hpp quality bits) and still delivered, so

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbsim's calibration rig: a sensor platform tilted through a list of positions, its prisms
 // observed by a simulated total station (forward model only, with the instrument's noise).
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The simulated devices' own protocol encoders (independent of plumb::drivers' codecs, so
 // that a codec bug cannot hide itself by being on both ends of the pty).
 #pragma once

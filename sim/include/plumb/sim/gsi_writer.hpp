@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The simulated total station's job file: Leica GSI-16 blocks written by plumbsim's rig.
 //
 // The simulator's own encoder (it does not use model/'s parser). The layout, word by word,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // plumbsim's description of a simulated tower: buses, sensors, true tilt, mounting, faults.
 //
 // The maths is self-contained (it does not use model/): the true tilt is given in the tower

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Reading a plumbsim scenario file (JSON; the format is documented in sim/README.md).
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // One simulated RS-485 bus: a pseudo-terminal whose far end answers as the configured
 // sensors do, with scenario values, faults, line timing, ground truth and a capture.
 #pragma once

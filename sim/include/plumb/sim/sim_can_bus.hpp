@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // One simulated CAN segment: CiA 410 nodes or J1939 slope sensors behind a unix socket.
 //
 // docs/devices.md §5: this kernel has no AF_CAN, so a simulated segment is an AF_UNIX

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Offline bulk loading (imports, benchmark data): same encoding and rollups as the writer,
 // without the writer thread and without syncs. Not crash-safe: a crash means load again.
 #pragma once

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Scaled-integer representation of stored values (docs/storage.md, "Representation").
 //
 // SQLite stores an INTEGER in 0, 1, 2, 3, 4, 6 or 8 bytes depending on its magnitude

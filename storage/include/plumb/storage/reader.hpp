@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Read side of the database: a connection of its own (WAL readers never block the writer).
 #pragma once
 

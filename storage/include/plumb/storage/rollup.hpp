@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Per-minute and per-hour rollups: mergeable count/mean/M2/min/max accumulators.
 //
 // Mean and M2 (sum of squared deviations) are combined with the pairwise update of Chan,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Database schema (PRAGMA user_version), forward migrations and the checked open at start.
 #pragma once
 

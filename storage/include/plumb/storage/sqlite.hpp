@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Thin RAII seam over the sqlite3 C API: move-only connection and statement handles.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Plain value types that cross the plumb::storage API (samples, events, calibrations, ...).
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The single writer thread: bounded non-blocking enqueue, batched commits, acknowledgements,
 // rollups, retention and fault handling (disk full, read-only, locked, corrupt).
 #pragma once

@@ -10,6 +10,7 @@
 #include <algorithm>
 
 #include "bus_common.hpp"
+#include "factories.hpp"
 #include "plumb/drivers/paced_bus.hpp"
 #include "plumb/drivers/presets.hpp"
 #include "plumb/drivers/serial_port.hpp"
@@ -168,7 +169,7 @@ class BcdBus final : public Bus, public PacedBus {
 
 }  // namespace
 
-std::unique_ptr<Bus> make_bcd_bus(const BusOptions& options) {
+std::unique_ptr<Bus> detail::make_bcd_bus(const BusOptions& options) {
   return std::make_unique<BcdBus>(options);
 }
 

@@ -8,6 +8,7 @@
 #include <ctime>
 
 #include "plumb/drivers/driver.hpp"
+#include "recovery.hpp"
 #include "plumb/time.hpp"
 
 namespace plumb::drivers::detail {
@@ -52,16 +53,5 @@ constexpr AfterFailure after_failure(DriverErrc code) noexcept {
   }
 }
 
-// Tracks a sensor's failing streak: the first good reading after failures is marked
-// kQualityRecovered.
-inline DriverResult<RawReading> note_recovery(bool& failing, DriverResult<RawReading> r) {
-  if (!r) {
-    failing = true;
-    return r;
-  }
-  if (failing) r->quality |= kQualityRecovered;
-  failing = false;
-  return r;
-}
 
 }  // namespace plumb::drivers::detail

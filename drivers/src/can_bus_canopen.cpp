@@ -8,12 +8,12 @@
 #include <vector>
 
 #include "plumb/drivers/can_bus.hpp"
+#include "factories.hpp"
 #include "plumb/drivers/can_cia410.hpp"
 #include "plumb/time.hpp"
+#include "recovery.hpp"
 
 namespace plumb::drivers {
-
-std::unique_ptr<Bus> make_canopen_bus(const CanBusOptions& options, CanChannel channel);
 
 namespace {
 
@@ -86,15 +86,8 @@ class CanopenBus final : public Bus {
   DriverResult<RawReading> poll(std::size_t index, std::int64_t deadline) override {
     if (index >= nodes_.size())
       return driver_fail(DriverErrc::invalid_config, fmt::format("no sensor {}", index));
-    auto r = poll_once(nodes_[index], deadline);
     Node& n = nodes_[index];
-    if (!r) {
-      n.failing = true;
-      return r;
-    }
-    if (n.failing) r->quality |= kQualityRecovered;
-    n.failing = false;
-    return r;
+    return detail::note_recovery(n.failing, poll_once(n, deadline));
   }
 
  private:
@@ -274,7 +267,7 @@ class CanopenBus final : public Bus {
 
 }  // namespace
 
-std::unique_ptr<Bus> make_canopen_bus(const CanBusOptions& options, CanChannel channel) {
+std::unique_ptr<Bus> detail::make_canopen_bus(const CanBusOptions& options, CanChannel channel) {
   return std::make_unique<CanopenBus>(options, std::move(channel));
 }
 

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-// The J1939 slope-sensor bus (SSI / SSI2 averaged per poll) and the CAN bus factory.
+// The J1939 slope-sensor bus (SSI / SSI2 averaged per poll).
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
@@ -7,12 +7,12 @@
 #include <vector>
 
 #include "plumb/drivers/can_bus.hpp"
+#include "factories.hpp"
 #include "plumb/drivers/can_j1939.hpp"
 #include "plumb/time.hpp"
+#include "recovery.hpp"
 
 namespace plumb::drivers {
-
-std::unique_ptr<Bus> make_canopen_bus(const CanBusOptions& options, CanChannel channel);
 
 namespace {
 
@@ -77,15 +77,8 @@ class J1939Bus final : public Bus {
   DriverResult<RawReading> poll(std::size_t index, std::int64_t deadline) override {
     if (index >= sensors_.size())
       return driver_fail(DriverErrc::invalid_config, fmt::format("no sensor {}", index));
-    auto r = poll_once(sensors_[index], deadline);
     Sensor& s = sensors_[index];
-    if (!r) {
-      s.failing = true;
-      return r;
-    }
-    if (s.failing) r->quality |= kQualityRecovered;
-    s.failing = false;
-    return r;
+    return detail::note_recovery(s.failing, poll_once(s, deadline));
   }
 
  private:
@@ -161,27 +154,8 @@ class J1939Bus final : public Bus {
 
 }  // namespace
 
-DriverResult<std::string> can_protocol_of(std::string_view driver) {
-  if (driver == kDriverCia410) return std::string(kProtocolCanopen);
-  if (driver == kDriverJ1939Ssi || driver == kDriverJ1939Ssi2) return std::string(kProtocolJ1939);
-  return driver_fail(DriverErrc::invalid_config,
-                     fmt::format("unknown CAN driver '{}'; valid: {}, {}, {}", driver,
-                                 kDriverCia410, kDriverJ1939Ssi, kDriverJ1939Ssi2));
-}
-
-DriverResult<std::unique_ptr<Bus>> make_can_bus(const CanBusOptions& options, CanChannel channel) {
-  if (options.sdo_timeout_ms <= 0 || options.heartbeat_timeout_ms < 0 ||
-      (options.trigger == TpdoTrigger::event_timer &&
-       (options.event_timer_ms <= 0 || options.event_timer_ms > 0xFFFF)))
-    return driver_fail(DriverErrc::invalid_config,
-                       "CAN bus: sdo_timeout_ms must be > 0, heartbeat_timeout_ms >= 0, "
-                       "event_timer_ms in 1..65535 (0x1800 sub 5 is a u16)");
-  if (options.protocol == kProtocolCanopen) return make_canopen_bus(options, std::move(channel));
-  if (options.protocol == kProtocolJ1939)
-    return std::unique_ptr<Bus>(std::make_unique<J1939Bus>(options, std::move(channel)));
-  return driver_fail(DriverErrc::invalid_config,
-                     fmt::format("unknown CAN protocol '{}'; valid: {}, {}", options.protocol,
-                                 kProtocolCanopen, kProtocolJ1939));
+std::unique_ptr<Bus> detail::make_j1939_bus(const CanBusOptions& options, CanChannel channel) {
+  return std::make_unique<J1939Bus>(options, std::move(channel));
 }
 
 }  // namespace plumb::drivers

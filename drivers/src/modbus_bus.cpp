@@ -14,6 +14,7 @@
 #include <mutex>
 
 #include "bus_common.hpp"
+#include "factories.hpp"
 #include "plumb/drivers/modbus_codec.hpp"
 #include "plumb/drivers/paced_bus.hpp"
 #include "plumb/drivers/presets.hpp"
@@ -410,7 +411,7 @@ class ModbusBus final : public Bus, public PacedBus {
 
 }  // namespace
 
-std::unique_ptr<Bus> make_modbus_bus(const BusOptions& options) {
+std::unique_ptr<Bus> detail::make_modbus_bus(const BusOptions& options) {
   return std::make_unique<ModbusBus>(options);
 }
 

@@ -45,17 +45,6 @@ bool wait_fd(int fd, short events, int timeout_ms) {
 
 }  // namespace
 
-SocketFd& SocketFd::operator=(SocketFd&& o) noexcept {
-  if (this != &o) {
-    if (fd_ >= 0) ::close(fd_);
-    fd_ = o.release();
-  }
-  return *this;
-}
-
-SocketFd::~SocketFd() {
-  if (fd_ >= 0) ::close(fd_);
-}
 
 std::string default_socket_path() {
   if (const char* p = std::getenv("PLUMB_SOCKET"); p != nullptr && *p != '\0') return p;
@@ -69,7 +58,7 @@ plumb::Result<DaemonClient, ClientError> DaemonClient::connect(const std::string
     return cfail(ClientErrc::io, fmt::format("socket path '{}' is empty or too long", path));
   }
   std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
-  SocketFd fd(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
+  UniqueFd fd(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
   if (fd.get() < 0) return cfail(ClientErrc::io, fmt::format("socket: {}", std::strerror(errno)));
   if (::connect(fd.get(), reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
     const int e = errno;

@@ -7,29 +7,11 @@
 #include <string>
 
 #include "plumb/result.hpp"
+#include "plumb/unique_fd.hpp"
 
 namespace plumbctl {
 
-// Move-only owner of a socket fd.
-class SocketFd {
- public:
-  SocketFd() = default;
-  explicit SocketFd(int fd) noexcept : fd_(fd) {}
-  SocketFd(SocketFd&& o) noexcept : fd_(o.release()) {}
-  SocketFd& operator=(SocketFd&& o) noexcept;
-  SocketFd(const SocketFd&) = delete;
-  SocketFd& operator=(const SocketFd&) = delete;
-  ~SocketFd();
-  [[nodiscard]] int get() const noexcept { return fd_; }
-  int release() noexcept {
-    const int fd = fd_;
-    fd_ = -1;
-    return fd;
-  }
-
- private:
-  int fd_ = -1;
-};
+using plumb::UniqueFd;  // plumb/unique_fd.hpp
 
 enum class ClientErrc : std::uint8_t {
   not_running,  // no socket file, or nobody listening on it
@@ -56,8 +38,8 @@ class DaemonClient {
   plumb::Result<std::string, ClientError> read_line(int timeout_ms = 30'000);
 
  private:
-  explicit DaemonClient(SocketFd fd) : fd_(std::move(fd)) {}
-  SocketFd fd_;
+  explicit DaemonClient(UniqueFd fd) : fd_(std::move(fd)) {}
+  UniqueFd fd_;
   std::string buffer_;
 };
 

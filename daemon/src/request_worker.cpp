@@ -29,7 +29,7 @@ Result<std::unique_ptr<RequestWorker>> RequestWorker::start(
     Runtime& runtime, std::size_t queue_capacity,
     std::function<void(const protocol::Request&)> hook) {
   std::unique_ptr<RequestWorker> w(new RequestWorker(runtime, queue_capacity, std::move(hook)));
-  w->event_ = drivers::UniqueFd(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
+  w->event_ = UniqueFd(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
   if (!w->event_.valid())
     return fail(Errc::io_error, fmt::format("eventfd: {}", std::strerror(errno)));
   // Jobs left running by an earlier stop resume now. Made before the lanes run: they wake it.

@@ -21,7 +21,7 @@
 #include <thread>
 #include <vector>
 
-#include "plumb/drivers/serial_port.hpp"
+#include "plumb/unique_fd.hpp"
 #include "plumb/result.hpp"
 #include "reprocess.hpp"
 #include "request_handler.hpp"
@@ -79,7 +79,7 @@ class RequestWorker {
   Runtime& runtime_;
   std::size_t capacity_;
   std::function<void(const protocol::Request&)> hook_;
-  drivers::UniqueFd event_;
+  UniqueFd event_;
   mutable std::mutex mu_;  // guards the queues, done_ and stop_
   std::condition_variable cv_;
   LaneState read_;

@@ -50,7 +50,7 @@ void release_if_large(std::string& s, bool& trim_wanted) {
 }  // namespace
 
 struct SocketServer::Client {
-  drivers::UniqueFd fd;
+  UniqueFd fd;
   PeerCredentials peer;
   PeerAccess access = PeerAccess::none;
   std::string in;
@@ -102,13 +102,13 @@ Result<std::unique_ptr<SocketServer>> SocketServer::start(Runtime& runtime,
   const auto dir = std::filesystem::path(path).parent_path();
   if (!dir.empty()) std::filesystem::create_directories(dir, ec);
 
-  s->listen_ = drivers::UniqueFd(::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
+  s->listen_ = UniqueFd(::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
   if (!s->listen_.valid())
     return fail(Errc::io_error, fmt::format("socket: {}", std::strerror(errno)));
   // A socket file nobody answers on is stale (a crash); one somebody answers on is a live
   // daemon, which we do not steal from.
   {
-    drivers::UniqueFd probe(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
+    UniqueFd probe(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
     if (probe.valid() &&
         ::connect(probe.get(), reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0) {
       return fail(Errc::io_error, fmt::format("{}: another plumbd is answering there", path));
@@ -131,7 +131,7 @@ Result<std::unique_ptr<SocketServer>> SocketServer::start(Runtime& runtime,
   if (::listen(s->listen_.get(), 128) != 0) {
     return fail(Errc::io_error, fmt::format("listen {}: {}", path, std::strerror(errno)));
   }
-  s->epoll_ = drivers::UniqueFd(::epoll_create1(EPOLL_CLOEXEC));
+  s->epoll_ = UniqueFd(::epoll_create1(EPOLL_CLOEXEC));
   if (!s->epoll_.valid())
     return fail(Errc::io_error, fmt::format("epoll: {}", std::strerror(errno)));
   epoll_event ev{};
@@ -295,7 +295,7 @@ std::string SocketServer::refusal_for(const PeerCredentials& peer, PeerAccess ac
 
 void SocketServer::accept_clients() {
   for (;;) {
-    drivers::UniqueFd fd(::accept4(listen_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC));
+    UniqueFd fd(::accept4(listen_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC));
     if (!fd.valid()) {
       if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
         spdlog::warn("socket accept: {}", std::strerror(errno));

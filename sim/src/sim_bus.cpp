@@ -22,19 +22,6 @@
 
 namespace plumb::sim {
 
-Fd& Fd::operator=(Fd&& o) noexcept {
-  if (this != &o) {
-    reset();
-    fd_ = o.fd_;
-    o.fd_ = -1;
-  }
-  return *this;
-}
-Fd::~Fd() { reset(); }
-void Fd::reset() noexcept {
-  if (fd_ >= 0) ::close(fd_);
-  fd_ = -1;
-}
 
 namespace {
 
@@ -96,8 +83,8 @@ Status SimBus::open_pty() {
   char name[256] = {};
   if (::openpty(&m, &s, name, nullptr, nullptr) != 0)
     return fail(Errc::io_error, fmt::format("openpty: {}", std::strerror(errno)));
-  Fd master(m);
-  Fd slave(s);
+  UniqueFd master(m);
+  UniqueFd slave(s);
   termios tio{};
   ::tcgetattr(s, &tio);
   ::cfmakeraw(&tio);  // no echo, no line discipline before a client configures the port

@@ -3,16 +3,21 @@
 // calibration change, versioned so that it is never replaced by one that holds fewer
 // calibrations, and read back into a new database after a corrupt one was moved aside.
 #include <fcntl.h>
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <array>
+#include <cerrno>
+#include <cstring>
 #include <ctime>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
+#include "plumb/result.hpp"
+#include "plumb/unique_fd.hpp"
 #include "writer_db.hpp"
 
 namespace plumb::storage {
@@ -25,34 +30,34 @@ constexpr int kExportsKept = 5;
 constexpr const char* kFormat = "plumb-calibrations";
 constexpr int kFormatVersion = 1;
 
-// Writes bytes to path atomically: temp file, fsync, rename, fsync of the directory.
-bool write_file_durably(const std::filesystem::path& path, const std::string& bytes) {
+// Writes bytes to path atomically: temp file, fsync, rename, fsync of the directory. The
+// error names the step that failed and its errno text (ENOSPC, EROFS, EACCES, ...).
+Result<void> write_file_durably(const std::filesystem::path& path, const std::string& bytes) {
   auto tmp = path;
   tmp += ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return false;
-  std::size_t off = 0;
-  while (off < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + off, bytes.size() - off);
-    if (n <= 0) {
-      ::close(fd);
-      return false;
+  const auto failed = [](const char* step, const std::filesystem::path& p) {
+    const int e = errno;
+    return fail(Errc::io_error, fmt::format("{} {}: {}", step, p.string(), std::strerror(e)));
+  };
+  {
+    UniqueFd fd(::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));
+    if (!fd.valid()) return failed("cannot create", tmp);
+    std::size_t off = 0;
+    while (off < bytes.size()) {
+      const ssize_t n = ::write(fd.get(), bytes.data() + off, bytes.size() - off);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) return failed("cannot write", tmp);
+      off += static_cast<std::size_t>(n);
     }
-    off += static_cast<std::size_t>(n);
+    if (::fsync(fd.get()) != 0) return failed("cannot fsync", tmp);
   }
-  if (::fsync(fd) != 0) {
-    ::close(fd);
-    return false;
-  }
-  ::close(fd);
-  if (::rename(tmp.c_str(), path.c_str()) != 0) return false;
+  if (::rename(tmp.c_str(), path.c_str()) != 0) return failed("cannot rename onto", path);
   const auto dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
-  return true;
+  // The rename is durable only once the directory is synced; a failure here is reported too.
+  UniqueFd dfd(::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
+  if (!dfd.valid()) return failed("cannot open directory", dir);
+  if (::fsync(dfd.get()) != 0) return failed("cannot fsync directory", dir);
+  return {};
 }
 
 std::filesystem::path numbered(const std::filesystem::path& p, int n) {
@@ -159,8 +164,8 @@ SqlResult<std::string> Writer::Impl::export_calibrations(const std::filesystem::
       std::filesystem::rename(json_path, numbered(json_path, 1), ec);
     }
   }
-  if (!write_file_durably(json_path, doc.dump(2) + "\n")) {
-    return sql_fail(SQLITE_IOERR, "cannot write " + json_path.string());
+  if (auto w = write_file_durably(json_path, doc.dump(2) + "\n"); !w) {
+    return sql_fail(SQLITE_IOERR, "calibration export: " + w.error().message);
   }
   return note;
 }

@@ -81,8 +81,8 @@ class Responder {
 inline std::string fmt_id(std::uint8_t a) { return "slave-" + std::to_string(a); }
 
 struct Pty {
-  drivers::UniqueFd master;
-  drivers::UniqueFd slave_hold;  // keeps the slave side alive between driver opens
+  UniqueFd master;
+  UniqueFd slave_hold;  // keeps the slave side alive between driver opens
   std::string slave_path;
 };
 
@@ -94,7 +94,7 @@ inline Pty open_pty() {
   ::tcgetattr(s, &t);
   ::cfmakeraw(&t);
   ::tcsetattr(s, TCSANOW, &t);
-  return {drivers::UniqueFd(m), drivers::UniqueFd(s), name};
+  return {UniqueFd(m), UniqueFd(s), name};
 }
 
 }  // namespace plumb::poller::test

@@ -15,7 +15,7 @@
 #include <optional>
 #include <string>
 
-#include "plumb/drivers/serial_port.hpp"
+#include "plumb/unique_fd.hpp"
 #include "plumb/storage/types.hpp"
 #include "plumb/time.hpp"
 
@@ -42,7 +42,7 @@ class ClockStepWatch {
 
  private:
   void arm();
-  drivers::UniqueFd timer_;
+  UniqueFd timer_;
   std::int64_t threshold_ns_;
   std::int64_t offset_ns_;  // realtime - monotonic at the last check
 };

@@ -27,7 +27,7 @@
 
 #include "plumb/daemon/peer_auth.hpp"
 #include "plumb/daemon/protocol.hpp"
-#include "plumb/drivers/serial_port.hpp"
+#include "plumb/unique_fd.hpp"
 #include "plumb/result.hpp"
 
 namespace plumb::daemon {
@@ -111,8 +111,8 @@ class SocketServer {
   Runtime& runtime_;
   SocketServerOptions opt_;
   AccessGroups groups_;
-  drivers::UniqueFd listen_;
-  drivers::UniqueFd epoll_;
+  UniqueFd listen_;
+  UniqueFd epoll_;
   std::map<int, std::unique_ptr<Client>> clients_;
   std::unique_ptr<RequestHandler> handler_;
   std::unique_ptr<RequestWorker> worker_;  // destroyed before the clients it answers

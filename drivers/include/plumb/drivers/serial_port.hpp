@@ -7,35 +7,11 @@
 #include <string>
 
 #include "plumb/drivers/driver.hpp"
+#include "plumb/unique_fd.hpp"
 
 namespace plumb::drivers {
 
-// Move-only owner of a file descriptor.
-class UniqueFd {
- public:
-  UniqueFd() = default;
-  explicit UniqueFd(int fd) noexcept : fd_(fd) {}
-  UniqueFd(UniqueFd&& o) noexcept : fd_(o.release()) {}
-  UniqueFd& operator=(UniqueFd&& o) noexcept {
-    if (this != &o) reset(o.release());
-    return *this;
-  }
-  UniqueFd(const UniqueFd&) = delete;
-  UniqueFd& operator=(const UniqueFd&) = delete;
-  ~UniqueFd() { reset(); }
-
-  [[nodiscard]] int get() const noexcept { return fd_; }
-  [[nodiscard]] bool valid() const noexcept { return fd_ >= 0; }
-  int release() noexcept {
-    const int fd = fd_;
-    fd_ = -1;
-    return fd;
-  }
-  void reset(int fd = -1) noexcept;
-
- private:
-  int fd_ = -1;
-};
+using plumb::UniqueFd;  // plumb/unique_fd.hpp
 
 // Opens `path` only to hold an exclusive, non-blocking flock(2) on it (advisory: every plumb
 // program takes it). port_busy if another process holds the lock, or has set TIOCEXCL.

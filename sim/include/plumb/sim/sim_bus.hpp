@@ -14,30 +14,13 @@
 #include <vector>
 
 #include "plumb/result.hpp"
+#include "plumb/unique_fd.hpp"
 #include "plumb/sim/calibration_rig.hpp"
 #include "plumb/sim/devices.hpp"
 #include "plumb/sim/scenario.hpp"
 #include "plumb/sim/sim_can_bus.hpp"
 
 namespace plumb::sim {
-
-// Move-only fd owner (the simulator keeps its own, independent of plumb::drivers).
-class Fd {
- public:
-  Fd() = default;
-  explicit Fd(int fd) noexcept : fd_(fd) {}
-  Fd(Fd&& o) noexcept : fd_(o.fd_) { o.fd_ = -1; }
-  Fd& operator=(Fd&& o) noexcept;
-  Fd(const Fd&) = delete;
-  Fd& operator=(const Fd&) = delete;
-  ~Fd();
-  [[nodiscard]] int get() const noexcept { return fd_; }
-  [[nodiscard]] bool valid() const noexcept { return fd_ >= 0; }
-  void reset() noexcept;
-
- private:
-  int fd_ = -1;
-};
 
 // One request the simulator saw and what it did about it.
 struct Exchange {
@@ -131,8 +114,8 @@ class SimBus {
   std::mt19937_64 bus_rng_;
 
   mutable std::mutex mu_;  // guards the members below and the pty paths
-  Fd master_;
-  Fd slave_hold_;  // keeps the slave side open so client re-opens see a live tty
+  UniqueFd master_;
+  UniqueFd slave_hold_;  // keeps the slave side open so client re-opens see a live tty
   std::string slave_path_;
   std::vector<Exchange> log_;
   long config_commands_ = 0;

@@ -71,7 +71,7 @@ class SimCanBus {
   std::string protocol_;
   std::string path_;
   std::vector<Sensor> sensors_;
-  drivers::UniqueFd listener_;
+  UniqueFd listener_;
   std::int64_t start_utc_ns_ = 0;
 
   std::mutex mu_;  // guards sims_

@@ -171,6 +171,17 @@ int run_status(const Common& c) {
       fmt::print("uncalibrated after recovery: {} (plumbctl calib apply)\n", fmt::join(ids, ", "));
     }
   }
+  if (const auto& u = r["uplink"]; u.is_object() && u.value("state", "disabled") != "disabled") {
+    std::string line = fmt::format("uplink {} {}: {} sent, {} acknowledged, backlog {} samples",
+                                   u.value("state", ""), u.value("broker", ""), u.value("sent", 0),
+                                   u.value("acked", 0), u.value("backlog_samples", 0));
+    if (u.value("cursor_utc_ns", 0) != 0) line += ", up to " + local_of(u["cursor_utc_ns"]);
+    if (!u.value("last_error", "").empty()) line += "; last error: " + u.value("last_error", "");
+    if (u.value("next_attempt_utc_ns", 0) != 0 && u.value("state", "") != "connected") {
+      line += "; next attempt " + local_of(u["next_attempt_utc_ns"]);
+    }
+    fmt::print("{}\n", line);
+  }
   if (!h.value("scheduler_alive", true) || !h.value("writer_alive", true)) return kExitUnavailable;
   return kExitOk;
 }

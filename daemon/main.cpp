@@ -27,6 +27,7 @@
 #include "plumb/daemon/power_fail.hpp"
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/daemon/socket_server.hpp"
+#include "plumb/daemon/uplink_host.hpp"
 #include "plumb/time.hpp"
 #include "plumb/version.hpp"
 
@@ -340,6 +341,11 @@ int main(int argc, char** argv) {
     power_watch->start();
   }
 
+  // The MQTT uplink ([uplink], docs/uplink.md): its timer and broker socket sit in one epoll
+  // fd of this loop; nothing at all without the section.
+  plumb::daemon::UplinkHost uplink(runtime);
+  loop.add(uplink.fd(), [] {});  // served after every wake-up below
+
   std::string last_status;
   std::int64_t last_status_ns = 0;
   const auto report = [&] {
@@ -356,6 +362,7 @@ int main(int argc, char** argv) {
   while (running) {
     loop.run_once(server ? server->timeout_ms() : -1);
     note_clock_step();
+    uplink.service();
     if (server) {
       server->service();
       if (server->take_reload_request()) ++reloads_wanted;
@@ -366,6 +373,7 @@ int main(int argc, char** argv) {
       reloads_wanted = 0;
       reload();
       watch_server();  // a changed socket.path has a new server
+      uplink.reconfigure();
       tick = true;
     }
     if (tick) {
@@ -376,6 +384,7 @@ int main(int argc, char** argv) {
   if (tfd >= 0) close(tfd);
   notifier.stopping();
   server.reset();  // no client is answered from a stopping runtime
+  uplink.stop();   // "offline" and the cursors go out before the writer's last commit
   runtime.stop();
   close(sfd);
   return exit_code;

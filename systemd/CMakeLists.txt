@@ -23,3 +23,5 @@ install(CODE "
   set(PLUMB_SYSTEMDUNITDIR [[${PLUMB_SYSTEMDUNITDIR}]])
   include([[${CMAKE_CURRENT_SOURCE_DIR}/install.cmake]])
 ")
+# The uplink's example drop-in (docs/uplink.md "Deployment"): documentation, not enabled.
+install(FILES plumbd.service.d/uplink.conf DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples/plumbd.service.d)

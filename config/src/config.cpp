@@ -15,6 +15,7 @@
 #include <toml++/toml.h>
 
 #include "plumb/drivers/presets.hpp"
+#include "uplink_config.hpp"
 
 namespace plumb::config {
 namespace {
@@ -569,6 +570,12 @@ void read_sensor(TableReader& r, Config& c, Problems& problems) {
 }
 
 void read_sections(TableReader& root, Config& c, Problems& problems) {
+  if (const toml::node* n = root.get("uplink")) {
+    read_uplink(*n, c.tower.id, c.uplink,
+                [&](int line, std::string_view key, std::string_view what) {
+                  problems.add(line, key, what);
+                });
+  }
   if (const toml::node* n = root.get("storage")) {
     if (const auto* t = n->as_table()) {
       TableReader r(*t, "storage", problems);

@@ -345,6 +345,18 @@ std::string RequestHandler::status(const protocol::Request& r, std::size_t clien
                 {"card_life_years", h.card_life_years}};
   // Memory (issue 17 item 10): the resident set, and SQLite's heap against its bound
   // (docs/storage.md "Memory"), the part that grows with the database until the bound.
+  // The MQTT uplink (docs/uplink.md "Status"); state "disabled" without an [uplink] section.
+  const auto u = runtime_.uplink_status().get();
+  j["uplink"] = {{"state", u.state},
+                 {"broker", u.broker},
+                 {"cursor_utc_ns", u.cursor_utc_ns},
+                 {"backlog_samples", u.backlog_samples},
+                 {"sent", u.sent},
+                 {"acked", u.acked},
+                 {"in_flight", u.in_flight},
+                 {"connects", u.connects},
+                 {"last_error", u.last_error},
+                 {"next_attempt_utc_ns", u.next_attempt_utc_ns}};
   j["memory"] = {{"rss_kb", resident_kb()},
                  {"sqlite_heap_bytes", sqlite3_memory_used()},
                  {"sqlite_heap_limit_bytes", sqlite3_soft_heap_limit64(-1)}};

@@ -81,12 +81,28 @@ const char* to_string(EventKind kind) noexcept {
       return "power_fail";
     case EventKind::power_restored:
       return "power_restored";
+    case EventKind::uplink_connected:
+      return "uplink_connected";
+    case EventKind::uplink_disconnected:
+      return "uplink_disconnected";
+    case EventKind::uplink_auth_failed:
+      return "uplink_auth_failed";
+    case EventKind::gap:
+      return "gap";
+    case EventKind::alarm_raised:
+      return "alarm_raised";
+    case EventKind::alarm_cleared:
+      return "alarm_cleared";
+    case EventKind::alarm_acknowledged:
+      return "alarm_acknowledged";
+    case EventKind::alarm_hook_failed:
+      return "alarm_hook_failed";
   }
   return "storage_note";
 }
 
 std::optional<EventKind> event_kind_from_string(const std::string& s) noexcept {
-  for (int i = 0; i <= static_cast<int>(EventKind::power_restored); ++i) {
+  for (int i = 0; i <= static_cast<int>(EventKind::alarm_hook_failed); ++i) {
     const auto k = static_cast<EventKind>(i);
     if (s == to_string(k)) return k;
   }

@@ -186,6 +186,13 @@ CREATE TABLE IF NOT EXISTS tower_reference_levels(
   PRIMARY KEY(reference, level)) WITHOUT ROWID;
 CREATE TRIGGER IF NOT EXISTS tower_references_never_updated BEFORE UPDATE ON tower_references
   BEGIN SELECT RAISE(ABORT, 'tower references are never overwritten'); END;
+CREATE TABLE IF NOT EXISTS uplink_cursors(
+  uplink TEXT NOT NULL,
+  stream TEXT NOT NULL,
+  key_utc_ns INTEGER NOT NULL,
+  key_sub INTEGER NOT NULL,
+  updated_utc_ns INTEGER NOT NULL,
+  PRIMARY KEY(uplink, stream)) WITHOUT ROWID;
 )sql";
 
 struct Migration {

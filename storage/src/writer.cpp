@@ -152,6 +152,7 @@ void Writer::forget_stored_events(std::size_t queued_committed, bool own_committ
   }
 }
 bool Writer::enqueue(SensorInfo sensor) noexcept { return push(std::move(sensor), true); }
+bool Writer::enqueue(UplinkCursor cursor) noexcept { return push(std::move(cursor), true); }
 
 void Writer::set_ack_callback(std::function<void(std::uint64_t)> callback) {
   std::lock_guard lk(mu_);
@@ -443,6 +444,8 @@ SqlStatus Writer::commit_batch(std::size_t& taken, bool flush_rollups) {
     } else if (auto* si = std::get_if<SensorInfo>(&*it)) {
       st = db.insert(*si);
       db.sensor_keys.erase(si->sensor_id);
+    } else if (auto* uc = std::get_if<UplinkCursor>(&*it)) {
+      st = db.insert(*uc);
     }
     if (!st) return st;
     ++taken;

@@ -74,6 +74,7 @@ struct Writer::Impl {
   SqlStatus insert(const Event& e);
   SqlStatus insert(const SensorInfo& s);
   SqlStatus insert(const TowerValue& t);
+  SqlStatus insert(const UplinkCursor& c);  // uplink_cursor.cpp
   // Merges a partial aggregate into the stored bucket (read, merge, write).
   SqlStatus merge_rollup(const BucketKey& key, const BucketAcc& acc);
   // Recomputes minute and hour rollups of [from_s, to_s) (hour aligned) from samples.

@@ -89,6 +89,16 @@ path = ")" + socket() + R"("
     start_daemon();
     return ready_;
   }
+  // SIGKILL of plumbd (no orderly stop) and a start on the same configuration and database;
+  // true when it is ready again.
+  bool kill_and_restart() {
+    if (!daemon_) return false;
+    daemon_->signal(SIGKILL);
+    (void)daemon_->wait(20s);
+    daemon_.reset();
+    start_daemon();
+    return ready_;
+  }
   ~Daemon() {
     if (daemon_) {
       daemon_->signal(SIGTERM);

@@ -14,6 +14,7 @@
 #include <string_view>
 #include <vector>
 
+#include "plumb/config/uplink.hpp"
 #include "plumb/drivers/can_bus.hpp"
 #include "plumb/drivers/driver.hpp"
 #include "plumb/result.hpp"
@@ -180,6 +181,7 @@ struct Config {
   Socket socket;
   Logging logging;
   Calibration calibration;
+  Uplink uplink;  // [uplink]: disabled when absent (docs/uplink.md)
 
   [[nodiscard]] const Bus* find_bus(std::string_view name) const;
   [[nodiscard]] const Level* find_level(std::string_view name) const;

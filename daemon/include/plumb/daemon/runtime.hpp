@@ -24,6 +24,7 @@
 #include "plumb/config/config.hpp"
 #include "plumb/daemon/bus_factory.hpp"
 #include "plumb/daemon/pipeline.hpp"
+#include "plumb/daemon/uplink_status.hpp"
 #include "plumb/poller/bus_poller.hpp"
 #include "plumb/result.hpp"
 #include "plumb/storage/writer.hpp"
@@ -115,6 +116,9 @@ class Runtime {
   // state survives a reload that replaces the writer. Main thread.
   void power_fail(bool asserted, const std::string& detail);
 
+  // The MQTT uplink's state for the status reply (docs/uplink.md); "disabled" without one.
+  UplinkStatusBoard& uplink_status() noexcept { return uplink_status_; }
+
   // Test hook: makes the pipeline thread stop ticking (a stalled scheduler) so that a test can
   // show the watchdog is no longer fed.
   void stall_for_test() { stall_.store(true); }
@@ -175,6 +179,7 @@ class Runtime {
   bool power_failing_ = false;  // guarded by writer_mu_
   std::atomic<std::int64_t> pipeline_tick_mono_ns_{0};
   std::atomic<std::uint64_t> samples_dropped_{0};
+  UplinkStatusBoard uplink_status_;
 };
 
 }  // namespace plumb::daemon

@@ -139,6 +139,9 @@ class Writer {
   bool enqueue(TowerValue value) noexcept;
   bool enqueue(Event event) noexcept;
   bool enqueue(SensorInfo sensor) noexcept;
+  // An uplink's acknowledged position (docs/uplink.md): committed with the next batch, in
+  // queue order, like a sample (not at once).
+  bool enqueue(UplinkCursor cursor) noexcept;
 
   // Every sample with sequence number <= committed_seq() is durable: its batch's COMMIT
   // returned with synchronous=FULL.
@@ -227,7 +230,8 @@ class Writer {
       done.set_value(std::move(result));
     }
   };
-  using Item = std::variant<SampleItem, TowerValue, Event, SensorInfo, std::unique_ptr<Command>>;
+  using Item = std::variant<SampleItem, TowerValue, Event, SensorInfo, UplinkCursor,
+                            std::unique_ptr<Command>>;
 
   explicit Writer(WriterOptions options);
   bool push(Item item, bool bounded) noexcept;

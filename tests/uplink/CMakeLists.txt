@@ -1,0 +1,18 @@
+# SPDX-License-Identifier: Apache-2.0
+# Tests of plumb::uplink: the logic units, and the real plumbd against the real mosquitto.
+plumb_add_gtest(plumb_uplink_tests SOURCES stream_test.cpp backoff_test.cpp payload_test.cpp
+                config_test.cpp LIBS plumb::uplink plumb::config nlohmann_json::nlohmann_json)
+# The example payloads the unit test writes, against the JSON Schema of docs/uplink.md.
+add_test(NAME uplink.payload_schema
+         COMMAND ${CMAKE_COMMAND} -E env python3 ${CMAKE_CURRENT_SOURCE_DIR}/validate_payloads.py
+                 ${PROJECT_SOURCE_DIR}/docs/uplink.schema.json
+                 ${CMAKE_CURRENT_BINARY_DIR}/uplink_payload_examples.txt --min 9)
+set_tests_properties(uplink.payload_schema PROPERTIES DEPENDS
+                     "UplinkPayload.ExamplesForTheSchemaCheck" WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+
+plumb_add_gtest(plumb_uplink_broker_tests SOURCES broker_test.cpp fake_broker_test.cpp
+                LIBS plumb::core nlohmann_json::nlohmann_json fmt::fmt)
+target_compile_definitions(plumb_uplink_broker_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
+                           PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
+                           PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>")
+add_dependencies(plumb_uplink_broker_tests plumbd plumbsim plumbctl)

@@ -1,0 +1,101 @@
+// SPDX-License-Identifier: Apache-2.0
+// Reconnection back-off and the backlog rate cap, in virtual time (docs/uplink.md
+// "Reconnecting"): a broker that refuses the credentials for a day is tried a bounded
+// number of times, never in a loop.
+#include <gtest/gtest.h>
+
+#include "plumb/uplink/backoff.hpp"
+
+namespace {
+
+using plumb::uplink::BackoffOptions;
+using plumb::uplink::Failure;
+using plumb::uplink::RateLimiter;
+using plumb::uplink::ReconnectBackoff;
+
+constexpr std::int64_t kS = 1'000'000'000;
+
+TEST(UplinkBackoff, DoublesFromTheFirstDelayUpToTheCap) {
+  BackoffOptions o;
+  o.jitter = 0;
+  ReconnectBackoff b(o);
+  std::int64_t now = 0;
+  std::vector<std::int64_t> delays;
+  for (int i = 0; i < 12; ++i) {
+    const std::int64_t next = b.failed(now, Failure::network);
+    delays.push_back((next - now) / kS);
+    now = next;
+  }
+  EXPECT_EQ(delays, (std::vector<std::int64_t>{1, 2, 4, 8, 16, 32, 64, 128, 256, 300, 300, 300}));
+}
+
+TEST(UplinkBackoff, RefusedCredentialsForADayCostFewAttempts) {
+  BackoffOptions o;  // defaults: auth 60 s first, cap 300 s, jitter 20 %
+  ReconnectBackoff b(o);
+  std::int64_t now = 0;
+  int attempts = 0;
+  std::int64_t shortest = INT64_MAX;
+  while (now < 86'400 * kS) {
+    ++attempts;  // an attempt at `now`, refused
+    const std::int64_t next = b.failed(now, Failure::auth);
+    shortest = std::min(shortest, next - now);
+    now = next;
+  }
+  // 60, 120, 240, then 300 s (less at most 20 %): a day is at most 86400 / 240 + 4 attempts.
+  EXPECT_GE(shortest, 48 * kS);
+  EXPECT_LE(attempts, 86'400 / 240 + 4);
+  EXPECT_GE(attempts, 86'400 / 300);
+}
+
+TEST(UplinkBackoff, JitterSpreadsWithinTheBoundAndDependsOnTheSeed) {
+  BackoffOptions o;
+  o.seed = 7;
+  ReconnectBackoff a(o);
+  o.seed = 8;
+  ReconnectBackoff c(o);
+  bool differ = false;
+  for (int i = 1; i <= 20; ++i) {
+    const std::int64_t nominal = a.nominal_delay_ns(i, Failure::network);
+    const std::int64_t da = a.failed(0, Failure::network);
+    const std::int64_t dc = c.failed(0, Failure::network);
+    EXPECT_LE(da, nominal);
+    EXPECT_GE(da, nominal * 8 / 10);
+    differ |= da != dc;
+  }
+  EXPECT_TRUE(differ);
+}
+
+TEST(UplinkBackoff, AStableConnectionResetsTheDoublingAShortOneDoesNot) {
+  BackoffOptions o;
+  o.jitter = 0;
+  ReconnectBackoff b(o);
+  std::int64_t now = 0;
+  for (int i = 0; i < 5; ++i) now = b.failed(now, Failure::network);  // 1+2+4+8+16
+  b.connected(now);
+  // Lost after 5 s: a broker that accepts and drops at once keeps doubling (32 s).
+  std::int64_t next = b.lost(now + 5 * kS);
+  EXPECT_EQ(next - (now + 5 * kS), 32 * kS);
+  now = next;
+  b.connected(now);
+  next = b.lost(now + 120 * kS);  // stable for 2 min: back to the first delay
+  EXPECT_EQ(next - (now + 120 * kS), 1 * kS);
+}
+
+TEST(UplinkRate, TokenBucketCapsTheBacklog) {
+  RateLimiter r(5.0, 5.0);
+  std::int64_t now = 0;
+  int sent = 0;
+  // 60 virtual seconds, asking every 10 ms.
+  for (; now <= 60 * kS; now += 10'000'000) {
+    const int n = r.available(now);
+    if (n > 0) {
+      r.take(1);
+      ++sent;
+    }
+  }
+  EXPECT_GE(sent, 5 * 60);
+  EXPECT_LE(sent, 5 * 60 + 5 + 1);  // the rate plus the initial burst
+  EXPECT_LE(r.next_token_ns(now) - now, 200'000'000) << "one token per 200 ms";
+}
+
+}  // namespace

@@ -125,6 +125,7 @@ void read_uplink(const toml::node& node, std::string_view tower_id, Uplink& u,
       k.bad(*n, "publish", "expected \"rollups\" (per-minute, the default) or \"samples\"");
     }
   }
+  k.boolean("rollup_std", u.rollup_std);
   k.integer("publish_interval_s", u.publish_interval_s, 0, 86'400);
   k.integer("tower_period_s", u.tower_period_s, 60, 86'400);
   k.integer("batch_max_records", u.batch_max_records, 1, 10'000);

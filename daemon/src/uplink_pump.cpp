@@ -189,7 +189,7 @@ bool UplinkService::pump_samples(storage::Reader& r, bool backlog) {
         const std::vector<const uplink::MinuteRollup*> part(
             list.begin() + static_cast<std::ptrdiff_t>(i),
             list.begin() + static_cast<std::ptrdiff_t>(std::min(list.size(), i + per_message)));
-        messages.push_back({topics_.samples(sensor), uplink::rollups_payload(tower_id_, sensor, part)});
+        messages.push_back({topics_.samples(sensor), uplink::rollups_payload(tower_id_, sensor, part, cfg_.rollup_std)});
       }
     }
   }

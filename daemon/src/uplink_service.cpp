@@ -6,6 +6,7 @@
 #include <poll.h>
 #include <spdlog/spdlog.h>
 #include <sys/epoll.h>
+#include <sys/socket.h>
 #include <sys/timerfd.h>
 #include <unistd.h>
 
@@ -233,6 +234,17 @@ void UplinkService::service() {
       continue;
     }
     if (!session_ || evs[i].data.fd != watched_fd_) continue;
+    if (state_ == State::connecting && (evs[i].events & (EPOLLERR | EPOLLHUP)) != 0) {
+      // A non-blocking connect that failed (refused, unreachable): libmosquitto does not
+      // always report it from its loop calls, and a level-triggered error would spin.
+      int err = 0;
+      socklen_t len = sizeof err;
+      getsockopt(watched_fd_, SOL_SOCKET, SO_ERROR, &err, &len);
+      fail(uplink::Failure::network,
+           fmt::format("connect to {}: {}", status_.broker,
+                       err != 0 ? std::strerror(err) : "connection closed"));
+      continue;
+    }
     if ((evs[i].events & (EPOLLIN | EPOLLERR | EPOLLHUP)) != 0) {
       // One packet per call (libmosquitto 2.0); TLS may hold more than the socket shows.
       for (int k = 0; k < 8 && session_ && !disconnect_rc_; ++k) {

@@ -6,7 +6,7 @@ plumb_add_gtest(plumb_uplink_tests SOURCES stream_test.cpp backoff_test.cpp payl
 add_test(NAME uplink.payload_schema
          COMMAND ${CMAKE_COMMAND} -E env python3 ${CMAKE_CURRENT_SOURCE_DIR}/validate_payloads.py
                  ${PROJECT_SOURCE_DIR}/docs/uplink.schema.json
-                 ${CMAKE_CURRENT_BINARY_DIR}/uplink_payload_examples.txt --min 9)
+                 ${CMAKE_CURRENT_BINARY_DIR}/uplink_payload_examples.txt --min 10)
 set_tests_properties(uplink.payload_schema PROPERTIES DEPENDS
                      "UplinkPayload.ExamplesForTheSchemaCheck" WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 

@@ -6,6 +6,7 @@
 
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -53,6 +54,8 @@ class Broker {
  public:
   // Users "plumb" (password "gateway-secret") and "sub" (password "sub-secret").
   Broker() : port_(free_port()) {
+    // mosquitto started as root drops to user mosquitto, which must read these files.
+    ::chmod(dir_.path().c_str(), 0755);
     const auto run = [&](const std::string& cmd) {
       return std::system((cmd + " >>'" + dir_ / "setup.log" + "' 2>&1").c_str()) == 0;
     };
@@ -67,6 +70,7 @@ class Broker {
           run("mosquitto_passwd -b '" + dir_ / "passwd" + "' sub sub-secret") &&
           run("chmod 0644 '" + dir_ / "passwd" + "' '" + dir_ / "server.key" + "'");
     std::filesystem::create_directories(dir_ / "persist");
+    ::chmod((dir_ / "persist").c_str(), 0777);
     std::ofstream(dir_ / "mosquitto.conf")
         << "per_listener_settings false\nallow_anonymous false\npassword_file " << dir_ / "passwd"
         << "\npersistence true\npersistence_location " << dir_ / "persist/"

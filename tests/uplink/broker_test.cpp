@@ -11,6 +11,7 @@
 #include <set>
 
 #include "../daemon/daemon_fixture.hpp"
+#include "plumb/time.hpp"
 #include "broker_fixture.hpp"
 
 namespace {
@@ -20,7 +21,8 @@ using namespace std::chrono_literals;
 using nlohmann::json;
 
 std::string uplink_section(const Broker& b, const std::string& password_file,
-                           const std::string& extra = "") {
+                           const std::string& extra = "", int batch_max_records = 50,
+                           double backlog_rate = 20) {
   return fmt::format(R"(
 [uplink]
 broker_host = "127.0.0.1"
@@ -34,10 +36,10 @@ read_interval_ms = 100
 settle_ms = 300
 reconnect_initial_s = 1
 reconnect_max_s = 2
-batch_max_records = 50
-backlog_rate_msgs_per_s = 20
+batch_max_records = {}
+backlog_rate_msgs_per_s = {}
 )",
-                     b.port(), b.ca(), password_file) + extra;
+                     b.port(), b.ca(), password_file, batch_max_records, backlog_rate) + extra;
 }
 
 json status(const Daemon& d) {
@@ -76,20 +78,6 @@ bool wait_until(const std::function<bool()>& f, std::chrono::seconds limit) {
   return f();
 }
 
-// Every stored sample arrived (deduplicated by utc_ns), and within each message in order.
-void expect_all_arrived(const Daemon& d, const Broker& b, std::size_t* duplicates = nullptr) {
-  const auto stored = stored_samples(d);
-  ASSERT_FALSE(stored.empty());
-  const auto got = received_samples(b);
-  ASSERT_EQ(got.size(), 1u);
-  const auto& list = got.begin()->second;
-  std::set<std::int64_t> unique(list.begin(), list.end());
-  std::size_t missing = 0;
-  for (auto t : stored) missing += unique.count(t) == 0;
-  EXPECT_EQ(missing, 0u) << stored.size() << " stored, " << unique.size() << " received";
-  if (duplicates) *duplicates = list.size() - unique.size();
-}
-
 class UplinkBroker : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -97,6 +85,9 @@ class UplinkBroker : public ::testing::Test {
     ASSERT_TRUE(broker_.ok()) << read_file(broker_.path("setup.log"));
     ASSERT_TRUE(broker_.start()) << broker_.log();
     broker_.start_subscriber();
+    // Subscribed (a persistent session exists) before any test stops the broker.
+    ASSERT_TRUE(wait_for_text(broker_.path("broker.err"), "Sending SUBACK to plumb-test-sub", 10s))
+        << broker_.log();
   }
   Broker broker_;
 };
@@ -181,14 +172,15 @@ TEST_F(UplinkBroker, AnOutageOfTheBrokerLosesNoSampleAndAlarmsAreRetained) {
 
 TEST_F(UplinkBroker, SigkillDuringTheBacklogLosesNothing) {
   broker_.stop();  // a backlog builds while the broker is away
-  Daemon d(uplink_section(broker_, broker_.path("gateway.pw"),
-                          "max_inflight = 4\n") );
+  // A slow backlog: 2 samples per message, 2 messages per second (live data meanwhile).
+  Daemon d(uplink_section(broker_, broker_.path("gateway.pw"), "max_inflight = 4\n", 2, 2.0));
   ASSERT_TRUE(d.ready()) << d.log();
-  std::this_thread::sleep_for(6s);
-  // Slow backlog: 2 messages/s of at most 50 samples... with 5 per message here.
+  std::this_thread::sleep_for(6s);  // about 30 samples, 15 backlog messages, 7 s to send
   ASSERT_TRUE(broker_.start());
-  ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["acked"].get<std::int64_t>() >= 2; }, 15s))
+  ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["acked"].get<std::int64_t>() >= 6; }, 15s))
       << status(d).dump() << d.log();
+  const auto before_kill = status(d)["uplink"];
+  EXPECT_GT(before_kill["backlog_samples"].get<std::int64_t>(), 4) << "killed during the backlog";
   ASSERT_TRUE(d.kill_and_restart()) << d.log();
   ASSERT_TRUE(wait_until([&] {
     const auto s = status(d)["uplink"];
@@ -208,7 +200,9 @@ TEST_F(UplinkBroker, SigkillDuringTheBacklogLosesNothing) {
   duplicates = got.size() - u.size();
   // QoS 1 duplicates: what was published after the last stored cursor (committed within the
   // 1 s durability window of this test, enqueued at most once a second) and in flight.
-  EXPECT_LE(duplicates, static_cast<std::size_t>(3 * 20 * 50 + 4 * 50)) << duplicates;
+  // At 2 records a message and 2 backlog messages/s plus the live ones (about 5 samples/s):
+  // 3 s of sending at most, and the window of 4 messages.
+  EXPECT_LE(duplicates, static_cast<std::size_t>(3 * 10 + 4 * 2)) << duplicates;
   RecordProperty("duplicates", static_cast<int>(duplicates));
 }
 
@@ -226,13 +220,13 @@ TEST_F(UplinkBroker, WrongCredentialsGiveAClearStatusAnEventAndABackOff) {
   auto ev = request(d.socket(), "events", {}, 5s);
   ASSERT_TRUE(ev);
   EXPECT_NE(ev->dump().find("uplink_auth_failed"), std::string::npos) << ev->dump();
-  // One attempt in these seconds, not a loop: the broker saw the gateway connect once.
+  // One attempt in these seconds, not a loop: the broker refused the gateway once.
   const std::string log = broker_.log();
-  std::size_t connects = 0;
-  for (auto p = log.find("New client connected"); p != std::string::npos;
-       p = log.find("New client connected", p + 1))
-    connects += log.find("u'plumb'", p) < log.find('\n', p) ? 1 : 0;
-  EXPECT_EQ(connects, 1u) << log;
+  std::size_t refused = 0;
+  for (auto p = log.find("disconnected, not authorised"); p != std::string::npos;
+       p = log.find("disconnected, not authorised", p + 1))
+    ++refused;
+  EXPECT_EQ(refused, 1u) << log;
 }
 
 }  // namespace

@@ -95,12 +95,15 @@ TEST(UplinkPayload, MinuteRollupsEqualANaiveComputationAndSkipBadSamples) {
   EXPECT_EQ(r[1].x_std_deg, 0.0);
   EXPECT_EQ(r[2].sensor_id, "b");
   EXPECT_EQ(r[2].nc, 0);
-  const json ja = json::parse(uplink::rollups_payload("t1", "a", {&r[0]}));
+  const json ja = json::parse(uplink::rollups_payload("t1", "a", {&r[0]}, false));
   EXPECT_EQ(ja["period_s"], 60);
   EXPECT_EQ(ja["rollups"][0]["n"], 60);
   EXPECT_TRUE(ja["rollups"][0].contains("xt_deg"));
   EXPECT_FALSE(ja["rollups"][0].contains("x_deg"));
-  const json jb = json::parse(uplink::rollups_payload("t1", "b", {&r[2]}));
+  EXPECT_FALSE(ja["rollups"][0].contains("xt_std_deg")) << "deviations only with rollup_std";
+  const json js = json::parse(uplink::rollups_payload("t1", "a", {&r[0]}, true));
+  EXPECT_EQ(js["rollups"][0]["xt_std_deg"], uplink::round6(r[0].xt_std_deg));
+  const json jb = json::parse(uplink::rollups_payload("t1", "b", {&r[2]}, false));
   EXPECT_EQ(jb["rollups"][0]["x_deg"], 1.0) << "uncalibrated: the raw axes";
 }
 
@@ -135,8 +138,9 @@ TEST(UplinkPayload, ExamplesForTheSchemaCheck) {
   out << "plumb/v1/t1/a/samples\t" << uplink::samples_payload("t1", "a", {&a.stored}) << "\n";
   out << "plumb/v1/t1/b/samples\t" << uplink::samples_payload("t1", "b", {&b.stored}) << "\n";
   const auto r = uplink::minute_rollups({a, b});
-  out << "plumb/v1/t1/a/samples\t" << uplink::rollups_payload("t1", "a", {&r[0]}) << "\n";
-  out << "plumb/v1/t1/b/samples\t" << uplink::rollups_payload("t1", "b", {&r[1]}) << "\n";
+  out << "plumb/v1/t1/a/samples\t" << uplink::rollups_payload("t1", "a", {&r[0]}, false) << "\n";
+  out << "plumb/v1/t1/a/samples\t" << uplink::rollups_payload("t1", "a", {&r[0]}, true) << "\n";
+  out << "plumb/v1/t1/b/samples\t" << uplink::rollups_payload("t1", "b", {&r[1]}, true) << "\n";
   storage::TowerValue l1{"t1", kT0, 1, 0.01, -0.02, 0.001, 0.002, 0.003, 0.004};
   storage::TowerValue top{"t1", kT0, 0, 0, 0, 0.01, 0.02, 0.03, 0.04};
   out << "plumb/v1/t1/tower\t" << uplink::tower_payload("t1", "fixed", {l1, top}) << "\n";

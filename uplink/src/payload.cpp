@@ -118,25 +118,30 @@ std::string samples_payload(std::string_view tower, std::string_view sensor,
 }
 
 std::string rollups_payload(std::string_view tower, std::string_view sensor,
-                            const std::vector<const MinuteRollup*>& rollups) {
+                            const std::vector<const MinuteRollup*>& rollups, bool with_std) {
   json a = json::array();
   for (const auto* m : rollups) {
     json r;
     r["utc_ns"] = m->start_utc_ns;
     r["n"] = m->n;
     // The corrected tower-frame tilt when the sensor is calibrated, else the raw axes: the
-    // byte budget (docs/uplink.md "Backhaul") has room for one pair; the other is stored.
+    // byte budget (docs/uplink.md "Backhaul cost") has room for one pair of means; the rest
+    // is stored (and the deviations can be asked for: rollup_std).
     if (m->nc > 0) {
       put(r, "xt_deg", m->xt_mean_deg);
       put(r, "yt_deg", m->yt_mean_deg);
-      put(r, "xt_std_deg", m->xt_std_deg);
-      put(r, "yt_std_deg", m->yt_std_deg);
+      if (with_std) {
+        put(r, "xt_std_deg", m->xt_std_deg);
+        put(r, "yt_std_deg", m->yt_std_deg);
+      }
       if (m->nc != m->n) r["nc"] = m->nc;
     } else if (m->n > 0) {
       put(r, "x_deg", m->x_mean_deg);
       put(r, "y_deg", m->y_mean_deg);
-      put(r, "x_std_deg", m->x_std_deg);
-      put(r, "y_std_deg", m->y_std_deg);
+      if (with_std) {
+        put(r, "x_std_deg", m->x_std_deg);
+        put(r, "y_std_deg", m->y_std_deg);
+      }
     }
     a.push_back(std::move(r));
   }

@@ -26,6 +26,7 @@ struct Uplink {
   bool allow_insecure = false;  // plain TCP (no ca_file) is refused unless true
   std::string topic_prefix = "plumb/v1";
   bool per_sample = false;  // publish = "samples" (else "rollups", per-minute)
+  bool rollup_std = false;  // rollups also carry the standard deviations (more bytes)
   std::int64_t publish_interval_s = 600;  // live data goes out in batches this often (0: at once)
   std::int64_t tower_period_s = 600;      // one stored tower instant per this period
   std::int64_t batch_max_records = 600;   // records in one message at most

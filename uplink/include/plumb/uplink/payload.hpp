@@ -58,8 +58,9 @@ std::vector<MinuteRollup> minute_rollups(const std::vector<storage::KeyedSample>
 
 std::string samples_payload(std::string_view tower, std::string_view sensor,
                             const std::vector<const storage::StoredSample*>& samples);
+// with_std: also the standard deviations (*_std_deg); off by default for the byte budget.
 std::string rollups_payload(std::string_view tower, std::string_view sensor,
-                            const std::vector<const MinuteRollup*>& rollups);
+                            const std::vector<const MinuteRollup*>& rollups, bool with_std);
 std::string tower_payload(std::string_view tower, std::string_view base,
                           const std::vector<storage::TowerValue>& values);
 std::string events_payload(std::string_view tower,

@@ -187,6 +187,9 @@ TEST_F(UplinkBroker, SigkillDuringTheBacklogLosesNothing) {
     return s["state"] == "connected" && s["backlog_samples"].get<std::int64_t>() < 10;
   }, 30s)) << status(d).dump();
   std::this_thread::sleep_for(2s);
+  // The last durability window and settle window before the stop are committed by the stop
+  // itself, after the uplink has gone: they go out at the next start, not counted here.
+  const std::int64_t t_stop = plumb::utc_ns() - 3'000'000'000;
   ASSERT_EQ(d.stop(), 0);
   std::size_t duplicates = 0;
   // Everything stored before the kill and after it arrived (the SIGKILL lost only samples
@@ -195,7 +198,7 @@ TEST_F(UplinkBroker, SigkillDuringTheBacklogLosesNothing) {
   const auto got = received_samples(broker_).begin()->second;
   std::set<std::int64_t> u(got.begin(), got.end());
   std::size_t missing = 0;
-  for (std::size_t i = 0; i + 5 < stored.size(); ++i) missing += u.count(stored[i]) == 0;
+  for (auto t : stored) missing += t < t_stop && u.count(t) == 0;
   EXPECT_EQ(missing, 0u) << stored.size() << " stored, " << u.size() << " received";
   duplicates = got.size() - u.size();
   // QoS 1 duplicates: what was published after the last stored cursor (committed within the

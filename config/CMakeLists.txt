@@ -6,11 +6,12 @@ file(READ ${CMAKE_CURRENT_SOURCE_DIR}/plumbd.example.toml PLUMB_DEFAULT_CONFIG_T
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS plumbd.example.toml)
 configure_file(embedded_default.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_default.cpp @ONLY)
 
-add_library(plumb_config STATIC src/config.cpp ${CMAKE_CURRENT_BINARY_DIR}/embedded_default.cpp)
+add_library(plumb_config STATIC src/config.cpp src/alarm_config.cpp
+            ${CMAKE_CURRENT_BINARY_DIR}/embedded_default.cpp)
 add_library(plumb::config ALIAS plumb_config)
 target_include_directories(plumb_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                            PRIVATE ${TOMLPP_INCLUDE_DIR})
-target_link_libraries(plumb_config PUBLIC plumb::core plumb::drivers
+target_link_libraries(plumb_config PUBLIC plumb::core plumb::drivers plumb::alarms
                       PRIVATE fmt::fmt plumb::warnings)
 target_compile_features(plumb_config PUBLIC cxx_std_20)
 # Installed as /etc/plumb/plumbd.toml by systemd/install.cmake, beside the unit naming it.

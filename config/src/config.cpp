@@ -14,6 +14,7 @@
 #include <sstream>
 #include <toml++/toml.h>
 
+#include "alarm_config.hpp"
 #include "plumb/drivers/presets.hpp"
 
 namespace plumb::config {
@@ -798,9 +799,13 @@ Result<Config, ConfigError> parse(std::string_view toml_text, std::string_view n
   each_table(r, "sensor", problems,
              [&](TableReader& sr, const toml::table&) { read_sensor(sr, c, problems); });
   read_sections(r, c, problems);
+  for (const char* k : detail::kAlarmRootKeys) (void)r.get(k);  // read by alarm_config.cpp
   r.finish();
   std::sort(c.levels.begin(), c.levels.end(),
             [](const Level& a, const Level& b) { return a.height_m < b.height_m; });
+  std::vector<detail::AlarmProblem> alarm_problems;
+  detail::read_alarm_config(root, c, alarm_problems);
+  for (const auto& p : alarm_problems) problems.add(p.line, p.key, p.what);
   if (problems.empty()) cross_check(c, problems);
   if (!problems.empty()) return unexpected(ConfigError{problems.take()});
   return c;

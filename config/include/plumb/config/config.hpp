@@ -14,6 +14,7 @@
 #include <string_view>
 #include <vector>
 
+#include "plumb/alarms/spec.hpp"
 #include "plumb/drivers/can_bus.hpp"
 #include "plumb/drivers/driver.hpp"
 #include "plumb/result.hpp"
@@ -180,6 +181,8 @@ struct Config {
   Socket socket;
   Logging logging;
   Calibration calibration;
+  std::vector<alarms::AlarmSpec> alarms;  // [[alarm]] (docs/alarms.md; config/src/alarm_config.cpp)
+  alarms::HookSettings alarm_hook;        // [alarms]: on_alarm, its timeout and queue
 
   [[nodiscard]] const Bus* find_bus(std::string_view name) const;
   [[nodiscard]] const Level* find_level(std::string_view name) const;

@@ -81,12 +81,20 @@ const char* to_string(EventKind kind) noexcept {
       return "power_fail";
     case EventKind::power_restored:
       return "power_restored";
+    case EventKind::alarm_raised:
+      return "alarm_raised";
+    case EventKind::alarm_cleared:
+      return "alarm_cleared";
+    case EventKind::alarm_acknowledged:
+      return "alarm_acknowledged";
+    case EventKind::alarm_hook_failed:
+      return "alarm_hook_failed";
   }
   return "storage_note";
 }
 
 std::optional<EventKind> event_kind_from_string(const std::string& s) noexcept {
-  for (int i = 0; i <= static_cast<int>(EventKind::power_restored); ++i) {
+  for (int i = 0; i <= static_cast<int>(EventKind::alarm_hook_failed); ++i) {
     const auto k = static_cast<EventKind>(i);
     if (s == to_string(k)) return k;
   }

@@ -133,8 +133,8 @@ INSERT INTO rollup_marks(sensor, upto_utc_ns)
 )sql";
 
 // Tables of the field calibration workflow (issue 11; docs/storage.md §2): marks, job files
-// and reprocess jobs; and the towers' reference epochs (tower_references, conventions.md
-// §5). Created with CREATE TABLE IF NOT EXISTS after the versioned migrations, on every
+// and reprocess jobs; the towers' reference epochs (tower_references, conventions.md
+// §5); and the alarms' states (alarm_states, docs/alarms.md "Restart"). Created with CREATE TABLE IF NOT EXISTS after the versioned migrations, on every
 // open, in one transaction: they only add tables, so a file of any schema version gets them
 // without a version bump (another branch may bump the version for the samples layout; both
 // compose). A later version may fold them into a migration.
@@ -186,6 +186,18 @@ CREATE TABLE IF NOT EXISTS tower_reference_levels(
   PRIMARY KEY(reference, level)) WITHOUT ROWID;
 CREATE TRIGGER IF NOT EXISTS tower_references_never_updated BEFORE UPDATE ON tower_references
   BEGIN SELECT RAISE(ABORT, 'tower references are never overwritten'); END;
+CREATE TABLE IF NOT EXISTS alarm_states(
+  id TEXT PRIMARY KEY,
+  kind TEXT NOT NULL,
+  severity TEXT NOT NULL,
+  acknowledged INTEGER NOT NULL,
+  acknowledged_by TEXT NOT NULL,
+  reason TEXT NOT NULL,
+  value REAL,
+  limit_value REAL NOT NULL,
+  unit TEXT NOT NULL,
+  since_utc_ns INTEGER NOT NULL,
+  updated_utc_ns INTEGER NOT NULL) WITHOUT ROWID;
 )sql";
 
 struct Migration {

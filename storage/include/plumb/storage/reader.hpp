@@ -54,6 +54,8 @@ class Reader {
   SqlResult<std::vector<TowerBucket>> tower_buckets(const std::string& tower_id,
                                                     std::int64_t from_utc_ns,
                                                     std::int64_t to_utc_ns, std::int64_t step_ns);
+  // Every stored alarm state (docs/alarms.md "Restart"), by id.
+  SqlResult<std::vector<AlarmStateRow>> alarm_states();
   SqlResult<std::vector<CalibrationSession>> sessions(const std::string& sensor_id);
   SqlResult<std::vector<SessionReading>> session_readings(std::int64_t session_id);
   // One session by id (any sensor), nullopt when there is none.

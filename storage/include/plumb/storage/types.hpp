@@ -70,6 +70,22 @@ struct TowerReference {
   std::vector<TowerLevelTilt> levels;  // bottom up
 };
 
+// The stored state of one alarm (docs/storage.md "alarm_states", docs/alarms.md "Restart"):
+// one row per alarm id, replaced at every change, read back at start.
+struct AlarmStateRow {
+  std::string id;
+  std::string kind;      // plumb::alarms::to_string(Kind)
+  std::string severity;  // ok, warn, alarm
+  bool acknowledged = false;
+  std::string acknowledged_by;
+  std::string reason;
+  std::optional<double> value;  // the value at the change, in `unit`
+  double limit = 0.0;
+  std::string unit;
+  std::int64_t since_utc_ns = 0;
+  std::int64_t updated_utc_ns = 0;
+};
+
 // Per-level means of the stored tower values of one time bucket (tower.history).
 struct TowerBucket {
   std::int64_t start_utc_ns = 0;
@@ -93,6 +109,12 @@ enum class EventKind : std::uint8_t {
   tower_reference,     // a tower's reference epoch was set (docs/conventions.md §5); detail: which
   power_fail,          // the power-fail input was asserted: everything buffered was committed
   power_restored,      // the power-fail input was released again (the cut did not come)
+  // Alarms (docs/alarms.md "Events"); detail: a JSON object {id, kind, state,
+  // previous_state, value, limit, unit, level?, sensor?}.
+  alarm_raised,        // an alarm's severity rose (ok -> warn -> alarm)
+  alarm_cleared,       // an alarm's severity fell (hysteresis and persistence passed)
+  alarm_acknowledged,  // an administrator acknowledged an active alarm
+  alarm_hook_failed,   // the on_alarm program failed, timed out or a run was dropped
   // Stored as text (events.kind): a new kind needs no migration; append here, and keep
   // event_kind_from_string's loop ending at the last one.
 };

@@ -202,6 +202,11 @@ class Writer {
                                                              std::int64_t epoch_utc_ns,
                                                              std::int64_t tolerance_ns,
                                                              std::string set_by);
+  // Stores an alarm's state (docs/alarms.md "Restart"; replaces its row) and, when given, its
+  // event, in one transaction, committed at once (storage/src/alarm_state.cpp). When the
+  // command fails (a storage fault) the event is queued again as an ordinary event, which is
+  // kept and retried; the state row then waits for the alarm's next change.
+  std::future<SqlStatus> save_alarm_state(AlarmStateRow row, std::optional<Event> event);
   // Runs one retention step now (tests); the thread also does this periodically.
   std::future<SqlStatus> prune_now();
   // Lets tests and a configuration reload change PRAGMA max_page_count; applied at the next

@@ -53,6 +53,20 @@ std::optional<FaultKind> parse_fault_kind(const std::string& text) {
   return std::nullopt;
 }
 
+LeanPoint lean_at(const std::vector<LeanPoint>& lean, double t_s) noexcept {
+  if (lean.empty()) return {t_s, 0.0, 0.0};
+  if (t_s <= lean.front().t_s) return {t_s, lean.front().x_deg, lean.front().y_deg};
+  for (std::size_t i = 1; i < lean.size(); ++i) {
+    const auto& a = lean[i - 1];
+    const auto& b = lean[i];
+    if (t_s <= b.t_s) {
+      const double f = b.t_s > a.t_s ? (t_s - a.t_s) / (b.t_s - a.t_s) : 1.0;
+      return {t_s, a.x_deg + f * (b.x_deg - a.x_deg), a.y_deg + f * (b.y_deg - a.y_deg)};
+    }
+  }
+  return {t_s, lean.back().x_deg, lean.back().y_deg};
+}
+
 Truth truth_at(const SensorSpec& s, std::int64_t utc_ns, double t_s,
                const PlatformOverride* platform) {
   const auto& tilt = s.tilt;
@@ -69,6 +83,9 @@ Truth truth_at(const SensorSpec& s, std::int64_t utc_ns, double t_s,
   t.yt_deg = tilt.y_deg + tilt.drift_y_deg_per_h * h +
              tilt.sway_amplitude_deg * sway * std::sin(tilt.sway_direction_deg * kRadPerDeg) +
              tilt.thermal_amplitude_deg * daily * std::sin(tilt.thermal_direction_deg * kRadPerDeg);
+  const LeanPoint lean = lean_at(tilt.lean, t_s);
+  t.xt_deg += lean.x_deg;
+  t.yt_deg += lean.y_deg;
   t.temperature_c = s.temperature.mean_c + s.temperature.amplitude_c * daily;
   if (platform) {
     t.xt_deg = platform->x_deg;

@@ -74,7 +74,7 @@ SensorSpec sensor(const json& j, const std::string& w) {
     check_keys(t, w + ".tilt",
                {"x_deg", "y_deg", "drift_x_deg_per_h", "drift_y_deg_per_h", "sway_amplitude_deg",
                 "sway_period_s", "sway_direction_deg", "thermal_amplitude_deg",
-                "thermal_direction_deg", "thermal_peak_hour_utc"});
+                "thermal_direction_deg", "thermal_peak_hour_utc", "lean"});
     get(t, "x_deg", s.tilt.x_deg);
     get(t, "y_deg", s.tilt.y_deg);
     get(t, "drift_x_deg_per_h", s.tilt.drift_x_deg_per_h);
@@ -86,6 +86,22 @@ SensorSpec sensor(const json& j, const std::string& w) {
     get(t, "thermal_direction_deg", s.tilt.thermal_direction_deg);
     get(t, "thermal_peak_hour_utc", s.tilt.thermal_peak_hour_utc);
     if (!(s.tilt.sway_period_s > 0)) throw Bad{w + ".tilt.sway_period_s must be > 0"};
+    if (t.contains("lean")) {
+      const auto& l = t.at("lean");
+      if (!l.is_array()) throw Bad{w + ".tilt.lean: expected an array of {t_s, x_deg, y_deg}"};
+      for (std::size_t i = 0; i < l.size(); ++i) {
+        const std::string lw = fmt::format("{}.tilt.lean[{}]", w, i);
+        check_keys(l[i], lw, {"t_s", "x_deg", "y_deg"});
+        LeanPoint p;
+        get(l[i], "t_s", p.t_s);
+        get(l[i], "x_deg", p.x_deg);
+        get(l[i], "y_deg", p.y_deg);
+        if (!s.tilt.lean.empty() && !(p.t_s > s.tilt.lean.back().t_s)) {
+          throw Bad{lw + ".t_s must be later than the point before"};
+        }
+        s.tilt.lean.push_back(p);
+      }
+    }
   }
   if (j.contains("temperature")) {
     const auto& t = j.at("temperature");

@@ -18,7 +18,16 @@
 
 namespace plumb::sim {
 
-// True tower tilt: every term is summed (static + drift + sway + daily thermal cycle).
+// A point of a scripted lean: at t_s seconds since start the lean adds x_deg, y_deg to
+// X_T, Y_T; linear between points, held before the first and after the last.
+struct LeanPoint {
+  double t_s = 0.0;
+  double x_deg = 0.0;
+  double y_deg = 0.0;
+};
+
+// True tower tilt: every term is summed (static + drift + sway + daily thermal cycle + the
+// scripted lean).
 struct TiltScenario {
   double x_deg = 0.0;  // static X_T
   double y_deg = 0.0;  // static Y_T
@@ -30,7 +39,11 @@ struct TiltScenario {
   double thermal_amplitude_deg = 0.0;  // daily cycle along thermal_direction_deg
   double thermal_direction_deg = 0.0;
   double thermal_peak_hour_utc = 14.0;  // hour of day (UTC) of the maximum
+  std::vector<LeanPoint> lean;  // a slow lean and its return, in compressed scenario time
 };
+
+// The scripted lean at t_s (linear between the points; none: zero).
+LeanPoint lean_at(const std::vector<LeanPoint>& lean, double t_s) noexcept;
 
 struct TemperatureScenario {
   double mean_c = 15.0;

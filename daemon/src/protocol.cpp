@@ -24,7 +24,7 @@ struct MethodName {
   const char* name;
   Access access;
 };
-constexpr std::array<MethodName, 23> kMethods{{
+constexpr std::array<MethodName, 25> kMethods{{
     {Method::status, "status", Access::read},
     {Method::sensors, "sensors", Access::read},
     {Method::latest, "latest", Access::read},
@@ -48,6 +48,8 @@ constexpr std::array<MethodName, 23> kMethods{{
     {Method::calib_reprocess_status, "calib.reprocess.status", Access::read},
     {Method::tower_set_reference, "tower.set_reference", Access::change},
     {Method::tower_history, "tower.history", Access::read},
+    {Method::alarms, "alarms", Access::read},
+    {Method::alarms_ack, "alarms.ack", Access::change},
 }};
 
 Unexpected<ProtocolError> perr(ErrorCode code, std::string message) {
@@ -404,7 +406,18 @@ Result<Request, ProtocolError> parse_request(std::string_view line, std::int64_t
     case Method::status:
     case Method::sensors:
     case Method::reload:
+    case Method::alarms:
       break;
+    case Method::alarms_ack: {
+      // docs/alarms.md "Acknowledging": who acknowledged comes from the peer, why from here.
+      PLUMB_TRY_PARAM(bounded_string(p, "id", 64, r.alarm_id));
+      PLUMB_TRY_PARAM(bounded_string(p, "reason", 1000, r.reason));
+      if (r.alarm_id.empty()) return perr(ErrorCode::invalid_params, "'id' (the alarm) is required");
+      if (r.reason.empty()) {
+        return perr(ErrorCode::invalid_params, "'reason' is required: say why it is acknowledged");
+      }
+      break;
+    }
     case Method::tower:
       PLUMB_TRY_PARAM(since_param(p, r));
       break;

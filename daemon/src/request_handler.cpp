@@ -3,6 +3,7 @@
 // worker (request_handler.hpp).
 #include "request_handler.hpp"
 
+#include "alarm_requests.hpp"
 #include "calib_session.hpp"
 #include "tower_reference.hpp"
 
@@ -117,6 +118,8 @@ std::optional<Lane> RequestHandler::lane_of(const protocol::Request& r) const {
     case Method::tower:
     case Method::reload:
     case Method::watch:
+    case Method::alarms:      // from memory (alarm_requests.hpp)
+    case Method::alarms_ack:  // in memory, then given to the writer in arrival order
       return std::nullopt;
   }
   return std::nullopt;
@@ -191,6 +194,10 @@ std::variant<std::string, SlowRequest> RequestHandler::handle(const protocol::Re
     case Method::watch:
       return ok(
           r, {{"watching", true}, {"sensor", r.sensor.empty() ? json(nullptr) : json(r.sensor)}});
+    case Method::alarms:
+      return alarms_reply(r, runtime_);
+    case Method::alarms_ack:
+      return alarms_ack_reply(r, peer, runtime_);
     default:
       break;
   }
@@ -348,6 +355,7 @@ std::string RequestHandler::status(const protocol::Request& r, std::size_t clien
   j["memory"] = {{"rss_kb", resident_kb()},
                  {"sqlite_heap_bytes", sqlite3_memory_used()},
                  {"sqlite_heap_limit_bytes", sqlite3_soft_heap_limit64(-1)}};
+  j["alarms"] = alarm_counts_json(runtime_);  // docs/alarms.md
   return ok(r, j);
 }
 
@@ -620,7 +628,10 @@ SlowAnswer answer_slow(SlowRequest& q, storage::Reader* reader, Runtime& runtime
   using protocol::Method;
   const auto& r = q.request;
   if (auto a = answer_calib_session(q, reader, runtime, stopping)) return {std::move(*a)};
-  if (auto a = answer_tower_change(q, reader, stopping)) return {std::move(*a)};
+  if (auto a = answer_tower_change(q, reader, stopping)) {
+    if (r.method == Method::tower_set_reference) alarm_reference_changed(q, reader, runtime);
+    return {std::move(*a)};
+  }
   switch (r.method) {
     case Method::history:
       return {history(r, reader)};

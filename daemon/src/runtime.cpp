@@ -13,6 +13,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "alarm_monitor.hpp"
 #include "plumb/daemon/clock.hpp"
 #include "plumb/storage/reader.hpp"
 #include "plumb/time.hpp"
@@ -104,12 +105,24 @@ Result<std::unique_ptr<Runtime>> Runtime::start(config::Config cfg, RuntimeOptio
     if (!pipeline) return unexpected(std::move(pipeline).error());
     rt->pipeline_.emplace(std::move(*pipeline));
   }
+  // Alarms before the pollers: their stored states first, so that a restart raises nothing
+  // again (docs/alarms.md "Restart").
+  rt->alarms_ = std::make_unique<AlarmMonitor>(
+      rt->cfg_, rt->clock_->now_ns(), [r = rt.get()](storage::Event e) {
+        (void)r->with_writer([&](storage::Writer& w) { (void)w.enqueue(std::move(e)); });
+      });
+  rt->alarms_->load(rt->cfg_.storage.path, rt->cfg_);
   if (auto s = rt->start_pollers(); !s) return unexpected(std::move(s).error());
   rt->record_sensor_infos();
   rt->pipeline_tick_mono_ns_ = rt->clock_->now_ns();
   rt->thread_ = std::thread([r = rt.get()] { r->pipeline_loop(); });
   return rt;
 }
+
+Runtime::Runtime(config::Config cfg, RuntimeOptions options)
+    : cfg_(std::move(cfg)),
+      opt_(std::move(options)),
+      clock_(opt_.clock != nullptr ? opt_.clock : &real_clock()) {}
 
 Runtime::~Runtime() { stop(); }
 
@@ -319,12 +332,20 @@ void Runtime::pipeline_loop() {
   // timer of its own. Blocked there it is idle, not stalled (health()).
   pthread_setname_np(pthread_self(), "pipeline");
   while (!stop_.load()) {
+    std::int64_t until = Clock::kForever;
     if (!stall_.load()) {
       drain_once();
-      pipeline_tick_mono_ns_.store(clock_->now_ns());
+      const std::int64_t t = clock_->now_ns();
+      // Alarms: after every burst, and at their own deadlines (a persistence completing, a
+      // sensor going silent) when no reading comes; no timer when none is pending.
+      if (alarms_) {
+        alarms_->evaluate(t, *writer_);
+        until = alarms_->deadline_mono_ns(t).value_or(Clock::kForever);
+      }
+      pipeline_tick_mono_ns_.store(t);
       pipeline_idle_.store(true);
     }
-    clock_->wait_until(Clock::kForever, output_ready_);
+    clock_->wait_until(until, output_ready_);
     pipeline_idle_.store(false);
   }
 }
@@ -352,6 +373,7 @@ void Runtime::drain_once() {
       r.time.utc_unsynced = true;
     }
     storage::Sample s = pipeline_->process(r);
+    if (alarms_) alarms_->on_sample(s, r.time.mono_ns);
     auto& v = views_[s.sensor_id];
     ++v.readings;
     v.latest = s;
@@ -374,15 +396,22 @@ void Runtime::drain_once() {
     writer_->enqueue(std::move(se));
   }
   if (readings.empty()) return;
-  if (t - last_tower_mono_ns_ >= opt_.tower_period_ms * kNsPerMs) {
-    std::int64_t max_interval_ms = 1000;
-    for (const auto& s : cfg_.sensors) max_interval_ms = std::max(max_interval_ms, s.poll_interval_ms);
+  std::int64_t max_interval_ms = 1000;
+  for (const auto& s : cfg_.sensors) max_interval_ms = std::max(max_interval_ms, s.poll_interval_ms);
+  if (t - last_tower_mono_ns_ < opt_.tower_period_ms * kNsPerMs) {
+    // The alarms smooth over their own windows: they get the tower at every burst, so that a
+    // sway faster than the live view's period is averaged, not aliased (docs/alarms.md).
+    if (alarms_ && alarms_->wants_tower()) {
+      if (auto snap = pipeline_->tower(t, 3 * max_interval_ms * kNsPerMs)) alarms_->on_tower(*snap, t);
+    }
+  } else {
     if (auto snap = pipeline_->tower(t, 3 * max_interval_ms * kNsPerMs)) {
       if (last_tower_store_mono_ns_ == 0 ||
           t - last_tower_store_mono_ns_ >= opt_.tower_store_period_ms * kNsPerMs) {
         for (auto& row : pipeline_->tower_rows(*snap)) writer_->enqueue(std::move(row));
         last_tower_store_mono_ns_ = t;
       }
+      if (alarms_) alarms_->on_tower(*snap, t);
       tower_ = std::move(snap);
       last_tower_mono_ns_ = t;
     }
@@ -456,6 +485,7 @@ Status Runtime::reload(config::Config cfg) {
     }
   }
   writer_->enqueue(make_event(storage::EventKind::reload, "", fmt::format("config {}", cfg_.source)));
+  if (alarms_) alarms_->reconfigure(cfg_, clock_->now_ns());
   auto started = start_pollers(carry);
   record_sensor_infos();
   stop_.store(false);

@@ -92,6 +92,8 @@ enum class Method : std::uint8_t {
   calib_reprocess_status,
   tower_set_reference,  // "tower.set_reference" (docs/protocol.md "Tower reference epochs")
   tower_history,        // "tower.history"
+  alarms,               // "alarms" (docs/alarms.md, docs/protocol.md)
+  alarms_ack,           // "alarms.ack"
 };
 const char* to_string(Method m) noexcept;  // the wire name, e.g. "calib.apply"
 std::optional<Method> method_from_string(std::string_view name) noexcept;
@@ -134,6 +136,7 @@ struct Request {
   std::optional<std::int64_t> since_utc_ns;
   bool since_reference = false;
   std::optional<std::int64_t> at_utc_ns;  // tower.set_reference "utc_ns"; absent = now
+  std::string alarm_id;  // alarms.ack "id" (its "reason" goes to `reason`)
 };
 
 // Parses and validates one request line (without '\n'). now_utc_ns fills defaults such as

@@ -30,6 +30,8 @@
 
 namespace plumb::daemon {
 
+class AlarmMonitor;  // src/alarm_monitor.hpp (docs/alarms.md)
+
 struct SensorView {
   std::string id;
   std::string bus;
@@ -115,15 +117,15 @@ class Runtime {
   // state survives a reload that replaces the writer. Main thread.
   void power_fail(bool asserted, const std::string& detail);
 
+  // The alarms (docs/alarms.md); null only while stopping.
+  AlarmMonitor* alarms() noexcept { return alarms_.get(); }
+
   // Test hook: makes the pipeline thread stop ticking (a stalled scheduler) so that a test can
   // show the watchdog is no longer fed.
   void stall_for_test() { stall_.store(true); }
 
  private:
-  explicit Runtime(config::Config cfg, RuntimeOptions options)
-      : cfg_(std::move(cfg)),
-        opt_(std::move(options)),
-        clock_(opt_.clock != nullptr ? opt_.clock : &real_clock()) {}
+  explicit Runtime(config::Config cfg, RuntimeOptions options);  // runtime.cpp
   Status start_writer();
   Status start_pollers(const std::vector<poller::SensorCarry>& carry = {});
   [[nodiscard]] std::vector<poller::SensorCarry> carry_for(const config::Config& next) const;
@@ -175,6 +177,8 @@ class Runtime {
   bool power_failing_ = false;  // guarded by writer_mu_
   std::atomic<std::int64_t> pipeline_tick_mono_ns_{0};
   std::atomic<std::uint64_t> samples_dropped_{0};
+  // Declared last: destroyed first (its hook's worker reports through with_writer).
+  std::unique_ptr<AlarmMonitor> alarms_;
 };
 
 }  // namespace plumb::daemon

@@ -33,6 +33,11 @@ void register_probe(CLI::App& app, int* exit_code);  // probe_cmd.cpp (needs plu
 // daemon_cmd.cpp: status, sensors, ... and calib show|history|apply|rollback (after
 // register_calib, onto its group).
 void register_daemon(CLI::App& app, int* exit_code);
+// alarms_cmd.cpp: plumbctl alarms [ack] (docs/alarms.md).
+void register_alarms(CLI::App& app, int* exit_code);
+// The exit code `status` owes its alarms (docs/alarms.md "plumbctl"): 2 with an
+// unacknowledged alarm, 1 with a warning, else 0; with print, a line counting them.
+int alarm_status_exit(const nlohmann::ordered_json& status, bool print);
 // A prism layout CSV `prism,n_m,e_m,u_m` (geodesy_cmd.cpp; errors name FILE:LINE:COL).
 plumb::Result<std::vector<plumb::model::LayoutPoint>> load_layout_file(const std::string& path);
 // One request to plumbd (daemon_cmd.cpp): *result = the reply's "result", or the failure is

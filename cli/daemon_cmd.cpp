@@ -149,7 +149,7 @@ int run_status(const Common& c) {
   if (int e = call(c, "status", json::object(), &r); e != 0) return e;
   if (c.json) {
     print_json(r);
-    return kExitOk;
+    return alarm_status_exit(r, false);
   }
   const auto& d = r["daemon"];
   const auto& h = r["health"];
@@ -172,7 +172,7 @@ int run_status(const Common& c) {
     }
   }
   if (!h.value("scheduler_alive", true) || !h.value("writer_alive", true)) return kExitUnavailable;
-  return kExitOk;
+  return alarm_status_exit(r, true);
 }
 
 int run_sensors(const Common& c) {

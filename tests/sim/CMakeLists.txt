@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 # Tests of plumb::sim (scenario maths, device encoders, scenario files).
-plumb_add_gtest(plumb_sim_tests SOURCES sim_test.cpp LIBS plumb::sim)
+plumb_add_gtest(plumb_sim_tests SOURCES sim_test.cpp lean_test.cpp LIBS plumb::sim)
 # The calibration rig against model/'s attitude computation and GSI parser (two
 # independent implementations), so it links plumb::model too.
 plumb_add_gtest(plumb_sim_calib_rig_tests SOURCES calib_rig_test.cpp

@@ -1,0 +1,311 @@
+// SPDX-License-Identifier: Apache-2.0
+// Alarms end to end (docs/alarms.md): plumbsim's scripted lean with sway
+// (sim/scenarios/alarms-lean-sway.json) and a faulty sensor of two
+// (alarms-disagreement.json), the real plumbd and plumbctl. Scenario time is compressed:
+// seconds where a tower takes weeks.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "process_util.hpp"
+#include "socket_client.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using nlohmann::json;
+using plumb::testing::Child;
+using plumb::testing::read_file;
+using plumb::testing::TempDir;
+
+template <class F>
+bool eventually(F done, std::chrono::seconds limit = 40s) {
+  const auto until = std::chrono::steady_clock::now() + limit;
+  while (!done()) {
+    if (std::chrono::steady_clock::now() >= until) return false;
+    std::this_thread::sleep_for(50ms);
+  }
+  return true;
+}
+
+// The hook: writes its PLUMB_ALARM_* environment to hook.<id>.<state>.env; for a
+// disagreement it hangs (the timeout must kill it).
+constexpr const char* kHook = R"(#!/bin/sh
+env | grep '^PLUMB_ALARM_' | sort > "$(dirname "$0")/hook.$PLUMB_ALARM_ID.$PLUMB_ALARM_STATE.env"
+[ "$PLUMB_ALARM_KIND" = disagreement ] && exec sleep 30
+exit 0
+)";
+
+// plumbsim on a scenario of sim/scenarios, and plumbd with one level L1 (10 m of a 30 m
+// tower), the scenario's sensors polled every 100 ms, and `alarms` appended.
+class Rig {
+ public:
+  Rig(const std::string& scenario, const std::vector<std::pair<std::string, int>>& sensors,
+      const std::string& alarms) {
+    std::system(("mkdir -p '" + dir_ / "state" + "' '" + dir_ / "bus" + "'").c_str());
+    std::ofstream(dir_ / "hook.sh") << kHook;
+    ::chmod((dir_ / "hook.sh").c_str(), 0755);
+    std::string cfg = R"([tower]
+id = "t"
+x_azimuth_deg = 0.0
+height_m = 30.0
+[[level]]
+name = "L1"
+height_m = 10.0
+[[bus]]
+name = "bus0"
+protocol = "modbus-rtu"
+device = ")" + dir_ / "bus/bus0" + R"("
+baud = 115200
+response_timeout_ms = 200
+)";
+    for (const auto& [id, address] : sensors) {
+      cfg += "[[sensor]]\nid = \"" + id + "\"\nbus = \"bus0\"\nlevel = \"L1\"\n"
+             "driver = \"jingyan-tll90s\"\naddress = " + std::to_string(address) +
+             "\npoll_interval_ms = 100\n";
+    }
+    cfg += "[storage]\npath = \"" + dir_ / "state/plumb.db" + "\"\ndurability_window_s = 1\n"
+           "[socket]\npath = \"" + socket() + "\"\n[alarms]\non_alarm = \"" + dir_ / "hook.sh" +
+           "\"\non_alarm_timeout_s = 0.5\n" + alarms;
+    std::ofstream(dir_ / "plumbd.toml") << cfg;
+    sim_ = std::make_unique<Child>(
+        std::vector<std::string>{PLUMBSIM_PATH, "--scenario",
+                                 std::string(PLUMB_SOURCE_DIR) + "/sim/scenarios/" + scenario,
+                                 "--link-dir", dir_ / "bus"},
+        std::map<std::string, std::string>{}, dir_ / "sim.out", dir_ / "sim.err");
+    if (plumb::testing::wait_for_text(dir_ / "sim.out", "\"bus\":\"bus0\"", 20s)) start();
+  }
+  ~Rig() {
+    if (daemon_) {
+      daemon_->signal(SIGTERM);
+      (void)daemon_->wait(20s);
+    }
+    if (sim_) {
+      sim_->signal(SIGTERM);
+      (void)sim_->wait(10s);
+    }
+  }
+  void start() {
+    ready_ = false;
+    daemon_ = std::make_unique<Child>(
+        std::vector<std::string>{PLUMBD_PATH, "--config", dir_ / "plumbd.toml"},
+        std::map<std::string, std::string>{}, dir_ / "d.out", dir_ / "d.err");
+    ready_ = eventually([&] {
+      auto r = plumb::testing::request(socket(), "latest", {}, 2s);
+      return r && r->value("ok", false) && !(*r)["result"]["samples"].empty();
+    });
+  }
+  void kill_hard() {
+    daemon_->signal(SIGKILL);
+    (void)daemon_->wait(10s);
+    daemon_.reset();
+  }
+  [[nodiscard]] bool ready() const { return ready_; }
+  [[nodiscard]] std::string socket() const { return dir_ / "plumbd.sock"; }
+  [[nodiscard]] std::string log() const { return read_file(dir_ / "d.err"); }
+  [[nodiscard]] const TempDir& dir() const { return dir_; }
+
+  json call(const std::string& method, const json& params = json::object()) const {
+    auto r = plumb::testing::request(socket(), method, params, 15s);
+    return r ? *r : json{{"ok", false}};
+  }
+  json alarm(const std::string& id) const {
+    auto r = call("alarms");
+    for (const auto& a : r["result"]["alarms"]) {
+      if (a.value("id", "") == id) return a;
+    }
+    return json::object();
+  }
+  // The stored events of an alarm kind about `id` (detail JSON), oldest first.
+  std::vector<json> events(const std::string& kind, const std::string& id) const {
+    std::vector<json> out;
+    auto r = call("events", {{"kinds", {kind}}});
+    for (const auto& e : r["result"]["events"]) {
+      if (!e.value("stored", false)) continue;
+      auto d = json::parse(e.value("detail", ""), nullptr, false);
+      if (d.is_object() && d.value("id", "") == id) out.push_back(d);
+    }
+    return out;
+  }
+  struct Ctl {
+    int status = -1;
+    std::string out, err;
+  };
+  Ctl plumbctl(const std::string& args) const {
+    const std::string out = dir_ / "ctl.out", err = dir_ / "ctl.err";
+    const std::string cmd = "'" + std::string(PLUMBCTL_PATH) + "' " + args + " --socket '" +
+                            socket() + "' > '" + out + "' 2> '" + err + "'";
+    const int st = std::system(cmd.c_str());
+    return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, read_file(out), read_file(err)};
+  }
+
+ private:
+  TempDir dir_;
+  std::unique_ptr<Child> sim_;
+  std::unique_ptr<Child> daemon_;
+  bool ready_ = false;
+};
+
+// Tilt alarm 0.08 deg on L1, smoothed over one sway period (1 s), raised after 1.5 s, cleared
+// below 0.8 x 0.08 = 0.064 deg. The scenario: sway of 0.1 deg (peaks beyond the limit) about
+// zero for 5 s, a lean to 0.12 deg, held to 11 s, back to 0.072 deg (under the limit, over
+// the hysteresis) until 16 s, then to zero.
+constexpr const char* kTiltAlarm = R"(
+[[alarm]]
+id = "tilt-L1"
+kind = "tilt"
+level = "L1"
+alarm_limit = 0.08
+hysteresis = 0.8
+window_s = 1.0
+persistence_s = 1.5
+)";
+
+TEST(AlarmsE2E, LeanRaisesAfterPersistenceNotSwayClearsWithHysteresisSurvivesKill) {
+  Rig rig("alarms-lean-sway.json", {{"jy", 1}}, kTiltAlarm);
+  ASSERT_TRUE(rig.ready()) << rig.log();
+  // Sway alone: the smoothed value stays far under the limit although single readings pass it.
+  ASSERT_TRUE(eventually([&] { return rig.alarm("tilt-L1")["value"].is_number(); })) << rig.log();
+  double sway_max = 0;
+  json a;
+  ASSERT_TRUE(eventually([&] {
+    a = rig.alarm("tilt-L1");
+    if (a["value"].is_number()) sway_max = std::max(sway_max, a["value"].get<double>());
+    return a.value("state", "") != "ok";
+  })) << rig.log();
+  EXPECT_LT(sway_max, 0.08 + 1e-9);
+  EXPECT_EQ(a["state"], "alarm");
+  EXPECT_EQ(a["unit"], "deg");
+  EXPECT_DOUBLE_EQ(a["limit"].get<double>(), 0.08);
+  // Raised once, stored (not only queued), with the detail of the contract.
+  std::vector<json> raised;
+  ASSERT_TRUE(eventually([&] { return !(raised = rig.events("alarm_raised", "tilt-L1")).empty(); }));
+  EXPECT_EQ(raised[0]["state"], "alarm");
+  EXPECT_EQ(raised[0]["previous_state"], "ok");
+  EXPECT_EQ(raised[0]["kind"], "tilt");
+  EXPECT_EQ(raised[0]["level"], "L1");
+  EXPECT_GE(raised[0]["value"].get<double>(), 0.08);
+  // plumbctl: status exits 2 with an unacknowledged alarm; alarms lists it.
+  auto st = rig.plumbctl("status");
+  EXPECT_EQ(st.status, 2) << st.out << st.err;
+  EXPECT_NE(st.out.find("1 active (1 alarm"), std::string::npos) << st.out;
+  auto list = rig.plumbctl("alarms");
+  EXPECT_EQ(list.status, 0);
+  EXPECT_NE(list.out.find("tilt-L1"), std::string::npos) << list.out;
+  // The hook ran with the alarm in its environment.
+  const std::string env_file = rig.dir() / "hook.tilt-L1.alarm.env";
+  ASSERT_TRUE(eventually([&] { return read_file(env_file).find("PLUMB_ALARM_UTC_NS=") != std::string::npos; }));
+  const std::string env = read_file(env_file);
+  for (const char* want : {"PLUMB_ALARM_ID=tilt-L1", "PLUMB_ALARM_KIND=tilt", "PLUMB_ALARM_STATE=alarm",
+                           "PLUMB_ALARM_PREVIOUS_STATE=ok", "PLUMB_ALARM_LIMIT=0.08",
+                           "PLUMB_ALARM_UNIT=deg", "PLUMB_ALARM_VALUE=0."}) {
+    EXPECT_NE(env.find(want), std::string::npos) << want << " in\n" << env;
+  }
+
+  // SIGKILL and restart: the state comes back from storage, and it is not raised again.
+  rig.kill_hard();
+  rig.start();
+  ASSERT_TRUE(rig.ready()) << rig.log();
+  EXPECT_EQ(rig.alarm("tilt-L1")["state"], "alarm");
+  EXPECT_NE(rig.log().find("alarm tilt-L1: alarm since"), std::string::npos) << rig.log();
+
+  // Under the limit but over the hysteresis (0.072 deg): still raised.
+  bool seen_in_band = false;
+  std::vector<json> cleared;
+  ASSERT_TRUE(eventually([&] {
+    const json now = rig.alarm("tilt-L1");
+    if (now["value"].is_number()) {
+      const double v = now["value"].get<double>();
+      if (v > 0.066 && v < 0.078) {
+        seen_in_band = true;
+        EXPECT_EQ(now["state"], "alarm") << v;
+      }
+    }
+    return now.value("state", "") == "ok";
+  })) << rig.log();
+  EXPECT_TRUE(seen_in_band);
+  ASSERT_TRUE(eventually([&] { return !(cleared = rig.events("alarm_cleared", "tilt-L1")).empty(); }));
+  ASSERT_EQ(cleared.size(), 1u);
+  EXPECT_LT(cleared[0]["value"].get<double>(), 0.064);
+  EXPECT_EQ(cleared[0]["state"], "ok");
+  EXPECT_EQ(rig.events("alarm_raised", "tilt-L1").size(), 1u);  // across the restart
+  EXPECT_EQ(rig.plumbctl("status").status, 0);
+}
+
+// Sensor b reads 0.2 deg more than a (an offset fault). The level's mean (0.1 deg) is over
+// the tilt alarm's 0.05 deg: only the disagreement is raised, the tilt alarm is held.
+constexpr const char* kDisagreement = R"(
+[[alarm]]
+id = "tilt-L1"
+kind = "tilt"
+level = "L1"
+alarm_limit = 0.05
+window_s = 1.0
+persistence_s = 1.0
+[[alarm]]
+id = "L1-pair"
+kind = "disagreement"
+level = "L1"
+alarm_limit = 0.05
+window_s = 1.0
+persistence_s = 1.0
+)";
+
+TEST(AlarmsE2E, FaultySensorGivesDisagreementNoStructuralAlarmAckAndHookTimeout) {
+  Rig rig("alarms-disagreement.json", {{"a", 1}, {"b", 2}}, kDisagreement);
+  ASSERT_TRUE(rig.ready()) << rig.log();
+  ASSERT_TRUE(eventually([&] { return rig.alarm("L1-pair").value("state", "") == "alarm"; }))
+      << rig.log();
+  const json pair = rig.alarm("L1-pair");
+  EXPECT_NEAR(pair["value"].get<double>(), 0.2, 0.01);
+  EXPECT_EQ(pair["sensors"], json({"a", "b"}));
+  // The hook hangs for a disagreement: killed after 0.5 s, an alarm_hook_failed event.
+  ASSERT_TRUE(eventually([&] {
+    auto r = rig.call("events", {{"kinds", {"alarm_hook_failed"}}});
+    return !r["result"]["events"].empty();
+  })) << rig.log();
+  auto failed = rig.call("events", {{"kinds", {"alarm_hook_failed"}}})["result"]["events"][0];
+  EXPECT_NE(failed.value("detail", "").find("timed out"), std::string::npos) << failed.dump();
+  EXPECT_NE(read_file(rig.dir() / "hook.L1-pair.alarm.env").find("PLUMB_ALARM_KIND=disagreement"),
+            std::string::npos);
+  // The tilt alarm: evaluated, over its limit, but held (no event).
+  const json tilt = rig.alarm("tilt-L1");
+  EXPECT_EQ(tilt["state"], "ok");
+  EXPECT_TRUE(tilt["suspect"].get<bool>());
+  EXPECT_GT(tilt["value"].get<double>(), 0.05);
+  EXPECT_TRUE(rig.events("alarm_raised", "tilt-L1").empty());
+
+  // status: exit 2 while the disagreement is an unacknowledged alarm; ack (root is admin).
+  EXPECT_EQ(rig.plumbctl("status --json").status, 2);
+  auto bad = rig.plumbctl("alarms ack tilt-L1 --reason 'nothing to ack'");
+  EXPECT_EQ(bad.status, 2) << bad.err;
+  EXPECT_NE(bad.err.find("not active"), std::string::npos) << bad.err;
+  EXPECT_EQ(rig.plumbctl("alarms ack nope --reason x").status, 2);
+  auto ack = rig.plumbctl("alarms ack L1-pair --reason 'sensor b to be replaced'");
+  ASSERT_EQ(ack.status, 0) << ack.err;
+  EXPECT_EQ(rig.alarm("L1-pair")["state"], "acknowledged");
+  auto acks = rig.events("alarm_acknowledged", "L1-pair");
+  ASSERT_EQ(acks.size(), 1u);
+  EXPECT_EQ(acks[0]["reason"], "sensor b to be replaced");
+  EXPECT_EQ(acks[0]["previous_state"], "alarm");
+  auto listed = json::parse(rig.plumbctl("alarms --json").out, nullptr, false);
+  ASSERT_TRUE(listed.is_object());
+  EXPECT_EQ(listed["counts"]["acknowledged"], 1);
+  EXPECT_EQ(listed["alarms"].size(), 2u);
+  auto status = rig.call("status")["result"]["alarms"];
+  EXPECT_EQ(status, json({{"configured", 2}, {"active", 1}, {"warn", 0}, {"alarm", 0},
+                          {"acknowledged", 1}}));
+  EXPECT_EQ(rig.plumbctl("status").status, 0);
+  // Without a reason the daemon refuses.
+  auto no_reason = rig.call("alarms.ack", {{"id", "L1-pair"}});
+  EXPECT_EQ(no_reason["error"]["code"], 4) << no_reason.dump();
+}
+
+}  // namespace

@@ -80,7 +80,10 @@ response_timeout_ms = 200
                                  std::string(PLUMB_SOURCE_DIR) + "/sim/scenarios/" + scenario,
                                  "--link-dir", dir_ / "bus"},
         std::map<std::string, std::string>{}, dir_ / "sim.out", dir_ / "sim.err");
-    if (plumb::testing::wait_for_text(dir_ / "sim.out", "\"bus\":\"bus0\"", 20s)) start();
+    if (plumb::testing::wait_for_text(dir_ / "sim.out", "\"bus\":\"bus0\"", 20s)) {
+      t0_ = std::chrono::steady_clock::now();  // scenario time 0, at most a poll late
+      start();
+    }
   }
   ~Rig() {
     if (daemon_) {
@@ -108,6 +111,10 @@ response_timeout_ms = 200
     daemon_.reset();
   }
   [[nodiscard]] bool ready() const { return ready_; }
+  // Seconds of scenario time (a lower bound: plumbsim started just before t0_).
+  [[nodiscard]] double scenario_s() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+  }
   [[nodiscard]] std::string socket() const { return dir_ / "plumbd.sock"; }
   [[nodiscard]] std::string log() const { return read_file(dir_ / "d.err"); }
   [[nodiscard]] const TempDir& dir() const { return dir_; }
@@ -151,12 +158,13 @@ response_timeout_ms = 200
   std::unique_ptr<Child> sim_;
   std::unique_ptr<Child> daemon_;
   bool ready_ = false;
+  std::chrono::steady_clock::time_point t0_{};
 };
 
 // Tilt alarm 0.08 deg on L1, smoothed over one sway period (1 s), raised after 1.5 s, cleared
 // below 0.8 x 0.08 = 0.064 deg. The scenario: sway of 0.1 deg (peaks beyond the limit) about
-// zero for 5 s, a lean to 0.12 deg, held to 11 s, back to 0.072 deg (under the limit, over
-// the hysteresis) until 16 s, then to zero.
+// zero for 8 s, a lean to 0.12 deg (reaching 0.08 at 8.67 s), held to 14 s, back to
+// 0.072 deg (under the limit, over the hysteresis) until 19 s, then to zero.
 constexpr const char* kTiltAlarm = R"(
 [[alarm]]
 id = "tilt-L1"
@@ -174,13 +182,22 @@ TEST(AlarmsE2E, LeanRaisesAfterPersistenceNotSwayClearsWithHysteresisSurvivesKil
   // Sway alone: the smoothed value stays far under the limit although single readings pass it.
   ASSERT_TRUE(eventually([&] { return rig.alarm("tilt-L1")["value"].is_number(); })) << rig.log();
   double sway_max = 0;
+  int sway_values = 0;
   json a;
   ASSERT_TRUE(eventually([&] {
+    const double t = rig.scenario_s();
     a = rig.alarm("tilt-L1");
-    if (a["value"].is_number()) sway_max = std::max(sway_max, a["value"].get<double>());
+    if (t < 7.5 && a["value"].is_number()) {
+      sway_max = std::max(sway_max, a["value"].get<double>());
+      ++sway_values;
+    }
     return a.value("state", "") != "ok";
   })) << rig.log();
-  EXPECT_LT(sway_max, 0.08 + 1e-9);
+  const double raised_s = rig.scenario_s();
+  EXPECT_GT(sway_values, 5);
+  EXPECT_LT(sway_max, 0.03) << "the smoothed sway";
+  // The lean passes the limit at 8.67 s (its smoothed value later): raised after 1.5 s more.
+  EXPECT_GT(raised_s, 8.67 + 1.5 - 0.3);
   EXPECT_EQ(a["state"], "alarm");
   EXPECT_EQ(a["unit"], "deg");
   EXPECT_DOUBLE_EQ(a["limit"].get<double>(), 0.08);
@@ -216,7 +233,7 @@ TEST(AlarmsE2E, LeanRaisesAfterPersistenceNotSwayClearsWithHysteresisSurvivesKil
   EXPECT_EQ(rig.alarm("tilt-L1")["state"], "alarm");
   EXPECT_NE(rig.log().find("alarm tilt-L1: alarm since"), std::string::npos) << rig.log();
 
-  // Under the limit but over the hysteresis (0.072 deg): still raised.
+  // Under the limit but over the hysteresis (0.072 deg, 15-19 s): still raised.
   bool seen_in_band = false;
   std::vector<json> cleared;
   ASSERT_TRUE(eventually([&] {

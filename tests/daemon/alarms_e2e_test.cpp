@@ -308,7 +308,9 @@ TEST(AlarmsE2E, FaultySensorGivesDisagreementNoStructuralAlarmAckAndHookTimeout)
   auto ack = rig.plumbctl("alarms ack L1-pair --reason 'sensor b to be replaced'");
   ASSERT_EQ(ack.status, 0) << ack.err;
   EXPECT_EQ(rig.alarm("L1-pair")["state"], "acknowledged");
-  auto acks = rig.events("alarm_acknowledged", "L1-pair");
+  // Given to the writer on the loop, committed right after the reply.
+  std::vector<json> acks;
+  ASSERT_TRUE(eventually([&] { return !(acks = rig.events("alarm_acknowledged", "L1-pair")).empty(); }));
   ASSERT_EQ(acks.size(), 1u);
   EXPECT_EQ(acks[0]["reason"], "sensor b to be replaced");
   EXPECT_EQ(acks[0]["previous_state"], "alarm");

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "plumb/config/uplink.hpp"
+#include "plumb/alarms/spec.hpp"
 #include "plumb/drivers/can_bus.hpp"
 #include "plumb/drivers/driver.hpp"
 #include "plumb/result.hpp"
@@ -182,6 +183,8 @@ struct Config {
   Logging logging;
   Calibration calibration;
   Uplink uplink;  // [uplink]: disabled when absent (docs/uplink.md)
+  std::vector<alarms::AlarmSpec> alarms;  // [[alarm]] (docs/alarms.md; config/src/alarm_config.cpp)
+  alarms::HookSettings alarm_hook;        // [alarms]: on_alarm, its timeout and queue
 
   [[nodiscard]] const Bus* find_bus(std::string_view name) const;
   [[nodiscard]] const Level* find_level(std::string_view name) const;

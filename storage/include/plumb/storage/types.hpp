@@ -70,6 +70,22 @@ struct TowerReference {
   std::vector<TowerLevelTilt> levels;  // bottom up
 };
 
+// The stored state of one alarm (docs/storage.md "alarm_states", docs/alarms.md "Restart"):
+// one row per alarm id, replaced at every change, read back at start.
+struct AlarmStateRow {
+  std::string id;
+  std::string kind;      // plumb::alarms::to_string(Kind)
+  std::string severity;  // ok, warn, alarm
+  bool acknowledged = false;
+  std::string acknowledged_by;
+  std::string reason;
+  std::optional<double> value;  // the value at the change, in `unit`
+  double limit = 0.0;
+  std::string unit;
+  std::int64_t since_utc_ns = 0;
+  std::int64_t updated_utc_ns = 0;
+};
+
 // Per-level means of the stored tower values of one time bucket (tower.history).
 struct TowerBucket {
   std::int64_t start_utc_ns = 0;
@@ -97,12 +113,13 @@ enum class EventKind : std::uint8_t {
   uplink_disconnected,  // the uplink lost its broker; detail: why
   uplink_auth_failed,   // the broker refused the uplink's credentials; detail: reason code
   gap,                  // stored data pruned before the uplink sent it; detail: JSON span
-  // Alarms (issue 14, the alarms half): detail is a JSON object {"id", "kind", "state", ...};
-  // the uplink publishes it retained on plumb/v1/<tower>/alarm/<id> (docs/uplink.md).
-  alarm_raised,
-  alarm_cleared,
-  alarm_acknowledged,
-  alarm_hook_failed,
+  // Alarms (docs/alarms.md "Events"); detail: a JSON object {id, kind, state,
+  // previous_state, value, limit, unit, level?, sensor?}; the uplink publishes it retained on
+  // plumb/v1/<tower>/alarm/<id> (docs/uplink.md).
+  alarm_raised,        // an alarm's severity rose (ok -> warn -> alarm)
+  alarm_cleared,       // an alarm's severity fell (hysteresis and persistence passed)
+  alarm_acknowledged,  // an administrator acknowledged an active alarm
+  alarm_hook_failed,   // the on_alarm program failed, timed out or a run was dropped
   // Stored as text (events.kind): a new kind needs no migration; append here, and keep
   // event_kind_from_string's loop ending at the last one.
 };

@@ -413,7 +413,8 @@ void register_calib(CLI::App& app, int* exit_code) {
   cal->require_subcommand(1);
   auto sa = std::make_shared<SolveArgs>();
   CLI::App* solve = cal->add_subcommand(
-      "solve", "additive and mounting models, per-session residuals and a recommendation");
+      "solve", "additive and mounting models, per-session residuals and a recommendation\n"
+               "  e.g. plumbctl calib solve examples/calib/table1.csv --json > solve.json");
   solve->add_option("FILE", sa->file, "sessions CSV (offline)");
   solve->add_option("--sensor", sa->sensor, "solve from plumbd's sessions of this sensor instead");
   solve->add_option("--session", sa->session, "only these sessions (repeatable; with --sensor)");

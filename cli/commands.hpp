@@ -33,6 +33,7 @@ void register_probe(CLI::App& app, int* exit_code);  // probe_cmd.cpp (needs plu
 // daemon_cmd.cpp: status, sensors, ... and calib show|history|apply|rollback (after
 // register_calib, onto its group).
 void register_daemon(CLI::App& app, int* exit_code);
+void register_export(CLI::App& app, int* exit_code);  // export_cmd.cpp: plumbctl export
 // A prism layout CSV `prism,n_m,e_m,u_m` (geodesy_cmd.cpp; errors name FILE:LINE:COL).
 plumb::Result<std::vector<plumb::model::LayoutPoint>> load_layout_file(const std::string& path);
 // One request to plumbd (daemon_cmd.cpp): *result = the reply's "result", or the failure is

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // plumbctl's socket client for plumbd and the daemon commands' time formats (daemon_client.hpp).
 #include "daemon_client.hpp"
+#include "time_args.hpp"
 
 #include <fmt/format.h>
 #include <grp.h>
@@ -15,10 +16,10 @@
 #include <cstring>
 #include <ctime>
 
+#include "plumb/time_text.hpp"
+
 namespace plumbctl {
 namespace {
-
-constexpr std::int64_t kNsPerS = 1'000'000'000;
 
 plumb::Unexpected<ClientError> cfail(ClientErrc code, std::string message) {
   return plumb::unexpected(ClientError{code, std::move(message)});
@@ -132,85 +133,12 @@ plumb::Result<std::string, ClientError> DaemonClient::read_line(int timeout_ms) 
   }
 }
 
-std::string format_local_time(std::int64_t utc_ns) {
-  const std::time_t t = static_cast<std::time_t>(utc_ns / kNsPerS);
-  std::tm tm{};
-  localtime_r(&t, &tm);
-  char buf[64];
-  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S", &tm);
-  return buf;
-}
+std::string format_local_time(std::int64_t utc_ns) { return table_time(utc_ns); }
 
-std::string format_utc_iso(std::int64_t utc_ns) {
-  std::int64_t s = utc_ns / kNsPerS;
-  std::int64_t ms = (utc_ns % kNsPerS) / 1'000'000;
-  if (ms < 0) {
-    ms += 1000;
-    --s;
-  }
-  const std::time_t t = static_cast<std::time_t>(s);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[64];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
-  return fmt::format("{}.{:03}Z", buf, ms);
-}
+std::string format_utc_iso(std::int64_t utc_ns) { return plumb::format_rfc3339_utc_ms(utc_ns); }
 
 plumb::Result<std::int64_t> parse_time_arg(const std::string& text, std::int64_t now_utc_ns) {
-  auto bad = [&] {
-    return plumb::fail(plumb::Errc::invalid_argument,
-                       fmt::format("time '{}': use now, -30d, -12h, -15m, -90s, 2026-12-12, "
-                                   "2026-12-12T21:30[:05] (local) or 2026-12-12T21:30:05Z (UTC)",
-                                   text));
-  };
-  if (text == "now") return now_utc_ns;
-  if (!text.empty() && text[0] == '-') {
-    char* end = nullptr;
-    const long long n = std::strtoll(text.c_str() + 1, &end, 10);
-    if (end == text.c_str() + 1 || n < 0 || std::strlen(end) != 1) return bad();
-    std::int64_t unit_s = 0;
-    switch (*end) {
-      case 's': unit_s = 1; break;
-      case 'm': unit_s = 60; break;
-      case 'h': unit_s = 3600; break;
-      case 'd': unit_s = 86400; break;
-      default: return bad();
-    }
-    return now_utc_ns - static_cast<std::int64_t>(n) * unit_s * kNsPerS;
-  }
-  std::tm tm{};
-  int y = 0, mo = 0, d = 0, h = 0, mi = 0, sec = 0;
-  char tail[8] = {};
-  int n = std::sscanf(text.c_str(), "%4d-%2d-%2dT%2d:%2d:%2d%7s", &y, &mo, &d, &h, &mi, &sec, tail);
-  bool utc = false;
-  if (n >= 6) {
-    utc = std::strcmp(tail, "Z") == 0;
-    if (n == 7 && !utc) return bad();
-  } else {
-    sec = 0;
-    tail[0] = '\0';
-    n = std::sscanf(text.c_str(), "%4d-%2d-%2dT%2d:%2d%7s", &y, &mo, &d, &h, &mi, tail);
-    if (n >= 5) {
-      utc = std::strcmp(tail, "Z") == 0;
-      if (n == 6 && !utc) return bad();
-    } else {
-      h = mi = 0;
-      tail[0] = '\0';
-      n = std::sscanf(text.c_str(), "%4d-%2d-%2d%7s", &y, &mo, &d, tail);
-      if (n != 3) return bad();
-    }
-  }
-  if (mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || sec > 60) return bad();
-  tm.tm_year = y - 1900;
-  tm.tm_mon = mo - 1;
-  tm.tm_mday = d;
-  tm.tm_hour = h;
-  tm.tm_min = mi;
-  tm.tm_sec = sec;
-  tm.tm_isdst = -1;
-  const std::time_t t = utc ? timegm(&tm) : mktime(&tm);
-  if (t == static_cast<std::time_t>(-1)) return bad();
-  return static_cast<std::int64_t>(t) * kNsPerS;
+  return parse_cli_time(text, now_utc_ns);
 }
 
 }  // namespace plumbctl

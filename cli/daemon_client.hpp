@@ -61,13 +61,13 @@ class DaemonClient {
   std::string buffer_;
 };
 
-// "2026-12-12 22:30:05" in the local time zone (for people).
+// A table time for people: UTC with a Z, or with --local the local time and its offset
+// (time_args.hpp; docs/conventions.md §8).
 std::string format_local_time(std::int64_t utc_ns);
-// "2026-12-12T21:30:05.123Z" (for machines).
+// "2026-12-12T21:30:05.123Z" (for machines: plumb::format_rfc3339_utc_ms).
 std::string format_utc_iso(std::int64_t utc_ns);
-// Command-line times: "now", a relative "-30d" / "-12h" / "-15m" / "-90s", an ISO 8601 time
-// "2026-12-12T21:30[:05]" (UTC with a trailing Z, local time without), or "2026-12-12"
-// (local midnight). Errors name the accepted forms.
+// A command-line time: every form plumb::parse_time accepts (now, relative, RFC 3339, a date
+// and time without zone: UTC, or local with --local). Errors name the accepted forms.
 plumb::Result<std::int64_t> parse_time_arg(const std::string& text, std::int64_t now_utc_ns);
 
 }  // namespace plumbctl

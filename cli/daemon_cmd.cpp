@@ -3,8 +3,9 @@
 // history, events, reload
 // and calib show|history|apply|rollback, over plumbd's socket (docs/protocol.md).
 //
-// Tables for people (local time), --json for scripts (the daemon's "result", times as
-// utc_ns and ISO 8601 UTC). Exit codes (commands.hpp): 0 ok, 2 usage or unknown sensor,
+// Tables for people (UTC with a Z, or --local: local time with its offset; time_args.hpp),
+// --json for scripts (the daemon's "result", times as utc_ns and RFC 3339 UTC), --csv for
+// history, latest, events and calib history (csv_out.hpp). Exit codes (commands.hpp): 0 ok, 2 usage or unknown sensor,
 // 3 unreadable or rejected calibration file, 5 daemon not running or unavailable, 6
 // permission denied, 70 protocol violation.
 #include <CLI/CLI.hpp>
@@ -27,6 +28,8 @@
 
 #include "commands.hpp"
 #include "daemon_client.hpp"
+#include "time_args.hpp"
+#include "csv_out.hpp"
 #include "plumb/digest.hpp"
 #include "plumb/time.hpp"
 
@@ -40,11 +43,13 @@ using json = nlohmann::ordered_json;
 struct Common {
   std::string socket;
   bool json = false;
+  bool csv = false;  // latest, events, calib history (csv_out.hpp)
 };
 
 void add_common(CLI::App* cmd, Common& c, bool with_json = true) {
   cmd->add_option("--socket", c.socket, "plumbd's socket (default $PLUMB_SOCKET or /run/plumb/plumbd.sock)");
   if (with_json) cmd->add_flag("--json", c.json, "JSON output for scripts");
+  add_local_flag(cmd);
 }
 
 std::string socket_of(const Common& c) { return c.socket.empty() ? default_socket_path() : c.socket; }
@@ -158,6 +163,11 @@ int run_status(const Common& c) {
   fmt::print("configuration {}\n", d.value("config", ""));
   fmt::print("version {} (commit {})\n", d.value("version", "?"), d.value("commit", "?"));
   fmt::print("{}\n", h.value("summary", ""));
+  if (!h.value("clock_synchronised", true)) {
+    fmt::print("clock UNSYNCHRONISED since {}: the kernel reports the wall clock not "
+               "synchronised (NTP not yet, or lost); UTC stamps carry quality bit 4 (16)\n",
+               local_of(h["clock_unsynchronised_since_utc_ns"]));
+  }
   if (const auto& rec = h["storage_recovery"]; rec.is_object()) {
     fmt::print("storage recovered: corrupt database moved aside to {}; {} calibrations and {} "
                "activations restored from {}\n",
@@ -182,15 +192,15 @@ int run_sensors(const Common& c) {
     print_json(r);
     return kExitOk;
   }
-  fmt::print("{:<14} {:<6} {:<6} {:<11} {:>6} {:>9} {:>8}  {:<19}  {}\n", "SENSOR", "BUS", "LEVEL",
-             "STATE", "CALIB", "READINGS", "FAILURES", "LAST READING", "LAST ERROR");
+  fmt::print("{:<14} {:<6} {:<6} {:<11} {:>6} {:>9} {:>8}  {:<20}  {}\n", "SENSOR", "BUS", "LEVEL",
+             "STATE", "CALIB", "READINGS", "FAILURES", time_heading("LAST READING"), "LAST ERROR");
   bool lost = false;
   for (const auto& s : r["sensors"]) {
     // "LOST": the database was started anew after corruption and this sensor's calibration
     // did not come back from the export; not an ordinary "no calibration" (0).
     const bool l = s.value("uncalibrated_after_recovery", false);
     lost |= l;
-    fmt::print("{:<14} {:<6} {:<6} {:<11} {:>6} {:>9} {:>8}  {:<19}  {}\n", s.value("id", ""),
+    fmt::print("{:<14} {:<6} {:<6} {:<11} {:>6} {:>9} {:>8}  {:<20}  {}\n", s.value("id", ""),
                s.value("bus", ""), s.value("level", ""), s.value("state", ""),
                l ? std::string("LOST") : std::to_string(s.value("calibration_id", 0)),
                s.value("readings", 0), s.value("failures", 0), local_of(s["latest_utc_ns"]),
@@ -203,14 +213,25 @@ int run_sensors(const Common& c) {
   return kExitOk;
 }
 
-void print_sample_row(const json& s) {
-  fmt::print("{:<14} {:<19} {:>9} {:>9} {:>9} {:>9} {:>8} {:>6}\n", s.value("sensor", ""),
+// note: appended after the row ("  [stale: ...]" for watch).
+void print_sample_row(const json& s, const std::string& note = {}) {
+  fmt::print("{:<14} {:<20} {:>9} {:>9} {:>9} {:>9} {:>8} {:>6}{}\n", s.value("sensor", ""),
              local_of(s["utc_ns"]), num(s["x_deg"]), num(s["y_deg"]), num(s["xt_deg"]),
-             num(s["yt_deg"]), num(s["tilt_deg"]), s["calibration_id"].is_number() ? s["calibration_id"].dump() : "-");
+             num(s["yt_deg"]), num(s["tilt_deg"]), s["calibration_id"].is_number() ? s["calibration_id"].dump() : "-",
+             note);
+}
+
+// "  [stale: taken 3m12s before the watch began]"
+std::string stale_note(std::int64_t age_ns) {
+  const std::int64_t s = age_ns / plumb::kNsPerS;
+  std::string age = s >= 3600   ? fmt::format("{}h{:02}m", s / 3600, (s % 3600) / 60)
+                    : s >= 60   ? fmt::format("{}m{:02}s", s / 60, s % 60)
+                                : fmt::format("{:.1f}s", static_cast<double>(age_ns) / 1e9);
+  return fmt::format("  [stale: taken {} before the watch began]", age);
 }
 
 void print_sample_header() {
-  fmt::print("{:<14} {:<19} {:>9} {:>9} {:>9} {:>9} {:>8} {:>6}\n", "SENSOR", "TIME", "x_deg",
+  fmt::print("{:<14} {:<20} {:>9} {:>9} {:>9} {:>9} {:>8} {:>6}\n", "SENSOR", time_heading("TIME"), "x_deg",
              "y_deg", "xt_deg", "yt_deg", "tilt_deg", "CALIB");
 }
 
@@ -221,6 +242,11 @@ int run_latest(const Common& c, const std::string& sensor) {
   if (int e = call(c, "latest", p, &r); e != 0) return e;
   if (c.json) {
     print_json(r);
+    return kExitOk;
+  }
+  if (c.csv) {
+    fmt::print("{}", sample_csv_header());
+    for (const auto& s : r["samples"]) fmt::print("{}", sample_csv_row(s));
     return kExitOk;
   }
   print_sample_header();
@@ -369,12 +395,12 @@ int run_tower_history(const Common& c, const TowerHistoryArgs& a) {
   fmt::print("tower {}, change since {} (base {}; {} points, step {} s)\n", r.value("tower", ""),
              since_text(r["since"]), r.value("base", ""), r["points"].size(),
              r.value("step_ns", std::int64_t{0}) / plumb::kNsPerS);
-  fmt::print("{:<19} {:>6} {:<6} {:>10} {:>10} {:>10} {:>10}\n", "TIME", "COUNT", "LEVEL",
+  fmt::print("{:<20} {:>6} {:<6} {:>10} {:>10} {:>10} {:>10}\n", time_heading("TIME"), "COUNT", "LEVEL",
              "dxt_deg", "dyt_deg", "top_dn_mm", "top_de_mm");
   for (const auto& q : r["points"]) {
     const auto& d = q["top_change"];
     for (const auto& l : q["levels"]) {
-      fmt::print("{:<19} {:>6} {:<6} {:>10} {:>10} {:>10} {:>10}\n", local_of(q["utc_ns"]),
+      fmt::print("{:<20} {:>6} {:<6} {:>10} {:>10} {:>10} {:>10}\n", local_of(q["utc_ns"]),
                  q.value("count", 0), l.value("level", ""), num(l["dxt_deg"]), num(l["dyt_deg"]),
                  mm(d["dn_m"]), mm(d["de_m"]));
     }
@@ -416,6 +442,9 @@ int run_watch(const Common& c, const WatchArgs& a) {
     return exit_for_daemon_error(reply["error"].value("code", 0));
   }
   if (!c.json) print_sample_header();
+  // A reading taken before the watch began (the daemon starts with each sensor's latest,
+  // however old) is stale: marked with its age, and not counted by --count.
+  const std::int64_t started_utc_ns = plumb::utc_ns();
   std::int64_t seen = 0;
   while (a.count == 0 || seen < a.count) {
     auto line = client->read_line(-1);
@@ -425,13 +454,20 @@ int run_watch(const Common& c, const WatchArgs& a) {
     }
     json ev = json::parse(*line, nullptr, false);
     if (ev.is_discarded() || !ev.contains("reading")) continue;
+    json& reading = ev["reading"];
+    const std::int64_t t = reading.value("utc_ns", std::int64_t{0});
+    const bool stale = t < started_utc_ns;
     if (c.json) {
-      fmt::print("{}\n", ev["reading"].dump());
+      if (stale) {
+        reading["stale"] = true;
+        reading["age_s"] = static_cast<double>(started_utc_ns - t) / 1e9;
+      }
+      fmt::print("{}\n", reading.dump());
     } else {
-      print_sample_row(ev["reading"]);
+      print_sample_row(reading, stale ? stale_note(started_utc_ns - t) : std::string());
     }
     std::fflush(stdout);
-    ++seen;
+    if (!stale) ++seen;
   }
   return kExitOk;
 }
@@ -464,10 +500,14 @@ int run_history(const Common& c, const HistoryArgs& a) {
   const std::string ax = a.raw ? "x" : "xt";
   const std::string ay = a.raw ? "y" : "yt";
   if (a.csv) {
-    fmt::print("utc,count,{0}_deg,{0}_min_deg,{0}_max_deg,{0}_std_deg,{1}_deg,{1}_min_deg,{1}_max_deg,{1}_std_deg\n",
+    // calibration_id "2+3": the point mixes calibrations (docs/protocol.md "history").
+    fmt::print("utc,utc_ns,sensor,calibration_id,count,{0}_deg,{0}_min_deg,{0}_max_deg,{0}_std_deg,"
+               "{1}_deg,{1}_min_deg,{1}_max_deg,{1}_std_deg\n",
                ax, ay);
     for (const auto& q : r["points"]) {
-      fmt::print("{},{}", format_utc_iso(q["utc_ns"].get<std::int64_t>()), q.value("count", 0));
+      fmt::print("{},{},{},{},{}", format_utc_iso(q["utc_ns"].get<std::int64_t>()),
+                 q["utc_ns"].get<std::int64_t>(), csv_field(a.sensor), point_calibration(q),
+                 q.value("count", 0));
       for (const auto& n : {ax, ay}) {
         for (const char* suffix : {"_deg", "_min_deg", "_max_deg", "_std_deg"}) {
           fmt::print(",{}", q[n + suffix].dump());
@@ -480,12 +520,19 @@ int run_history(const Common& c, const HistoryArgs& a) {
   fmt::print("sensor {}, {} values from {} ({} points, step {} s)\n", a.sensor,
              r.value("values", ""), r.value("source", ""), r["points"].size(),
              r.value("step_ns", std::int64_t{0}) / plumb::kNsPerS);
-  fmt::print("{:<19} {:>6} {:>10} {:>10} {:>10} {:>10}\n", "TIME", "COUNT", ax + "_deg",
-             ax + "_std", ay + "_deg", ay + "_std");
+  fmt::print("{:<20} {:>6} {:>10} {:>10} {:>10} {:>10} {:>6}\n", time_heading("TIME"), "COUNT",
+             ax + "_deg", ax + "_std", ay + "_deg", ay + "_std", "CALIB");
+  bool mixed = false;
   for (const auto& q : r["points"]) {
-    fmt::print("{:<19} {:>6} {:>10} {:>10} {:>10} {:>10}\n", local_of(q["utc_ns"]), q.value("count", 0),
-               num(q[ax + "_deg"]), num(q[ax + "_std_deg"]), num(q[ay + "_deg"]),
-               num(q[ay + "_std_deg"]));
+    const std::string cal = point_calibration(q);
+    mixed |= cal.find('+') != std::string::npos;
+    fmt::print("{:<20} {:>6} {:>10} {:>10} {:>10} {:>10} {:>6}\n", local_of(q["utc_ns"]),
+               q.value("count", 0), num(q[ax + "_deg"]), num(q[ax + "_std_deg"]),
+               num(q[ay + "_deg"]), num(q[ay + "_std_deg"]), cal.empty() ? "-" : cal);
+  }
+  if (mixed) {
+    fmt::print("CALIB 2+3: the point mixes samples corrected with calibrations 2 and 3 (a "
+               "calibration was applied within it); use fewer --points or a narrower span\n");
   }
   return kExitOk;
 }
@@ -518,12 +565,22 @@ int run_events(const Common& c, const EventArgs& a) {
     print_json(r);
     return kExitOk;
   }
-  fmt::print("{:<19} {:<18} {:<14} {}\n", "TIME", "KIND", "SENSOR", "DETAIL");
+  if (c.csv) {
+    fmt::print("utc,utc_ns,id,kind,sensor,detail,stored\n");
+    for (const auto& e : r["events"]) {
+      fmt::print("{}", csv_line({format_utc_iso(e.value("utc_ns", std::int64_t{0})),
+                                 csv_of(e, "utc_ns"), csv_of(e, "id"), csv_of(e, "kind"),
+                                 csv_of(e, "sensor"), csv_of(e, "detail"),
+                                 csv_of(e, "stored")}));
+    }
+    return kExitOk;
+  }
+  fmt::print("{:<20} {:<18} {:<14} {}\n", time_heading("TIME"), "KIND", "SENSOR", "DETAIL");
   for (const auto& e : r["events"]) {
     // Not stored yet (writing is faulted): said on the line, as the daemon marks it.
     const std::string detail =
         e.value("stored", true) ? e.value("detail", "") : "[not stored yet] " + e.value("detail", "");
-    fmt::print("{:<19} {:<18} {:<14} {}\n", local_of(e["utc_ns"]), e.value("kind", ""),
+    fmt::print("{:<20} {:<18} {:<14} {}\n", local_of(e["utc_ns"]), e.value("kind", ""),
                e["sensor"].is_string() ? e["sensor"].get<std::string>() : "-", detail);
   }
   if (r.contains("storage_error")) {
@@ -561,15 +618,15 @@ int run_calib_show(const Common& c, const std::string& sensor) {
     print_json(r);
     return kExitOk;
   }
-  fmt::print("{:<14} {:>6} {:<9} {:<19} {}\n", "SENSOR", "CALIB", "MODEL", "APPLIED", "PARAMETERS");
+  fmt::print("{:<14} {:>6} {:<9} {:<20} {}\n", "SENSOR", "CALIB", "MODEL", time_heading("APPLIED"), "PARAMETERS");
   for (const auto& s : r["sensors"]) {
     const auto& cal = s["calibration"];
     if (cal.is_null()) {
-      fmt::print("{:<14} {:>6} {:<9} {:<19} {}\n", s.value("sensor", ""), 0, "-", "-",
+      fmt::print("{:<14} {:>6} {:<9} {:<20} {}\n", s.value("sensor", ""), 0, "-", time_heading("-"),
                  "none (nominal mapping and yaw only)");
       continue;
     }
-    fmt::print("{:<14} {:>6} {:<9} {:<19} {}\n", s.value("sensor", ""), s.value("calibration_id", 0),
+    fmt::print("{:<14} {:>6} {:<9} {:<20} {}\n", s.value("sensor", ""), s.value("calibration_id", 0),
                cal.value("model", ""), local_of(cal["applied_utc_ns"]), params_text(cal["parameters"]));
   }
   return kExitOk;
@@ -584,17 +641,36 @@ int run_calib_history(const Common& c, const std::string& sensor) {
     print_json(r);
     return kExitOk;
   }
+  if (c.csv) {  // one line per calibration and per activation, oldest first within each
+    fmt::print("record,sensor,calibration_id,utc,utc_ns,by,model,parameters,reason\n");
+    for (const auto& s : r["sensors"]) {
+      for (const auto& cal : s["calibrations"]) {
+        fmt::print("{}", csv_line({"calibration", csv_of(s, "sensor"), csv_of(cal, "id"),
+                                   format_utc_iso(cal.value("applied_utc_ns", std::int64_t{0})),
+                                   csv_of(cal, "applied_utc_ns"), csv_of(cal, "applied_by"),
+                                   csv_of(cal, "model"), csv_field(params_text(cal["parameters"])),
+                                   ""}));
+      }
+      for (const auto& x : s["activations"]) {
+        fmt::print("{}", csv_line({"activation", csv_of(s, "sensor"), csv_of(x, "calibration_id"),
+                                   format_utc_iso(x.value("utc_ns", std::int64_t{0})),
+                                   csv_of(x, "utc_ns"), csv_of(x, "activated_by"), "", "",
+                                   csv_of(x, "reason")}));
+      }
+    }
+    return kExitOk;
+  }
   for (const auto& s : r["sensors"]) {
     fmt::print("sensor {}\n", s.value("sensor", ""));
-    fmt::print("  {:>6} {:<9} {:<19} {:<28} {}\n", "CALIB", "MODEL", "APPLIED", "BY", "PARAMETERS");
+    fmt::print("  {:>6} {:<9} {:<20} {:<28} {}\n", "CALIB", "MODEL", time_heading("APPLIED"), "BY", "PARAMETERS");
     for (const auto& cal : s["calibrations"]) {
-      fmt::print("  {:>6} {:<9} {:<19} {:<28} {}\n", cal.value("id", 0), cal.value("model", ""),
+      fmt::print("  {:>6} {:<9} {:<20} {:<28} {}\n", cal.value("id", 0), cal.value("model", ""),
                  local_of(cal["applied_utc_ns"]), cal.value("applied_by", "").substr(0, 28),
                  params_text(cal["parameters"]));
     }
     fmt::print("  activations:\n");
     for (const auto& x : s["activations"]) {
-      fmt::print("  {:<19} calibration {:>4}  by {}  ({})\n", local_of(x["utc_ns"]),
+      fmt::print("  {:<20} calibration {:>4}  by {}  ({})\n", local_of(x["utc_ns"]),
                  x.value("calibration_id", 0), x.value("activated_by", ""), x.value("reason", ""));
     }
   }
@@ -895,10 +971,10 @@ int run_session_list(const Common& c, const std::string& sensor) {
     print_json(r);
     return kExitOk;
   }
-  fmt::print("{:>7} {:<14} {:<8} {:<19} {:<19} {:>5} {:>5}  {}\n", "SESSION", "SENSOR", "STATE",
-             "STARTED", "STOPPED", "MARKS", "FILES", "LABEL");
+  fmt::print("{:>7} {:<14} {:<8} {:<20} {:<20} {:>5} {:>5}  {}\n", "SESSION", "SENSOR", "STATE",
+             time_heading("STARTED"), time_heading("STOPPED"), "MARKS", "FILES", "LABEL");
   for (const auto& s : r["sessions"]) {
-    fmt::print("{:>7} {:<14} {:<8} {:<19} {:<19} {:>5} {:>5}  {}\n", s.value("session", 0),
+    fmt::print("{:>7} {:<14} {:<8} {:<20} {:<20} {:>5} {:>5}  {}\n", s.value("session", 0),
                s.value("sensor", ""), s.value("state", ""), local_of(s["start_utc_ns"]),
                local_of(s["end_utc_ns"]), s.value("marks", 0), s.value("files", 0),
                s.value("label", ""));
@@ -995,10 +1071,10 @@ int run_reprocess_status(const Common& c, const ReprocessStatusArgs& a) {
     print_json(r);
     return kExitOk;
   }
-  fmt::print("{:>4} {:<14} {:>6} {:<8} {:>7} {:>10} {:>10}  {:<19}  {}\n", "JOB", "SENSOR", "CALIB",
-             "STATE", "DONE%", "DONE", "TOTAL", "FROM", "ERROR");
+  fmt::print("{:>4} {:<14} {:>6} {:<8} {:>7} {:>10} {:>10}  {:<20}  {}\n", "JOB", "SENSOR", "CALIB",
+             "STATE", "DONE%", "DONE", "TOTAL", time_heading("FROM"), "ERROR");
   for (const auto& j : r["jobs"]) {
-    fmt::print("{:>4} {:<14} {:>6} {:<8} {:>6.1f}% {:>10} {:>10}  {:<19}  {}\n", j.value("job", 0),
+    fmt::print("{:>4} {:<14} {:>6} {:<8} {:>6.1f}% {:>10} {:>10}  {:<20}  {}\n", j.value("job", 0),
                j.value("sensor", ""), j.value("calibration_id", 0), j.value("state", ""),
                j.value("fraction", 0.0) * 100.0, j.value("done", 0), j.value("total", 0),
                local_of(j["from_utc_ns"]), j.value("error", ""));
@@ -1022,23 +1098,27 @@ void register_daemon(CLI::App& app, int* exit_code) {
       "permission denied, 70 protocol error.";
   auto common = std::make_shared<Common>();
 
-  auto* status = app.add_subcommand("status", "plumbd's health: sensors, storage, threads");
+  auto* status = app.add_subcommand("status", "plumbd's health: sensors, storage, threads\n  e.g. plumbctl status --json");
   add_common(status, *common);
   status->callback([common, exit_code] { *exit_code = run_status(*common); });
 
-  auto* sensors = app.add_subcommand("sensors", "every configured sensor and its state");
+  auto* sensors = app.add_subcommand("sensors", "every configured sensor and its state\n  e.g. plumbctl sensors --local");
   add_common(sensors, *common);
   sensors->callback([common, exit_code] { *exit_code = run_sensors(*common); });
 
   auto latest_sensor = std::make_shared<std::string>();
-  auto* latest = app.add_subcommand("latest", "the latest sample of each sensor (raw and corrected)");
+  auto* latest = app.add_subcommand(
+      "latest", "the latest sample of each sensor (raw and corrected)\n  e.g. plumbctl latest L1-wit --csv");
   latest->add_option("SENSOR", *latest_sensor, "only this sensor");
   add_common(latest, *common);
+  latest->add_flag("--csv", common->csv, "CSV (columns as plumbctl export)")
+      ->excludes(latest->get_option("--json"));
   latest->callback([common, latest_sensor, exit_code] { *exit_code = run_latest(*common, *latest_sensor); });
 
   auto ta = std::make_shared<TowerArgs>();
   auto* tower = app.add_subcommand(
-      "tower", "per-level tilt and top displacement now (and the change since a reference)");
+      "tower", "per-level tilt and top displacement now (and the change since a reference)\n"
+               "  e.g. plumbctl tower --since reference");
   tower->add_option("--since", ta->since,
                     "also the change since TIME (forms as for history --from) or since the stored "
                     "reference: --since reference");
@@ -1046,14 +1126,16 @@ void register_daemon(CLI::App& app, int* exit_code) {
   auto set_time = std::make_shared<std::string>();
   auto* set_ref = tower->add_subcommand(
       "set-reference",
-      "store the tower's reference epoch: now, or the stored values nearest TIME (admin)");
+      "store the tower's reference epoch: now, or the stored values nearest TIME (admin)\n"
+      "  e.g. plumbctl tower set-reference \"2026-12-01 12:00\"");
   set_ref->add_option("TIME", *set_time, "the epoch (forms as for history --from); default now");
   add_common(set_ref, *common);
   set_ref->callback(
       [common, set_time, exit_code] { *exit_code = run_tower_set_reference(*common, *set_time); });
   auto tha = std::make_shared<TowerHistoryArgs>();
   auto* tower_hist = tower->add_subcommand(
-      "history", "the change since the reference over a time span, from the stored tower values");
+      "history", "the change since the reference over a time span, from the stored tower values\n"
+                 "  e.g. plumbctl tower history --from -7d --csv");
   tower_hist->add_option("--from", tha->from, "start (forms as for history; default -1d)");
   tower_hist->add_option("--to", tha->to, "end (default now)");
   tower_hist->add_option("--since", tha->since, "reference (default) or a TIME");
@@ -1069,41 +1151,58 @@ void register_daemon(CLI::App& app, int* exit_code) {
   });
 
   auto wa = std::make_shared<WatchArgs>();
-  auto* watch = app.add_subcommand("watch", "live corrected readings until interrupted");
+  auto* watch = app.add_subcommand(
+      "watch",
+      "live corrected readings until interrupted; readings from before it began marked stale\n"
+      "  e.g. plumbctl watch --sensor L1-wit --count 10");
   watch->add_option("--sensor", wa->sensor, "only this sensor");
-  watch->add_option("--count", wa->count, "stop after N readings")->check(CLI::NonNegativeNumber);
+  watch->add_option("--count", wa->count, "stop after N fresh readings (stale ones not counted)")
+      ->check(CLI::NonNegativeNumber);
   add_common(watch, *common);
   watch->callback([common, wa, exit_code] { *exit_code = run_watch(*common, *wa); });
 
   auto ha = std::make_shared<HistoryArgs>();
-  auto* history = app.add_subcommand("history", "a sensor's tilt over a time span, as N points");
+  auto* history = app.add_subcommand(
+      "history",
+      "a sensor's tilt over a time span, as N points; the first starts at the span's first "
+      "sample\n  e.g. plumbctl history L1-wit --from \"2026-12-17 21:40\" --to now --points 50 --csv");
   history->add_option("SENSOR", ha->sensor, "sensor id")->required();
-  history->add_option("--from", ha->from, "start: -30d, -12h, 2026-12-01, 2026-12-01T08:00 (local), ...Z (UTC); default -1d");
+  history->add_option("--from", ha->from, "start (default -1d); TIME: " + time_forms_help());
   history->add_option("--to", ha->to, "end (same forms; default now)");
   history->add_option("--points", ha->points, "about this many points (default 1000)")->check(CLI::Range(1, 100000));
   history->add_flag("--raw", ha->raw, "raw device axes x_deg/y_deg instead of corrected xt_deg/yt_deg");
-  auto* csv = history->add_flag("--csv", ha->csv, "CSV, times ISO 8601 UTC");
+  auto* csv = history->add_flag(
+      "--csv", ha->csv,
+      "CSV: utc (RFC 3339 UTC, ms), utc_ns, sensor, calibration_id (2+3: mixed), count, ...");
   add_common(history, *common);
   csv->excludes(history->get_option("--json"));
   history->callback([common, ha, exit_code] { *exit_code = run_history(*common, *ha); });
 
   auto ea = std::make_shared<EventArgs>();
-  auto* events = app.add_subcommand("events", "sensor state changes, calibrations, reloads, faults");
+  auto* events = app.add_subcommand(
+      "events", "sensor state changes, calibrations, reloads, faults\n  e.g. plumbctl events --from -1d --kind reload --csv");
   events->add_option("--sensor", ea->sensor, "only this sensor");
   events->add_option("--kind", ea->kinds, "only these kinds (sensor_state, calibration_change, reload, access_denied, ...)");
   events->add_option("--from", ea->from, "start (forms as for history)");
   events->add_option("--to", ea->to, "end");
   events->add_option("--limit", ea->limit, "the most recent N (default 100)")->check(CLI::Range(1, 10000));
   add_common(events, *common);
+  events->add_flag("--csv", common->csv, "CSV: utc, utc_ns, id, kind, sensor, detail, stored")
+      ->excludes(events->get_option("--json"));
   events->callback([common, ea, exit_code] { *exit_code = run_events(*common, *ea); });
 
-  auto* reload = app.add_subcommand("reload", "make plumbd re-read its configuration (admin)");
+  auto* reload = app.add_subcommand("reload", "make plumbd re-read its configuration (admin)\n  e.g. sudo plumbctl reload");
   add_common(reload, *common);
   reload->callback([common, exit_code] { *exit_code = run_reload(*common); });
 
   for (auto* cmd :
        {status, sensors, latest, tower, watch, history, events, reload, set_ref, tower_hist})
     cmd->footer(footer);
+  watch->footer(std::string("The first line of a sensor may be its latest reading from before "
+                            "the watch began (a sensor that stopped answering keeps it): it is "
+                            "marked [stale: taken AGE before the watch began] (JSON: \"stale\": "
+                            "true, \"age_s\") and not counted by --count.\n") +
+                footer);
 
   // calib show|history|apply|rollback join `calib solve` (calib_cmd.cpp) in one group.
   CLI::App* cal = nullptr;
@@ -1114,18 +1213,24 @@ void register_daemon(CLI::App& app, int* exit_code) {
     cal->require_subcommand(1);
   }
   auto cs = std::make_shared<std::string>();
-  auto* show = cal->add_subcommand("show", "the active calibration of each sensor (plumbd)");
+  auto* show = cal->add_subcommand("show", "the active calibration of each sensor (plumbd)\n  e.g. plumbctl calib show L1-wit");
   show->add_option("SENSOR", *cs, "only this sensor");
   add_common(show, *common);
   show->callback([common, cs, exit_code] { *exit_code = run_calib_show(*common, *cs); });
 
-  auto* hist = cal->add_subcommand("history", "every calibration and activation of a sensor (plumbd)");
+  auto* hist = cal->add_subcommand(
+      "history", "every calibration and activation of a sensor (plumbd)\n  e.g. plumbctl calib history L1-wit --csv");
   hist->add_option("SENSOR", *cs, "only this sensor");
   add_common(hist, *common);
+  hist->add_flag("--csv", common->csv,
+                 "CSV: record (calibration|activation), sensor, calibration_id, utc, utc_ns, by, "
+                 "model, parameters, reason")
+      ->excludes(hist->get_option("--json"));
   hist->callback([common, cs, exit_code] { *exit_code = run_calib_history(*common, *cs); });
 
   auto aa = std::make_shared<ApplyArgs>();
-  auto* apply = cal->add_subcommand("apply", "store and activate a calibration document (plumbd, admin)");
+  auto* apply = cal->add_subcommand(
+      "apply", "store and activate a calibration document (plumbd, admin)\n  e.g. sudo plumbctl calib apply L1-wit --file solve.json");
   apply->add_option("SENSOR", aa->sensor, "sensor id")->required();
   auto* apply_file =
       apply->add_option("--file,-f", aa->file, "calib solve --json output, or an exported calibration");
@@ -1143,7 +1248,8 @@ void register_daemon(CLI::App& app, int* exit_code) {
   add_common(apply, *common);
   apply->callback([common, aa, exit_code] { *exit_code = run_calib_apply(*common, *aa); });
 
-  auto* rollback = cal->add_subcommand("rollback", "re-activate the previous calibration (plumbd, admin)");
+  auto* rollback = cal->add_subcommand(
+      "rollback", "re-activate the previous calibration (plumbd, admin)\n  e.g. sudo plumbctl calib rollback L1-wit");
   rollback->add_option("SENSOR", *cs, "sensor id")->required();
   add_common(rollback, *common);
   rollback->callback([common, cs, exit_code] { *exit_code = run_calib_rollback(*common, *cs); });
@@ -1153,27 +1259,32 @@ void register_daemon(CLI::App& app, int* exit_code) {
   auto* session = cal->add_subcommand("session", "field calibration sessions on plumbd");
   session->require_subcommand(1);
   auto ssa = std::make_shared<SessionStartArgs>();
-  auto* s_start = session->add_subcommand("start", "open a session: keep SENSOR's full-rate readings (admin)");
+  auto* s_start = session->add_subcommand(
+      "start", "open a session: keep SENSOR's full-rate readings (admin)\n"
+               "  e.g. plumbctl calib session start L2-jy --label \"tower A, level 2\"");
   s_start->add_option("SENSOR", ssa->sensor, "sensor id")->required();
   s_start->add_option("--label", ssa->label, "free text (site, technician, ...)");
   add_common(s_start, *common);
   s_start->callback([common, ssa, exit_code] { *exit_code = run_session_start(*common, *ssa); });
 
   auto sia = std::make_shared<SessionIdArgs>();
-  auto* s_mark = session->add_subcommand("mark", "record a pointing epoch: one per platform position (admin)");
+  auto* s_mark = session->add_subcommand(
+      "mark", "record a pointing epoch: one per platform position (admin)\n"
+              "  e.g. plumbctl calib session mark 3 --note \"position 1\"");
   s_mark->add_option("ID", sia->session, "session id")->required();
   s_mark->add_option("--note", sia->note, "free text for this position");
   add_common(s_mark, *common);
   s_mark->callback([common, sia, exit_code] { *exit_code = run_session_mark(*common, *sia); });
 
-  auto* s_stop = session->add_subcommand("stop", "close a session (admin)");
+  auto* s_stop = session->add_subcommand("stop", "close a session (admin)\n  e.g. plumbctl calib session stop 3");
   s_stop->add_option("ID", sia->session, "session id")->required();
   add_common(s_stop, *common);
   s_stop->callback([common, sia, exit_code] { *exit_code = run_session_stop(*common, *sia); });
 
   auto saa = std::make_shared<SessionAddArgs>();
   auto* s_add = session->add_subcommand(
-      "add", "send the total station's job file; plumbd computes the per-position table (admin)");
+      "add", "send the total station's job file; plumbd computes the per-position table (admin)\n"
+             "  e.g. plumbctl calib session add 3 JOB.GSI --layout layout.csv");
   s_add->add_option("ID", saa->session, "session id")->required();
   s_add->add_option("FILE", saa->file, "GSI-8/16 or CSV observation file")->required();
   s_add->add_option("--format", saa->format, "gsi or csv (default: from the file)")
@@ -1190,7 +1301,8 @@ void register_daemon(CLI::App& app, int* exit_code) {
   s_add->callback([common, saa, exit_code] { *exit_code = run_session_add(*common, *saa); });
 
   auto sha = std::make_shared<SessionShowArgs>();
-  auto* s_show = session->add_subcommand("show", "a session's marks, files and per-position table");
+  auto* s_show = session->add_subcommand(
+      "show", "a session's marks, files and per-position table\n  e.g. plumbctl calib session show 3 --csv");
   s_show->add_option("ID", sha->session, "session id")->required();
   add_common(s_show, *common);
   s_show->add_flag("--csv", sha->csv, "exactly the CSV 'plumbctl calib solve FILE' reads")
@@ -1198,13 +1310,15 @@ void register_daemon(CLI::App& app, int* exit_code) {
   s_show->callback([common, sha, exit_code] { *exit_code = run_session_show(*common, *sha); });
 
   auto sls = std::make_shared<std::string>();
-  auto* s_list = session->add_subcommand("list", "every session (of one sensor)");
+  auto* s_list = session->add_subcommand("list", "every session (of one sensor)\n  e.g. plumbctl calib session list L2-jy");
   s_list->add_option("SENSOR", *sls, "only this sensor");
   add_common(s_list, *common);
   s_list->callback([common, sls, exit_code] { *exit_code = run_session_list(*common, *sls); });
 
   auto rsa = std::make_shared<ReprocessStatusArgs>();
-  auto* reproc = cal->add_subcommand("reprocess-status", "background re-correction jobs (calib apply --reprocess-from)");
+  auto* reproc = cal->add_subcommand(
+      "reprocess-status", "background re-correction jobs (calib apply --reprocess-from)\n"
+                          "  e.g. plumbctl calib reprocess-status L2-jy --follow");
   reproc->add_option("SENSOR", rsa->sensor, "only this sensor");
   reproc->add_flag("--follow", rsa->follow, "follow the latest job until it ends (bar or JSON lines)");
   add_common(reproc, *common);

@@ -40,6 +40,7 @@
 #include "plumb/model/rigid_fit.hpp"
 #include "plumb/result.hpp"
 #include "plumb/time.hpp"
+#include "plumb/time_text.hpp"
 #include "plumb/units.hpp"
 
 namespace plumbctl {
@@ -124,50 +125,6 @@ plumb::Result<double> angle_cell(const CsvTable& t, const CsvRow& row, const Ang
   return deg;
 }
 
-// ISO 8601 UTC "YYYY-MM-DDTHH:MM:SS[.fraction]Z" to ns since the epoch.
-std::optional<std::int64_t> parse_iso8601_utc_ns(const std::string& s) {
-  int f[6] = {0, 0, 0, 0, 0, 0};
-  const char seps[6] = {'-', '-', 'T', ':', ':', '\0'};
-  const int widths[6] = {4, 2, 2, 2, 2, 2};
-  std::size_t pos = 0;
-  for (int i = 0; i < 6; ++i) {
-    const auto w = static_cast<std::size_t>(widths[i]);
-    if (pos + w > s.size()) return std::nullopt;
-    const auto [p, ec] = std::from_chars(s.data() + pos, s.data() + pos + w, f[i]);
-    if (ec != std::errc{} || p != s.data() + pos + w) return std::nullopt;
-    pos += w;
-    if (seps[i] != '\0') {
-      if (pos >= s.size() || (s[pos] != seps[i] && !(seps[i] == 'T' && s[pos] == ' ')))
-        return std::nullopt;
-      ++pos;
-    }
-  }
-  std::int64_t frac_ns = 0;
-  if (pos < s.size() && s[pos] == '.') {
-    ++pos;
-    std::int64_t scale = 100'000'000;
-    const std::size_t start = pos;
-    while (pos < s.size() && std::isdigit(static_cast<unsigned char>(s[pos]))) {
-      frac_ns += (s[pos] - '0') * scale;
-      scale /= 10;
-      ++pos;
-    }
-    if (pos == start) return std::nullopt;
-  }
-  if (pos + 1 != s.size() || s[pos] != 'Z') return std::nullopt;
-  if (f[1] < 1 || f[1] > 12 || f[2] < 1 || f[2] > 31 || f[3] > 23 || f[4] > 59 || f[5] > 60)
-    return std::nullopt;
-  std::tm tm{};
-  tm.tm_year = f[0] - 1900;
-  tm.tm_mon = f[1] - 1;
-  tm.tm_mday = f[2];
-  tm.tm_hour = f[3];
-  tm.tm_min = f[4];
-  tm.tm_sec = f[5];
-  const std::time_t t = timegm(&tm);
-  return static_cast<std::int64_t>(t) * plumb::kNsPerS + frac_ns;
-}
-
 plumb::Result<std::vector<pm::Observation>> load_observations_csv(
     const std::string& path, std::optional<pm::AngleUnit> unit) {
   auto table = read_csv_file(path);
@@ -216,12 +173,11 @@ plumb::Result<std::vector<pm::Observation>> load_observations_csv(
       }
       o.utc_ns = ns;
     } else if (time_col && *time_col < row.cells.size() && !row.cells[*time_col].empty()) {
-      const auto ns = parse_iso8601_utc_ns(row.cells[*time_col]);
+      const auto ns = plumb::parse_timestamp(row.cells[*time_col]);
       if (!ns) {
         return plumb::fail(plumb::Errc::parse_error,
-                           fmt::format("{}: column 'time_utc': expected YYYY-MM-DDTHH:MM:SS[.f]Z, "
-                                       "got '{}'",
-                                       cell_location(t, row, *time_col), row.cells[*time_col]));
+                           fmt::format("{}: column 'time_utc': {}",
+                                       cell_location(t, row, *time_col), ns.error().message));
       }
       o.utc_ns = *ns;
     }
@@ -616,25 +572,7 @@ struct ObservationsArgs {
   bool json = false;
 };
 
-// ns since the epoch to ISO 8601 UTC, with the fraction only when there is one.
-std::string iso_utc(std::int64_t ns) {
-  std::int64_t s = ns / plumb::kNsPerS, frac = ns % plumb::kNsPerS;
-  if (frac < 0) {
-    frac += plumb::kNsPerS;
-    --s;
-  }
-  const std::time_t t = static_cast<std::time_t>(s);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  std::string out = fmt::format("{:04}-{:02}-{:02}T{:02}:{:02}:{:02}", tm.tm_year + 1900,
-                                tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec);
-  if (frac != 0) {
-    std::string f = fmt::format("{:09}", frac);
-    while (!f.empty() && f.back() == '0') f.pop_back();
-    out += "." + f;
-  }
-  return out + "Z";
-}
+std::string iso_utc(std::int64_t ns) { return plumb::format_rfc3339_utc_ms(ns); }
 
 int run_observations(const ObservationsArgs& a) {
   std::ifstream in(a.file, std::ios::binary);
@@ -715,7 +653,8 @@ void register_geodesy(CLI::App& app, int* exit_code) {
 
   auto aa = std::make_shared<AttitudeArgs>();
   CLI::App* att = geo->add_subcommand(
-      "attitude", "alpha, beta, gamma of the prism platform with first-order 1-sigma");
+      "attitude", "alpha, beta, gamma of the prism platform with first-order 1-sigma\n"
+                  "  e.g. plumbctl geodesy attitude obs.csv --omega 12.5 --json");
   att->add_option("FILE", aa->file, "observations CSV")->required();
   att->add_option("--omega", aa->omega_deg,
                   "circle orientation [deg]: azimuth of the circle zero; without it alpha is "
@@ -757,7 +696,8 @@ void register_geodesy(CLI::App& app, int* exit_code) {
 
   auto oa = std::make_shared<ObservationsArgs>();
   CLI::App* obs = geo->add_subcommand(
-      "observations", "every polar observation of a GSI or CSV file (all setups), as recorded");
+      "observations", "every polar observation of a GSI or CSV file (all setups), as recorded\n"
+                      "  e.g. plumbctl geodesy observations JOB.GSI --json");
   obs->add_option("FILE", oa->file, "observation file (Leica GSI-8/16 or CSV)")->required();
   obs->add_option("--format", oa->format,
                   "auto (default: .gsi name or GSI-looking content is GSI), gsi or csv")
@@ -773,7 +713,8 @@ void register_geodesy(CLI::App& app, int* exit_code) {
 
   auto pa = std::make_shared<PlanArgs>();
   CLI::App* plan = geo->add_subcommand(
-      "plan", "pitch/roll precision over spacings and distances; minimum spacing for a target");
+      "plan", "pitch/roll precision over spacings and distances; minimum spacing for a target\n"
+              "  e.g. plumbctl geodesy plan --distance 20 --spacing 0.3 --target-deg 0.005");
   plan->add_option("--distance", pa->distances_m,
                    "instrument distances [m] (default 5 10 20 50 100)")
       ->check(CLI::PositiveNumber);

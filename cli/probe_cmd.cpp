@@ -25,6 +25,7 @@
 #include "plumb/drivers/can_bus.hpp"
 #include "plumb/drivers/driver.hpp"
 #include "plumb/time.hpp"
+#include "plumb/time_text.hpp"
 
 namespace plumbctl {
 namespace {
@@ -48,14 +49,7 @@ struct ProbeArgs {
   std::vector<std::string> options;
 };
 
-std::string iso_utc(std::int64_t utc_ns) {
-  const auto s = static_cast<std::time_t>(utc_ns / plumb::kNsPerS);
-  std::tm tm{};
-  ::gmtime_r(&s, &tm);
-  return fmt::format("{:04}-{:02}-{:02}T{:02}:{:02}:{:02}.{:06}Z", tm.tm_year + 1900, tm.tm_mon + 1,
-                     tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec,
-                     (utc_ns % plumb::kNsPerS) / 1000);
-}
+std::string iso_utc(std::int64_t utc_ns) { return plumb::format_rfc3339_utc_ms(utc_ns); }
 
 int exit_for(pd::DriverErrc c) {
   switch (c) {
@@ -196,7 +190,8 @@ void register_probe(CLI::App& app, int* exit_code) {
   for (auto n : {pd::kDriverCia410, pd::kDriverJ1939Ssi, pd::kDriverJ1939Ssi2}) all.emplace_back(n);
   for (const auto& n : all) names += (names.empty() ? "" : ", ") + n;
   auto* cmd = app.add_subcommand(
-      "probe", "read a sensor K times with the daemon's driver (commissioning check)");
+      "probe", "read a sensor K times with the daemon's driver (commissioning check)\n"
+               "  e.g. plumbctl probe --driver jingyan-tll90s --device /dev/ttyUSB0 --address 1 --count 5");
   cmd->add_option("--driver", args->driver, "driver name: " + names)
       ->required()
       ->check(CLI::IsMember(all));

@@ -24,7 +24,7 @@ struct MethodName {
   const char* name;
   Access access;
 };
-constexpr std::array<MethodName, 23> kMethods{{
+constexpr std::array<MethodName, 24> kMethods{{
     {Method::status, "status", Access::read},
     {Method::sensors, "sensors", Access::read},
     {Method::latest, "latest", Access::read},
@@ -48,6 +48,7 @@ constexpr std::array<MethodName, 23> kMethods{{
     {Method::calib_reprocess_status, "calib.reprocess.status", Access::read},
     {Method::tower_set_reference, "tower.set_reference", Access::change},
     {Method::tower_history, "tower.history", Access::read},
+    {Method::export_samples, "export", Access::read},
 }};
 
 Unexpected<ProtocolError> perr(ErrorCode code, std::string message) {
@@ -447,6 +448,19 @@ Result<Request, ProtocolError> parse_request(std::string_view line, std::int64_t
         r.values = HistoryValues::corrected;
       } else {
         return perr(ErrorCode::invalid_params, "'values' must be \"raw\" or \"corrected\"");
+      }
+      break;
+    }
+    case Method::export_samples: {
+      PLUMB_TRY_PARAM(sensor_param(p, true, r.sensor));
+      PLUMB_TRY_PARAM(span_params(p, now_utc_ns, r));
+      constexpr std::int64_t kMaxNs = std::numeric_limits<std::int64_t>::max() / 2;
+      r.limit = kDefaultExportPage;
+      PLUMB_TRY_PARAM(opt_int(p, "limit", 1, kMaxExportPage, r.limit));
+      if (const auto a = p.find("after_utc_ns"); a != p.end() && !a->is_null()) {
+        std::int64_t after = 0;
+        PLUMB_TRY_PARAM(opt_int(p, "after_utc_ns", 0, kMaxNs, after));
+        r.after_utc_ns = after;
       }
       break;
     }

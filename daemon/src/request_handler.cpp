@@ -4,6 +4,7 @@
 #include "request_handler.hpp"
 
 #include "calib_session.hpp"
+#include "export_page.hpp"
 #include "tower_reference.hpp"
 
 #include <fmt/format.h>
@@ -88,6 +89,7 @@ std::optional<Lane> RequestHandler::lane_of(const protocol::Request& r) const {
     case Method::tower_set_reference:
       return Lane::change;
     case Method::history:
+    case Method::export_samples:
     case Method::events:
     case Method::calib_show:
     case Method::calib_history:
@@ -324,7 +326,10 @@ std::string RequestHandler::status(const protocol::Request& r, std::size_t clien
                  {"storage_error", h.storage_error},
                  {"scheduler_alive", h.scheduler_alive},
                  {"writer_alive", h.writer_alive},
-                 {"uncalibrated_after_recovery", h.uncalibrated_after_recovery}};
+                 {"uncalibrated_after_recovery", h.uncalibrated_after_recovery},
+                 {"clock_synchronised", !h.clock_unsynchronised},
+                 {"clock_unsynchronised_since_utc_ns",
+                  h.clock_unsynchronised ? json(h.clock_unsynchronised_since_utc_ns) : json(nullptr)}};
   if (h.recovery) {
     const auto& rec = *h.recovery;
     j["health"]["storage_recovery"] = {
@@ -394,7 +399,8 @@ std::string history(const protocol::Request& r, storage::Reader* rd) {
   if (!h) return err(r, ErrorCode::storage_error, h.error().message);
   const bool raw = r.values == protocol::HistoryValues::raw;
   json pts = json::array();
-  for (const auto& p : h->points) {
+  for (std::size_t i = 0; i < h->points.size(); ++i) {
+    const auto& p = h->points[i];
     const auto count = raw ? p.count : p.corrected_count;
     if (count == 0) continue;
     const auto& a = raw ? p.x : p.xt;
@@ -413,12 +419,18 @@ std::string history(const protocol::Request& r, storage::Reader* rd) {
     q[fmt::format("{}_min_deg", bn)] = b.min_deg;
     q[fmt::format("{}_max_deg", bn)] = b.max_deg;
     q[fmt::format("{}_std_deg", bn)] = b.std_deg;
+    // The calibration of the point's corrected values; null with "calibration_ids" when the
+    // point mixes two or more (docs/protocol.md "history").
+    const auto& ids = h->calibration_ids[i];
+    q["calibration_id"] = ids.size() == 1 ? json(ids[0]) : json(nullptr);
+    if (ids.size() > 1) q["calibration_ids"] = ids;
     pts.push_back(std::move(q));
   }
   return ok(r, {{"sensor", r.sensor},
                 {"values", raw ? "raw" : "corrected"},
                 {"source", storage::to_string(h->source)},
                 {"step_ns", h->step_ns},
+                {"first_utc_ns", h->first_utc_ns},
                 {"from_utc_ns", r.from_utc_ns},
                 {"to_utc_ns", r.to_utc_ns},
                 {"points", pts}});
@@ -624,6 +636,8 @@ SlowAnswer answer_slow(SlowRequest& q, storage::Reader* reader, Runtime& runtime
   switch (r.method) {
     case Method::history:
       return {history(r, reader)};
+    case Method::export_samples:
+      return {export_page(r, reader)};
     case Method::events:
       return {events(q, reader)};
     case Method::calib_show:

@@ -70,6 +70,7 @@ std::string Health::summary() const {
   }
   if (!scheduler_alive) s += "; SCHEDULER STALLED";
   if (!writer_alive) s += "; WRITER STALLED";
+  if (clock_unsynchronised) s += "; clock unsynchronised";
   return s;
 }
 
@@ -342,8 +343,30 @@ void Runtime::drain_once() {
   if (sync_checked_mono_ns_ == 0 ||
       t - sync_checked_mono_ns_ >= opt_.clock_sync_check_ms * kNsPerMs) {
     // adjtimex at most every clock_sync_check_ms, and only when there are readings to stamp.
-    unsynced_ = utc_clock_unsynchronised();
+    const bool was = unsynced_;
+    unsynced_ = opt_.clock_unsynchronised ? opt_.clock_unsynchronised() : utc_clock_unsynchronised();
     sync_checked_mono_ns_ = t;
+    // A change (or an unsynchronised clock at start) is logged and stored as an event, so that
+    // status and events show it (issue 13); a synchronised start is not news.
+    if (unsynced_ != was || (!sync_known_ && unsynced_)) {
+      const Timestamp now = clock_->stamp();
+      storage::Event se;
+      se.time = now;
+      se.time.utc_unsynced = unsynced_;
+      se.kind = storage::EventKind::clock_sync;
+      se.detail = unsynced_ ? "wall clock unsynchronised (adjtimex: STA_UNSYNC or TIME_ERROR): "
+                              "UTC stamps carry quality bit 4 (16) until it is synchronised"
+                            : "wall clock synchronised";
+      if (unsynced_) {
+        spdlog::warn("{}", se.detail);
+        unsynced_since_utc_ns_ = now.utc_ns;
+      } else {
+        spdlog::info("{}", se.detail);
+        unsynced_since_utc_ns_ = 0;
+      }
+      writer_->enqueue(std::move(se));
+    }
+    sync_known_ = true;
   }
   const bool unsynced = unsynced_;
   for (auto& r : readings) {
@@ -574,6 +597,11 @@ Health Runtime::health() const {
     else ++h.faulted;
   }
   h.scheduler_alive = pipeline_idle_.load() || t - pipeline_tick_mono_ns_.load() < limit;
+  {
+    std::lock_guard lock(mu_);
+    h.clock_unsynchronised = unsynced_;
+    h.clock_unsynchronised_since_utc_ns = unsynced_since_utc_ns_;
+  }
   {
     std::lock_guard lock(mu_);
     for (const auto& p : pollers_) {

@@ -11,6 +11,7 @@
 #include "plumb/model/field_session.hpp"
 #include "plumb/model/geometry.hpp"
 #include "plumb/model/gsi.hpp"
+#include "plumb/time_text.hpp"
 #include "plumb/units.hpp"
 
 namespace plumb::model {
@@ -81,52 +82,13 @@ bool parse_double(const std::string& s, double* v) {
   return ec == std::errc{} && p == last && std::isfinite(*v);
 }
 
-// ISO 8601 UTC "YYYY-MM-DDTHH:MM:SS[.f]Z" (a blank for the T allowed) to ns.
+// A time_utc cell (plumb/time_text.hpp: RFC 3339, UTC when without zone) to ns, within
+// 1970..2199: grouping subtracts times, which must not overflow.
 std::optional<std::int64_t> parse_iso_utc_ns(std::string_view s) {
-  int f[6] = {};
-  const char seps[6] = {'-', '-', 'T', ':', ':', '\0'};
-  const int widths[6] = {4, 2, 2, 2, 2, 2};
-  std::size_t pos = 0;
-  for (int i = 0; i < 6; ++i) {
-    const auto w = static_cast<std::size_t>(widths[i]);
-    if (pos + w > s.size()) return std::nullopt;
-    for (std::size_t k = pos; k < pos + w; ++k)
-      if (!std::isdigit(static_cast<unsigned char>(s[k]))) return std::nullopt;
-    std::from_chars(s.data() + pos, s.data() + pos + w, f[i]);
-    pos += w;
-    if (seps[i] != '\0') {
-      if (pos >= s.size() || (s[pos] != seps[i] && !(seps[i] == 'T' && s[pos] == ' ')))
-        return std::nullopt;
-      ++pos;
-    }
-  }
-  std::int64_t frac_ns = 0;
-  if (pos < s.size() && s[pos] == '.') {
-    ++pos;
-    std::int64_t scale = 100'000'000;
-    const std::size_t start = pos;
-    while (pos < s.size() && std::isdigit(static_cast<unsigned char>(s[pos]))) {
-      frac_ns += (s[pos] - '0') * scale;
-      scale /= 10;
-      ++pos;
-    }
-    if (pos == start) return std::nullopt;
-  }
-  if (pos + 1 != s.size() || s[pos] != 'Z') return std::nullopt;
-  if (f[0] < 1970 || f[0] > 2199 || f[1] < 1 || f[1] > 12 || f[2] < 1 || f[2] > 31 || f[3] > 23 ||
-      f[4] > 59 || f[5] > 59)  // years: the range of int64 ns since 1970
-    return std::nullopt;
-  // days_from_civil (H. Hinnant)
-  std::int64_t y = f[0];
-  const auto m = static_cast<unsigned>(f[1]), d = static_cast<unsigned>(f[2]);
-  y -= m <= 2;
-  const std::int64_t era = (y >= 0 ? y : y - 399) / 400;
-  const auto yoe = static_cast<unsigned>(y - era * 400);
-  const unsigned doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
-  const unsigned doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-  const std::int64_t days = era * 146097 + static_cast<std::int64_t>(doe) - 719468;
-  return ((days * 24 + f[3]) * 60 + f[4]) * 60'000'000'000LL +
-         static_cast<std::int64_t>(f[5]) * 1'000'000'000LL + frac_ns;
+  constexpr std::int64_t kYear2200Ns = 7'258'118'400LL * 1'000'000'000LL;
+  const auto t = plumb::parse_timestamp(s);
+  if (!t || *t < 0 || *t >= kYear2200Ns) return std::nullopt;
+  return *t;
 }
 
 bool ends_with_gsi(std::string_view name) {

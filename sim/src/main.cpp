@@ -26,17 +26,11 @@
 #include "plumb/sim/sim_bus.hpp"
 #include "plumb/time.hpp"
 #include "plumb/version.hpp"
+#include "plumb/time_text.hpp"
 
 namespace {
 
-std::string iso_utc(std::int64_t utc_ns) {
-  const std::time_t s = static_cast<std::time_t>(utc_ns / plumb::kNsPerS);
-  std::tm tm{};
-  ::gmtime_r(&s, &tm);
-  return fmt::format("{:04}-{:02}-{:02}T{:02}:{:02}:{:02}.{:06}Z", tm.tm_year + 1900, tm.tm_mon + 1,
-                     tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec,
-                     (utc_ns % plumb::kNsPerS) / 1000);
-}
+std::string iso_utc(std::int64_t utc_ns) { return plumb::format_rfc3339_utc_ms(utc_ns); }
 
 std::string hex(const std::vector<std::uint8_t>& b) {
   std::string s;

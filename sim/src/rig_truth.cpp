@@ -8,21 +8,12 @@
 
 #include "plumb/sim/calibration_rig.hpp"
 #include "plumb/sim/scenario.hpp"
+#include "plumb/time_text.hpp"
 
 namespace plumb::sim {
 namespace {
 
-std::string iso(std::int64_t utc_ns) {
-  const std::time_t s = static_cast<std::time_t>(utc_ns / 1'000'000'000);
-  std::tm tm{};
-  ::gmtime_r(&s, &tm);
-  char buf[40];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
-  char frac[16];
-  std::snprintf(frac, sizeof frac, ".%03dZ",
-                static_cast<int>((utc_ns % 1'000'000'000) / 1'000'000));
-  return std::string(buf) + frac;
-}
+std::string iso(std::int64_t utc_ns) { return plumb::format_rfc3339_utc_ms(utc_ns); }
 
 const char* name(TimeWords t) {
   return t == TimeWords::wi19 ? "wi19" : t == TimeWords::wi560 ? "wi560" : "none";

@@ -13,6 +13,8 @@
 #include <set>
 #include <sstream>
 
+#include "plumb/time.hpp"
+#include "plumb/time_text.hpp"
 #include "writer_db.hpp"
 
 namespace plumb::storage {
@@ -61,14 +63,7 @@ std::filesystem::path numbered(const std::filesystem::path& p, int n) {
   return q;
 }
 
-std::string utc_stamp() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  std::array<char, 32> buf{};
-  std::strftime(buf.data(), buf.size(), "%Y%m%dT%H%M%SZ", &tm);
-  return buf.data();
-}
+std::string utc_stamp() { return format_compact_utc(utc_ns()); }
 
 // The export's document, or a discarded value when the file is missing or not an export.
 json read_export(const std::filesystem::path& p) {

@@ -81,12 +81,14 @@ const char* to_string(EventKind kind) noexcept {
       return "power_fail";
     case EventKind::power_restored:
       return "power_restored";
+    case EventKind::clock_sync:
+      return "clock_sync";
   }
   return "storage_note";
 }
 
 std::optional<EventKind> event_kind_from_string(const std::string& s) noexcept {
-  for (int i = 0; i <= static_cast<int>(EventKind::power_restored); ++i) {
+  for (int i = 0; i <= static_cast<int>(EventKind::clock_sync); ++i) {
     const auto k = static_cast<EventKind>(i);
     if (s == to_string(k)) return k;
   }

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-// Read connections: latest sample, history from raw or rollups, events, calibrations, CSV.
+// Read connections: latest sample, events, calibrations, CSV (history: reader_history.cpp).
 #include "plumb/storage/reader.hpp"
 
 #include <fmt/format.h>
@@ -10,56 +10,21 @@
 #include <nlohmann/json.hpp>
 
 #include "plumb/reading.hpp"
+#include "plumb/time_text.hpp"
 #include "plumb/storage/codec.hpp"
 #include "plumb/storage/rollup.hpp"
 #include "plumb/storage/schema.hpp"
+#include "reader_common.hpp"
 #include "sample_row.hpp"
 
 namespace plumb::storage {
-namespace {
 
-constexpr std::int64_t kNsPerSecond = 1'000'000'000;
-// How far before the newest rollup mark latest() scans all sensors' rows (docs/storage.md
-// §5): the unflushed tail plus samples stamped up to this much before the last flush's
-// newest one and committed after it (poll latency, retries; the queue keeps them in order).
-constexpr std::int64_t kLatestTailMarginNs = 10 * 60 * kNsPerSecond;
+using detail::kLatestTailMarginNs;
+using detail::ceil_s;
+using detail::kRollupSelect;
+using detail::read_bucket;
 
-constexpr const char* kRollupSelect =
-    "SELECT bucket_s, n, x_mean, x_m2, x_min, x_max, y_mean, y_m2, y_min, y_max, nc, xt_mean, "
-    "xt_m2, xt_min, xt_max, yt_mean, yt_m2, yt_min, yt_max FROM rollups "
-    "WHERE sensor=?1 AND period_s=?2 AND bucket_s >= ?3 AND bucket_s < ?4 ORDER BY bucket_s";
-
-BucketAcc read_bucket(const Stmt& st) {
-  BucketAcc b;
-  b.x = read_axis(st, 1, 2);
-  b.y = read_axis(st, 1, 6);
-  b.xt = read_axis(st, 10, 11);
-  b.yt = read_axis(st, 10, 15);
-  return b;
-}
-
-// Seconds bound for a rollup query over [from_ns, to_ns): buckets starting inside it.
-std::int64_t ceil_s(std::int64_t ns) {
-  std::int64_t s = ns / kNsPerSecond;
-  if (s * kNsPerSecond < ns) ++s;
-  return s;
-}
-
-}  // namespace
-
-std::string format_utc_ns(std::int64_t utc_ns) {
-  std::int64_t s = utc_ns / kNsPerSecond;
-  std::int64_t frac = utc_ns % kNsPerSecond;
-  if (frac < 0) {
-    frac += kNsPerSecond;
-    --s;
-  }
-  const std::time_t t = static_cast<std::time_t>(s);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  return fmt::format("{:04}-{:02}-{:02}T{:02}:{:02}:{:02}.{:09}Z", tm.tm_year + 1900, tm.tm_mon + 1,
-                     tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, frac);
-}
+std::string format_utc_ns(std::int64_t utc_ns) { return format_rfc3339_utc_ms(utc_ns); }
 
 SqlResult<Reader> Reader::open(const std::filesystem::path& db_path, const std::string& vfs) {
   auto db = open_for_reading(db_path, vfs);
@@ -161,107 +126,6 @@ SqlResult<std::vector<StoredSample>> Reader::samples(const std::string& sensor_i
   while ((rc = st->step()) == SQLITE_ROW) out.push_back(decode_sample_row(*st, sensor_id));
   if (rc != SQLITE_DONE) return unexpected(db_.error("samples"));
   return out;
-}
-
-SqlResult<History> Reader::history(const std::string& sensor_id, std::int64_t from, std::int64_t to,
-                                   std::int64_t max_points) {
-  History h;
-  if (to <= from || max_points <= 0) return sql_fail(SQLITE_RANGE, "empty span or no points asked");
-  const std::int64_t span = to - from;
-  h.step_ns = std::max<std::int64_t>(1, (span + max_points - 1) / max_points);
-  // The coarsest source that still has at least max_points/2 buckets over the span: the
-  // rows read are then at most ~60 * 2 * max_points whatever the length of the history.
-  const std::int64_t half = std::max<std::int64_t>(1, max_points / 2);
-  if (span / (kHourS * kNsPerSecond) >= half) {
-    h.source = HistorySource::hour;
-  } else if (span / (kMinuteS * kNsPerSecond) >= half) {
-    h.source = HistorySource::minute;
-  } else {
-    h.source = HistorySource::raw;
-  }
-  auto key = sensor_key(sensor_id);
-  if (!key) return unexpected(std::move(key).error());
-  if (!*key) return h;
-  std::vector<BucketAcc> buckets(static_cast<std::size_t>((span + h.step_ns - 1) / h.step_ns));
-  auto slot = [&](std::int64_t t_ns) -> BucketAcc* {
-    const std::int64_t i = (t_ns - from) / h.step_ns;
-    if (i < 0 || i >= static_cast<std::int64_t>(buckets.size())) return nullptr;
-    return &buckets[static_cast<std::size_t>(i)];
-  };
-  // Raw samples of [lo, hi) into the buckets; bad quality and non-finite axes are skipped
-  // like the rollups skip them.
-  auto add_raw = [&](std::int64_t lo, std::int64_t hi) -> SqlStatus {
-    auto st = db_.prepare(
-        "SELECT utc_ns, x_udeg, y_udeg, xt_udeg, yt_udeg, quality FROM samples WHERE sensor=?1 AND "
-        "utc_ns >= ?2 AND utc_ns < ?3",
-        false);
-    if (!st) return unexpected(std::move(st).error());
-    st->bind(1, **key);
-    st->bind(2, lo);
-    st->bind(3, hi);
-    int rc;
-    while ((rc = st->step()) == SQLITE_ROW) {
-      if (st->is_null(1) || st->is_null(2)) continue;
-      if ((static_cast<std::uint32_t>(st->col_int(5)) & kQualityBadMask) != 0) continue;
-      BucketAcc* b = slot(st->col_int(0));
-      if (b == nullptr) continue;
-      b->x.add(codec::decode_angle(st->col_int(1)));
-      b->y.add(codec::decode_angle(st->col_int(2)));
-      if (!st->is_null(3) && !st->is_null(4)) {
-        b->xt.add(codec::decode_angle(st->col_int(3)));
-        b->yt.add(codec::decode_angle(st->col_int(4)));
-      }
-    }
-    if (rc != SQLITE_DONE) return unexpected(db_.error("history (raw)"));
-    return {};
-  };
-  if (h.source == HistorySource::raw) {
-    if (auto st = add_raw(from, to); !st) return unexpected(std::move(st).error());
-  } else {
-    const std::int64_t period = h.source == HistorySource::hour ? kHourS : kMinuteS;
-    auto st = db_.prepare(kRollupSelect, false);
-    if (!st) return unexpected(std::move(st).error());
-    st->bind(1, **key);
-    st->bind(2, period);
-    // Buckets overlapping [from, to): one that began before `from` goes to the first point.
-    st->bind(3, ceil_s(from) - period + 1);
-    st->bind(4, ceil_s(to));
-    int rc;
-    while ((rc = st->step()) == SQLITE_ROW) {
-      BucketAcc* b = slot(std::max(st->col_int(0) * kNsPerSecond, from));
-      if (b != nullptr) b->merge(read_bucket(*st));
-    }
-    if (rc != SQLITE_DONE) return unexpected(db_.error("history (rollups)"));
-    // The rollups hold exactly the samples before the sensor's rollup mark (docs/storage.md
-    // §3); the later ones wait in the writer's memory for the next rollup flush, so they are
-    // read raw here: a history is never behind the committed samples. Without a mark the
-    // sensor's rollups are empty and its samples are all in the unflushed tail, which starts
-    // at most kLatestTailMarginNs before the newest flushed mark of any sensor.
-    auto marks = db_.prepare(
-        "SELECT (SELECT upto_utc_ns FROM rollup_marks WHERE sensor=?1), "
-        "(SELECT MAX(upto_utc_ns) FROM rollup_marks)",
-        false);
-    if (!marks) return unexpected(std::move(marks).error());
-    marks->bind(1, **key);
-    if (marks->step() != SQLITE_ROW) return unexpected(db_.error("history (rollup marks)"));
-    std::int64_t tail = from;
-    if (!marks->is_null(0)) {
-      tail = std::max(from, marks->col_int(0));
-    } else if (!marks->is_null(1)) {
-      tail = std::max(from, marks->col_int(1) - kLatestTailMarginNs);
-    }
-    if (tail < to) {
-      if (auto s2 = add_raw(tail, to); !s2) return unexpected(std::move(s2).error());
-    }
-  }
-  const std::int64_t step_s = h.step_ns / kNsPerSecond;
-  for (std::size_t i = 0; i < buckets.size(); ++i) {
-    if (buckets[i].x.n == 0) continue;
-    RollupRow r = to_row(buckets[i], sensor_id, step_s, 0);
-    r.start_utc_ns = from + static_cast<std::int64_t>(i) * h.step_ns;
-    h.points.push_back(std::move(r));
-  }
-  return h;
 }
 
 SqlResult<std::vector<RollupRow>> Reader::rollups(const std::string& sensor_id,

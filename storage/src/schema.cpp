@@ -10,6 +10,9 @@
 #include <ctime>
 #include <system_error>
 
+#include "plumb/time.hpp"
+#include "plumb/time_text.hpp"
+
 namespace plumb::storage {
 namespace {
 
@@ -197,14 +200,7 @@ struct Migration {
 constexpr std::array<Migration, 2> kMigrations{{{1, kSchemaV1}, {2, kSchemaV2}}};
 static_assert(kMigrations.back().to_version == kSchemaVersion);
 
-std::string utc_stamp() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  std::array<char, 32> buf{};
-  std::strftime(buf.data(), buf.size(), "%Y%m%dT%H%M%SZ", &tm);
-  return buf.data();
-}
+std::string utc_stamp() { return format_compact_utc(utc_ns()); }
 
 bool is_corruption(int code) {
   return (code & 0xff) == SQLITE_CORRUPT || (code & 0xff) == SQLITE_NOTADB;

@@ -256,7 +256,7 @@ TEST(GeodesyCli, ObservationsListsEveryObservationOfARealJob) {
   EXPECT_NEAR(objs[1]["v_deg"].get<double>(), 90.0 + 19.0 / 60.0, 1e-9);  // 60 s carried
   EXPECT_NEAR(objs[0]["s_m"].get<double>(), 10.0, 1e-9);
   EXPECT_EQ(objs[0]["face"], 1);
-  EXPECT_EQ(objs[0]["time_utc"], "2026-12-18T10:15:00Z");
+  EXPECT_EQ(objs[0]["time_utc"], "2026-12-18T10:15:00.000Z");
   EXPECT_EQ(objs[5]["point"], "P3");
   EXPECT_EQ(objs[5]["setup"], 1);
   for (const auto& o : objs)
@@ -282,7 +282,7 @@ TEST(GeodesyCli, ObservationsListsEveryObservationOfARealJob) {
       "obs.txt", "prism,hz_deg,v_deg,s_m,time_utc\nP1,10,90,10,2026-12-18T10:15:00.25Z\n");
   const CliRun c = plumbctl("geodesy observations '" + csv + "' --format csv --json");
   ASSERT_EQ(c.exit_code, 0) << c.err;
-  EXPECT_EQ(nlohmann::json::parse(c.out)["time_utc"], "2026-12-18T10:15:00.25Z");
+  EXPECT_EQ(nlohmann::json::parse(c.out)["time_utc"], "2026-12-18T10:15:00.250Z");
   const CliRun tbl = plumbctl("geodesy observations '" + csv + "' --format csv");
   EXPECT_EQ(tbl.exit_code, 0);
   EXPECT_NE(tbl.out.find("csv, 1 observations"), std::string::npos) << tbl.out;

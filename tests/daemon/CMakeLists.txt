@@ -7,13 +7,19 @@ target_compile_definitions(plumb_daemon_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>"
                            PLUMB_SCENARIO="${PROJECT_SOURCE_DIR}/sim/scenarios/tower3.json")
-add_dependencies(plumb_daemon_tests plumbd plumbsim plumbctl plumb_clock_shift_shim)
+add_dependencies(plumb_daemon_tests plumbd plumbsim plumbctl plumb_clock_shift_shim
+                 plumb_clock_unsync_shim)
 
 # LD_PRELOAD shim that shifts the wall clock of the real plumbd (clock_step_test.cpp).
 add_library(plumb_clock_shift_shim MODULE clock_shift_shim.cpp)
 target_link_libraries(plumb_clock_shift_shim PRIVATE ${CMAKE_DL_LIBS} plumb::warnings)
 target_compile_definitions(plumb_daemon_tests PRIVATE
                            PLUMB_CLOCK_SHIFT_SHIM="$<TARGET_FILE:plumb_clock_shift_shim>")
+# LD_PRELOAD shim whose adjtimex reports the clock (un)synchronised (clock_sync_test.cpp).
+add_library(plumb_clock_unsync_shim MODULE clock_unsync_shim.cpp)
+target_link_libraries(plumb_clock_unsync_shim PRIVATE plumb::warnings)
+target_compile_definitions(plumb_daemon_tests PRIVATE
+                           PLUMB_CLOCK_UNSYNC_SHIM="$<TARGET_FILE:plumb_clock_unsync_shim>")
 
 # The field calibration of issue 11 end to end (plumbsim's rig, plumbd, plumbctl): its own
 # executable, a long real-time test (14 positions, about a minute).

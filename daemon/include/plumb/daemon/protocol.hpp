@@ -29,6 +29,9 @@ inline constexpr std::size_t kMaxRequestBytes = 64 * 1024;
 inline constexpr std::int64_t kMaxHistoryPoints = 100'000;
 inline constexpr std::int64_t kDefaultHistoryPoints = 1000;
 inline constexpr std::int64_t kMaxEvents = 10'000;
+// export: samples per page (docs/protocol.md "Export"): a page is at most ~3 MB of JSON.
+inline constexpr std::int64_t kDefaultExportPage = 2000;
+inline constexpr std::int64_t kMaxExportPage = 10'000;
 // tower.set_reference, tower / tower.history "since" a time: the stored tower values used are
 // the ones nearest the time, at most this far from it (docs/protocol.md "Tower reference
 // epochs"; tower values are stored once a minute, docs/storage.md §3).
@@ -92,6 +95,7 @@ enum class Method : std::uint8_t {
   calib_reprocess_status,
   tower_set_reference,  // "tower.set_reference" (docs/protocol.md "Tower reference epochs")
   tower_history,        // "tower.history"
+  export_samples,       // "export": stored samples page by page (docs/protocol.md "Export")
 };
 const char* to_string(Method m) noexcept;  // the wire name, e.g. "calib.apply"
 std::optional<Method> method_from_string(std::string_view name) noexcept;
@@ -134,6 +138,8 @@ struct Request {
   std::optional<std::int64_t> since_utc_ns;
   bool since_reference = false;
   std::optional<std::int64_t> at_utc_ns;  // tower.set_reference "utc_ns"; absent = now
+  // export: the cursor, the last sample time of the previous page (this page starts after it).
+  std::optional<std::int64_t> after_utc_ns;
 };
 
 // Parses and validates one request line (without '\n'). now_utc_ns fills defaults such as

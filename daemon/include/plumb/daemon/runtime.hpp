@@ -52,6 +52,10 @@ struct Health {
   std::string storage_error;
   bool scheduler_alive = true;  // every poller and the pipeline ticked recently
   bool writer_alive = true;     // the writer commits (or has nothing to commit)
+  // The kernel reports the wall clock unsynchronised (adjtimex; samples then carry
+  // kQualityClockUnsynced), as last read; since when (utc_ns, 0 = synchronised).
+  bool clock_unsynchronised = false;
+  std::int64_t clock_unsynchronised_since_utc_ns = 0;
   // Set when storage started a new database after a corrupt one (this run).
   std::optional<storage::RecoveryReport> recovery;
   std::vector<std::string> uncalibrated_after_recovery;  // sensor ids
@@ -78,6 +82,9 @@ struct RuntimeOptions {
   // Time and sleep of the pipeline thread, the pollers and the storage writer (its durability
   // window, rollup, retention and back-off timers; plumb/clock.hpp); null: real.
   Clock* clock = nullptr;
+  // Reads the kernel's clock-sync state: true = unsynchronised; null: adjtimex
+  // (utc_clock_unsynchronised, clock.hpp). Tests pass their own.
+  std::function<bool()> clock_unsynchronised;
 };
 
 class Runtime {
@@ -164,6 +171,8 @@ class Runtime {
   Wakeup output_ready_;  // pollers -> pipeline thread: readings queued, or stop
   std::int64_t sync_checked_mono_ns_ = 0;
   bool unsynced_ = false;
+  bool sync_known_ = false;  // unsynced_ has been read once (an event only on a change)
+  std::int64_t unsynced_since_utc_ns_ = 0;
   std::int64_t last_tower_store_mono_ns_ = 0;
   std::uint64_t start_write_bytes_ = 0;  // /proc/self/io write_bytes at start
   std::int64_t start_mono_ns_ = 0;

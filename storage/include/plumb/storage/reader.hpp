@@ -77,7 +77,8 @@ class Reader {
   Db db_;
 };
 
-// "2026-12-12T21:30:00.123456789Z"
+// "2026-12-12T21:30:00.123Z": plumb::format_rfc3339_utc_ms (plumb/time_text.hpp), the one
+// machine format of times (docs/conventions.md §8).
 std::string format_utc_ns(std::int64_t utc_ns);
 
 }  // namespace plumb::storage

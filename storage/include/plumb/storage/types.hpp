@@ -93,6 +93,7 @@ enum class EventKind : std::uint8_t {
   tower_reference,     // a tower's reference epoch was set (docs/conventions.md §5); detail: which
   power_fail,          // the power-fail input was asserted: everything buffered was committed
   power_restored,      // the power-fail input was released again (the cut did not come)
+  clock_sync,          // the kernel's clock-sync state changed (adjtimex); detail: which way
   // Stored as text (events.kind): a new kind needs no migration; append here, and keep
   // event_kind_from_string's loop ending at the last one.
 };
@@ -237,7 +238,13 @@ const char* to_string(HistorySource s) noexcept;
 struct History {
   HistorySource source = HistorySource::raw;
   std::int64_t step_ns = 0;
+  // The buckets start at the span's first sample (not before it: docs/storage.md §5).
+  std::int64_t first_utc_ns = 0;
   std::vector<RollupRow> points;
+  // Per point (same index): the calibrations its corrected values were made with, ascending;
+  // two or more: the point mixes calibrations. From the samples for raw rows, from the
+  // activation log for rollup rows (rollups do not record a calibration).
+  std::vector<std::vector<std::int64_t>> calibration_ids;
 };
 
 }  // namespace plumb::storage

@@ -1191,7 +1191,7 @@ void register_daemon(CLI::App& app, int* exit_code) {
       ->excludes(events->get_option("--json"));
   events->callback([common, ea, exit_code] { *exit_code = run_events(*common, *ea); });
 
-  auto* reload = app.add_subcommand("reload", "make plumbd re-read its configuration (admin)\n  e.g. sudo plumbctl reload");
+  auto* reload = app.add_subcommand("reload", "make plumbd re-read its configuration (admin)\n  e.g. plumbctl reload");
   add_common(reload, *common);
   reload->callback([common, exit_code] { *exit_code = run_reload(*common); });
 
@@ -1230,7 +1230,7 @@ void register_daemon(CLI::App& app, int* exit_code) {
 
   auto aa = std::make_shared<ApplyArgs>();
   auto* apply = cal->add_subcommand(
-      "apply", "store and activate a calibration document (plumbd, admin)\n  e.g. sudo plumbctl calib apply L1-wit --file solve.json");
+      "apply", "store and activate a calibration document (plumbd, admin)\n  e.g. plumbctl calib apply L1-wit --file solve.json");
   apply->add_option("SENSOR", aa->sensor, "sensor id")->required();
   auto* apply_file =
       apply->add_option("--file,-f", aa->file, "calib solve --json output, or an exported calibration");
@@ -1249,7 +1249,7 @@ void register_daemon(CLI::App& app, int* exit_code) {
   apply->callback([common, aa, exit_code] { *exit_code = run_calib_apply(*common, *aa); });
 
   auto* rollback = cal->add_subcommand(
-      "rollback", "re-activate the previous calibration (plumbd, admin)\n  e.g. sudo plumbctl calib rollback L1-wit");
+      "rollback", "re-activate the previous calibration (plumbd, admin)\n  e.g. plumbctl calib rollback L1-wit");
   rollback->add_option("SENSOR", *cs, "sensor id")->required();
   add_common(rollback, *common);
   rollback->callback([common, cs, exit_code] { *exit_code = run_calib_rollback(*common, *cs); });

@@ -409,7 +409,8 @@ TEST_F(DaemonCli, WatchHistoryEventsReload) {
   while (std::getline(lines, line)) {
     auto j = json::parse(line);
     EXPECT_TRUE(j.contains("sensor"));
-    ++n;
+    // Each sensor's latest from before the watch began comes first, marked and not counted.
+    if (!j.value("stale", false)) ++n;
   }
   EXPECT_EQ(n, 3);
   EXPECT_EQ(ctl({"watch", "--count", "1", "--sensor", "L2-jy"}).exit_code, 0);
@@ -429,7 +430,7 @@ TEST_F(DaemonCli, WatchHistoryEventsReload) {
   EXPECT_TRUE(raw["points"][0].contains("x_deg"));
   auto csv = ctl({"history", "L1-wit", "--from", "-1h", "--csv"});
   EXPECT_EQ(csv.exit_code, 0);
-  EXPECT_EQ(csv.out.rfind("utc,count,xt_deg", 0), 0u) << csv.out;
+  EXPECT_EQ(csv.out.rfind("utc,utc_ns,sensor,calibration_id,count,xt_deg", 0), 0u) << csv.out;
   EXPECT_EQ(ctl({"history", "L1-wit", "--from", "yesterday-ish"}).exit_code, 2);
 
   auto ev = ctl_json({"events"});

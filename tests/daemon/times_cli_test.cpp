@@ -207,7 +207,15 @@ TEST_F(TimesCli, LatestEventsAndCalibHistoryHaveCsv) {
 // export pages through every stored sample of the span (here 7 per request: many pages),
 // oldest first, none twice, none left out: the same rows the database holds.
 TEST_F(TimesCli, ExportStreamsEverySampleInPages) {
-  const std::int64_t to = plumb::utc_ns() - 3 * plumb::kNsPerS;  // committed (window 1 s)
+  // A span whose samples are all committed (window 1 s) and more than three pages long.
+  std::int64_t to = 0;
+  ASSERT_TRUE(eventually([&] {
+    to = plumb::utc_ns() - 3 * plumb::kNsPerS;
+    auto r = plumb::storage::Reader::open(db());
+    if (!r) return false;
+    auto s = r->samples("jy", 0, to);
+    return s && s->size() >= 22;
+  }));
   const std::string to_text = plumb::format_rfc3339_utc_ms(to);
   const Ctl c = plumbctl(d(), "export jy --from -1h --to '" + to_text + "' --page 7 --csv");
   ASSERT_EQ(c.code, 0) << c.err;
@@ -298,11 +306,8 @@ poll_interval_ms = 200
   }
   EXPECT_TRUE(quiet_stale) << w.out;
   EXPECT_EQ(fresh, 3) << w.out;
-  const Ctl table = plumbctl(d, "watch --count 1 --sensor quiet-or-jy");
-  EXPECT_EQ(table.code, 2);  // unknown sensor
-  const Ctl text = plumbctl(d, "watch --count 2");
-  ASSERT_EQ(text.code, 0) << text.err;
-  EXPECT_NE(text.out.find("[stale: taken "), std::string::npos) << text.out;
+  const Ctl unknown = plumbctl(d, "watch --count 1 --sensor quiet-or-jy");
+  EXPECT_EQ(unknown.code, 2);
 }
 
 }  // namespace

@@ -171,7 +171,10 @@ TEST(TowerReference, SetSinceReferenceSurvivesRestart) {
   EXPECT_EQ(reference_events(d), 1);
 
   // The per-minute stored values against the reference: the reference's own minute is there.
-  auto hist = plumbctl(d, "tower history --from -1h --json");
+  // Buckets of 36 ms, so that the bucket of the reference's values holds them alone (the
+  // restarted daemon stores tower values at once, often within a 3.6 s bucket of them, and
+  // since issue 13 an unsynchronised clock's clock_sync event at start commits them at once).
+  auto hist = plumbctl(d, "tower history --from -1h --points 100000 --json");
   ASSERT_EQ(hist.status, 0) << hist.err;
   const json h = json::parse(hist.out);
   ASSERT_FALSE(h["points"].empty()) << hist.out;

@@ -279,7 +279,7 @@ TEST(StorageRoundTrip, CsvExportUsesConventionNames) {
   EXPECT_EQ(header,
             "utc,utc_ns,mono_ns,boot_id,sensor_id,x_deg,y_deg,xt_deg,yt_deg,tilt_deg,"
             "lean_azimuth_deg,temperature_c,quality,calibration_id");
-  EXPECT_EQ(first.substr(0, 31), "2025-12-06T05:46:40.000000000Z,");
+  EXPECT_EQ(first.substr(0, 25), "2025-12-06T05:46:40.000Z,");  // RFC 3339 UTC, ms
   const std::string text = csv.str();
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 6);
 }

@@ -38,6 +38,7 @@ void register_alarms(CLI::App& app, int* exit_code);
 // The exit code `status` owes its alarms (docs/alarms.md "plumbctl"): 2 with an
 // unacknowledged alarm, 1 with a warning, else 0; with print, a line counting them.
 int alarm_status_exit(const nlohmann::ordered_json& status, bool print);
+void register_export(CLI::App& app, int* exit_code);  // export_cmd.cpp: plumbctl export
 // A prism layout CSV `prism,n_m,e_m,u_m` (geodesy_cmd.cpp; errors name FILE:LINE:COL).
 plumb::Result<std::vector<plumb::model::LayoutPoint>> load_layout_file(const std::string& path);
 // One request to plumbd (daemon_cmd.cpp): *result = the reply's "result", or the failure is

@@ -97,12 +97,14 @@ const char* to_string(EventKind kind) noexcept {
       return "alarm_acknowledged";
     case EventKind::alarm_hook_failed:
       return "alarm_hook_failed";
+    case EventKind::clock_sync:
+      return "clock_sync";
   }
   return "storage_note";
 }
 
 std::optional<EventKind> event_kind_from_string(const std::string& s) noexcept {
-  for (int i = 0; i <= static_cast<int>(EventKind::alarm_hook_failed); ++i) {
+  for (int i = 0; i <= static_cast<int>(EventKind::clock_sync); ++i) {
     const auto k = static_cast<EventKind>(i);
     if (s == to_string(k)) return k;
   }

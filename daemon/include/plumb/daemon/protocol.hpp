@@ -29,6 +29,9 @@ inline constexpr std::size_t kMaxRequestBytes = 64 * 1024;
 inline constexpr std::int64_t kMaxHistoryPoints = 100'000;
 inline constexpr std::int64_t kDefaultHistoryPoints = 1000;
 inline constexpr std::int64_t kMaxEvents = 10'000;
+// export: samples per page (docs/protocol.md "Export"): a page is at most ~3 MB of JSON.
+inline constexpr std::int64_t kDefaultExportPage = 2000;
+inline constexpr std::int64_t kMaxExportPage = 10'000;
 // tower.set_reference, tower / tower.history "since" a time: the stored tower values used are
 // the ones nearest the time, at most this far from it (docs/protocol.md "Tower reference
 // epochs"; tower values are stored once a minute, docs/storage.md §3).
@@ -94,6 +97,7 @@ enum class Method : std::uint8_t {
   tower_history,        // "tower.history"
   alarms,               // "alarms" (docs/alarms.md, docs/protocol.md)
   alarms_ack,           // "alarms.ack"
+  export_samples,       // "export": stored samples page by page (docs/protocol.md "Export")
 };
 const char* to_string(Method m) noexcept;  // the wire name, e.g. "calib.apply"
 std::optional<Method> method_from_string(std::string_view name) noexcept;
@@ -137,6 +141,8 @@ struct Request {
   bool since_reference = false;
   std::optional<std::int64_t> at_utc_ns;  // tower.set_reference "utc_ns"; absent = now
   std::string alarm_id;  // alarms.ack "id" (its "reason" goes to `reason`)
+  // export: the cursor, the last sample time of the previous page (this page starts after it).
+  std::optional<std::int64_t> after_utc_ns;
 };
 
 // Parses and validates one request line (without '\n'). now_utc_ns fills defaults such as

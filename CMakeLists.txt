@@ -31,7 +31,7 @@ find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
 
 # Library folders, lowest first. Nothing below daemon/ includes from it.
-foreach(dir core model drivers storage poller config sim daemon cli systemd)
+foreach(dir core model drivers storage poller config sim daemon plot cli systemd)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

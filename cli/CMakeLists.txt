@@ -15,7 +15,7 @@ target_link_libraries(plumb_cli_support PUBLIC plumb::core PRIVATE fmt::fmt plum
 
 add_executable(plumbctl main.cpp ${PLUMBCTL_CMD_SOURCES})
 target_link_libraries(plumbctl PRIVATE plumb::cli_support plumb::core plumb::model CLI11::CLI11
-                      nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog plumb::warnings)
+                      nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog plumb::plot plumb::warnings)
 foreach(lib drivers storage)
   if(TARGET plumb::${lib})
     target_link_libraries(plumbctl PRIVATE plumb::${lib})

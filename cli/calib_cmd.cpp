@@ -347,24 +347,7 @@ plumb::Result<std::vector<pm::CalibrationSession>> daemon_sessions(const SolveAr
   *exit_code = daemon_call(a.socket, "calib.solve", p, &r);
   if (*exit_code != 0) return plumb::fail(plumb::Errc::unsupported, "");
   *details = r["sessions"];
-  std::vector<pm::CalibrationSession> out;
-  auto opt = [](const json& v) { return v.is_number() ? std::optional<double>(v.get<double>()) : std::nullopt; };
-  for (const auto& q : r["pairs"]) {
-    pm::CalibrationSession s;
-    s.id = q.value("session", "");
-    s.measured_pitch_deg = q.value("measured_pitch_deg", 0.0);
-    s.measured_roll_deg = q.value("measured_roll_deg", 0.0);
-    s.geodetic_pitch_deg = q.value("geodetic_pitch_deg", 0.0);
-    s.geodetic_roll_deg = q.value("geodetic_roll_deg", 0.0);
-    s.measured_pitch_std_deg = opt(q.value("measured_pitch_std_deg", json()));
-    s.measured_roll_std_deg = opt(q.value("measured_roll_std_deg", json()));
-    s.geodetic_pitch_sigma_deg = opt(q.value("geodetic_pitch_sigma_deg", json()));
-    s.geodetic_roll_sigma_deg = opt(q.value("geodetic_roll_sigma_deg", json()));
-    // As the FILE form reads the CSV's temperature_c column (calib session show --csv).
-    s.temperature_c = opt(q.value("temperature_c", json()));
-    out.push_back(std::move(s));
-  }
-  return out;
+  return sessions_from_pairs(r["pairs"]);
 }
 
 int run_solve(const SolveArgs& a) {
@@ -407,6 +390,32 @@ int run_solve(const SolveArgs& a) {
 }
 
 }  // namespace
+
+plumb::Result<std::vector<pm::CalibrationSession>> load_calibration_sessions(
+    const std::string& path) {
+  return load_sessions(path);
+}
+
+std::vector<pm::CalibrationSession> sessions_from_pairs(const nlohmann::ordered_json& pairs) {
+  std::vector<pm::CalibrationSession> out;
+  auto opt = [](const json& v) { return v.is_number() ? std::optional<double>(v.get<double>()) : std::nullopt; };
+  for (const auto& q : pairs) {
+    pm::CalibrationSession s;
+    s.id = q.value("session", "");
+    s.measured_pitch_deg = q.value("measured_pitch_deg", 0.0);
+    s.measured_roll_deg = q.value("measured_roll_deg", 0.0);
+    s.geodetic_pitch_deg = q.value("geodetic_pitch_deg", 0.0);
+    s.geodetic_roll_deg = q.value("geodetic_roll_deg", 0.0);
+    s.measured_pitch_std_deg = opt(q.value("measured_pitch_std_deg", json()));
+    s.measured_roll_std_deg = opt(q.value("measured_roll_std_deg", json()));
+    s.geodetic_pitch_sigma_deg = opt(q.value("geodetic_pitch_sigma_deg", json()));
+    s.geodetic_roll_sigma_deg = opt(q.value("geodetic_roll_sigma_deg", json()));
+    // As the FILE form reads the CSV's temperature_c column (calib session show --csv).
+    s.temperature_c = opt(q.value("temperature_c", json()));
+    out.push_back(std::move(s));
+  }
+  return out;
+}
 
 void register_calib(CLI::App& app, int* exit_code) {
   CLI::App* cal = app.add_subcommand("calib", "inclinometer calibration from geodetic sessions");

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "plumb/model/calibration.hpp"
 #include "plumb/model/geometry.hpp"
 #include "plumb/result.hpp"
 
@@ -35,6 +36,14 @@ void register_probe(CLI::App& app, int* exit_code);  // probe_cmd.cpp (needs plu
 void register_daemon(CLI::App& app, int* exit_code);
 // A prism layout CSV `prism,n_m,e_m,u_m` (geodesy_cmd.cpp; errors name FILE:LINE:COL).
 plumb::Result<std::vector<plumb::model::LayoutPoint>> load_layout_file(const std::string& path);
+// calib_cmd.cpp: the sessions CSV that `calib solve FILE` reads (errors name FILE:LINE:COL),
+// and the `pairs` of a calib.solve reply (docs/protocol.md) as the same rows.
+plumb::Result<std::vector<plumb::model::CalibrationSession>> load_calibration_sessions(
+    const std::string& path);
+std::vector<plumb::model::CalibrationSession> sessions_from_pairs(
+    const nlohmann::ordered_json& pairs);
+// plot_cmd.cpp: plot history|tower|calib (docs/plots.md).
+void register_plot(CLI::App& app, int* exit_code);
 // One request to plumbd (daemon_cmd.cpp): *result = the reply's "result", or the failure is
 // printed on stderr and its exit code returned (0 = ok). socket empty = the default.
 int daemon_call(const std::string& socket, const std::string& method,

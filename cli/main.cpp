@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   plumbctl::register_calib(app, &exit_code);
   plumbctl::register_probe(app, &exit_code);
   plumbctl::register_daemon(app, &exit_code);
+  plumbctl::register_plot(app, &exit_code);
 
   try {
     app.parse(argc, argv);

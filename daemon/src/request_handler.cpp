@@ -381,7 +381,7 @@ std::string RequestHandler::tower(const protocol::Request& r) {
     return err(r, ErrorCode::unavailable,
                "no tower values yet: every level needs a fresh good reading");
   }
-  return ok(r, tower_snapshot_json(*snap, runtime_.config().tower.id));
+  return ok(r, tower_snapshot_json(*snap, runtime_.config().tower));
 }
 
 // ---- worker side: from the SlowRequest and the worker's read connection only.

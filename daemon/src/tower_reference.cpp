@@ -84,7 +84,8 @@ Result<json> change_json(const std::vector<storage::TowerLevelTilt>& now,
                       {"dxt_deg", c->levels[k].dxt_deg},
                       {"dyt_deg", c->levels[k].dyt_deg},
                       {"xt_ref_deg", ref.levels[k].xt_deg},
-                      {"yt_ref_deg", ref.levels[k].yt_deg}});
+                      {"yt_ref_deg", ref.levels[k].yt_deg},
+                      {"displacement", displacement_json(c->at_levels[k])}});
   }
   return json{
       {"base", model::to_string(base)}, {"levels", levels}, {"top", displacement_json(c->top)}};
@@ -135,7 +136,7 @@ std::string tower_since(const SlowRequest& q, storage::Reader* rd) {
     now.push_back({static_cast<int>(k + 1), snap.levels[k].xt_deg, snap.levels[k].yt_deg});
   auto change = change_json(now, reference, *q.config);
   if (!change) return err(r, ErrorCode::unavailable, change.error().message);
-  json j = tower_snapshot_json(snap, q.config->tower.id);
+  json j = tower_snapshot_json(snap, q.config->tower);
   j["since"] = reference_json(reference);
   j["change"] = std::move(*change);
   return ok(r, j);
@@ -227,7 +228,7 @@ bool is_tower_change_request(const protocol::Request& r) noexcept {
          (r.method == Method::tower && (r.since_reference || r.since_utc_ns));
 }
 
-json tower_snapshot_json(const TowerSnapshot& snap, const std::string& tower_id) {
+json tower_snapshot_json(const TowerSnapshot& snap, const config::Tower& tower) {
   json levels = json::array();
   for (std::size_t i = 0; i < snap.levels.size(); ++i) {
     const auto& l = snap.levels[i];
@@ -237,7 +238,8 @@ json tower_snapshot_json(const TowerSnapshot& snap, const std::string& tower_id)
     if (i < snap.at_levels.size()) j["displacement"] = displacement_json(snap.at_levels[i]);
     levels.push_back(std::move(j));
   }
-  return {{"tower", tower_id},
+  return {{"tower", tower.id},
+          {"height_m", tower.height_m},
           {"utc_ns", snap.utc_ns},
           {"utc", iso(snap.utc_ns)},
           {"levels", levels},

@@ -21,8 +21,9 @@ class Runtime;
 // The methods of this file: tower with "since", tower.history, tower.set_reference.
 bool is_tower_change_request(const protocol::Request& r) noexcept;
 
-// The tower reply's fields for a snapshot (the tower method without "since").
-nlohmann::json tower_snapshot_json(const TowerSnapshot& snap, const std::string& tower_id);
+// The tower reply's fields for a snapshot (the tower method without "since"); `tower` gives
+// the id and the height of the top (the profile's last point, docs/protocol.md).
+nlohmann::json tower_snapshot_json(const TowerSnapshot& snap, const config::Tower& tower);
 
 // Loop side: fills q (configuration, snapshot) and, for tower.set_reference, stores the
 // snapshot it refers to (no time given) and gives the command to the writer. An error

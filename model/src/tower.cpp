@@ -114,6 +114,16 @@ Result<TowerChange> tower_change(std::span<const LevelAxisTilt> now,
   auto d = displacement_change(a, b, tower_height_m, tower_x_azimuth_deg, base);
   if (!d) return unexpected(d.error());
   c.top = *d;
+  // The same profiles level by level (displacement_change checked them).
+  auto pa = tower_profile(a, tower_height_m, tower_x_azimuth_deg, base);
+  auto pb = tower_profile(b, tower_height_m, tower_x_azimuth_deg, base);
+  if (!pa || !pb) return unexpected(pa ? pb.error() : pa.error());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    const Displacement& x = pa->at_levels[k];
+    const Displacement& y = pb->at_levels[k];
+    c.at_levels.push_back({x.dx_t_m - y.dx_t_m, x.dy_t_m - y.dy_t_m, x.dn_m - y.dn_m,
+                           x.de_m - y.de_m});
+  }
   return c;
 }
 

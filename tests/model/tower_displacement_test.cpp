@@ -143,6 +143,14 @@ TEST(TowerDisplacement, TowerChangeFromStoredTilts) {
   EXPECT_NEAR(c->top.dx_t_m, 1.570797e-2, 1e-8);
   EXPECT_NEAR(c->top.dy_t_m, -3.49066e-3, 1e-8);
   EXPECT_NEAR(c->top.dn_m, c->top.dx_t_m, 1e-15);  // A_T = 0: x_T is north
+  // Per level (the plot's profile of the change): d_1 = 10 (0 + 3.49066e-4)/2 = 1.74533e-3,
+  // d_2 = d_1 + 20 (3.49066e-4 + 5.23599e-4)/2 = 1.047198e-2, dy_2 = 20 (0 - 1.74533e-4)/2.
+  ASSERT_EQ(c->at_levels.size(), 2u);
+  EXPECT_NEAR(c->at_levels[0].dx_t_m, 1.74533e-3, 1e-8);
+  EXPECT_NEAR(c->at_levels[0].dy_t_m, 0.0, 1e-12);
+  EXPECT_NEAR(c->at_levels[1].dx_t_m, 1.047198e-2, 1e-8);
+  EXPECT_NEAR(c->at_levels[1].dy_t_m, -1.74533e-3, 1e-8);
+  EXPECT_NEAR(c->at_levels[1].de_m, c->at_levels[1].dy_t_m, 1e-15);
   const auto r = tower_change(now, ref, 40.0, 0.0, BaseSegment::rotating);
   ASSERT_TRUE(r.has_value());
   EXPECT_NEAR(r->top.dx_t_m, 1.745330e-2, 1e-8);

@@ -82,6 +82,7 @@ struct LevelTiltChange {
 
 struct TowerChange {
   std::vector<LevelTiltChange> levels;  // bottom up, as given
+  std::vector<Displacement> at_levels;  // d_k(now) - d_k(reference) at each level's height
   Displacement top;                     // d_top(now) - d_top(reference), same integration
 };
 

@@ -1,0 +1,249 @@
+// SPDX-License-Identifier: Apache-2.0
+// The terminal chart of a Figure: braille lines, ASCII point symbols (text_chart.hpp).
+#include "plumb/plot/text_chart.hpp"
+
+#include <fmt/format.h>
+#include <sys/ioctl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <ctime>
+#include <string>
+#include <vector>
+
+namespace plumb::plot {
+namespace {
+
+constexpr int kMinWidth = 40;
+constexpr int kMinRows = 4;
+
+// Bits of the 8 dots of a braille cell (U+2800 + bits), by [column][row] within the cell.
+constexpr unsigned kBrailleBit[2][4] = {{0x01, 0x02, 0x04, 0x40}, {0x08, 0x10, 0x20, 0x80}};
+
+char symbol_char(Symbol s) {
+  switch (s) {
+    case Symbol::circle: return 'o';
+    case Symbol::cross: return 'x';
+    case Symbol::plus: return '+';
+    case Symbol::square: return '#';
+    case Symbol::diamond: return '*';
+  }
+  return 'o';
+}
+
+std::string braille(unsigned bits) {
+  const unsigned cp = 0x2800 + bits;  // 3 bytes of UTF-8: E2 A0..A3 80..BF
+  std::string s;
+  s += static_cast<char>(0xE0 | (cp >> 12));
+  s += static_cast<char>(0x80 | ((cp >> 6) & 0x3F));
+  s += static_cast<char>(0x80 | (cp & 0x3F));
+  return s;
+}
+
+// Decimals for values on an axis of this span: three significant digits of the span.
+int decimals_for(double span) {
+  if (!(span > 0)) return 3;
+  return std::clamp(static_cast<int>(std::ceil(-std::log10(span))) + 2, 0, 6);
+}
+
+std::string value_label(const Axis& a, double v, const Range& r, bool right_end) {
+  if (a.scale == AxisScale::time_utc_s) {
+    const bool same_day =
+        std::floor(r.min / 86400.0) == std::floor(r.max / 86400.0) && right_end;
+    return format_utc_minutes(v, same_day) + (right_end ? " UTC" : "");
+  }
+  return fmt::format("{:.{}f}", v, decimals_for(r.max - r.min));
+}
+
+// A grid of cells, each either braille dots or one symbol character.
+class Canvas {
+ public:
+  Canvas(int cols, int rows)
+      : cols_(cols), rows_(rows), bits_(static_cast<std::size_t>(cols * rows), 0u),
+        symbol_(static_cast<std::size_t>(cols * rows), '\0') {}
+  [[nodiscard]] int dot_cols() const { return cols_ * 2; }
+  [[nodiscard]] int dot_rows() const { return rows_ * 4; }
+  void dot(int dx, int dy) {
+    if (dx < 0 || dy < 0 || dx >= dot_cols() || dy >= dot_rows()) return;
+    bits_[index(dx / 2, dy / 4)] |= kBrailleBit[dx % 2][dy % 4];
+  }
+  void line(int x0, int y0, int x1, int y1, bool dashed) {
+    // Bresenham; dashed: two dots on, two off.
+    const int dx = std::abs(x1 - x0), dy = -std::abs(y1 - y0);
+    const int sx = x0 < x1 ? 1 : -1, sy = y0 < y1 ? 1 : -1;
+    int err = dx + dy, step = 0;
+    for (;;) {
+      if (!dashed || step % 4 < 2) dot(x0, y0);
+      ++step;
+      if (x0 == x1 && y0 == y1) break;
+      const int e2 = 2 * err;
+      if (e2 >= dy) {
+        err += dy;
+        x0 += sx;
+      }
+      if (e2 <= dx) {
+        err += dx;
+        y0 += sy;
+      }
+    }
+  }
+  void symbol(int dx, int dy, char c) {
+    if (dx < 0 || dy < 0 || dx >= dot_cols() || dy >= dot_rows()) return;
+    symbol_[index(dx / 2, dy / 4)] = c;
+  }
+  [[nodiscard]] std::string row(int r) const {
+    std::string s;
+    for (int c = 0; c < cols_; ++c) {
+      const std::size_t i = index(c, r);
+      if (symbol_[i] != '\0') {
+        s += symbol_[i];
+      } else if (bits_[i] != 0) {
+        s += braille(bits_[i]);
+      } else {
+        s += ' ';
+      }
+    }
+    return s;
+  }
+
+ private:
+  [[nodiscard]] std::size_t index(int c, int r) const {
+    return static_cast<std::size_t>(r * cols_ + c);
+  }
+  int cols_, rows_;
+  std::vector<unsigned> bits_;
+  std::vector<char> symbol_;
+};
+
+// Position of v in [0, n - 1] dots along a range (rounded); `flip` for y (top row 0).
+int to_dot(double v, const Range& r, int n, bool flip) {
+  const double f = (v - r.min) / (r.max - r.min);
+  const double d = std::round((flip ? 1.0 - f : f) * (n - 1));
+  return static_cast<int>(std::clamp(d, -1.0, static_cast<double>(n)));
+}
+
+std::string legend_glyph(const Series& s) {
+  if (s.style == SeriesStyle::points) return std::string(1, symbol_char(s.symbol));
+  if (s.style == SeriesStyle::dashed) return braille(0x09) + braille(0x00);  // ⠉⠀
+  return braille(0x24) + braille(0x24);                                       // ⠤⠤
+}
+
+void render_panel(const Panel& p, int width, int rows, std::string& out) {
+  const Range xr = axis_range(p, true);
+  const Range yr = axis_range(p, false);
+  const std::string ytop = value_label(p.y, yr.max, yr, false);
+  const std::string ybot = value_label(p.y, yr.min, yr, false);
+  const int margin = static_cast<int>(std::max(ytop.size(), ybot.size())) + 1;
+  int cols = std::max(10, width - margin - 1);
+  if (p.equal_scale) {
+    // Braille dots are about square on a terminal (a cell is twice as tall as wide and has
+    // 2 x 4 dots): a square plot is 2 * rows columns wide.
+    rows *= 2;
+    cols = std::min(cols, 2 * rows);
+  }
+  Canvas cv(cols, rows);
+  for (const auto& s : p.series) {
+    const std::size_t n = std::min(s.x.size(), s.y.size());
+    const bool lines = s.style != SeriesStyle::points;
+    const bool marks = s.style == SeriesStyle::points || s.style == SeriesStyle::line_points;
+    bool have_prev = false;
+    int px = 0, py = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) {
+        have_prev = false;
+        continue;
+      }
+      const int dx = to_dot(s.x[i], xr, cv.dot_cols(), false);
+      const int dy = to_dot(s.y[i], yr, cv.dot_rows(), true);
+      if (lines) {
+        if (have_prev) {
+          cv.line(px, py, dx, dy, s.style == SeriesStyle::dashed);
+        } else {
+          cv.dot(dx, dy);
+        }
+      }
+      px = dx;
+      py = dy;
+      have_prev = true;
+    }
+    if (!marks) continue;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+      cv.symbol(to_dot(s.x[i], xr, cv.dot_cols(), false), to_dot(s.y[i], yr, cv.dot_rows(), true),
+                symbol_char(s.symbol));
+    }
+  }
+
+  if (!p.title.empty()) out += p.title + "\n";
+  out += fmt::format("  y: {}, x: {}\n", axis_title(p.y), axis_title(p.x));
+  for (const auto& n : p.notes) out += "  " + n + "\n";
+  for (int r = 0; r < rows; ++r) {
+    const std::string label = r == 0 ? ytop : r == rows - 1 ? ybot : std::string();
+    out += fmt::format("{:>{}} {}{}\n", label, margin - 1,
+                       r == 0 || r == rows - 1 ? "\u2524" : "\u2502", cv.row(r));
+  }
+  out += std::string(static_cast<std::size_t>(margin), ' ') + "\u2514";
+  for (int c = 0; c < cols; ++c) out += "\u2500";
+  out += "\n";
+  if (!p.markers.empty()) {
+    std::string row(static_cast<std::size_t>(cols), ' ');
+    for (const auto& m : p.markers) {
+      const int c = to_dot(m.x, xr, cols * 2, false) / 2;
+      if (c >= 0 && c < cols) row[static_cast<std::size_t>(c)] = marker_letter(m.kind);
+    }
+    out += std::string(static_cast<std::size_t>(margin + 1), ' ') + row + "\n";
+  }
+  const std::string xl = value_label(p.x, xr.min, xr, false);
+  const std::string xh = value_label(p.x, xr.max, xr, true);
+  const int gap = std::max(1, cols - static_cast<int>(xl.size() + xh.size()));
+  out += std::string(static_cast<std::size_t>(margin + 1), ' ') + xl +
+         std::string(static_cast<std::size_t>(gap), ' ') + xh + "\n";
+  std::string legend;
+  for (const auto& s : p.series)
+    if (!s.name.empty()) legend += "  " + legend_glyph(s) + " " + s.name;
+  bool kind_seen[3] = {false, false, false};
+  for (const auto& m : p.markers) kind_seen[static_cast<int>(m.kind)] = true;
+  for (int k = 0; k < 3; ++k)
+    if (kind_seen[k])
+      legend += fmt::format("  {} {}", marker_letter(static_cast<MarkerKind>(k)),
+                            to_string(static_cast<MarkerKind>(k)));
+  if (!legend.empty()) out += legend + "\n";
+}
+
+}  // namespace
+
+std::string format_utc_minutes(double t_s, bool short_form) {
+  const auto t = static_cast<std::time_t>(std::floor(t_s));
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, short_form ? "%H:%M" : "%Y-%m-%d %H:%M", &tm);
+  return buf;
+}
+
+std::string render_text(const Figure& figure, int width, int rows) {
+  width = std::max(width, kMinWidth);
+  rows = std::max(rows, kMinRows);
+  std::string out;
+  if (!figure.title.empty()) out += figure.title + "\n";
+  for (std::size_t i = 0; i < figure.panels.size(); ++i) {
+    if (i > 0 || !figure.title.empty()) out += "\n";
+    render_panel(figure.panels[i], width, rows, out);
+  }
+  return out;
+}
+
+int terminal_columns(int fd) {
+  winsize ws{};
+  if (::ioctl(fd, TIOCGWINSZ, &ws) == 0 && ws.ws_col > 0) return ws.ws_col;
+  if (const char* c = std::getenv("COLUMNS"); c != nullptr) {
+    char* end = nullptr;
+    const long v = std::strtol(c, &end, 10);
+    if (end != c && *end == '\0' && v > 0 && v < 10000) return static_cast<int>(v);
+  }
+  return 80;
+}
+
+}  // namespace plumb::plot

@@ -40,6 +40,14 @@ constexpr double kMmPerM = 1000.0;
 // A gap of more than this many buckets in a history breaks its line (the sensor was silent).
 constexpr double kGapBuckets = 2.5;
 
+// o[key], or null when o is not an object or has no such key (never inserts).
+const json& at(const json& o, const std::string& key) {
+  static const json null_json;
+  if (!o.is_object()) return null_json;
+  const auto it = o.find(key);
+  return it == o.end() ? null_json : *it;
+}
+
 double seconds(const json& utc_ns) {
   return utc_ns.is_number() ? static_cast<double>(utc_ns.get<std::int64_t>()) / 1e9 : kNaN;
 }
@@ -64,7 +72,7 @@ std::vector<pp::Marker> event_markers(const json& events) {
   for (const auto& e : events) {
     const std::string kind = e.value("kind", "");
     const std::string detail = e.value("detail", "");
-    const double t = seconds(e["utc_ns"]);
+    const double t = seconds(at(e, "utc_ns"));
     if (kind == "sensor_state") {
       const auto arrow = detail.find(" -> ");
       if (arrow == std::string::npos) continue;  // power cycles, rebaselines: not a state
@@ -97,17 +105,17 @@ pp::Panel history_panel(const json& r, const HistoryArgs& a, const std::string& 
   pp::Band band{"bucket min..max", {}, {}, {}, pp::Colour::blue};
   const double step_s = static_cast<double>(r.value("step_ns", std::int64_t{0})) / 1e9;
   double last_t = kNaN;
-  for (const auto& q : r["points"]) {
-    const double t = seconds(q["utc_ns"]);
+  for (const auto& q : at(r, "points")) {
+    const double t = seconds(at(q, "utc_ns"));
     if (step_s > 0 && t - last_t > kGapBuckets * step_s) {
       for (auto* v : {&mean.x, &mean.y, &band.x, &band.lo, &band.hi}) v->push_back(kNaN);
     }
     last_t = t;
     mean.x.push_back(t);
-    mean.y.push_back(number(q[key + "_deg"]));
+    mean.y.push_back(number(at(q, key + "_deg")));
     band.x.push_back(t);
-    band.lo.push_back(number(q[key + "_min_deg"]));
-    band.hi.push_back(number(q[key + "_max_deg"]));
+    band.lo.push_back(number(at(q, key + "_min_deg")));
+    band.hi.push_back(number(at(q, key + "_max_deg")));
   }
   p.bands.push_back(std::move(band));
   p.series.push_back(std::move(mean));
@@ -140,10 +148,10 @@ int run_history(const HistoryArgs& a) {
   }
   const auto markers = event_markers(ev["events"]);
   pp::Figure f;
-  f.title = fmt::format("plumb history of {}: {} to {} UTC ({} points, {} s buckets from {})",
+  f.title = fmt::format("plumb history of {}: {} to {} UTC ({} points, {:g} s buckets from {})",
                         a.sensor, pp::format_utc_minutes(seconds(json(*from)), false),
                         pp::format_utc_minutes(seconds(json(*to)), false), r["points"].size(),
-                        r.value("step_ns", std::int64_t{0}) / plumb::kNsPerS,
+                        static_cast<double>(r.value("step_ns", std::int64_t{0})) / 1e9,
                         r.value("source", "?"));
   f.panels.push_back(history_panel(r, a, "x", markers));
   f.panels.push_back(history_panel(r, a, "y", markers));
@@ -200,7 +208,7 @@ int run_tower(const TowerPlotArgs& a) {
   pp::Series plan{"tower axis, base to top", {0.0}, {0.0}, pp::SeriesStyle::line_points,
                   pp::Colour::purple, pp::Symbol::circle, {"base"}};
   auto add = [&](const json& d, double h, const std::string& name) {
-    const double va = number(d[ka]) * kMmPerM, vb = number(d[kb]) * kMmPerM;
+    const double va = number(at(d, ka)) * kMmPerM, vb = number(at(d, kb)) * kMmPerM;
     sa.x.push_back(va);
     sa.y.push_back(h);
     sa.point_labels.push_back(name);
@@ -211,7 +219,8 @@ int run_tower(const TowerPlotArgs& a) {
     plan.point_labels.push_back(name);
   };
   for (std::size_t k = 0; k < levels.size(); ++k)
-    add(levels[k]["displacement"], number(r["levels"][k]["height_m"]), text_of(levels[k]["level"]));
+    add(at(levels[k], "displacement"), number(at(levels[k], "height_m")),
+        text_of(at(levels[k], "level")));
   add(top, height_m, "top");
 
   pp::Panel profile;
@@ -241,7 +250,7 @@ int run_tower(const TowerPlotArgs& a) {
     }
     view.series.push_back(std::move(circle));
   }
-  const double ta = number(top[ka]) * kMmPerM, tb = number(top[kb]) * kMmPerM;
+  const double ta = number(at(top, ka)) * kMmPerM, tb = number(at(top, kb)) * kMmPerM;
   view.notes.push_back(fmt::format("top at {:.0f} m: {} {:+.1f} mm, {} {:+.1f} mm, |d| {:.1f} mm",
                                    height_m, na, ta, nb, tb, std::hypot(ta, tb)));
   profile.notes.push_back(fmt::format("base {}, bracket offset {}", r.value("base", "?"),
@@ -249,15 +258,16 @@ int run_tower(const TowerPlotArgs& a) {
 
   pp::Figure f;
   f.columns = 2;
-  const std::string at = pp::format_utc_minutes(seconds(r["utc_ns"]), false);
+  const std::string when = pp::format_utc_minutes(seconds(r["utc_ns"]), false);
   if (change) {
     const json& s = r["since"];
+    const json& id = at(s, "reference_id");
     f.title = fmt::format("tower {}: change at {} UTC since {} (epoch {} UTC)", text_of(r["tower"]),
-                          at, s["reference_id"].is_number() ? "reference " + s["reference_id"].dump()
-                                                            : std::string("the stored values"),
-                          pp::format_utc_minutes(seconds(s["epoch_utc_ns"]), false));
+                          when, id.is_number() ? "reference " + id.dump()
+                                               : std::string("the stored values"),
+                          pp::format_utc_minutes(seconds(at(s, "epoch_utc_ns")), false));
   } else {
-    f.title = fmt::format("tower {}: displacement at {} UTC", text_of(r["tower"]), at);
+    f.title = fmt::format("tower {}: displacement at {} UTC", text_of(r["tower"]), when);
   }
   f.panels = {profile, view};
   return emit_figure(std::move(f), a.out);

@@ -196,6 +196,7 @@ void draw_legend(const Panel& p) {
 
 // pltimefmt format for the span of a time axis (UTC).
 const char* time_format(double span_s) {
+  if (span_s <= 3600.0) return "%H:%M:%S";
   if (span_s <= 2 * 86400.0) return "%H:%M";
   if (span_s <= 60 * 86400.0) return "%m-%d";
   return "%Y-%m";

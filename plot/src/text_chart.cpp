@@ -48,11 +48,31 @@ int decimals_for(double span) {
   return std::clamp(static_cast<int>(std::ceil(-std::log10(span))) + 2, 0, 6);
 }
 
+// UTC as [YYYY-MM-DD ]HH:MM[:SS] (literal formats: -Wformat-nonliteral).
+std::string utc(double t_s, bool date, bool seconds) {
+  const auto t = static_cast<std::time_t>(std::floor(t_s));
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[40];
+  if (date && seconds) {
+    std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S", &tm);
+  } else if (date) {
+    std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M", &tm);
+  } else if (seconds) {
+    std::strftime(buf, sizeof buf, "%H:%M:%S", &tm);
+  } else {
+    std::strftime(buf, sizeof buf, "%H:%M", &tm);
+  }
+  return buf;
+}
+
 std::string value_label(const Axis& a, double v, const Range& r, bool right_end) {
   if (a.scale == AxisScale::time_utc_s) {
     const bool same_day =
         std::floor(r.min / 86400.0) == std::floor(r.max / 86400.0) && right_end;
-    return format_utc_minutes(v, same_day) + (right_end ? " UTC" : "");
+    // Seconds when the span is under 10 minutes (minutes alone would repeat).
+    const bool seconds = r.max - r.min < 600.0;
+    return utc(v, !same_day, seconds) + (right_end ? " UTC" : "");
   }
   return fmt::format("{:.{}f}", v, decimals_for(r.max - r.min));
 }
@@ -130,6 +150,37 @@ std::string legend_glyph(const Series& s) {
   return braille(0x24) + braille(0x24);                                       // ⠤⠤
 }
 
+// Columns of UTF-8 text: one per code point (braille, box drawing and ASCII are one wide).
+int columns_of(const std::string& s) {
+  int n = 0;
+  for (unsigned char c : s) n += (c & 0xC0) != 0x80;
+  return n;
+}
+
+// Text wrapped at spaces to lines of at most `width` columns (a longer word stays whole);
+// the text's leading spaces start the first line, `indent` the others.
+std::string wrap(const std::string& text, int width, const std::string& indent) {
+  const std::size_t lead = std::min(text.find_first_not_of(' '), text.size());
+  std::string out, line = text.substr(0, lead);
+  bool at_start = true;
+  for (std::size_t pos = lead; pos < text.size();) {
+    std::size_t end = text.find(' ', pos);
+    if (end == std::string::npos) end = text.size();
+    const std::string word = text.substr(pos, end - pos);
+    pos = end + 1;
+    if (word.empty()) continue;
+    if (!at_start && columns_of(line) + 1 + columns_of(word) > width) {
+      out += line + "\n";
+      line = indent;
+      at_start = true;
+    }
+    if (!at_start) line += ' ';
+    line += word;
+    at_start = false;
+  }
+  return out + line + "\n";
+}
+
 void render_panel(const Panel& p, int width, int rows, std::string& out) {
   const Range xr = axis_range(p, true);
   const Range yr = axis_range(p, false);
@@ -176,9 +227,9 @@ void render_panel(const Panel& p, int width, int rows, std::string& out) {
     }
   }
 
-  if (!p.title.empty()) out += p.title + "\n";
-  out += fmt::format("  y: {}, x: {}\n", axis_title(p.y), axis_title(p.x));
-  for (const auto& n : p.notes) out += "  " + n + "\n";
+  if (!p.title.empty()) out += wrap(p.title, width, "  ");
+  out += wrap(fmt::format("  y: {}, x: {}", axis_title(p.y), axis_title(p.x)), width, "    ");
+  for (const auto& n : p.notes) out += wrap("  " + n, width, "    ");
   for (int r = 0; r < rows; ++r) {
     const std::string label = r == 0 ? ytop : r == rows - 1 ? ybot : std::string();
     out += fmt::format("{:>{}} {}{}\n", label, margin - 1,
@@ -190,8 +241,8 @@ void render_panel(const Panel& p, int width, int rows, std::string& out) {
   if (!p.markers.empty()) {
     std::string row(static_cast<std::size_t>(cols), ' ');
     for (const auto& m : p.markers) {
-      const int c = to_dot(m.x, xr, cols * 2, false) / 2;
-      if (c >= 0 && c < cols) row[static_cast<std::size_t>(c)] = marker_letter(m.kind);
+      const int d = to_dot(m.x, xr, cols * 2, false);
+      if (d >= 0 && d < cols * 2) row[static_cast<std::size_t>(d / 2)] = marker_letter(m.kind);
     }
     out += std::string(static_cast<std::size_t>(margin + 1), ' ') + row + "\n";
   }
@@ -200,34 +251,37 @@ void render_panel(const Panel& p, int width, int rows, std::string& out) {
   const int gap = std::max(1, cols - static_cast<int>(xl.size() + xh.size()));
   out += std::string(static_cast<std::size_t>(margin + 1), ' ') + xl +
          std::string(static_cast<std::size_t>(gap), ' ') + xh + "\n";
-  std::string legend;
+  std::vector<std::string> entries;
   for (const auto& s : p.series)
-    if (!s.name.empty()) legend += "  " + legend_glyph(s) + " " + s.name;
+    if (!s.name.empty()) entries.push_back("  " + legend_glyph(s) + " " + s.name);
   bool kind_seen[3] = {false, false, false};
   for (const auto& m : p.markers) kind_seen[static_cast<int>(m.kind)] = true;
   for (int k = 0; k < 3; ++k)
     if (kind_seen[k])
-      legend += fmt::format("  {} {}", marker_letter(static_cast<MarkerKind>(k)),
-                            to_string(static_cast<MarkerKind>(k)));
+      entries.push_back(fmt::format("  {} {}", marker_letter(static_cast<MarkerKind>(k)),
+                                    to_string(static_cast<MarkerKind>(k))));
+  std::string legend;  // entries on lines of at most `width` columns
+  for (const auto& e : entries) {
+    if (!legend.empty() && columns_of(legend) + columns_of(e) > width) {
+      out += legend + "\n";
+      legend.clear();
+    }
+    legend += e;
+  }
   if (!legend.empty()) out += legend + "\n";
 }
 
 }  // namespace
 
 std::string format_utc_minutes(double t_s, bool short_form) {
-  const auto t = static_cast<std::time_t>(std::floor(t_s));
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, short_form ? "%H:%M" : "%Y-%m-%d %H:%M", &tm);
-  return buf;
+  return utc(t_s, !short_form, false);
 }
 
 std::string render_text(const Figure& figure, int width, int rows) {
   width = std::max(width, kMinWidth);
   rows = std::max(rows, kMinRows);
   std::string out;
-  if (!figure.title.empty()) out += figure.title + "\n";
+  if (!figure.title.empty()) out += wrap(figure.title, width, "  ");
   for (std::size_t i = 0; i < figure.panels.size(); ++i) {
     if (i > 0 || !figure.title.empty()) out += "\n";
     render_panel(figure.panels[i], width, rows, out);

@@ -147,7 +147,7 @@ TEST(TowerDisplacement, TowerChangeFromStoredTilts) {
   // d_2 = d_1 + 20 (3.49066e-4 + 5.23599e-4)/2 = 1.047198e-2, dy_2 = 20 (0 - 1.74533e-4)/2.
   ASSERT_EQ(c->at_levels.size(), 2u);
   EXPECT_NEAR(c->at_levels[0].dx_t_m, 1.74533e-3, 1e-8);
-  EXPECT_NEAR(c->at_levels[0].dy_t_m, 0.0, 1e-12);
+  EXPECT_NEAR(c->at_levels[0].dy_t_m, 0.0, 1e-9);  // u_z couples the axes: 2e-10
   EXPECT_NEAR(c->at_levels[1].dx_t_m, 1.047198e-2, 1e-8);
   EXPECT_NEAR(c->at_levels[1].dy_t_m, -1.74533e-3, 1e-8);
   EXPECT_NEAR(c->at_levels[1].de_m, c->at_levels[1].dy_t_m, 1e-15);

@@ -41,14 +41,14 @@ const char* kFaultScenario = R"({
   }]
 })";
 
-struct Run {
+struct CtlRun {
   int exit_code = -1;
   std::string out;
   std::string err;
 };
 
 // plumbctl with only PATH (and COLUMNS when given) in its environment; stdout, stderr kept.
-Run plumbctl(std::vector<std::string> args, const std::string& dir, const std::string& columns = "") {
+CtlRun plumbctl(std::vector<std::string> args, const std::string& dir, const std::string& columns = "") {
   args.insert(args.begin(), PLUMBCTL_PATH);
   const std::string out = dir + "/ctl.out", err = dir + "/ctl.err";
   const pid_t pid = fork();
@@ -69,7 +69,7 @@ Run plumbctl(std::vector<std::string> args, const std::string& dir, const std::s
   }
   int status = 0;
   waitpid(pid, &status, 0);
-  Run r;
+  CtlRun r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   r.out = plumb::testing::read_file(out);
   r.err = plumb::testing::read_file(err);
@@ -113,7 +113,11 @@ class PlotCli : public ::testing::Test {
       return false;
     })) << "no recovery event; log: " << daemon_->log();
     ASSERT_TRUE(eventually([&] {
-      auto h = request(sock, "history", {{"sensor", "jy"}, {"points", 200}});
+      const std::int64_t now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                      std::chrono::system_clock::now().time_since_epoch())
+                                      .count();
+      auto h = request(sock, "history", {{"sensor", "jy"}, {"from_utc_ns", now_ns - 180'000'000'000},
+                                         {"points", 300}});
       return h && (*h)["ok"].get<bool>() && (*h)["result"]["points"].size() >= 5;
     }));
   }
@@ -125,7 +129,7 @@ class PlotCli : public ::testing::Test {
 
 TEST_F(PlotCli, HistoryPngAndSvg) {
   const std::string png = dir() + "/h.png", svg = dir() + "/h.svg";
-  auto a = plumbctl({"plot", "history", "jy", "--from", "-1h", "--points", "300", "-o", png,
+  auto a = plumbctl({"plot", "history", "jy", "--from", "-3m", "--points", "300", "-o", png,
                      "--size", "900x600", "--socket", sock()},
                     dir());
   ASSERT_EQ(a.exit_code, 0) << a.err;
@@ -137,7 +141,7 @@ TEST_F(PlotCli, HistoryPngAndSvg) {
   EXPECT_GT(p.distinct_colours, 20u);
   EXPECT_GT(p.non_white_fraction, 0.01);
 
-  auto b = plumbctl({"plot", "history", "jy", "--from", "-1h", "-o", svg, "--socket", sock()}, dir());
+  auto b = plumbctl({"plot", "history", "jy", "--from", "-3m", "-o", svg, "--socket", sock()}, dir());
   ASSERT_EQ(b.exit_code, 0) << b.err;
   const auto s = plumb::testing::inspect_svg(svg);
   ASSERT_EQ(s.error, "");
@@ -153,7 +157,7 @@ TEST_F(PlotCli, HistoryPngAndSvg) {
 }
 
 TEST_F(PlotCli, HistoryTextChartAsWideAsColumns) {
-  auto r = plumbctl({"plot", "history", "jy", "--from", "-1h", "--socket", sock()}, dir(), "72");
+  auto r = plumbctl({"plot", "history", "jy", "--from", "-3m", "--socket", sock()}, dir(), "72");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::istringstream lines(r.out);
   std::string line, markers;
@@ -182,7 +186,7 @@ TEST_F(PlotCli, HistoryTextChartAsWideAsColumns) {
 
 TEST_F(PlotCli, TowerProfileWithLimitAndSinceReference) {
   const std::string svg = dir() + "/t.svg", png = dir() + "/t.png";
-  Run a;
+  CtlRun a;
   ASSERT_TRUE(eventually([&] {  // the tower needs a fresh reading of every level
     a = plumbctl({"plot", "tower", "--limit-ratio", "0.0025", "-o", svg, "--socket", sock()}, dir());
     return a.exit_code == 0;

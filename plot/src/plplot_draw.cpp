@@ -159,7 +159,7 @@ void draw_legend(const Panel& p) {
     line_sty.push_back(style);
     line_width.push_back(1.6);
     sym_col.push_back(colour);
-    sym_scale.push_back(1.0);
+    sym_scale.push_back(0.6);
     sym_num.push_back(1);
     sym.push_back(glyph);
   };
@@ -187,7 +187,7 @@ void draw_legend(const Panel& p) {
   plschr(0.0, kSmall);
   pllegend(&w, &h, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX,
            PL_POSITION_TOP | PL_POSITION_RIGHT | PL_POSITION_INSIDE, 0.01, 0.01, 0.06, 0, 1, 1, 0,
-           0, static_cast<PLINT>(opt.size()), opt.data(), 0.8, 0.9, 1.8, 0.0, text_col.data(),
+           0, static_cast<PLINT>(opt.size()), opt.data(), 0.8, kSmall, 2.0, 0.0, text_col.data(),
            text_ptr.data(), box_col.data(), box_pat.data(), box_scale.data(), box_width.data(),
            line_col.data(), line_sty.data(), line_width.data(), sym_col.data(), sym_scale.data(),
            sym_num.data(), sym.data());

@@ -11,7 +11,8 @@
 #include <cstdint>
 #include <cstdlib>
 #include <fstream>
-#include <regex>
+#include <algorithm>
+#include <cctype>
 #include <set>
 #include <sstream>
 #include <string>
@@ -203,10 +204,14 @@ inline SvgInfo inspect_svg(const std::string& path) {
       continue;
     }
     const std::string name = tag.substr(0, tag.find_first_of(" \t\r\n/"));
-    auto attr = [&](const std::string& key) {
-      std::smatch m;
-      const std::regex re("(^|\\s)" + key + "=\"([^\"]*)\"");
-      return std::regex_search(tag, m, re) ? m[2].str() : std::string();
+    auto attr = [&](const std::string& key) {  // key="value" after a blank
+      const std::string needle = key + "=\"";
+      for (std::size_t p = tag.find(needle); p != std::string::npos; p = tag.find(needle, p + 1)) {
+        if (p == 0 || std::isspace(static_cast<unsigned char>(tag[p - 1])) == 0) continue;
+        const std::size_t from = p + needle.size();
+        return tag.substr(from, tag.find('"', from) - from);
+      }
+      return std::string();
     };
     if (name == "svg" && info.view_box.empty()) {
       info.width = attr("width");

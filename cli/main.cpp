@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   plumbctl::register_daemon(app, &exit_code);
   plumbctl::register_alarms(app, &exit_code);
   plumbctl::register_export(app, &exit_code);
+  plumbctl::register_plot(app, &exit_code);
 
   try {
     app.parse(argc, argv);

@@ -11,12 +11,13 @@ list(REMOVE_ITEM PLUMBCTL_SUPPORT_SOURCES ${PLUMBCTL_CMD_SOURCES}
 add_library(plumb_cli_support STATIC ${PLUMBCTL_SUPPORT_SOURCES})
 add_library(plumb::cli_support ALIAS plumb_cli_support)
 target_include_directories(plumb_cli_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(plumb_cli_support PUBLIC plumb::core PRIVATE fmt::fmt plumb::warnings)
+target_link_libraries(plumb_cli_support PUBLIC plumb::core nlohmann_json::nlohmann_json
+                      PRIVATE fmt::fmt plumb::warnings)
 
 add_executable(plumbctl main.cpp ${PLUMBCTL_CMD_SOURCES})
 target_link_libraries(plumbctl PRIVATE plumb::cli_support plumb::core plumb::model CLI11::CLI11
                       nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog plumb::warnings)
-foreach(lib drivers storage)
+foreach(lib drivers storage config daemon)
   if(TARGET plumb::${lib})
     target_link_libraries(plumbctl PRIVATE plumb::${lib})
   endif()

@@ -2,11 +2,11 @@
 // plumbctl's socket client for plumbd and the daemon commands' time formats (daemon_client.hpp).
 #include "daemon_client.hpp"
 
+#include "permission_hint.hpp"
+
 #include <fmt/format.h>
-#include <grp.h>
 #include <poll.h>
 #include <sys/socket.h>
-#include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
 
@@ -22,16 +22,6 @@ constexpr std::int64_t kNsPerS = 1'000'000'000;
 
 plumb::Unexpected<ClientError> cfail(ClientErrc code, std::string message) {
   return plumb::unexpected(ClientError{code, std::move(message)});
-}
-
-std::string group_of(const std::string& path) {
-  struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) return "plumb";
-  group gr{};
-  group* found = nullptr;
-  char buf[4096];
-  if (getgrgid_r(st.st_gid, &gr, buf, sizeof buf, &found) == 0 && found != nullptr) return gr.gr_name;
-  return fmt::format("gid {}", st.st_gid);
 }
 
 bool wait_fd(int fd, short events, int timeout_ms) {
@@ -81,10 +71,7 @@ plumb::Result<DaemonClient, ClientError> DaemonClient::connect(const std::string
                                path));
     }
     if (e == EACCES || e == EPERM) {
-      return cfail(ClientErrc::permission,
-                   fmt::format("permission denied on {}: join the group '{}' (sudo usermod -aG "
-                               "{} $USER, then log in again)",
-                               path, group_of(path), group_of(path)));
+      return cfail(ClientErrc::permission, permission_hint(path));
     }
     return cfail(ClientErrc::io, fmt::format("connect {}: {}", path, std::strerror(e)));
   }

@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -27,6 +28,8 @@
 
 #include "commands.hpp"
 #include "daemon_client.hpp"
+#include "daemon_notes.hpp"
+#include "status_exit.hpp"
 #include "plumb/digest.hpp"
 #include "plumb/time.hpp"
 
@@ -83,7 +86,8 @@ int exit_for_daemon_error(int code) {
 
 // Sends one request; on success *result holds the reply's "result". Prints the failure and
 // returns its exit code otherwise.
-int call(const Common& c, const std::string& method, const json& params, json* result) {
+int call(const Common& c, const std::string& method, const json& params, json* result,
+         int timeout_ms = 30'000) {
   auto client = DaemonClient::connect(socket_of(c));
   if (!client) {
     fmt::print(stderr, "plumbctl: {}\n", client.error().message);
@@ -101,7 +105,7 @@ int call(const Common& c, const std::string& method, const json& params, json* r
       fmt::print(stderr, "plumbctl: {}\n", s.error().message);
       return exit_for(s.error().code);
     }
-    auto line = client->read_line();
+    auto line = client->read_line(timeout_ms);
     if (!line) {
       fmt::print(stderr, "plumbctl: {}\n", line.error().message);
       return exit_for(line.error().code);
@@ -147,9 +151,11 @@ void print_json(const json& j) { fmt::print("{}\n", j.dump(2)); }
 int run_status(const Common& c) {
   json r;
   if (int e = call(c, "status", json::object(), &r); e != 0) return e;
+  // Nagios-style (status_exit.hpp): 0 ok, 1 degraded or a warning, 2 faulted, storage or alarm.
+  const StatusVerdict verdict = status_verdict(r);
   if (c.json) {
     print_json(r);
-    return kExitOk;
+    return verdict.exit_code;
   }
   const auto& d = r["daemon"];
   const auto& h = r["health"];
@@ -171,8 +177,8 @@ int run_status(const Common& c) {
       fmt::print("uncalibrated after recovery: {} (plumbctl calib apply)\n", fmt::join(ids, ", "));
     }
   }
-  if (!h.value("scheduler_alive", true) || !h.value("writer_alive", true)) return kExitUnavailable;
-  return kExitOk;
+  print_status_notes(r);
+  return verdict.exit_code;
 }
 
 int run_sensors(const Common& c) {
@@ -535,13 +541,9 @@ int run_events(const Common& c, const EventArgs& a) {
 
 int run_reload(const Common& c) {
   json r;
-  if (int e = call(c, "reload", json::object(), &r); e != 0) return e;
-  if (c.json) {
-    print_json(r);
-  } else {
-    fmt::print("reload requested; 'plumbctl events --kind reload' shows when it happened\n");
-  }
-  return kExitOk;
+  // The reply comes once plumbd has reloaded (or refused); a storage move may take a while.
+  if (int e = call(c, "reload", json::object(), &r, 120'000); e != 0) return e;
+  return print_reload_outcome(r, c.json);
 }
 
 std::string params_text(const json& ps) {
@@ -670,9 +672,23 @@ int run_calib_apply(const Common& c, const ApplyArgs& a) {
   return kExitOk;
 }
 
-int run_calib_rollback(const Common& c, const std::string& sensor) {
+int run_calib_rollback(const Common& c, const std::string& sensor, const std::string& to) {
   json r;
-  if (int e = call(c, "calib.rollback", {{"sensor", sensor}}, &r); e != 0) return e;
+  json p = {{"sensor", sensor}};
+  if (!to.empty()) {
+    if (to == "none") {
+      p["to"] = "none";
+    } else {
+      char* end = nullptr;
+      const long long id = std::strtoll(to.c_str(), &end, 10);
+      if (end == to.c_str() || *end != '\0' || id < 1) {
+        fmt::print(stderr, "plumbctl: --to '{}': a calibration id (calib history) or 'none'\n", to);
+        return kExitUsage;
+      }
+      p["to"] = id;
+    }
+  }
+  if (int e = call(c, "calib.rollback", p, &r); e != 0) return e;
   if (c.json) {
     print_json(r);
     return kExitOk;
@@ -1143,10 +1159,16 @@ void register_daemon(CLI::App& app, int* exit_code) {
   add_common(apply, *common);
   apply->callback([common, aa, exit_code] { *exit_code = run_calib_apply(*common, *aa); });
 
-  auto* rollback = cal->add_subcommand("rollback", "re-activate the previous calibration (plumbd, admin)");
+  auto rollback_to = std::make_shared<std::string>();
+  auto* rollback = cal->add_subcommand(
+      "rollback", "step back one calibration in the sensor's history, or --to one (plumbd, admin)");
   rollback->add_option("SENSOR", *cs, "sensor id")->required();
+  rollback->add_option("--to", *rollback_to,
+                       "activate this calibration id (calib history), or 'none' for no calibration");
   add_common(rollback, *common);
-  rollback->callback([common, cs, exit_code] { *exit_code = run_calib_rollback(*common, *cs); });
+  rollback->callback([common, cs, rollback_to, exit_code] {
+    *exit_code = run_calib_rollback(*common, *cs, *rollback_to);
+  });
   for (auto* cmd : {show, hist, apply, rollback}) cmd->footer(footer);
 
   // calib session start|mark|stop|add|show|list and calib reprocess-status.

@@ -5,6 +5,9 @@
 //                  [--count K] [--json] [--timeout-ms MS] [--interval-ms MS] [--option K=V ...]
 //   plumbctl probe --can IFACE --driver cia410|j1939-ssi|j1939-ssi2 --node N [--count K] ...
 //                  (IFACE: a SocketCAN interface such as can0, or unix:PATH for plumbsim)
+//   plumbctl probe --sensor ID [--config FILE] [--count K] [--json]
+//                  (everything from plumbd's configuration; also the mapped X/Y and the
+//                  corrected tilt xt/yt, as plumbd computes them: probe_sensor.hpp)
 //
 // Reads K times and prints each reading (device axes, docs/conventions.md §7 x_deg/y_deg) or
 // the typed error. It only ever sends read requests, and it takes the same port lock as the
@@ -17,6 +20,7 @@
 #include <ctime>
 #include <iostream>
 #include <map>
+#include <sstream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -25,6 +29,7 @@
 #include "plumb/drivers/can_bus.hpp"
 #include "plumb/drivers/driver.hpp"
 #include "plumb/time.hpp"
+#include "probe_sensor.hpp"
 
 namespace plumbctl {
 namespace {
@@ -46,6 +51,8 @@ struct ProbeArgs {
   std::int64_t timeout_ms = 500;
   std::int64_t interval_ms = 200;
   std::vector<std::string> options;
+  std::string sensor;  // --sensor: everything from the configuration
+  std::string config;  // --config (default $PLUMB_CONFIG or /etc/plumb/plumbd.toml)
 };
 
 std::string iso_utc(std::int64_t utc_ns) {
@@ -69,7 +76,7 @@ int exit_for(pd::DriverErrc c) {
   }
 }
 
-int read_loop(const ProbeArgs& a, pd::Bus& b, int address);
+int read_loop(const ProbeArgs& a, pd::Bus& b, int address, const ProbeSensor* configured);
 
 void print_error(const ProbeArgs& a, int n, const pd::DriverError& e) {
   if (a.json) {
@@ -92,7 +99,38 @@ pd::DriverResult<std::unique_ptr<pd::Bus>> make_can_probe_bus(const ProbeArgs& a
   return pd::make_can_bus(co);
 }
 
+// probe --sensor ID: the configured bus, driver, address and options; mapped and corrected.
+int run_probe_sensor(const ProbeArgs& a) {
+  if (!a.device.empty() || !a.can.empty() || !a.driver.empty()) {
+    spdlog::error("--sensor takes the bus and driver from the configuration: drop --device, "
+                  "--can and --driver");
+    return kExitUsage;
+  }
+  const std::string path = a.config.empty() ? default_config_path() : a.config;
+  auto ps = probe_sensor_from_config(path, a.sensor);
+  if (!ps) {
+    std::istringstream lines(ps.error().message);  // every problem of the file, one a line
+    for (std::string line; std::getline(lines, line);) spdlog::error("{}", line);
+    return ps.error().code == plumb::Errc::not_found ? kExitUsage : kExitInput;
+  }
+  if (!a.json) std::cout << ps->describe << std::endl;
+  auto bus = ps->can ? pd::make_can_bus(ps->can_bus) : pd::make_bus(ps->bus);
+  if (!bus) {
+    spdlog::error("{}", bus.error().message);
+    return kExitUsage;
+  }
+  ProbeArgs run = a;
+  run.driver = ps->sensor.driver;
+  for (const auto& [k, v] : ps->sensor.options) run.options.push_back(k + "=" + v);
+  return read_loop(run, *bus.value(), ps->sensor.address, &*ps);
+}
+
 int run_probe(const ProbeArgs& a) {
+  if (!a.sensor.empty()) return run_probe_sensor(a);
+  if (a.driver.empty()) {
+    spdlog::error("give --driver (with --device or --can), or --sensor ID");
+    return kExitUsage;
+  }
   if (a.device.empty() == a.can.empty()) {
     spdlog::error("give exactly one of --device (serial) or --can (CAN interface)");
     return kExitUsage;
@@ -103,7 +141,7 @@ int run_probe(const ProbeArgs& a) {
       spdlog::error("{}", bus.error().message);
       return kExitUsage;
     }
-    return read_loop(a, *bus.value(), a.node >= 0 ? a.node : a.address);
+    return read_loop(a, *bus.value(), a.node >= 0 ? a.node : a.address, nullptr);
   }
   auto proto = pd::protocol_of(a.driver);
   if (!proto) {
@@ -120,10 +158,10 @@ int run_probe(const ProbeArgs& a) {
     spdlog::error("{}", bus.error().message);
     return kExitUsage;
   }
-  return read_loop(a, *bus.value(), a.address);
+  return read_loop(a, *bus.value(), a.address, nullptr);
 }
 
-int read_loop(const ProbeArgs& a, pd::Bus& b, int address) {
+int read_loop(const ProbeArgs& a, pd::Bus& b, int address, const ProbeSensor* configured) {
   pd::SensorOptions so;
   so.id = "probe";
   so.driver = a.driver;
@@ -161,10 +199,24 @@ int read_loop(const ProbeArgs& a, pd::Bus& b, int address) {
         j["temperature_c"] =
             r->temperature_c ? nlohmann::json(*r->temperature_c) : nlohmann::json();
         if (!r->temperature_c) j.erase("temperature_c");
+        if (configured != nullptr) {
+          const auto t = configured->plan->apply(r->x_deg, r->y_deg, r->temperature_c);
+          j["X_deg"] = t.sx_deg;
+          j["Y_deg"] = t.sy_deg;
+          j["xt_deg"] = t.xt_deg;
+          j["yt_deg"] = t.yt_deg;
+          j["calibration_id"] = configured->calibration_id;
+          j["bracket_offset_known"] = t.bracket_offset_known;
+        }
         std::cout << j.dump() << std::endl;
       } else {
         std::string t =
             r->temperature_c ? fmt::format("  temperature_c {:+.3f}", *r->temperature_c) : "";
+        if (configured != nullptr) {
+          const auto tt = configured->plan->apply(r->x_deg, r->y_deg, r->temperature_c);
+          t += fmt::format("  X_deg {:+.4f}  Y_deg {:+.4f}  xt_deg {:+.4f}  yt_deg {:+.4f}",
+                           tt.sx_deg, tt.sy_deg, tt.xt_deg, tt.yt_deg);
+        }
         std::cout << fmt::format("{:3}  ok  {}  x_deg {:+.4f}  y_deg {:+.4f}{}", n,
                                  iso_utc(r->time.utc_ns), r->x_deg, r->y_deg, t)
                   << std::endl;
@@ -198,8 +250,13 @@ void register_probe(CLI::App& app, int* exit_code) {
   auto* cmd = app.add_subcommand(
       "probe", "read a sensor K times with the daemon's driver (commissioning check)");
   cmd->add_option("--driver", args->driver, "driver name: " + names)
-      ->required()
       ->check(CLI::IsMember(all));
+  cmd->add_option("--sensor", args->sensor,
+                  "a configured sensor: bus, driver, address and options from the configuration; "
+                  "also prints the mapped X/Y and the corrected tilt xt/yt");
+  cmd->add_option("--config", args->config,
+                  "plumbd's configuration for --sensor (default $PLUMB_CONFIG or "
+                  "/etc/plumb/plumbd.toml)");
   cmd->add_option("--device", args->device, "serial port, e.g. /dev/ttyUSB0");
   cmd->add_option("--can", args->can, "CAN interface (can0) or unix:PATH (plumbsim)");
   cmd->add_option("--node", args->node, "CANopen node id 1..127 / J1939 source address");
@@ -222,7 +279,9 @@ void register_probe(CLI::App& app, int* exit_code) {
                 "one JSON object per line: x_deg, y_deg, temperature_c, status");
   cmd->footer(
       "Exit status: 0 every read answered, 4 some failed, 5 none answered or the port is "
-      "missing or held by another process, 2 bad arguments.");
+      "missing or held by another process, 2 bad arguments or unknown --sensor, 3 invalid "
+      "configuration. Commissioning with --sensor: raise the +x end of the platform; X_deg "
+      "must grow (docs/conventions.md §4).");
   cmd->callback([args, exit_code] { *exit_code = run_probe(*args); });
 }
 

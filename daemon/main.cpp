@@ -158,6 +158,7 @@ int main(int argc, char** argv) {
       log_config_errors(cfg.error());
       return kExitConfig;
     }
+    for (const auto& w : plumb::config::device_warnings(*cfg)) spdlog::warn("{}", w);
     spdlog::info("{}: valid ({} levels, {} buses, {} sensors)", check_path, cfg->levels.size(),
                  cfg->buses.size(), cfg->sensors.size());
     return kExitOk;
@@ -240,17 +241,23 @@ int main(int argc, char** argv) {
     notifier.reloading();
     const std::string power_fail_before = power_fail_settings(runtime.config());
     auto next = load(config_path);
+    // The outcome answers `plumbctl reload`, is shown by status and, refused, stored.
+    plumb::daemon::ReloadOutcome outcome{plumb::utc_ns(), true, runtime.config().source, {}, {}};
     if (!next) {
       spdlog::error("reload refused: {} is invalid; the running configuration stays",
                     config_path.empty() ? "the embedded default" : config_path);
       log_config_errors(next.error());
+      outcome = plumb::daemon::refused_reload(outcome.config, next.error(), outcome.utc_ns);
+      runtime.writer().enqueue(plumb::daemon::refused_reload_event(outcome));
     } else if (auto s = runtime.reload(std::move(*next)); !s) {
       spdlog::error("reload: {}", s.error().message);
-      move_socket();
+      outcome.problem = s.error().message;
     } else {
       spdlog::info("configuration reloaded");
-      move_socket();
     }
+    runtime.note_reload(outcome);
+    if (server) server->reload_done(outcome);  // before a moved socket replaces it
+    if (outcome.applied) move_socket();
     if (power_fail_settings(runtime.config()) != power_fail_before) {
       spdlog::warn("storage.power_fail_*: a changed power-fail input applies at restart");
     }

@@ -15,31 +15,15 @@
 #include <toml++/toml.h>
 
 #include "plumb/drivers/presets.hpp"
+#include "problems.hpp"
+#include "suggest.hpp"
 
 namespace plumb::config {
 namespace {
 
 constexpr std::string_view kCanProtocols[] = {"canopen", "j1939"};
 
-// Collects problems with their location; every message is "FILE:LINE: key 'K': ...".
-class Problems {
- public:
-  explicit Problems(std::string file) : file_(std::move(file)) {}
-  void add(int line, std::string_view key, std::string_view what) {
-    if (key.empty()) {
-      list_.push_back(fmt::format("{}:{}: {}", file_, line, what));
-    } else {
-      list_.push_back(fmt::format("{}:{}: key '{}': {}", file_, line, key, what));
-    }
-  }
-  [[nodiscard]] bool empty() const { return list_.empty(); }
-  std::vector<std::string> take() { return std::move(list_); }
-  [[nodiscard]] const std::string& file() const { return file_; }
-
- private:
-  std::string file_;
-  std::vector<std::string> list_;
-};
+using detail::Problems;
 
 int line_of(const toml::node& n) { return static_cast<int>(n.source().begin.line); }
 
@@ -103,6 +87,8 @@ class TableReader {
   }
 
   bool has(std::string_view key) const { return table_.contains(key); }
+  // The node of a key without marking it used (for messages).
+  [[nodiscard]] const toml::node* peek(std::string_view key) const { return table_.get(key); }
 
   void string(std::string_view key, std::string& out, bool required = false) {
     const toml::node* n = get(key);
@@ -186,18 +172,21 @@ class TableReader {
     if (n == nullptr || !n->is_string()) return;
     if (std::find(valid.begin(), valid.end(), v) == valid.end()) {
       problems_.add(line_of(*n), key_path(key),
-                    fmt::format("expected one of {}, got '{}'", drivers::join_names(valid), v));
+                    fmt::format("expected one of {}, got '{}'{}", drivers::join_names(valid), v,
+                                detail::did_you_mean(v, {valid.begin(), valid.end()})));
       return;
     }
     out = v;
   }
 
   // Reports keys this reader never asked for.
+  // An unknown key near a known one (edit distance) says which it probably is.
   void finish() {
+    const std::vector<std::string> known(used_.begin(), used_.end());
     for (auto&& [k, v] : table_) {
       if (used_.count(std::string(k.str())) == 0) {
         problems_.add(static_cast<int>(k.source().begin.line), key_path(k.str()),
-                      "unknown key");
+                      fmt::format("unknown key{}", detail::did_you_mean(k.str(), known)));
       }
     }
   }
@@ -207,7 +196,8 @@ class TableReader {
   }
   void wrong(const toml::node& n, std::string_view key, std::string_view what) {
     problems_.add(line_of(n), key_path(key),
-                  fmt::format("expected {}, got a {}", what, toml_type_name(n.type())));
+                  fmt::format("expected {}, got {}", what,
+                              detail::toml_type_phrase(toml_type_name(n.type()))));
   }
 
   static std::string_view toml_type_name(toml::node_type t) {
@@ -397,17 +387,30 @@ void resolve_driver(TableReader& r, Sensor& s, Problems& problems) {
                              drivers::kDriverJ1939Ssi, drivers::kDriverJ1939Ssi2));
     return;
   }
+  // The refusal names the key it is about (address, options.K), at that key's line.
+  auto refused = [&](const std::string& message) {
+    const std::string key = detail::driver_error_key(message, s.key_lines.count("options") > 0);
+    const auto dot = key.find('.');
+    int at = line;
+    if (key != "driver") at = line_of_key(s, key.substr(0, dot));
+    if (dot != std::string::npos) {
+      if (const auto* o = r.peek("options"); o != nullptr && o->is_table()) {
+        if (const auto* k = o->as_table()->get(key.substr(dot + 1))) at = line_of(*k);
+      }
+    }
+    problems.add(at, r.key_path(key), message);
+  };
   if (*proto == drivers::kProtocolModbus) {
     if (auto m = drivers::resolve_modbus_sensor(s.driver)) {
       s.resolved_address = m->address;
     } else {
-      problems.add(line, r.key_path("options"), m.error().message);
+      refused(m.error().message);
     }
   } else if (*proto == drivers::kProtocolBcd) {
     if (auto b = drivers::resolve_bcd_sensor(s.driver)) {
       s.resolved_address = static_cast<int>(b->address);
     } else {
-      problems.add(line, r.key_path("options"), b.error().message);
+      refused(b.error().message);
     }
   } else {
     s.resolved_address = s.driver.address;
@@ -658,10 +661,11 @@ void read_sections(TableReader& root, Config& c, Problems& problems) {
 void cross_check(const Config& c, Problems& problems) {
   std::set<std::string> names;
   for (const auto& l : c.levels) {
+    if (l.name.empty()) continue;  // reported as missing
     if (!names.insert(l.name).second) {
       problems.add(line_of_key(l, "name"), l.key + ".name", fmt::format("level '{}' defined twice", l.name));
     }
-    if (l.height_m > c.tower.height_m) {
+    if (c.tower.height_m > 0.0 && l.height_m > c.tower.height_m) {
       problems.add(line_of_key(l, "height_m"), l.key + ".height_m",
                    fmt::format("level '{}' at {} m is above the tower height {} m", l.name,
                                l.height_m, c.tower.height_m));
@@ -669,6 +673,7 @@ void cross_check(const Config& c, Problems& problems) {
   }
   names.clear();
   for (const auto& b : c.buses) {
+    if (b.name.empty()) continue;
     if (!names.insert(b.name).second) {
       problems.add(line_of_key(b, "name"), b.key + ".name", fmt::format("bus '{}' defined twice", b.name));
     }
@@ -677,6 +682,7 @@ void cross_check(const Config& c, Problems& problems) {
   std::map<std::pair<std::string, std::int64_t>, std::string> addresses;
   std::map<std::string, double> load;  // bus -> fraction of time busy
   for (const auto& s : c.sensors) {
+    if (s.id.empty() || s.bus.empty()) continue;  // reported as missing
     if (!names.insert(s.id).second) {
       problems.add(line_of_key(s, "id"), s.key + ".id", fmt::format("sensor '{}' defined twice", s.id));
     }
@@ -686,14 +692,14 @@ void cross_check(const Config& c, Problems& problems) {
                    fmt::format("sensor '{}' is on bus '{}', which is not defined", s.id, s.bus));
       continue;
     }
-    if (c.find_level(s.level) == nullptr) {
+    if (!s.level.empty() && c.find_level(s.level) == nullptr) {
       problems.add(line_of_key(s, "level"), s.key + ".level",
                    fmt::format("sensor '{}' is at level '{}', which is not defined", s.id,
                                s.level));
     }
     auto proto = drivers::protocol_of(s.driver.driver);
     if (!proto) proto = drivers::can_protocol_of(s.driver.driver);
-    if (proto && *proto != bus->protocol) {
+    if (proto && !bus->protocol.empty() && *proto != bus->protocol) {
       problems.add(line_of_key(s, "driver"), s.key + ".driver",
                    fmt::format("driver '{}' speaks {}, but bus '{}' is {}", s.driver.driver,
                                *proto, bus->name, bus->protocol));
@@ -744,6 +750,11 @@ const Level* Config::find_level(std::string_view name) const {
   return nullptr;
 }
 
+std::string ConfigProblem::text() const {
+  if (key.empty()) return fmt::format("{}:{}: {}", file, line, message);
+  return fmt::format("{}:{}: key '{}': {}", file, line, key, message);
+}
+
 std::string ConfigError::message() const {
   std::string out;
   for (const auto& p : problems) {
@@ -751,22 +762,6 @@ std::string ConfigError::message() const {
     out += p;
   }
   return out;
-}
-
-double estimated_transaction_ms(const Bus& bus, const Sensor& sensor) {
-  // Modbus over Serial Line v1.02 §2.5.1.1: a character is start + data + parity + stop
-  // bits; frames are separated by >= 3.5 characters (fixed 1.75 ms above 19200 baud).
-  const auto& s = bus.options.serial;
-  const int bits = 1 + s.data_bits + (s.parity == 'N' ? 0 : 1) + s.stop_bits;
-  const double char_ms = 1000.0 * bits / s.baud;
-  const double silence_ms = s.baud > 19200 ? 1.75 : 3.5 * char_ms;
-  // Frame sizes: Modbus read of 4 registers, request 8 bytes, reply 5 + 2*4 bytes
-  // (docs/devices.md §1); BCD: request up to 8 bytes, reply up to 20 bytes (docs/devices.md §2).
-  const bool modbus = bus.protocol == "modbus-rtu";
-  const double bytes = modbus ? 8.0 + 13.0 : 8.0 + 20.0;
-  (void)sensor;
-  return bytes * char_ms + 2.0 * silence_ms + static_cast<double>(bus.turnaround_ms) +
-         static_cast<double>(bus.options.inter_request_pause_ms);
 }
 
 Result<Config, ConfigError> parse(std::string_view toml_text, std::string_view name) {
@@ -777,7 +772,7 @@ Result<Config, ConfigError> parse(std::string_view toml_text, std::string_view n
   } catch (const toml::parse_error& e) {
     problems.add(static_cast<int>(e.source().begin.line), "",
                  fmt::format("TOML syntax error: {}", e.description()));
-    return unexpected(ConfigError{problems.take()});
+    return unexpected(problems.take());
   }
 
   Config c;
@@ -801,16 +796,19 @@ Result<Config, ConfigError> parse(std::string_view toml_text, std::string_view n
   r.finish();
   std::sort(c.levels.begin(), c.levels.end(),
             [](const Level& a, const Level& b) { return a.height_m < b.height_m; });
-  if (problems.empty()) cross_check(c, problems);
-  if (!problems.empty()) return unexpected(ConfigError{problems.take()});
+  // Cross-checks run even after errors of single keys, so one run reports every problem;
+  // they skip what a single-key error left empty (config_checks: nothing said twice).
+  cross_check(c, problems);
+  if (!problems.empty()) return unexpected(problems.take());
   return c;
 }
 
 Result<Config, ConfigError> load_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    return unexpected(
-        ConfigError{{fmt::format("{}: cannot open: {}", path, std::strerror(errno))}});
+    const std::string why = std::strerror(errno);
+    return unexpected(ConfigError{{fmt::format("{}: cannot open: {}", path, why)},
+                                  {ConfigProblem{path, 0, "", "cannot open: " + why}}});
   }
   std::ostringstream buf;
   buf << in.rdbuf();

@@ -4,7 +4,12 @@
 
 #include <spdlog/sinks/base_sink.h>
 #include <spdlog/spdlog.h>
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <cinttypes>
+#include <cstdio>
+#include <cstdlib>
 
 #include <cctype>
 #include <chrono>
@@ -28,7 +33,8 @@ const char* priority_prefix(spdlog::level::level_enum l) {
 
 class JournalSink final : public spdlog::sinks::base_sink<std::mutex> {
  public:
-  JournalSink(int fd, std::int64_t window_s) : fd_(fd), window_(std::chrono::seconds(window_s)) {}
+  JournalSink(int fd, std::int64_t window_s)
+      : fd_(fd), window_(std::chrono::seconds(window_s)), prefix_(is_journal_stream(fd)) {}
 
  protected:
   void sink_it_(const spdlog::details::log_msg& msg) override {
@@ -81,7 +87,7 @@ class JournalSink final : public spdlog::sinks::base_sink<std::mutex> {
     } else {
       formatter_->format(msg, formatted);
     }
-    std::string line = priority_prefix(msg.level);
+    std::string line = prefix_ ? priority_prefix(msg.level) : "";
     line.append(formatted.data(), formatted.size());
     write_all(line);
   }
@@ -113,10 +119,24 @@ class JournalSink final : public spdlog::sinks::base_sink<std::mutex> {
 
   int fd_;
   std::chrono::seconds window_;
+  bool prefix_;  // the fd is the journal's stream: "<N>" priorities
   std::unordered_map<std::string, Entry> seen_;
 };
 
 }  // namespace
+
+bool is_journal_stream(int fd) {
+  const char* env = std::getenv("JOURNAL_STREAM");
+  if (env == nullptr || *env == '\0') return false;
+  std::uintmax_t dev = 0;
+  std::uintmax_t ino = 0;
+  char tail = 0;
+  if (std::sscanf(env, "%" SCNuMAX ":%" SCNuMAX "%c", &dev, &ino, &tail) != 2) return false;
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) return false;
+  return static_cast<std::uintmax_t>(st.st_dev) == dev &&
+         static_cast<std::uintmax_t>(st.st_ino) == ino;
+}
 
 std::shared_ptr<spdlog::logger> setup_logging(const LoggingOptions& options) {
   auto sink = std::make_shared<JournalSink>(options.fd, options.repeat_window_s);

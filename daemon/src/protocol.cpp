@@ -50,6 +50,20 @@ constexpr std::array<MethodName, 23> kMethods{{
     {Method::tower_history, "tower.history", Access::read},
 }};
 
+// Every event kind, "a, b, c" (storage::EventKind in order; its list ends where
+// event_kind_from_string stops recognising the names).
+std::string event_kind_list() {
+  std::string out;
+  for (int i = 0; i <= 255; ++i) {
+    const auto k = static_cast<storage::EventKind>(i);
+    const auto back = storage::event_kind_from_string(storage::to_string(k));
+    if (!back || *back != k) break;
+    out += out.empty() ? "" : ", ";
+    out += storage::to_string(k);
+  }
+  return out;
+}
+
 Unexpected<ProtocolError> perr(ErrorCode code, std::string message) {
   return unexpected(ProtocolError{code, std::move(message)});
 }
@@ -461,9 +475,15 @@ Result<Request, ProtocolError> parse_request(std::string_view line, std::int64_t
       if (const auto k = p.find("kinds"); k != p.end() && !k->is_null()) {
         if (!k->is_array()) return perr(ErrorCode::invalid_params, "'kinds' must be a list");
         for (const auto& e : *k) {
-          if (!e.is_string() || !storage::event_kind_from_string(e.get<std::string>())) {
+          if (!e.is_string()) {
             return perr(ErrorCode::invalid_params,
-                        "'kinds' holds an unknown event kind (see docs/protocol.md)");
+                        fmt::format("'kinds' holds {}, not a kind name; valid kinds: {}",
+                                    e.dump(), event_kind_list()));
+          }
+          if (!storage::event_kind_from_string(e.get<std::string>())) {
+            return perr(ErrorCode::invalid_params,
+                        fmt::format("unknown event kind '{}'; valid kinds: {}",
+                                    e.get<std::string>(), event_kind_list()));
           }
           r.kinds.push_back(e.get<std::string>());
         }
@@ -603,6 +623,16 @@ Result<Request, ProtocolError> parse_request(std::string_view line, std::int64_t
     case Method::calib_rollback:
       PLUMB_TRY_PARAM(sensor_param(p, true, r.sensor));
       PLUMB_TRY_PARAM(opt_string(p, "reason", r.reason));
+      if (const auto t = p.find("to"); t != p.end() && !t->is_null()) {
+        if (t->is_string() && t->get<std::string>() == "none") {
+          r.rollback_to = 0;
+        } else if (t->is_number_integer() && t->get<std::int64_t>() >= 1) {
+          r.rollback_to = t->get<std::int64_t>();
+        } else {
+          return perr(ErrorCode::invalid_params,
+                      "'to' must be a calibration id (an integer >= 1) or \"none\"");
+        }
+      }
       break;
   }
 #undef PLUMB_TRY_PARAM

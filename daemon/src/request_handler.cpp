@@ -184,8 +184,6 @@ std::variant<std::string, SlowRequest> RequestHandler::handle(const protocol::Re
     }
     case Method::tower:
       return tower(r);
-    case Method::reload:
-      return ok(r, {{"reload", "requested"}});
     case Method::calib_session_upload:
       return upload(r);
     case Method::watch:
@@ -220,7 +218,7 @@ SlowRequest RequestHandler::slow(const protocol::Request& r, const PeerCredentia
       q.unstored_events = runtime_.writer().unstored_events();
       break;
     case protocol::Method::calib_rollback:
-      q.stored = runtime_.writer().rollback_calibration(r.sensor, q.peer);
+      q.stored = runtime_.writer().rollback_calibration(r.sensor, q.peer, r.rollback_to);
       break;
     case protocol::Method::calib_session_start:
       q.at_utc_ns = utc_ns();
@@ -348,6 +346,10 @@ std::string RequestHandler::status(const protocol::Request& r, std::size_t clien
   j["memory"] = {{"rss_kb", resident_kb()},
                  {"sqlite_heap_bytes", sqlite3_memory_used()},
                  {"sqlite_heap_limit_bytes", sqlite3_soft_heap_limit64(-1)}};
+  // Issue 13: the access set-up's problems and the last reload's outcome (docs/protocol.md).
+  j["warnings"] = access_warnings_;
+  const auto& reload = runtime_.last_reload();
+  j["last_reload"] = reload ? json::parse(reload_outcome_json(*reload)) : json(nullptr);
   return ok(r, j);
 }
 

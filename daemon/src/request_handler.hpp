@@ -80,6 +80,8 @@ class RequestHandler {
   // reload are answered here too; the server does the streaming and the reload request.
   std::variant<std::string, SlowRequest> handle(const protocol::Request& r,
                                                 const PeerCredentials& peer, std::size_t clients);
+  // The socket's access problems (a configured group missing), shown by `status`.
+  void set_access_warnings(std::vector<std::string> w) { access_warnings_ = std::move(w); }
 
  private:
   bool known_sensor(const std::string& id) const;
@@ -98,6 +100,7 @@ class RequestHandler {
   std::map<std::string, Upload> uploads_;
   std::uint64_t upload_serial_ = 0;
 
+  std::vector<std::string> access_warnings_;
   Runtime& runtime_;
   std::int64_t started_utc_ns_;
   std::chrono::milliseconds storage_wait_;

@@ -366,9 +366,10 @@ void Runtime::drain_once() {
             : fmt::format("{}: {}", poller::to_string(e.kind), e.reason);
     storage::Event se;
     se.time = e.time;
-    // storage's power_cycle is the gateway's own (a new boot id); a sensor's power switch
-    // cycling is a sensor event, its detail says which.
-    se.kind = storage::EventKind::sensor_state;
+    // A sensor's power switch cycling is a power_cycle event (its detail says which step);
+    // the gateway's own boot is `boot` (docs/storage.md, "Event kinds").
+    se.kind = e.kind == poller::EventKind::power_cycle ? storage::EventKind::power_cycle
+                                                       : storage::EventKind::sensor_state;
     se.sensor_id = e.source;
     se.detail = std::move(detail);
     writer_->enqueue(std::move(se));

@@ -26,6 +26,7 @@
 #include "plumb/time.hpp"
 #include "request_handler.hpp"
 #include "request_worker.hpp"
+#include "socket_access_note.hpp"
 
 namespace plumb::daemon {
 namespace {
@@ -83,6 +84,7 @@ SocketServer::~SocketServer() {
   if (listen_.valid()) {
     listen_.reset();
     ::unlink(opt_.path.c_str());
+    remove_access_note(opt_.path);
   }
 }
 
@@ -141,6 +143,7 @@ Result<std::unique_ptr<SocketServer>> SocketServer::start(Runtime& runtime,
     return fail(Errc::io_error, fmt::format("epoll_ctl: {}", std::strerror(errno)));
   }
   s->handler_ = std::make_unique<RequestHandler>(runtime, utc_ns(), s->opt_.storage_wait);
+  s->handler_->set_access_warnings(s->access_warnings_);
   auto worker = RequestWorker::start(runtime, s->opt_.worker_queue, s->opt_.worker_hook);
   if (!worker) return unexpected(std::move(worker).error());
   s->worker_ = std::move(*worker);
@@ -157,11 +160,36 @@ Result<std::unique_ptr<SocketServer>> SocketServer::start(Runtime& runtime,
 
 void SocketServer::refresh_groups() {
   groups_ = resolve_groups(opt_.read_group, opt_.admin_group);
+  access_warnings_.clear();
   if (!groups_.read_gid) {
-    spdlog::warn("socket: read group '{}' does not exist: only root may read", opt_.read_group);
+    access_warnings_.push_back(fmt::format(
+        "socket.read_group '{}' does not exist: only root may read (create it: groupadd {}, "
+        "or systemd-sysusers; then restart plumbd)",
+        opt_.read_group, opt_.read_group));
   }
   if (!groups_.admin_gid) {
-    spdlog::warn("socket: admin group '{}' does not exist: only root may change", opt_.admin_group);
+    access_warnings_.push_back(fmt::format(
+        "socket.admin_group '{}' does not exist: only root may change (create it: groupadd {})",
+        opt_.admin_group, opt_.admin_group));
+  }
+  for (const auto& w : access_warnings_) spdlog::warn("socket: {}", w);
+  if (handler_) handler_->set_access_warnings(access_warnings_);
+  write_access_note(opt_.path, opt_.read_group, groups_.read_gid.has_value(), opt_.admin_group,
+                    groups_.admin_gid.has_value());
+}
+
+void SocketServer::reload_done(const ReloadOutcome& outcome) {
+  const std::string result = reload_outcome_json(outcome);
+  auto waiters = std::move(reload_waiters_);
+  reload_waiters_.clear();
+  for (const auto& w : waiters) {
+    const auto it = clients_.find(w.fd);
+    if (it == clients_.end() || it->second->serial != w.serial) continue;  // it left
+    Client& c = *it->second;
+    queue(c, protocol::ok_reply(w.id_json, result));
+    c.in_flight = false;
+    c.last_io_mono_ns = monotonic_ns();
+    process_lines(c);  // its requests that waited, then flush
   }
 }
 
@@ -441,6 +469,13 @@ void SocketServer::answer_lines(Client& c) {
                                opt_.worker_queue, *lane == Lane::read ? "read" : "change")));
       continue;
     }
+    if (req->method == protocol::Method::reload) {
+      // Answered once the main loop has reloaded (reload_done): applied or refused.
+      reload_requested_ = true;
+      reload_waiters_.push_back({c.fd.get(), c.serial, req->id_json});
+      c.in_flight = true;  // its next requests wait, as for a worker's answer
+      continue;
+    }
     auto answer = handler_->handle(*req, c.peer, clients_.size());
     if (auto* slow = std::get_if<SlowRequest>(&answer)) {
       WorkerJob job{c.fd.get(), c.serial, c.gone, std::move(*slow)};
@@ -453,7 +488,6 @@ void SocketServer::answer_lines(Client& c) {
       continue;
     }
     queue(c, std::get<std::string>(answer));
-    if (req->method == protocol::Method::reload) reload_requested_ = true;
     if (req->method == protocol::Method::watch) {
       c.watching = true;
       c.watch_id = req->id_json;

@@ -4,6 +4,7 @@
 #include <future>
 #include <memory>
 
+#include "plumb/storage/rollback.hpp"
 #include "plumb/storage/writer.hpp"
 #include "writer_db.hpp"
 
@@ -81,12 +82,14 @@ const char* to_string(EventKind kind) noexcept {
       return "power_fail";
     case EventKind::power_restored:
       return "power_restored";
+    case EventKind::boot:
+      return "boot";
   }
   return "storage_note";
 }
 
 std::optional<EventKind> event_kind_from_string(const std::string& s) noexcept {
-  for (int i = 0; i <= static_cast<int>(EventKind::power_restored); ++i) {
+  for (int i = 0; i <= static_cast<int>(EventKind::boot); ++i) {
     const auto k = static_cast<EventKind>(i);
     if (s == to_string(k)) return k;
   }
@@ -144,29 +147,45 @@ std::future<SqlStatus> Writer::activate_calibration(std::string sensor_id,
 }
 
 std::future<SqlResult<std::int64_t>> Writer::rollback_calibration(std::string sensor_id,
-                                                                  std::string who) {
+                                                                  std::string who,
+                                                                  std::optional<std::int64_t> to) {
   auto id = std::make_shared<std::int64_t>(0);
   auto answer = with_value(id);
   (void)submit(
       [=](Impl& db) -> SqlStatus {
         auto key = db.sensor_key(sensor_id);
         if (!key) return unexpected(std::move(key).error());
+        // The sensor's activations, oldest first, replayed as its undo stack (rollback.hpp).
         auto st = db.db.prepare(
-            "SELECT calibration FROM calibration_activations WHERE sensor=?1 ORDER BY id DESC "
-            "LIMIT 2",
+            "SELECT calibration, reason FROM calibration_activations WHERE sensor=?1 ORDER BY id",
             false);
         if (!st) return unexpected(std::move(st).error());
         st->bind(1, *key);
-        std::vector<std::int64_t> last;
-        while (st->step() == SQLITE_ROW) last.push_back(st->col_int(0));
-        if (last.size() < 2) {
-          return sql_fail(SQLITE_NOTFOUND,
-                          "no earlier calibration to roll back to for " + sensor_id);
+        std::vector<CalibrationActivation> rows;
+        while (st->step() == SQLITE_ROW) {
+          CalibrationActivation a;
+          a.calibration_id = st->col_int(0);
+          a.reason = st->col_text(1);
+          rows.push_back(std::move(a));
         }
-        *id = last[1];
-        if (auto a = db.activate(*key, last[1], who, "rollback", plumb::utc_ns()); !a) return a;
+        if (to && *to != 0) {
+          auto own = db.db.prepare("SELECT 1 FROM calibrations WHERE id=?1 AND sensor=?2", false);
+          if (!own) return unexpected(std::move(own).error());
+          own->bind(1, *to);
+          own->bind(2, *key);
+          if (own->step() != SQLITE_ROW) {
+            return sql_fail(SQLITE_NOTFOUND, "sensor " + sensor_id + " has no calibration " +
+                                                 std::to_string(*to) +
+                                                 " (plumbctl calib history lists them)");
+          }
+        }
+        auto plan = plan_rollback(rows, to);
+        if (!plan) return sql_fail(SQLITE_NOTFOUND, "sensor " + sensor_id + ": " + plan.error().message);
+        *id = plan->target_id;
+        if (auto a = db.activate(*key, plan->target_id, who, plan->reason, plumb::utc_ns()); !a)
+          return a;
         return insert_event(db, EventKind::calibration_change, sensor_id,
-                            calibration_event_detail("rolled back to", last[1], who, {}));
+                            calibration_event_detail("rolled back to", plan->target_id, who, {}));
       },
       true, std::move(answer.then));
   return std::move(answer.future);

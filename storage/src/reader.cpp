@@ -305,6 +305,12 @@ SqlResult<std::vector<StoredEvent>> Reader::events(std::int64_t from, std::int64
     e.event.kind = event_kind_from_string(st->col_text(3)).value_or(EventKind::storage_note);
     e.event.sensor_id = st->col_text(4);
     e.event.detail = st->col_text(5);
+    // Before issue 13 the writer stored the gateway's boot record as power_cycle, with no
+    // sensor and the detail "boot ID" (docs/storage.md, "Event kinds").
+    if (e.event.kind == EventKind::power_cycle && e.event.sensor_id.empty() &&
+        e.event.detail.rfind("boot ", 0) == 0) {
+      e.event.kind = EventKind::boot;
+    }
     out.push_back(std::move(e));
   }
   if (rc != SQLITE_DONE) return unexpected(db_.error("events"));

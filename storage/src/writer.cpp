@@ -275,7 +275,7 @@ bool Writer::ensure_open() {
   impl_ = std::move(*impl);
   applied_wal_budget_ = 0;  // a new connection: apply the budget again
   applied_max_page_count_ = oo.max_page_count;
-  if (new_boot) note_event(EventKind::power_cycle, "boot " + options_.boot_id);
+  if (new_boot) note_event(EventKind::boot, "boot " + options_.boot_id);
   if (report.migrated_from > 0) {
     note_event(EventKind::storage_note,
                "schema migrated from version " + std::to_string(report.migrated_from));

@@ -364,11 +364,19 @@ class DaemonCli : public ::testing::Test {
 };
 
 TEST_F(DaemonCli, StatusSensorsLatestTower) {
-  auto st = ctl_json({"status"});
+  // status exits 0, 1 or 2 by the sensors' states (tower3's level2 stops answering for a
+  // while by design); --json exits the same.
+  auto sr = ctl({"status", "--json"});
+  EXPECT_LE(sr.exit_code, 2) << sr.err;
+  auto st = json::parse(sr.out);
   EXPECT_EQ(st["daemon"]["protocol"], 1);
   EXPECT_EQ(st["health"]["sensors"], 4);
+  EXPECT_EQ(sr.exit_code, st["health"]["faulted"].get<int>() > 0    ? 2
+                          : st["health"]["degraded"].get<int>() > 0 ? 1
+                                                                    : 0)
+      << sr.out;
   auto people = ctl({"status"});
-  EXPECT_EQ(people.exit_code, 0);
+  EXPECT_LE(people.exit_code, 2);
   EXPECT_NE(people.out.find("plumbd pid"), std::string::npos);
 
   auto se = ctl_json({"sensors"});
@@ -447,7 +455,7 @@ TEST_F(DaemonCli, WatchHistoryEventsReload) {
     reloaded = !e["events"].empty();
   }
   EXPECT_TRUE(reloaded);
-  EXPECT_EQ(ctl({"status"}).exit_code, 0);  // still answering after the reload
+  EXPECT_LE(ctl({"status"}).exit_code, 2);  // still answering after the reload
 }
 
 TEST_F(DaemonCli, NotRunningMessage) {
@@ -697,7 +705,8 @@ TEST_F(DaemonCli, PermissionsFromPeerCredentials) {
   for (const auto& cmd : std::vector<std::vector<std::string>>{
            {"status"}, {"sensors"}, {"latest"}, {"events"}, {"calib", "show"}}) {
     auto r = ctl(cmd, reader);
-    EXPECT_EQ(r.exit_code, 0) << cmd[0] << ": " << r.err;
+    // status: 0 ok, 1 degraded, 2 faulted (a sensor of tower3 stops answering for a while).
+    EXPECT_LE(r.exit_code, cmd[0] == "status" ? 2 : 0) << cmd[0] << ": " << r.err;
   }
   const std::string doc = dir_ + "/perm.json";
   std::ofstream(doc)

@@ -111,7 +111,10 @@ TEST(Config, UnknownDriverListsTheValidOnes) {
 
 TEST(Config, BadDriverOptionIsReportedAtTheSensor) {
   const std::string e = errors_of(kBase + "[sensor.options]\nword_order = \"XYZW\"\n");
-  EXPECT_NE(e.find("t.toml:21: key 'sensor[0].options': option word_order"), std::string::npos) << e;
+  // Issue 13: at the option itself (line 24), not at the sensor's driver key.
+  EXPECT_NE(e.find("t.toml:24: key 'sensor[0].options.word_order': option word_order"),
+            std::string::npos)
+      << e;
 }
 
 TEST(Config, CrossChecks) {

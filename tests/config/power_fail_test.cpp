@@ -52,7 +52,7 @@ TEST(ConfigPowerFail, ErrorsNameFileLineAndKey) {
   EXPECT_EQ(errors_of(kBase + "[storage]\n\npower_fail_edge = \"rising\"\n"),
             "t.toml:25: key 'storage.power_fail_edge': needs power_fail_chip");
   EXPECT_EQ(errors_of(kBase + "[storage]\npower_fail_chip = 0\n"),
-            "t.toml:24: key 'storage.power_fail_chip': expected a string, got a integer");
+            "t.toml:24: key 'storage.power_fail_chip': expected a string, got an integer");
 }
 
 }  // namespace

@@ -41,7 +41,7 @@ TEST(ConfigTowerBase, ErrorsNameFileLineAndKey) {
   EXPECT_EQ(errors_of(with_base("base = \"hinged\"\n")),
             "t.toml:6: key 'tower.base': expected one of fixed, rotating, got 'hinged'");
   EXPECT_EQ(errors_of(with_base("base = 1\n")),
-            "t.toml:6: key 'tower.base': expected a string, got a integer");
+            "t.toml:6: key 'tower.base': expected a string, got an integer");
 }
 
 }  // namespace

@@ -5,11 +5,22 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <spdlog/spdlog.h>
+#include <stdlib.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <string>
 
 namespace {
+
+// Makes fd "the journal's stream" as systemd does: JOURNAL_STREAM=DEV:INODE of fd.
+void pretend_journal(int fd) {
+  struct stat st {};
+  ASSERT_EQ(fstat(fd, &st), 0);
+  const std::string v = std::to_string(static_cast<unsigned long long>(st.st_dev)) + ":" +
+                        std::to_string(static_cast<unsigned long long>(st.st_ino));
+  ASSERT_EQ(setenv("JOURNAL_STREAM", v.c_str(), 1), 0);
+}
 
 std::string drain(int fd) {
   std::string out;
@@ -22,6 +33,7 @@ std::string drain(int fd) {
 TEST(Logging, JournalPrefixesAndRepeatSuppression) {
   int p[2];
   ASSERT_EQ(pipe2(p, O_NONBLOCK), 0);
+  pretend_journal(p[1]);
   plumb::daemon::setup_logging({"debug", 3600, p[1]});
   spdlog::error("sensor L1 timeout after 201 ms");
   spdlog::warn("bus0 slow");
@@ -43,6 +55,7 @@ TEST(Logging, JournalPrefixesAndRepeatSuppression) {
 TEST(Logging, SuppressedCountIsReportedWhenTheWindowEnds) {
   int p[2];
   ASSERT_EQ(pipe2(p, O_NONBLOCK), 0);
+  pretend_journal(p[1]);
   plumb::daemon::setup_logging({"info", 1, p[1]});
   for (int i = 0; i < 5; ++i) spdlog::warn("port /dev/ttyUSB0 unavailable");
   usleep(1'100'000);  // real time is the point: the 1 s window runs on the sink's steady clock
@@ -57,6 +70,7 @@ TEST(Logging, SuppressedCountIsReportedWhenTheWindowEnds) {
 TEST(Logging, LevelFiltersAndNoLimitWhenWindowIsZero) {
   int p[2];
   ASSERT_EQ(pipe2(p, O_NONBLOCK), 0);
+  pretend_journal(p[1]);
   plumb::daemon::setup_logging({"warning", 0, p[1]});
   spdlog::info("hidden");
   spdlog::warn("w");
@@ -64,6 +78,35 @@ TEST(Logging, LevelFiltersAndNoLimitWhenWindowIsZero) {
   EXPECT_EQ(drain(p[0]), "<4>plumbd: warning: w\n<4>plumbd: warning: w\n");
   close(p[0]);
   close(p[1]);
+}
+
+// Issue 13: on a terminal, a pipe or a file (no JOURNAL_STREAM, or one naming another
+// stream) the lines carry no "<N>" prefix.
+TEST(Logging, NoPriorityPrefixUnlessTheFdIsTheJournalStream) {
+  int p[2];
+  ASSERT_EQ(pipe2(p, O_NONBLOCK), 0);
+  int other[2];
+  ASSERT_EQ(pipe2(other, O_NONBLOCK), 0);
+  ASSERT_EQ(unsetenv("JOURNAL_STREAM"), 0);
+  EXPECT_FALSE(plumb::daemon::is_journal_stream(p[1]));
+  plumb::daemon::setup_logging({"info", 0, p[1]});
+  spdlog::error("on a terminal");
+  pretend_journal(other[1]);  // the journal is some other stream (inherited, say)
+  EXPECT_FALSE(plumb::daemon::is_journal_stream(p[1]));
+  plumb::daemon::setup_logging({"info", 0, p[1]});
+  spdlog::warn("not the journal");
+  ASSERT_EQ(setenv("JOURNAL_STREAM", "garbage", 1), 0);
+  EXPECT_FALSE(plumb::daemon::is_journal_stream(p[1]));
+  pretend_journal(p[1]);
+  EXPECT_TRUE(plumb::daemon::is_journal_stream(p[1]));
+  plumb::daemon::setup_logging({"info", 0, p[1]});
+  spdlog::warn("journal");
+  EXPECT_EQ(drain(p[0]),
+            "plumbd: error: on a terminal\n"
+            "plumbd: warning: not the journal\n"
+            "<4>plumbd: warning: journal\n");
+  ASSERT_EQ(unsetenv("JOURNAL_STREAM"), 0);
+  for (int fd : {p[0], p[1], other[0], other[1]}) close(fd);
 }
 
 }  // namespace

@@ -38,6 +38,24 @@ TEST(SocketProtocol, ParsesEveryMethodName) {
   EXPECT_EQ(access_of(Method::history), Access::read);
 }
 
+// Issue 13: a misspelt kind is named, and the valid ones listed (the last appended too).
+TEST(SocketProtocol, UnknownEventKindIsNamedWithTheValidOnes) {
+  auto r = parse_request(R"({"method":"events","params":{"kinds":["reload","relaod"]}})", kNow);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::invalid_params);
+  const std::string& m = r.error().message;
+  EXPECT_NE(m.find("unknown event kind 'relaod'"), std::string::npos) << m;
+  for (const char* k : {"sensor_state", "reload", "calibration_change", "power_cycle", "boot"}) {
+    EXPECT_NE(m.find(k), std::string::npos) << k << " missing from: " << m;
+  }
+  auto n = parse_request(R"({"method":"events","params":{"kinds":[3]}})", kNow);
+  ASSERT_FALSE(n);
+  EXPECT_NE(n.error().message.find("valid kinds: sensor_state, "), std::string::npos)
+      << n.error().message;
+  auto boot = parse_request(R"({"method":"events","params":{"kinds":["boot"]}})", kNow);
+  EXPECT_TRUE(boot) << boot.error().message;
+}
+
 TEST(SocketProtocol, ErrorCodes) {
   EXPECT_EQ(code_of("{"), ErrorCode::parse_error);
   EXPECT_EQ(code_of(""), ErrorCode::parse_error);

@@ -73,9 +73,12 @@ wait_for 60 "READY=1 from the installed plumbd" grep -qx 'READY=1' "$run/notify.
 echo "ok   READY=1 after $(( ($(date +%s%N) - start_ns) / 1000000 )) ms (to within the 0.1 s poll)"
 
 export PLUMB_SOCKET=$run/runtime/plumbd.sock
-$emu "$plumbctl" status >"$run/status.txt" 2>"$run/plumbctl.log" || { cat "$run/status.txt"; show_logs; exit 1; }
+# status exits 0 ok, 1 degraded, 2 faulted (README, "plumbctl exit codes"); more: no answer.
+rc=0; $emu "$plumbctl" status >"$run/status.txt" 2>"$run/plumbctl.log" || rc=$?
+[ "$rc" -le 2 ] || { cat "$run/status.txt"; show_logs; exit 1; }
 cat "$run/status.txt"
-$emu "$plumbctl" status --json >"$run/status.json"
+rc=0; $emu "$plumbctl" status --json >"$run/status.json" || rc=$?
+[ "$rc" -le 2 ] || { echo "FAIL: status --json exit $rc"; show_logs; exit 1; }
 # The status reply's daemon.version is the version the installed binaries print.
 if ! grep -q "\"version\": \"$version\"" "$run/status.json"; then
   echo "FAIL: status does not report version $version"; cat "$run/status.json"; exit 1

@@ -9,7 +9,7 @@ target_link_libraries(plumb_storage_make_fixture PRIVATE plumb::storage spdlog::
 plumb_add_gtest(plumb_storage_tests
   SOURCES roundtrip_test.cpp rollup_test.cpp migration_test.cpp crash_test.cpp
           powercut_vfs.cpp powercut_test.cpp fault_test.cpp recovery_test.cpp window_test.cpp latest_test.cpp
-          tower_reference_test.cpp
+          tower_reference_test.cpp rollback_test.cpp
   LIBS plumb::storage)
 add_dependencies(plumb_storage_tests plumb_storage_crash_child)
 target_compile_definitions(plumb_storage_tests PRIVATE

@@ -128,11 +128,11 @@ TEST(StorageRoundTrip, EventsSensorsTowerValues) {
   EXPECT_EQ((*ev)[2].event.kind, EventKind::access_denied);
   EXPECT_STREQ(to_string(EventKind::access_denied), "access_denied");
   EXPECT_EQ(event_kind_from_string("access_denied"), EventKind::access_denied);
-  // The writer's own power_cycle event (a boot id never seen before) is there too.
+  // The writer's own boot event (a boot id never seen before) is there too.
   auto all = r->events(0, std::numeric_limits<std::int64_t>::max());
   ASSERT_TRUE(all);
   EXPECT_TRUE(std::any_of(all->begin(), all->end(), [](const StoredEvent& x) {
-    return x.event.kind == EventKind::power_cycle;
+    return x.event.kind == EventKind::boot && x.event.detail.rfind("boot ", 0) == 0;
   }));
   auto sensors = r->sensors();
   ASSERT_TRUE(sensors);

@@ -37,7 +37,7 @@ WriterOptions window_options(const std::filesystem::path& db, std::chrono::milli
 TEST(StorageWindow, SamplesCommitNoEarlierThanTheWindow) {
   test::ScratchDir dir;
   auto w = Writer::start(window_options(dir.db(), 400ms));
-  // The new database's power_cycle event is the first commit.
+  // The new database's boot event is the first commit.
   ASSERT_TRUE(wait_for([&] { return w->stats().batches >= 1; }, 10s));
   const auto b0 = w->stats().batches;
   const auto t0 = std::chrono::steady_clock::now();

@@ -185,9 +185,21 @@ struct Config {
   [[nodiscard]] const Level* find_level(std::string_view name) const;
 };
 
-// All problems found, one per line "FILE:LINE: key 'K': message".
+// One problem of a configuration file: where, which key, what.
+struct ConfigProblem {
+  std::string file;
+  int line = 0;
+  std::string key;      // "bus[0].baud"; empty for a problem of the file (TOML syntax)
+  std::string message;  // "expected an integer in [1200, 4000000], got a string"
+  // "FILE:LINE: key 'K': message" (no key: "FILE:LINE: message").
+  [[nodiscard]] std::string text() const;
+};
+
+// All problems found (every one, in file order of discovery, each once), as lines
+// "FILE:LINE: key 'K': message" and as fields.
 struct ConfigError {
   std::vector<std::string> problems;
+  std::vector<ConfigProblem> items;  // the same problems, field by field
   [[nodiscard]] std::string message() const;
 };
 
@@ -195,6 +207,11 @@ struct ConfigError {
 // in string values expand from the environment (an undefined ${VAR} is an error).
 Result<Config, ConfigError> parse(std::string_view toml_text, std::string_view name);
 Result<Config, ConfigError> load_file(const std::string& path);
+
+// Warnings about a valid configuration that only the machine can answer: each serial bus
+// whose device does not exist now ("FILE:LINE: key 'bus[0].device': warning: ..."). Not
+// errors: a USB adapter may be plugged in later, and plumbd retries its port.
+std::vector<std::string> device_warnings(const Config& cfg);
 
 // The annotated example shipped in config/plumbd.example.toml, compiled in.
 std::string_view embedded_default();

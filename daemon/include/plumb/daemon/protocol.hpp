@@ -112,6 +112,9 @@ struct Request {
   std::int64_t limit = 1000;       // events: most recent first, at most this many
   storage::Calibration calibration;  // calib.apply: parsed from the document
   std::string reason;                // calib.apply / calib.rollback: free text for the log
+  // calib.rollback "to": a calibration id, or 0 for "none" (the identity); absent: one step
+  // back in the sensor's history (docs/protocol.md).
+  std::optional<std::int64_t> rollback_to;
   // Field calibration (docs/protocol.md "Calibration sessions").
   std::int64_t session_id = 0;              // calib.session.*: "session"
   std::vector<std::int64_t> session_ids;    // calib.solve / calib.apply: "sessions"

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "plumb/config/config.hpp"
+#include "plumb/daemon/reload_outcome.hpp"
 #include "plumb/daemon/bus_factory.hpp"
 #include "plumb/daemon/pipeline.hpp"
 #include "plumb/poller/bus_poller.hpp"
@@ -115,6 +116,11 @@ class Runtime {
   // state survives a reload that replaces the writer. Main thread.
   void power_fail(bool asserted, const std::string& detail);
 
+  // The outcome of the last reload, applied or refused (main thread: main.cpp notes it after
+  // each reload, `status` shows it).
+  void note_reload(ReloadOutcome outcome) { last_reload_ = std::move(outcome); }
+  [[nodiscard]] const std::optional<ReloadOutcome>& last_reload() const { return last_reload_; }
+
   // Test hook: makes the pipeline thread stop ticking (a stalled scheduler) so that a test can
   // show the watchdog is no longer fed.
   void stall_for_test() { stall_.store(true); }
@@ -175,6 +181,7 @@ class Runtime {
   bool power_failing_ = false;  // guarded by writer_mu_
   std::atomic<std::int64_t> pipeline_tick_mono_ns_{0};
   std::atomic<std::uint64_t> samples_dropped_{0};
+  std::optional<ReloadOutcome> last_reload_;
 };
 
 }  // namespace plumb::daemon

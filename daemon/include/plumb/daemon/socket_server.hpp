@@ -24,9 +24,11 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "plumb/daemon/peer_auth.hpp"
 #include "plumb/daemon/protocol.hpp"
+#include "plumb/daemon/reload_outcome.hpp"
 #include "plumb/drivers/serial_port.hpp"
 #include "plumb/result.hpp"
 
@@ -79,7 +81,14 @@ class SocketServer {
   // Accepts, reads, answers, writes; never blocks on a client.
   void service();
   // A client asked for a configuration reload (the main loop performs it, as for SIGHUP).
+  // The client's `reload` is answered by reload_done(), once the reload is done.
   bool take_reload_request() noexcept;
+  // Answers every `reload` request taken so far with the outcome (applied or refused).
+  void reload_done(const ReloadOutcome& outcome);
+  // Problems of the access set-up for `status` (a configured group that does not exist).
+  [[nodiscard]] const std::vector<std::string>& access_warnings() const noexcept {
+    return access_warnings_;
+  }
   [[nodiscard]] std::size_t clients() const noexcept { return clients_.size(); }
   // Reply bytes queued for all clients together (bounded by max_queued_bytes_total, plus
   // at most one reply per client).
@@ -118,6 +127,13 @@ class SocketServer {
   std::unique_ptr<RequestWorker> worker_;  // destroyed before the clients it answers
   std::uint64_t next_serial_ = 0;
   bool reload_requested_ = false;
+  struct ReloadWaiter {
+    int fd;
+    std::uint64_t serial;
+    std::string id_json;
+  };
+  std::vector<ReloadWaiter> reload_waiters_;  // `reload` requests not answered yet
+  std::vector<std::string> access_warnings_;
   std::int64_t next_watch_mono_ns_ = 0;
   // sensor -> monotonic time of the last reading sent: readings are told apart by the
   // monotonic clock, so a wall clock stepped back does not silence watch (issue 17).

@@ -80,7 +80,8 @@ struct TowerBucket {
 // Event kinds. The stored text is to_string(kind).
 enum class EventKind : std::uint8_t {
   sensor_state,  // a sensor changed state (ok, degraded, faulted, ...)
-  power_cycle,   // a new kernel boot id was seen
+  power_cycle,   // a sensor's power switch cycled (its detail says which step); before
+                 // issue 13 also the gateway's boot record, read back as `boot`
   daemon_start,
   daemon_stop,
   reload,              // configuration reload
@@ -93,6 +94,7 @@ enum class EventKind : std::uint8_t {
   tower_reference,     // a tower's reference epoch was set (docs/conventions.md §5); detail: which
   power_fail,          // the power-fail input was asserted: everything buffered was committed
   power_restored,      // the power-fail input was released again (the cut did not come)
+  boot,                // a new kernel boot id was seen (detail "boot ID"; docs/storage.md)
   // Stored as text (events.kind): a new kind needs no migration; append here, and keep
   // event_kind_from_string's loop ending at the last one.
 };

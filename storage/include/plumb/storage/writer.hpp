@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <functional>
 #include <future>
+#include <optional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -175,8 +176,10 @@ class Writer {
                                                        std::string reason);
   std::future<SqlStatus> activate_calibration(std::string sensor_id, std::int64_t calibration_id,
                                               std::string who, std::string reason);
-  // Re-activates the calibration active before the current one.
-  std::future<SqlResult<std::int64_t>> rollback_calibration(std::string sensor_id, std::string who);
+  // Activates the calibration one step back in the sensor's history, or `to` (0: none);
+  // answers the calibration now active (docs/storage.md "Calibration rollback history").
+  std::future<SqlResult<std::int64_t>> rollback_calibration(
+      std::string sensor_id, std::string who, std::optional<std::int64_t> to = std::nullopt);
   std::future<SqlResult<std::int64_t>> open_session(std::string sensor_id, std::string label,
                                                     std::int64_t start_utc_ns);
   std::future<SqlStatus> close_session(std::int64_t session_id, std::int64_t end_utc_ns);

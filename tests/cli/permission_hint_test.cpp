@@ -1,0 +1,56 @@
+// SPDX-License-Identifier: Apache-2.0
+// Issue 13: the advice on a refused connection names plumbd's configured read group (from
+// the access note beside the socket), never the socket file's fallback group.
+#include "permission_hint.hpp"
+
+#include <gtest/gtest.h>
+#include <stdlib.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace {
+
+struct Dir {
+  Dir() {
+    char tmpl[] = "/tmp/plumb-hint-XXXXXX";
+    path = mkdtemp(tmpl);
+  }
+  ~Dir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+  std::string path;
+};
+
+TEST(PermissionHint, NamesTheConfiguredGroup) {
+  Dir d;
+  const std::string sock = d.path + "/plumbd.sock";
+  std::ofstream(sock + ".access")
+      << R"({"read_group":"plumb","read_group_exists":true,"admin_group":"plumb-admin","admin_group_exists":true})";
+  const auto h = plumbctl::permission_hint(sock);
+  EXPECT_NE(h.find("join the group 'plumb' (sudo usermod -aG plumb $USER"), std::string::npos) << h;
+}
+
+TEST(PermissionHint, SaysWhenTheConfiguredGroupDoesNotExist) {
+  Dir d;
+  const std::string sock = d.path + "/plumbd.sock";
+  std::ofstream(sock + ".access")
+      << R"({"read_group":"plumb","read_group_exists":false,"admin_group":"plumb-admin","admin_group_exists":false})";
+  const auto h = plumbctl::permission_hint(sock);
+  EXPECT_NE(h.find("socket.read_group 'plumb' does not exist on this machine"), std::string::npos)
+      << h;
+  EXPECT_NE(h.find("groupadd plumb"), std::string::npos) << h;
+  EXPECT_EQ(h.find("'root'"), std::string::npos) << h;
+}
+
+TEST(PermissionHint, WithoutANoteNamesTheSettingNotTheFileGroup) {
+  Dir d;
+  const auto h = plumbctl::permission_hint(d.path + "/plumbd.sock");
+  EXPECT_NE(h.find("socket.read_group (default 'plumb'"), std::string::npos) << h;
+  EXPECT_EQ(h.find("'root'"), std::string::npos) << h;
+}
+
+}  // namespace

@@ -18,9 +18,16 @@ void push(Position& p, std::int64_t id) {
   p.at = static_cast<long>(p.stack.size()) - 1;
 }
 
-// Moves to the nearest entry below the position that holds id; false when there is none.
-bool step_back_to(Position& p, std::int64_t id) {
+// Moves to the nearest entry below the position that holds id, else to the nearest above
+// it (a --to forward: redo); false when the stack does not hold id.
+bool move_to(Position& p, std::int64_t id) {
   for (long j = p.at - 1; j >= 0; --j) {
+    if (p.stack[static_cast<std::size_t>(j)] == id) {
+      p.at = j;
+      return true;
+    }
+  }
+  for (long j = p.at + 1; j < static_cast<long>(p.stack.size()); ++j) {
     if (p.stack[static_cast<std::size_t>(j)] == id) {
       p.at = j;
       return true;
@@ -38,7 +45,7 @@ Result<RollbackPlan> plan_rollback(const std::vector<CalibrationActivation>& act
     const bool rollback = a.reason.rfind(kRollbackReason, 0) == 0;
     if (rollback && a.calibration_id == 0) {
       p.at = -1;
-    } else if (!rollback || !step_back_to(p, a.calibration_id)) {
+    } else if (!rollback || !move_to(p, a.calibration_id)) {
       push(p, a.calibration_id);
     }
   }

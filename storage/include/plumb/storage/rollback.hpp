@@ -6,10 +6,10 @@
 // Replay, oldest first: an activation that is not a rollback (an apply, a restore) drops the
 // stack above the current position and pushes its calibration (as an editor's undo does after
 // an edit); a rollback row (reason "rollback...") to calibration X moves the position to the
-// nearest entry below it holding X, or to "none" (before the stack) for 0; a rollback to an X
-// not below the position (an old toggling rollback, or --to a calibration that was undone and
-// replaced) is pushed like an apply. A plain rollback moves one entry down; below the first
-// entry there is nothing (--to none returns to the identity).
+// nearest entry below it holding X, else to the nearest above it (a --to forward, or an old
+// toggling rollback), or to "none" (before the stack) for 0; an X the stack does not hold (a
+// calibration undone and replaced) is pushed like an apply. A plain rollback moves one entry
+// down; below the first entry there is nothing (--to none returns to the identity).
 #pragma once
 
 #include <cstdint>

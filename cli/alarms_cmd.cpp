@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // plumbctl alarms [--json] and plumbctl alarms ack ID --reason TEXT (docs/alarms.md,
-// docs/protocol.md `alarms`, `alarms.ack`), and the part of `status`'s exit code that the
-// alarms decide (alarm_status_exit).
+// docs/protocol.md `alarms`, `alarms.ack`), and status's line counting them (the exit code
+// they decide is status_exit.cpp's, with the other Nagios-style reasons).
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
@@ -16,10 +16,6 @@ namespace plumbctl {
 namespace {
 
 using json = nlohmann::ordered_json;
-// status's exit code from the alarms (docs/alarms.md "plumbctl"): Nagios' warning and
-// critical.
-constexpr int kAlarmExitWarn = 1;
-constexpr int kAlarmExitAlarm = 2;
 
 struct AlarmArgs {
   std::string socket;
@@ -86,19 +82,14 @@ int run_ack(const AlarmArgs& a) {
 
 }  // namespace
 
-int alarm_status_exit(const nlohmann::ordered_json& status, bool print) {
+void print_alarm_counts(const nlohmann::ordered_json& status) {
   const auto it = status.find("alarms");
-  if (it == status.end() || !it->is_object()) return kExitOk;  // a daemon without alarms
+  if (it == status.end() || !it->is_object()) return;  // a daemon without alarms
   const auto& c = *it;
-  const int alarm = c.value("alarm", 0), warn = c.value("warn", 0);
-  if (print && c.value("configured", 0) > 0) {
-    fmt::print("alarms: {} configured, {} active ({} alarm, {} warn, {} acknowledged)\n",
-               c.value("configured", 0), c.value("active", 0), alarm, warn,
-               c.value("acknowledged", 0));
-  }
-  if (alarm > 0) return kAlarmExitAlarm;
-  if (warn > 0) return kAlarmExitWarn;
-  return kExitOk;
+  if (c.value("configured", 0) == 0) return;
+  fmt::print("alarms: {} configured, {} active ({} alarm, {} warn, {} acknowledged)\n",
+             c.value("configured", 0), c.value("active", 0), c.value("alarm", 0),
+             c.value("warn", 0), c.value("acknowledged", 0));
 }
 
 void register_alarms(CLI::App& app, int* exit_code) {

@@ -36,9 +36,9 @@ void register_probe(CLI::App& app, int* exit_code);  // probe_cmd.cpp (needs plu
 void register_daemon(CLI::App& app, int* exit_code);
 // alarms_cmd.cpp: plumbctl alarms [ack] (docs/alarms.md).
 void register_alarms(CLI::App& app, int* exit_code);
-// The exit code `status` owes its alarms (docs/alarms.md "plumbctl"): 2 with an
-// unacknowledged alarm, 1 with a warning, else 0; with print, a line counting them.
-int alarm_status_exit(const nlohmann::ordered_json& status, bool print);
+// status's line counting the alarms, when any are configured (docs/alarms.md "plumbctl");
+// their share of the exit code is status_verdict's (status_exit.hpp).
+void print_alarm_counts(const nlohmann::ordered_json& status);
 void register_export(CLI::App& app, int* exit_code);  // export_cmd.cpp: plumbctl export
 // A prism layout CSV `prism,n_m,e_m,u_m` (geodesy_cmd.cpp; errors name FILE:LINE:COL).
 plumb::Result<std::vector<plumb::model::LayoutPoint>> load_layout_file(const std::string& path);

@@ -7,6 +7,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS plumbd.example.to
 configure_file(embedded_default.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_default.cpp @ONLY)
 
 add_library(plumb_config STATIC src/config.cpp src/alarm_config.cpp src/uplink_config.cpp
+            src/problems.cpp src/suggest.cpp src/device_check.cpp src/bus_capacity.cpp
             ${CMAKE_CURRENT_BINARY_DIR}/embedded_default.cpp)
 add_library(plumb::config ALIAS plumb_config)
 target_include_directories(plumb_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

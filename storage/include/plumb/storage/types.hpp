@@ -96,7 +96,8 @@ struct TowerBucket {
 // Event kinds. The stored text is to_string(kind).
 enum class EventKind : std::uint8_t {
   sensor_state,  // a sensor changed state (ok, degraded, faulted, ...)
-  power_cycle,   // a new kernel boot id was seen
+  power_cycle,   // a sensor's power switch cycled (its detail says which step); before
+                 // issue 13 also the gateway's boot record, read back as `boot`
   daemon_start,
   daemon_stop,
   reload,              // configuration reload
@@ -121,6 +122,7 @@ enum class EventKind : std::uint8_t {
   alarm_acknowledged,  // an administrator acknowledged an active alarm
   alarm_hook_failed,   // the on_alarm program failed, timed out or a run was dropped
   clock_sync,          // the kernel's clock-sync state changed (adjtimex); detail: which way
+  boot,                // a new kernel boot id was seen (detail "boot ID"; docs/storage.md)
   // Stored as text (events.kind): a new kind needs no migration; append here, and keep
   // event_kind_from_string's loop ending at the last one.
 };

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <future>
 #include <optional>
@@ -186,6 +187,10 @@ void Reprocessor::run() {
       continue;
     }
     job->done_rows += static_cast<std::int64_t>(rows->size());
+    // The total was counted from the committed samples when the job was made; a sample
+    // stamped before the apply but still on its way through the pipeline then is committed
+    // later and re-corrected too, so the total follows what was really done.
+    job->total_rows = std::max(job->total_rows, job->done_rows);
     job->next_utc_ns = rows->back().sample.time.utc_ns + 1;
     job->updated_utc_ns = utc_ns();
     std::future<storage::SqlStatus> f;

@@ -9,6 +9,11 @@ target_compile_definitions(plumb_daemon_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE
                            PLUMB_SCENARIO="${PROJECT_SOURCE_DIR}/sim/scenarios/tower3.json")
 add_dependencies(plumb_daemon_tests plumbd plumbsim plumbctl plumb_clock_shift_shim
                  plumb_clock_unsync_shim)
+# g++ 12 with -fsanitize=address reports a false -Wmaybe-uninitialized inside libstdc++'s
+# std::regex (std::function in _State, instantiated by times_cli_test.cpp's patterns); the
+# warning is off for that one file, the rest of the tree keeps it as an error.
+set_source_files_properties(times_cli_test.cpp PROPERTIES COMPILE_OPTIONS
+                            -Wno-maybe-uninitialized)
 
 # LD_PRELOAD shim that shifts the wall clock of the real plumbd (clock_step_test.cpp).
 add_library(plumb_clock_shift_shim MODULE clock_shift_shim.cpp)

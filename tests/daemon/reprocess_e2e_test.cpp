@@ -269,7 +269,13 @@ TEST(ReprocessEndToEnd, HistoryRecorrectedRollupsRebuiltPollingNeverStalls) {
     }
   }
   EXPECT_EQ(lines.back()["state"], "done") << lines.back().dump();
-  EXPECT_EQ(lines.back()["done"], total);
+  // Samples polled just before the apply but still in the pipeline when the job counted its
+  // total are committed later and re-corrected too: the final total may exceed the first by
+  // the few polls in flight, and done equals it.
+  const std::int64_t final_total = lines.back()["total"].get<std::int64_t>();
+  EXPECT_GE(final_total, total);
+  EXPECT_LE(final_total - total, 50) << "more than the polls in flight at the apply";
+  EXPECT_EQ(lines.back()["done"], final_total);
   EXPECT_DOUBLE_EQ(lines.back()["fraction"].get<double>(), 1.0);
 
   // reprocess-status: the table, and --follow on a terminal draws the bar (complete).
@@ -279,12 +285,12 @@ TEST(ReprocessEndToEnd, HistoryRecorrectedRollupsRebuiltPollingNeverStalls) {
     EXPECT_NE(ro.find("JOB"), std::string::npos) << ro;
     EXPECT_NE(ro.find("done"), std::string::npos) << ro;
     EXPECT_NE(ro.find("100.0%"), std::string::npos) << ro;
-    EXPECT_NE(ro.find(std::to_string(total)), std::string::npos) << ro;
+    EXPECT_NE(ro.find(std::to_string(final_total)), std::string::npos) << ro;
     auto [ps, po] = plumbctl_on_pty(dir, {"calib", "reprocess-status", "jy1", "--follow"});
     ASSERT_EQ(ps, 0) << po;
     const std::string bar = "\rreprocess job " + std::to_string(job_id) + " [" +
-                            std::string(40, '#') + "] 100.0% " + std::to_string(total) + "/" +
-                            std::to_string(total) + " done";
+                            std::string(40, '#') + "] 100.0% " + std::to_string(final_total) + "/" +
+                            std::to_string(final_total) + " done";
     EXPECT_NE(po.find(bar), std::string::npos) << po;
     EXPECT_EQ(po.find('{'), std::string::npos) << "JSON on a terminal: " << po;
   }

@@ -52,7 +52,10 @@ TEST(ClockSync, UnsynchronisedClockShowsInStatusAndEvents) {
   plumb::testing::TempDir flag_dir;
   const std::string flag = flag_dir / "unsync";
   std::ofstream(flag) << "1";
-  const Daemon d("", {{"LD_PRELOAD", PLUMB_CLOCK_UNSYNC_SHIM}, {"PLUMB_CLOCK_UNSYNC_FILE", flag}});
+  const Daemon d("", {{"LD_PRELOAD", PLUMB_CLOCK_UNSYNC_SHIM},
+                     {"PLUMB_CLOCK_UNSYNC_FILE", flag},
+                     // An ASan build of plumbd accepts a preloaded library ahead of its runtime.
+                     {"ASAN_OPTIONS", "verify_asan_link_order=0"}});
   ASSERT_TRUE(d.ready()) << d.log();
 
   json st = call(d, "status");

@@ -61,6 +61,7 @@ class SilentBroker {
       std::vector<pollfd> p{{listen_, POLLIN, 0}};
       for (auto& c : conns) p.push_back({c.fd, POLLIN, 0});
       if (::poll(p.data(), p.size(), 100) <= 0) continue;
+      const std::size_t polled = p.size() - 1;  // a connection accepted below was not polled
       if (p[0].revents & POLLIN) {
         const int fd = ::accept4(listen_, nullptr, nullptr, SOCK_CLOEXEC);
         if (fd >= 0) {
@@ -69,7 +70,7 @@ class SilentBroker {
           counts_.push_back(0);
         }
       }
-      for (std::size_t i = 0; i < conns.size(); ++i) {
+      for (std::size_t i = 0; i < polled; ++i) {
         if (!(p[i + 1].revents & (POLLIN | POLLHUP))) continue;
         char b[65536];
         const ssize_t n = ::recv(conns[i].fd, b, sizeof b, 0);
@@ -160,7 +161,15 @@ reconnect_max_s = 1
   EXPECT_GE(counts[0], 3);
   EXPECT_LE(max_in_flight, 4);
   const long rss_last = status_kb(d.pid(), "VmRSS");
+#if defined(__SANITIZE_ADDRESS__)
+  // An ASan build of plumbd keeps freed memory in its quarantine (up to 256 MiB), so its
+  // RSS grows with every allocation: the bound holds for the real build only; the window
+  // bounds above are what holds memory and are checked in both.
+  (void)rss_first;
+  (void)rss_last;
+#else
   EXPECT_LT(rss_last - rss_first, 2048) << rss_first << " kB then " << rss_last << " kB";
+#endif
   EXPECT_NE(d.log().find("not acknowledged within 3 s"), std::string::npos);
 }
 

@@ -62,10 +62,7 @@ int exit_for(pd::DriverErrc c) {
   switch (c) {
     case pd::DriverErrc::invalid_config:
       return kExitUsage;
-    case pd::DriverErrc::port_busy:
-    case pd::DriverErrc::port_unavailable:
-      return kExitUnavailable;
-    default:
+    default:  // port busy or unavailable, timeouts, bad frames: the device cannot be read
       return kExitUnavailable;
   }
 }
@@ -115,7 +112,7 @@ int run_probe_sensor(const ProbeArgs& a) {
   }
   ProbeArgs run = a;
   run.driver = ps->sensor.driver;
-  for (const auto& [k, v] : ps->sensor.options) run.options.push_back(k + "=" + v);
+  for (const auto& [k, v] : ps->sensor.options) run.options.push_back(fmt::format("{}={}", k, v));
   return read_loop(run, *bus.value(), ps->sensor.address, &*ps);
 }
 

@@ -98,8 +98,9 @@ std::string AlarmHook::run_one(const HookRun& run) {
   for (char** e = environ; e != nullptr && *e != nullptr; ++e) {
     if (std::strncmp(*e, kPrefix, std::strlen(kPrefix)) != 0) env.emplace_back(*e);
   }
-  for (const auto& [k, v] : run.env) env.push_back(k + "=" + v);
+  for (const auto& [k, v] : run.env) env.push_back(fmt::format("{}={}", k, v));
   std::vector<char*> envp;
+  envp.reserve(env.size() + 1);
   for (auto& s : env) envp.push_back(s.data());
   envp.push_back(nullptr);
   std::string path = settings_.command;

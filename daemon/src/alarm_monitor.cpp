@@ -152,6 +152,7 @@ void AlarmMonitor::reconfigure(const config::Config& cfg, std::int64_t now_mono_
     std::lock_guard lk(mu_);
     const auto before = engine_->list();
     std::vector<std::pair<alarms::AlarmSpec, alarms::AlarmStatus>> kept;
+    kept.reserve(before.size());
     for (const auto& v : before) kept.emplace_back(*v.spec, v.status);
     build(cfg, now_mono_ns);
     for (const auto& k : kept) {

@@ -73,7 +73,7 @@ Result<std::vector<storage::Recorrection>> correct_chunk(const config::Config& c
                                              job.calibration_id};
       }
     }
-    out.push_back(std::move(r));
+    out.push_back(r);
   }
   return out;
 }

@@ -90,7 +90,7 @@ std::uint64_t proc_write_bytes() {
 }  // namespace
 
 Result<std::unique_ptr<Runtime>> Runtime::start(config::Config cfg, RuntimeOptions options) {
-  std::unique_ptr<Runtime> rt(new Runtime(std::move(cfg), options));
+  std::unique_ptr<Runtime> rt(new Runtime(std::move(cfg), std::move(options)));
   rt->start_write_bytes_ = proc_write_bytes();
   rt->start_mono_ns_ = rt->clock_->now_ns();  // health() measures uptime on the same clock
   if (auto s = rt->start_writer(); !s) return unexpected(std::move(s).error());

@@ -92,7 +92,7 @@ std::size_t UplinkService::free_window() const {
   return in_flight_.size() >= window ? 0 : window - in_flight_.size();
 }
 
-bool UplinkService::send(std::size_t stream, uplink::Span span, std::vector<Message> messages,
+bool UplinkService::send(std::size_t stream, uplink::Span span, const std::vector<Message>& messages,
                          bool backlog) {
   // The window (max_inflight): a batch waits while it does not fit, unless nothing is in
   // flight (one batch is at most one message per sensor, docs/uplink.md "Memory").
@@ -193,7 +193,7 @@ bool UplinkService::pump_samples(storage::Reader& r, bool backlog) {
       }
     }
   }
-  return send(kSamples, *span, std::move(messages), backlog);
+  return send(kSamples, *span, messages, backlog);
 }
 
 bool UplinkService::pump_tower(storage::Reader& r, bool backlog) {
@@ -226,7 +226,7 @@ bool UplinkService::pump_tower(storage::Reader& r, bool backlog) {
   }
   std::vector<Message> messages;
   if (!keep.empty()) messages.push_back({topics_.tower(), uplink::tower_payload(tower_id_, tower_base_, keep)});
-  return send(kTower, *span, std::move(messages), backlog);
+  return send(kTower, *span, messages, backlog);
 }
 
 bool UplinkService::pump_events(storage::Reader& r, bool backlog) {
@@ -258,7 +258,7 @@ bool UplinkService::pump_events(storage::Reader& r, bool backlog) {
     }
   }
   messages.insert(messages.begin(), Message{topics_.event(), uplink::events_payload(tower_id_, list)});
-  return send(kEvents, *span, std::move(messages), backlog);
+  return send(kEvents, *span, messages, backlog);
 }
 
 void UplinkService::pump() {

@@ -79,7 +79,8 @@ class UplinkService {
   std::optional<uplink::Key> events_head(storage::Reader& r);
   void check_gap(storage::Reader& r);
   // Publishes the messages as one batch of `stream` covering span; false: the window is full.
-  bool send(std::size_t stream, uplink::Span span, std::vector<Message> messages, bool backlog);
+  bool send(std::size_t stream, uplink::Span span, const std::vector<Message>& messages,
+            bool backlog);
   std::size_t free_window() const;
   void save_cursors(bool force);
   void count_backlog(storage::Reader& r);

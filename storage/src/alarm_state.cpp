@@ -40,7 +40,8 @@ SqlStatus upsert_state(Db& db, const AlarmStateRow& r) {
 
 }  // namespace
 
-std::future<SqlStatus> Writer::save_alarm_state(AlarmStateRow row, std::optional<Event> event) {
+std::future<SqlStatus> Writer::save_alarm_state(AlarmStateRow row,
+                                                 const std::optional<Event>& event) {
   // On failure (a fault, or the writer stopping before it ran) the event goes on as an
   // ordinary one: it is buffered and retried like every event, so it is not lost.
   auto then = [this, event](const SqlStatus& st) {

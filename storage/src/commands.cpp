@@ -149,9 +149,10 @@ std::future<SqlResult<std::int64_t>> Writer::add_calibration(Calibration c, bool
   return std::move(answer.future);
 }
 
-std::future<SqlStatus> Writer::activate_calibration(std::string sensor_id,
-                                                    std::int64_t calibration_id, std::string who,
-                                                    std::string reason) {
+std::future<SqlStatus> Writer::activate_calibration(const std::string& sensor_id,
+                                                    std::int64_t calibration_id,
+                                                    const std::string& who,
+                                                    const std::string& reason) {
   return submit(
       [=](Impl& db) -> SqlStatus {
         auto key = db.sensor_key(sensor_id);
@@ -164,8 +165,8 @@ std::future<SqlStatus> Writer::activate_calibration(std::string sensor_id,
       true);
 }
 
-std::future<SqlResult<std::int64_t>> Writer::rollback_calibration(std::string sensor_id,
-                                                                  std::string who,
+std::future<SqlResult<std::int64_t>> Writer::rollback_calibration(const std::string& sensor_id,
+                                                                  const std::string& who,
                                                                   std::optional<std::int64_t> to) {
   auto id = std::make_shared<std::int64_t>(0);
   auto answer = with_value(id);
@@ -209,7 +210,8 @@ std::future<SqlResult<std::int64_t>> Writer::rollback_calibration(std::string se
   return std::move(answer.future);
 }
 
-std::future<SqlResult<std::int64_t>> Writer::open_session(std::string sensor_id, std::string label,
+std::future<SqlResult<std::int64_t>> Writer::open_session(const std::string& sensor_id,
+                                                          const std::string& label,
                                                           std::int64_t start_utc_ns) {
   auto id = std::make_shared<std::int64_t>(0);
   auto answer = with_value(id);
@@ -277,7 +279,8 @@ std::future<SqlStatus> Writer::close_session(std::int64_t session_id, std::int64
 }
 
 std::future<SqlResult<std::int64_t>> Writer::mark_session(std::int64_t session_id,
-                                                          std::int64_t utc_ns, std::string note) {
+                                                          std::int64_t utc_ns,
+                                                          const std::string& note) {
   auto seq = std::make_shared<std::int64_t>(0);
   auto answer = with_value(seq);
   (void)submit(

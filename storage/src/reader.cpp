@@ -416,7 +416,7 @@ SqlResult<std::vector<SessionReading>> Reader::session_readings(std::int64_t ses
     r.y_deg = decode_or_nan(st->col_opt_int(3), kAngleUnitsPerDeg);
     if (!st->is_null(4)) r.temperature_c = decode(st->col_int(4), kTempUnitsPerC);
     r.quality = static_cast<std::uint32_t>(st->col_int(5));
-    out.push_back(std::move(r));
+    out.push_back(r);
   }
   if (rc != SQLITE_DONE) return unexpected(db_.error("session readings"));
   return out;

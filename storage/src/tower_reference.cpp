@@ -81,10 +81,10 @@ SqlStatus insert_reference(Db& db, TowerReference& r) {
 
 }  // namespace
 
-std::future<SqlResult<TowerReference>> Writer::set_tower_reference(std::string tower_id,
+std::future<SqlResult<TowerReference>> Writer::set_tower_reference(const std::string& tower_id,
                                                                    std::int64_t epoch_utc_ns,
                                                                    std::int64_t tolerance_ns,
-                                                                   std::string set_by) {
+                                                                   const std::string& set_by) {
   auto out = std::make_shared<TowerReference>();
   auto promise = std::make_shared<std::promise<SqlResult<TowerReference>>>();
   auto future = promise->get_future();

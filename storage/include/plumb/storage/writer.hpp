@@ -177,19 +177,22 @@ class Writer {
   // every item queued before them) in their own transaction. Not for the poll thread.
   std::future<SqlResult<std::int64_t>> add_calibration(Calibration calibration, bool activate,
                                                        std::string reason);
-  std::future<SqlStatus> activate_calibration(std::string sensor_id, std::int64_t calibration_id,
-                                              std::string who, std::string reason);
+  std::future<SqlStatus> activate_calibration(const std::string& sensor_id,
+                                              std::int64_t calibration_id, const std::string& who,
+                                              const std::string& reason);
   // Activates the calibration one step back in the sensor's history, or `to` (0: none);
   // answers the calibration now active (docs/storage.md "Calibration rollback history").
   std::future<SqlResult<std::int64_t>> rollback_calibration(
-      std::string sensor_id, std::string who, std::optional<std::int64_t> to = std::nullopt);
-  std::future<SqlResult<std::int64_t>> open_session(std::string sensor_id, std::string label,
+      const std::string& sensor_id, const std::string& who,
+      std::optional<std::int64_t> to = std::nullopt);
+  std::future<SqlResult<std::int64_t>> open_session(const std::string& sensor_id,
+                                                    const std::string& label,
                                                     std::int64_t start_utc_ns);
   std::future<SqlStatus> close_session(std::int64_t session_id, std::int64_t end_utc_ns);
   // Records the next pointing epoch of an open session; answers its sequence number (1..).
   // Fails (SQLITE_NOTFOUND) when the session does not exist or is closed.
   std::future<SqlResult<std::int64_t>> mark_session(std::int64_t session_id, std::int64_t utc_ns,
-                                                    std::string note);
+                                                    const std::string& note);
   // Stores a job file of a session (bytes, name, result); answers its id.
   std::future<SqlResult<std::int64_t>> add_session_file(SessionFile file);
   // Inserts (id 0) or replaces a reprocess job row; answers its id.
@@ -204,15 +207,15 @@ class Writer {
   // (levels 1..n) nearest epoch_utc_ns, at most tolerance_ns away, into tower_references and
   // records an event tower_reference, in one transaction; answers the stored reference.
   // Fails with SQLITE_NOTFOUND (message for people) when no stored values are that near.
-  std::future<SqlResult<TowerReference>> set_tower_reference(std::string tower_id,
+  std::future<SqlResult<TowerReference>> set_tower_reference(const std::string& tower_id,
                                                              std::int64_t epoch_utc_ns,
                                                              std::int64_t tolerance_ns,
-                                                             std::string set_by);
+                                                             const std::string& set_by);
   // Stores an alarm's state (docs/alarms.md "Restart"; replaces its row) and, when given, its
   // event, in one transaction, committed at once (storage/src/alarm_state.cpp). When the
   // command fails (a storage fault) the event is queued again as an ordinary event, which is
   // kept and retried; the state row then waits for the alarm's next change.
-  std::future<SqlStatus> save_alarm_state(AlarmStateRow row, std::optional<Event> event);
+  std::future<SqlStatus> save_alarm_state(AlarmStateRow row, const std::optional<Event>& event);
   // Runs one retention step now (tests); the thread also does this periodically.
   std::future<SqlStatus> prune_now();
   // Lets tests and a configuration reload change PRAGMA max_page_count; applied at the next

@@ -6,7 +6,9 @@ file(READ ${CMAKE_CURRENT_SOURCE_DIR}/plumbd.example.toml PLUMB_DEFAULT_CONFIG_T
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS plumbd.example.toml)
 configure_file(embedded_default.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_default.cpp @ONLY)
 
-add_library(plumb_config STATIC src/config.cpp src/alarm_config.cpp src/uplink_config.cpp
+add_library(plumb_config STATIC src/config.cpp src/toml_reader.cpp src/tower_reader.cpp
+            src/bus_reader.cpp src/sensor_reader.cpp src/settings_reader.cpp src/cross_check.cpp
+            src/alarm_config.cpp src/uplink_config.cpp
             src/problems.cpp src/suggest.cpp src/device_check.cpp src/bus_capacity.cpp
             ${CMAKE_CURRENT_BINARY_DIR}/embedded_default.cpp)
 add_library(plumb::config ALIAS plumb_config)

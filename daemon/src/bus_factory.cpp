@@ -49,10 +49,10 @@ std::int64_t transaction_deadline_ms(const config::Config& cfg, const config::Bu
     if (bus.protocol == drivers::kProtocolCanopen) ms += kCanopenSetupSdos * bus.can.sdo_timeout_ms;
     return ms;
   }
-  double frame_ms = 0.0;
-  for (const auto& s : cfg.sensors) {
-    if (s.bus == bus.name) frame_ms = std::max(frame_ms, config::estimated_transaction_ms(bus, s));
-  }
+  // One transaction's frames, when the bus has a sensor at all (the same for each of them).
+  const bool has_sensor = std::any_of(cfg.sensors.begin(), cfg.sensors.end(),
+                                      [&](const config::Sensor& s) { return s.bus == bus.name; });
+  const double frame_ms = has_sensor ? config::estimated_transaction_ms(bus) : 0.0;
   return bus.options.response_timeout_ms + bus.options.byte_timeout_ms +
          static_cast<std::int64_t>(frame_ms);
 }

@@ -52,6 +52,16 @@ std::span<const ProtocolInfo> protocols() noexcept {
   return infos;
 }
 
+std::span<const std::string_view> all_protocol_names() noexcept {
+  static const auto names = [] {
+    std::array<std::string_view, std::size(kTable)> a{};
+    std::transform(std::begin(kTable), std::end(kTable), a.begin(),
+                   [](const Entry& e) { return e.info.name; });
+    return a;
+  }();
+  return names;
+}
+
 const ProtocolInfo* find_protocol(std::string_view name) noexcept {
   for (const Entry& e : kTable)
     if (e.info.name == name) return &e.info;

@@ -180,8 +180,7 @@ TEST(Config, TransactionEstimateFollowsTheModbusTiming) {
   auto r = parse(kBase, "t.toml");
   ASSERT_TRUE(r);
   // 9600 8N1: 10 bits per char = 1.0417 ms; 21 bytes + 2 x 3.5 chars = 28 chars, + 20 ms.
-  EXPECT_NEAR(plumb::config::estimated_transaction_ms(r->buses[0], r->sensors[0]),
-              28.0 * 10.0 / 9.6 + 20.0, 1e-9);
+  EXPECT_NEAR(plumb::config::estimated_transaction_ms(r->buses[0]), 28.0 * 10.0 / 9.6 + 20.0, 1e-9);
 }
 
 }  // namespace

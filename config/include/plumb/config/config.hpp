@@ -224,8 +224,9 @@ std::string_view embedded_default();
 // True for the CAN protocols ("canopen", "j1939"), whose buses have no serial settings.
 bool is_can_protocol(std::string_view protocol) noexcept;
 
-// Estimated duration of one poll transaction of a sensor on a serial bus (request, reply,
-// two 3.5-character silences, the device turnaround), Modbus over Serial Line v1.02 §2.5.
-double estimated_transaction_ms(const Bus& bus, const Sensor& sensor);
+// Estimated duration of one poll transaction on a serial bus (request, reply, two
+// 3.5-character silences, the device turnaround): drivers/frame_timing.hpp, Modbus over
+// Serial Line v1.02 §2.5. The same for every sensor of the bus.
+double estimated_transaction_ms(const Bus& bus);
 
 }  // namespace plumb::config

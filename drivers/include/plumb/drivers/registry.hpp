@@ -21,6 +21,9 @@ struct ProtocolInfo {
 
 // Every bus protocol, in the table's order (serial ones first).
 std::span<const ProtocolInfo> protocols() noexcept;
+// The names of every bus protocol, in the table's order (the `protocol` choices of a
+// [[bus]], config/src/bus_reader.cpp).
+std::span<const std::string_view> all_protocol_names() noexcept;
 // The protocol of that name, or nullptr.
 const ProtocolInfo* find_protocol(std::string_view name) noexcept;
 // True for a protocol that runs on a CAN interface rather than a serial line.

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-// Reads the [uplink] table (uplink_config.cpp), called from config.cpp's read_sections.
+// Reads the [uplink] table (uplink_config.cpp), called from settings_reader.cpp's read_sections.
 #pragma once
 
 #include <functional>

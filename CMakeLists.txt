@@ -31,7 +31,8 @@ find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
 
 # Library folders, lowest first. Nothing below daemon/ includes from it.
-foreach(dir core model alarms drivers storage poller config uplink sim daemon plot cli systemd)
+foreach(dir core model alarms drivers storage protocol poller config uplink sim daemon plot cli
+            systemd)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -6,7 +6,8 @@ add_library(plumb_daemon STATIC ${PLUMB_DAEMON_SOURCES})
 add_library(plumb::daemon ALIAS plumb_daemon)
 target_include_directories(plumb_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(plumb_daemon PUBLIC plumb::core plumb::config plumb::model plumb::poller
-                      plumb::storage plumb::drivers plumb::uplink spdlog::spdlog
+                      plumb::storage plumb::protocol plumb::drivers plumb::uplink
+                      spdlog::spdlog
                       PRIVATE PkgConfig::SYSTEMD nlohmann_json::nlohmann_json fmt::fmt
                       plumb::warnings)
 target_compile_features(plumb_daemon PUBLIC cxx_std_20)

@@ -23,11 +23,13 @@ foreach(t ${PLUMB_FUZZ_TARGETS})
   target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
 
-# plumbd's socket request parser (daemon/src/protocol.cpp: pure text in, text out). Only that
-# source is instrumented; it links the uninstrumented plumb::storage for the event-kind names
-# and time formatting it calls.
-add_executable(fuzz_protocol protocol_fuzz.cpp ${PROJECT_SOURCE_DIR}/daemon/src/protocol.cpp)
-target_include_directories(fuzz_protocol PRIVATE ${PROJECT_SOURCE_DIR}/daemon/include)
+# The socket protocol's request parser and calibration-document reader (protocol/src: pure
+# text in, text out; plumbd parses every request line with it). Only those sources are
+# instrumented; they link the uninstrumented plumb::storage for the event-kind names.
+file(GLOB PLUMB_FUZZ_PROTOCOL_SOURCES ${PROJECT_SOURCE_DIR}/protocol/src/*.cpp)
+add_executable(fuzz_protocol protocol_fuzz.cpp ${PLUMB_FUZZ_PROTOCOL_SOURCES})
+target_include_directories(fuzz_protocol PRIVATE ${PROJECT_SOURCE_DIR}/protocol/include
+                           ${PROJECT_SOURCE_DIR}/protocol/src)
 target_link_libraries(fuzz_protocol PRIVATE plumb::storage plumb::model plumb::core nlohmann_json::nlohmann_json
                       fmt::fmt plumb::warnings)
 # -UNDEBUG: nlohmann-json's own assertions (JSON_ASSERT, e.g. operator[] of a missing key on a

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "plumb/daemon/peer_auth.hpp"
-#include "plumb/daemon/protocol.hpp"
+#include "plumb/protocol/protocol.hpp"
 #include "request_handler.hpp"
 
 namespace plumb::daemon {

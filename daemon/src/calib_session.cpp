@@ -15,6 +15,7 @@
 #include "plumb/model/apply.hpp"
 #include "plumb/model/calibration.hpp"
 #include "plumb/model/field_session.hpp"
+#include "plumb/protocol/calibration_document.hpp"
 #include "plumb/reading.hpp"
 #include "plumb/storage/reader.hpp"
 #include "plumb/time.hpp"
@@ -516,14 +517,19 @@ std::string apply_sessions(SlowRequest& q, storage::Reader* rd, Runtime& runtime
   storage::Calibration c;
   c.sensor_id = r.sensor;
   c.model = model::to_string(kind);
+  namespace pp = protocol;  // the stored parameter names (calibration_document.hpp)
   if (kind == model::CalibrationModelKind::additive) {
-    c.parameters = {{"pitch_correction_deg", cal->pitch_correction_deg, rep->additive.pitch.se_deg},
-                    {"roll_correction_deg", cal->roll_correction_deg, rep->additive.roll.se_deg}};
+    c.parameters = {
+        {std::string(pp::kParamPitchCorrectionDeg), cal->pitch_correction_deg,
+         rep->additive.pitch.se_deg},
+        {std::string(pp::kParamRollCorrectionDeg), cal->roll_correction_deg,
+         rep->additive.roll.se_deg}};
   } else {
     const auto& m = rep->mounting;
-    c.parameters = {{"yaw_deg", cal->yaw_deg, m.yaw_se_deg.value_or(0.0)},
-                    {"offset_x_deg", cal->offset_x_deg, m.offset_pitch_se_deg},
-                    {"offset_y_deg", cal->offset_y_deg, m.offset_roll_se_deg}};
+    c.parameters = {
+        {std::string(pp::kParamYawDeg), cal->yaw_deg, m.yaw_se_deg.value_or(0.0)},
+        {std::string(pp::kParamOffsetXDeg), cal->offset_x_deg, m.offset_pitch_se_deg},
+        {std::string(pp::kParamOffsetYDeg), cal->offset_y_deg, m.offset_roll_se_deg}};
   }
   json sessions = json::array();
   for (const auto& u : *used) {

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
+#include "sample_json.hpp"
+
 namespace plumb::daemon {
 
 std::string export_page(const protocol::Request& r, storage::Reader* rd) {
@@ -32,7 +34,7 @@ std::string export_page(const protocol::Request& r, storage::Reader* rd) {
   std::string samples = "[";
   for (std::size_t i = 0; i < rows->size(); ++i) {
     const auto& row = (*rows)[i];
-    std::string one = protocol::sample_json(row.sample);
+    std::string one = sample_json(row.sample);
     one.pop_back();  // the closing brace
     one += ",\"mono_ns\":" + std::to_string(row.sample.time.mono_ns) + ",\"boot_id\":" +
            json(row.boot_id).dump() + "}";

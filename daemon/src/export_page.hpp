@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "plumb/daemon/protocol.hpp"
+#include "plumb/protocol/protocol.hpp"
 #include "plumb/storage/reader.hpp"
 
 namespace plumb::daemon {

@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "plumb/protocol/calibration_document.hpp"
 
 namespace plumb::daemon {
 namespace {
@@ -35,19 +36,19 @@ Result<ActiveCalibration> from_stored(const storage::Calibration& stored) {
                             "finite",
                             stored.id, stored.sensor_id, stored.model, name));
   };
-  if (stored.model == "additive") {
+  if (stored.model == protocol::kModelAdditive) {
     a.calibration.model = model::CalibrationModelKind::additive;
-    auto p = need("pitch_correction_deg");
-    auto r = need("roll_correction_deg");
+    auto p = need(protocol::kParamPitchCorrectionDeg);
+    auto r = need(protocol::kParamRollCorrectionDeg);
     if (!p) return unexpected(std::move(p).error());
     if (!r) return unexpected(std::move(r).error());
     a.calibration.pitch_correction_deg = *p;
     a.calibration.roll_correction_deg = *r;
-  } else if (stored.model == "mounting") {
+  } else if (stored.model == protocol::kModelMounting) {
     a.calibration.model = model::CalibrationModelKind::mounting;
-    auto y = need("yaw_deg");
-    auto kx = need("offset_x_deg");
-    auto ky = need("offset_y_deg");
+    auto y = need(protocol::kParamYawDeg);
+    auto kx = need(protocol::kParamOffsetXDeg);
+    auto ky = need(protocol::kParamOffsetYDeg);
     if (!y) return unexpected(std::move(y).error());
     if (!kx) return unexpected(std::move(kx).error());
     if (!ky) return unexpected(std::move(ky).error());

@@ -6,6 +6,7 @@
 #include "alarm_requests.hpp"
 #include "calib_session.hpp"
 #include "export_page.hpp"
+#include "sample_json.hpp"
 #include "tower_reference.hpp"
 
 #include <fmt/format.h>
@@ -182,7 +183,7 @@ std::variant<std::string, SlowRequest> RequestHandler::handle(const protocol::Re
       json a = json::array();
       for (const auto& v : runtime_.sensors()) {
         if ((r.sensor.empty() || v.id == r.sensor) && v.latest) {
-          a.push_back(json::parse(protocol::sample_json(*v.latest)));
+          a.push_back(sample_to_json(*v.latest));
         }
       }
       return ok(r, {{"samples", a}});
@@ -626,10 +627,10 @@ std::string latest(const SlowRequest& q, storage::Reader* rd) {
   json a = json::array();
   for (const auto& [id, sample] : q.latest) {
     if (sample) {
-      a.push_back(json::parse(protocol::sample_json(*sample)));
+      a.push_back(sample_to_json(*sample));
     } else if (rd != nullptr) {  // nothing polled since start: the last stored one
       if (auto s = rd->latest(id); s && *s)
-        a.push_back(json::parse(protocol::sample_json((*s)->sample)));
+        a.push_back(sample_to_json((*s)->sample));
     }
   }
   return ok(q.request, {{"samples", a}});

@@ -25,7 +25,7 @@
 #include "plumb/config/config.hpp"
 #include "plumb/daemon/peer_auth.hpp"
 #include "plumb/daemon/pipeline.hpp"
-#include "plumb/daemon/protocol.hpp"
+#include "plumb/protocol/protocol.hpp"
 #include "plumb/storage/reader.hpp"
 #include "plumb/storage/sqlite.hpp"
 

@@ -21,11 +21,12 @@
 #include <memory>
 #include <variant>
 
-#include "plumb/daemon/protocol.hpp"
+#include "plumb/protocol/protocol.hpp"
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/time.hpp"
 #include "request_handler.hpp"
 #include "request_worker.hpp"
+#include "sample_json.hpp"
 #include "socket_access_note.hpp"
 
 namespace plumb::daemon {
@@ -586,7 +587,7 @@ void SocketServer::feed_watchers() {
     auto& last = watch_last_mono_ns_[v.id];
     if (v.latest->time.mono_ns <= last) continue;
     last = v.latest->time.mono_ns;
-    fresh.emplace_back(v.id, protocol::sample_json(*v.latest));
+    fresh.emplace_back(v.id, sample_json(*v.latest));
   }
   std::vector<int> keys;
   for (Client* c : watchers) {

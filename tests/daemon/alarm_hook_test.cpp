@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "../../daemon/src/alarm_hook.hpp"
-#include "plumb/daemon/protocol.hpp"
+#include "plumb/protocol/protocol.hpp"
 #include "process_util.hpp"
 
 namespace {
@@ -121,7 +121,7 @@ TEST(AlarmHook, MissingProgramAndFullQueue) {
 }
 
 TEST(AlarmsProtocol, AckNeedsIdAndReasonAndChangeAccess) {
-  namespace p = plumb::daemon::protocol;
+  namespace p = plumb::protocol;
   using nlohmann::json;
   auto parse = [](const json& params, const char* method) {
     return p::parse_request(json{{"method", method}, {"params", params}}.dump(), 0);

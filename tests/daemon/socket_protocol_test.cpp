@@ -1,8 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
-// Unit tests of the socket protocol's pure functions: request parsing, validation, error
-// codes, calibration documents and reply framing (protocol.hpp, docs/protocol.md).
-#include "plumb/daemon/protocol.hpp"
-
+// The daemon's side of the socket protocol (the pure part is tested in tests/protocol):
+// calibration documents become calibrations the pipeline can apply (from_stored), and peer
+// credentials give the access the methods need (peer_auth.hpp, docs/protocol.md).
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -10,116 +9,13 @@
 
 #include "plumb/daemon/peer_auth.hpp"
 #include "plumb/daemon/pipeline.hpp"
+#include "plumb/protocol/protocol.hpp"
 
 namespace {
 
 using namespace plumb::daemon;
-using namespace plumb::daemon::protocol;
+using namespace plumb::protocol;
 using json = nlohmann::json;
-
-constexpr std::int64_t kNow = 1'800'000'000'000'000'000;
-
-ErrorCode code_of(const std::string& line) {
-  auto r = parse_request(line, kNow);
-  EXPECT_FALSE(r) << line;
-  return r ? ErrorCode::internal : r.error().code;
-}
-
-TEST(SocketProtocol, ParsesEveryMethodName) {
-  for (const char* m : {"status", "sensors", "latest", "tower", "calib.show", "calib.history",
-                        "reload", "watch", "events"}) {
-    auto r = parse_request(json{{"method", m}}.dump(), kNow);
-    ASSERT_TRUE(r) << m << ": " << r.error().message;
-    EXPECT_STREQ(to_string(r->method), m);
-  }
-  EXPECT_EQ(access_of(Method::calib_apply), Access::change);
-  EXPECT_EQ(access_of(Method::calib_rollback), Access::change);
-  EXPECT_EQ(access_of(Method::reload), Access::change);
-  EXPECT_EQ(access_of(Method::history), Access::read);
-}
-
-// Issue 13: a misspelt kind is named, and the valid ones listed (the last appended too).
-TEST(SocketProtocol, UnknownEventKindIsNamedWithTheValidOnes) {
-  auto r = parse_request(R"({"method":"events","params":{"kinds":["reload","relaod"]}})", kNow);
-  ASSERT_FALSE(r);
-  EXPECT_EQ(r.error().code, ErrorCode::invalid_params);
-  const std::string& m = r.error().message;
-  EXPECT_NE(m.find("unknown event kind 'relaod'"), std::string::npos) << m;
-  for (const char* k : {"sensor_state", "reload", "calibration_change", "power_cycle", "boot"}) {
-    EXPECT_NE(m.find(k), std::string::npos) << k << " missing from: " << m;
-  }
-  auto n = parse_request(R"({"method":"events","params":{"kinds":[3]}})", kNow);
-  ASSERT_FALSE(n);
-  EXPECT_NE(n.error().message.find("valid kinds: sensor_state, "), std::string::npos)
-      << n.error().message;
-  auto boot = parse_request(R"({"method":"events","params":{"kinds":["boot"]}})", kNow);
-  EXPECT_TRUE(boot) << boot.error().message;
-}
-
-TEST(SocketProtocol, ErrorCodes) {
-  EXPECT_EQ(code_of("{"), ErrorCode::parse_error);
-  EXPECT_EQ(code_of(""), ErrorCode::parse_error);
-  EXPECT_EQ(code_of("[]"), ErrorCode::invalid_request);
-  EXPECT_EQ(code_of("{}"), ErrorCode::invalid_request);
-  EXPECT_EQ(code_of(R"({"method":3})"), ErrorCode::invalid_request);
-  EXPECT_EQ(code_of(R"({"method":"status","id":[1]})"), ErrorCode::invalid_request);
-  EXPECT_EQ(code_of(R"({"method":"status","params":[1]})"), ErrorCode::invalid_request);
-  EXPECT_EQ(code_of(R"({"method":"bogus"})"), ErrorCode::unknown_method);
-  EXPECT_EQ(code_of(R"({"method":"status","v":2})"), ErrorCode::unsupported_version);
-  EXPECT_EQ(code_of(R"({"method":"history"})"), ErrorCode::invalid_params);
-  EXPECT_EQ(code_of(R"({"method":"history","params":{"sensor":"a b"}})"), ErrorCode::invalid_params);
-  EXPECT_EQ(code_of(R"({"method":"history","params":{"sensor":"s","points":0}})"),
-            ErrorCode::invalid_params);
-  EXPECT_EQ(code_of(R"({"method":"history","params":{"sensor":"s","points":1.5}})"),
-            ErrorCode::invalid_params);
-  EXPECT_EQ(code_of(R"({"method":"history","params":{"sensor":"s","from_utc_ns":5,"to_utc_ns":5}})"),
-            ErrorCode::invalid_params);
-  EXPECT_EQ(code_of(R"({"method":"history","params":{"sensor":"s","values":"cooked"}})"),
-            ErrorCode::invalid_params);
-  EXPECT_EQ(code_of(R"({"method":"events","params":{"kinds":["nope"]}})"), ErrorCode::invalid_params);
-  {
-    auto ev = parse_request(R"({"method":"events","params":{"kinds":["access_denied"]}})", kNow);
-    ASSERT_TRUE(ev) << ev.error().message;
-    EXPECT_EQ(ev->kinds, std::vector<std::string>{"access_denied"});
-  }
-  EXPECT_EQ(code_of(R"({"method":"calib.apply","params":{"sensor":"s"}})"), ErrorCode::invalid_params);
-  EXPECT_EQ(code_of(R"({"method":"calib.rollback"})"), ErrorCode::invalid_params);
-  EXPECT_EQ(code_of(std::string(kMaxRequestBytes + 1, ' ')), ErrorCode::request_too_large);
-}
-
-TEST(SocketProtocol, IdIsEchoedEvenOnErrors) {
-  std::string id;
-  auto r = parse_request(R"({"id":"abc","method":"bogus"})", kNow, &id);
-  ASSERT_FALSE(r);
-  EXPECT_EQ(id, "\"abc\"");
-  const auto line = error_reply(id, r.error().code, r.error().message);
-  ASSERT_EQ(line.back(), '\n');
-  const auto j = json::parse(line);
-  EXPECT_EQ(j["v"], kProtocolVersion);
-  EXPECT_EQ(j["id"], "abc");
-  EXPECT_EQ(j["ok"], false);
-  EXPECT_EQ(j["error"]["code"], 3);
-  EXPECT_EQ(j["error"]["name"], "unknown_method");
-  const auto ok = json::parse(ok_reply("7", R"({"a":1})"));
-  EXPECT_EQ(ok["v"], 1);
-  EXPECT_EQ(ok["id"], 7);
-  EXPECT_EQ(ok["result"]["a"], 1);
-}
-
-TEST(SocketProtocol, HistoryDefaults) {
-  auto r = parse_request(R"({"method":"history","params":{"sensor":"L1-wit"}})", kNow);
-  ASSERT_TRUE(r);
-  EXPECT_EQ(r->to_utc_ns, kNow);
-  EXPECT_EQ(r->from_utc_ns, kNow - 86'400LL * 1'000'000'000);
-  EXPECT_EQ(r->points, kDefaultHistoryPoints);
-  EXPECT_EQ(r->values, HistoryValues::corrected);
-  auto raw = parse_request(
-      R"({"method":"history","params":{"sensor":"s","values":"raw","points":10,"from_utc_ns":1,"to_utc_ns":2}})",
-      kNow);
-  ASSERT_TRUE(raw);
-  EXPECT_EQ(raw->values, HistoryValues::raw);
-  EXPECT_EQ(raw->points, 10);
-}
 
 // The shape of `plumbctl calib solve --json` (calib_cmd.cpp's report_json).
 json solve_doc(bool yaw_estimable) {

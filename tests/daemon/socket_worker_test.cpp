@@ -160,8 +160,8 @@ class SocketWorker : public ::testing::Test {
     so.admin_group = g->gr_name;
     so.worker_queue = 2;
     so.storage_wait = 1000ms;
-    so.worker_hook = [this](const plumb::daemon::protocol::Request& r) {
-      gate_.enter(plumb::daemon::protocol::to_string(r.method));
+    so.worker_hook = [this](const plumb::protocol::Request& r) {
+      gate_.enter(plumb::protocol::to_string(r.method));
     };
     auto server = plumb::daemon::SocketServer::start(*runtime_, so);
     ASSERT_TRUE(server) << server.error().message;

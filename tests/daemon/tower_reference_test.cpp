@@ -13,7 +13,7 @@
 #include <string>
 
 #include "daemon_fixture.hpp"
-#include "plumb/daemon/protocol.hpp"
+#include "plumb/protocol/protocol.hpp"
 #include "plumb/time.hpp"
 
 namespace {
@@ -71,7 +71,7 @@ int reference_events(const Daemon& d) {
 
 // The parameters (protocol.hpp): "since" a time or "reference", set_reference's time.
 TEST(TowerReference, ParsesSinceAndReferenceTimes) {
-  namespace p = plumb::daemon::protocol;
+  namespace p = plumb::protocol;
   constexpr std::int64_t kNow = 1'800'000'000'000'000'000;
   auto parse = [&](const json& params, const char* method) {
     return p::parse_request(json{{"method", method}, {"params", params}}.dump(), kNow);

@@ -27,7 +27,7 @@
 #include <vector>
 
 #include "plumb/daemon/peer_auth.hpp"
-#include "plumb/daemon/protocol.hpp"
+#include "plumb/protocol/protocol.hpp"
 #include "plumb/daemon/reload_outcome.hpp"
 #include "plumb/unique_fd.hpp"
 #include "plumb/result.hpp"

@@ -10,12 +10,14 @@
 #include <string>
 
 #include "commands.hpp"
+#include "daemon_call.hpp"
 #include "daemon_client.hpp"
 
 namespace plumbctl {
 namespace {
 
 using json = nlohmann::ordered_json;
+using plumb::protocol::Method;
 
 struct AlarmArgs {
   std::string socket;
@@ -31,7 +33,7 @@ std::string value_text(const json& v) {
 
 int run_alarms(const AlarmArgs& a) {
   json r;
-  if (int e = daemon_call(a.socket, "alarms", json::object(), &r); e != 0) return e;
+  if (int e = daemon_call(a.socket, Method::alarms, json::object(), &r); e != 0) return e;
   if (a.json) {
     fmt::print("{}\n", r.dump(2));
     return kExitOk;
@@ -69,7 +71,7 @@ int run_alarms(const AlarmArgs& a) {
 int run_ack(const AlarmArgs& a) {
   json r;
   const json params = {{"id", a.id}, {"reason", a.reason}};
-  if (int e = daemon_call(a.socket, "alarms.ack", params, &r); e != 0) return e;
+  if (int e = daemon_call(a.socket, Method::alarms_ack, params, &r); e != 0) return e;
   if (a.json) {
     fmt::print("{}\n", r.dump(2));
     return kExitOk;

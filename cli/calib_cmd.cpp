@@ -21,6 +21,8 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "daemon_call.hpp"
+#include "plumb/protocol/calibration_document.hpp"
 #include "csv.hpp"
 #include "plumb/model/calibration.hpp"
 #include "plumb/result.hpp"
@@ -30,6 +32,9 @@ namespace {
 
 namespace pm = plumb::model;
 using json = nlohmann::ordered_json;
+using plumb::protocol::Method;
+// The keys calib.apply reads back from this report (calibration_document.hpp).
+namespace sr = plumb::protocol::solve_report;
 
 struct SolveArgs {
   std::string file;
@@ -119,9 +124,9 @@ json ids_json(const std::vector<pm::CalibrationSession>& s, const std::vector<st
 }
 
 json axis_json(const pm::AxisStats& a, const std::vector<pm::CalibrationSession>& s) {
-  return {{"mean_deg", a.mean_deg},
+  return {{sr::kMeanDeg, a.mean_deg},
           {"std_deg", a.std_deg},
-          {"se_deg", a.se_deg},
+          {sr::kSeDeg, a.se_deg},
           {"n", a.n},
           {"outliers", ids_json(s, a.outliers)},
           {"n_outliers", a.outliers.size()},
@@ -170,28 +175,28 @@ json report_json(const std::string& file, const std::vector<pm::CalibrationSessi
            "pitch/roll = beta/gamma of docs/conventions.md §3; corrections and offsets are ADDED "
            "to readings; yaw = sensor axes from platform axes, clockwise seen from above; model "
            "definitions in model/include/plumb/model/calibration.hpp"},
-          {"additive",
-           {{"pitch", axis_json(r.additive.pitch, s)},
-            {"roll", axis_json(r.additive.roll, s)},
+          {sr::kAdditive,
+           {{sr::kPitch, axis_json(r.additive.pitch, s)},
+            {sr::kRoll, axis_json(r.additive.roll, s)},
             {"screened", r.additive.screened},
             {"outlier_rule", fmt::format("|d - median| > {} x 1.4826 x MAD", o.mad_factor)},
             {"r_dpitch_measured_roll", r.additive.r_dpitch_roll},
             {"r_droll_measured_pitch", r.additive.r_droll_pitch}}},
-          {"mounting",
-           {{"yaw_estimable", m.yaw_estimable},
+          {sr::kMounting,
+           {{sr::kYawEstimable, m.yaw_estimable},
             {"yaw_not_estimable_reason", m.yaw_not_estimable_reason},
-            {"yaw_deg", opt_json(m.yaw_deg)},
-            {"yaw_se_deg", opt_json(m.yaw_se_deg)},
+            {sr::kYawDeg, opt_json(m.yaw_deg)},
+            {sr::kYawSeDeg, opt_json(m.yaw_se_deg)},
             {"yaw_p_value", opt_json(m.yaw_p_value)},
             {"yaw_significant", m.yaw_significant},
             {"f_statistic", opt_json(m.f_statistic)},
             {"significance_level", o.significance_level},
             {"offset_pitch_deg", m.offset_pitch_deg},
             {"offset_roll_deg", m.offset_roll_deg},
-            {"offset_pitch_se_deg", m.offset_pitch_se_deg},
-            {"offset_roll_se_deg", m.offset_roll_se_deg},
-            {"offset_x_deg", m.offset_x_deg},
-            {"offset_y_deg", m.offset_y_deg},
+            {sr::kOffsetPitchSeDeg, m.offset_pitch_se_deg},
+            {sr::kOffsetRollSeDeg, m.offset_roll_se_deg},
+            {sr::kOffsetXDeg, m.offset_x_deg},
+            {sr::kOffsetYDeg, m.offset_y_deg},
             {"dof", m.dof},
             {"weighted", m.weighted},
             {"sigma0", m.sigma0},
@@ -201,7 +206,7 @@ json report_json(const std::string& file, const std::vector<pm::CalibrationSessi
             {"outliers", ids_json(s, m.outliers)}}},
           {"temperature", temperature_json(r.temperature, o)},
           {"residuals", res},
-          {"recommended", pm::to_string(r.recommended)},
+          {sr::kRecommended, pm::to_string(r.recommended)},
           {"recommendation", r.recommendation}};
 }
 
@@ -344,7 +349,7 @@ plumb::Result<std::vector<pm::CalibrationSession>> daemon_sessions(const SolveAr
   json p = {{"sensor", a.sensor}};
   if (!a.session.empty()) p["sessions"] = a.session;
   json r;
-  *exit_code = daemon_call(a.socket, "calib.solve", p, &r);
+  *exit_code = daemon_call(a.socket, Method::calib_solve, p, &r);
   if (*exit_code != 0) return plumb::fail(plumb::Errc::unsupported, "");
   *details = r["sessions"];
   return sessions_from_pairs(r["pairs"]);

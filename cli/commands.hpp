@@ -31,8 +31,8 @@ enum ExitCode : int {
 void register_geodesy(CLI::App& app, int* exit_code);
 void register_calib(CLI::App& app, int* exit_code);    // calib_cmd.cpp
 void register_probe(CLI::App& app, int* exit_code);  // probe_cmd.cpp (needs plumb::drivers)
-// daemon_cmd.cpp: status, sensors, ... and calib show|history|apply|rollback (after
-// register_calib, onto its group).
+// daemon_cmd.cpp: status, sensors, ... and calib show|history|apply|rollback|session|
+// reprocess-status (after register_calib, onto its group; daemon_commands.hpp).
 void register_daemon(CLI::App& app, int* exit_code);
 // alarms_cmd.cpp: plumbctl alarms [ack] (docs/alarms.md).
 void register_alarms(CLI::App& app, int* exit_code);
@@ -50,9 +50,6 @@ std::vector<plumb::model::CalibrationSession> sessions_from_pairs(
     const nlohmann::ordered_json& pairs);
 // plot_cmd.cpp: plot history|tower|calib (docs/plots.md).
 void register_plot(CLI::App& app, int* exit_code);
-// One request to plumbd (daemon_cmd.cpp): *result = the reply's "result", or the failure is
-// printed on stderr and its exit code returned (0 = ok). socket empty = the default.
-int daemon_call(const std::string& socket, const std::string& method,
-                const nlohmann::ordered_json& params, nlohmann::ordered_json* result);
+// One request to plumbd: daemon_call (daemon_call.hpp).
 
 }  // namespace plumbctl

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "daemon_call.hpp"
 #include "csv_out.hpp"
 #include "daemon_client.hpp"
 #include "plumb/time.hpp"
@@ -23,6 +24,7 @@ namespace plumbctl {
 namespace {
 
 using json = nlohmann::ordered_json;
+using plumb::protocol::Method;
 
 struct ExportArgs {
   std::string sensor;
@@ -54,7 +56,7 @@ int run_export(const ExportArgs& a) {
                  {"limit", a.page}};
   for (;;) {
     json r;
-    if (int e = daemon_call(a.socket, "export", params, &r); e != 0) {
+    if (int e = daemon_call(a.socket, Method::export_samples, params, &r); e != 0) {
       if (progress) fmt::print(stderr, "\n");
       return e;
     }

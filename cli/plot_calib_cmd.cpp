@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "daemon_call.hpp"
 #include "plot_output.hpp"
 #include "plumb/model/calibration.hpp"
 
@@ -24,6 +25,7 @@ namespace {
 namespace pp = plumb::plot;
 namespace pm = plumb::model;
 using json = nlohmann::ordered_json;
+using plumb::protocol::Method;
 
 struct CalibPlotArgs {
   std::int64_t session = 0;
@@ -103,12 +105,12 @@ int run_calib(const CalibPlotArgs& a) {
     source = a.file;
   } else {
     json show, solve;
-    if (int e = daemon_call(a.out.socket, "calib.session.show", {{"session", a.session}}, &show);
+    if (int e = daemon_call(a.out.socket, Method::calib_session_show, {{"session", a.session}}, &show);
         e != 0)
       return e;
     const std::string sensor = show.value("sensor", "");
     const json p = {{"sensor", sensor}, {"sessions", {a.session}}};
-    if (int e = daemon_call(a.out.socket, "calib.solve", p, &solve); e != 0) return e;
+    if (int e = daemon_call(a.out.socket, Method::calib_solve, p, &solve); e != 0) return e;
     sessions = sessions_from_pairs(solve["pairs"]);
     source = fmt::format("session {} of {}", a.session, sensor);
   }

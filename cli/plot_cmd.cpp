@@ -23,8 +23,10 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "daemon_call.hpp"
 #include "daemon_client.hpp"
 #include "plot_output.hpp"
+#include "time_args.hpp"
 #include "plumb/plot/plplot_backend.hpp"
 #include "plumb/plot/text_chart.hpp"
 #include "plumb/time.hpp"
@@ -34,6 +36,7 @@ namespace {
 
 namespace pp = plumb::plot;
 using json = nlohmann::ordered_json;
+using plumb::protocol::Method;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kMmPerM = 1000.0;
@@ -56,12 +59,9 @@ std::string text_of(const json& v) { return v.is_string() ? v.get<std::string>()
 
 // ---- history
 
-struct HistoryArgs {
-  std::string sensor;
-  std::string from = "-1d";
-  std::string to = "now";
-  std::int64_t points = 1000;
-  bool raw = false;
+// plot history's options: the span as for plumbctl history (time_args.hpp) and the output.
+struct HistoryPlotArgs {
+  HistoryArgs span;
   PlotOutput out;
 };
 
@@ -123,41 +123,36 @@ pp::Panel history_panel(const json& r, const HistoryArgs& a, const std::string& 
   return p;
 }
 
-int run_history(const HistoryArgs& a) {
-  const std::int64_t now = plumb::utc_ns();
-  auto from = parse_time_arg(a.from, now);
-  auto to = parse_time_arg(a.to, now);
-  if (!from || !to) {
-    fmt::print(stderr, "plumbctl: plot history: {}\n", (!from ? from.error() : to.error()).message);
-    return kExitUsage;
-  }
+int run_history(const HistoryPlotArgs& h) {
+  const HistoryArgs& a = h.span;
+  std::int64_t from = 0, to = 0;
+  if (!parse_span(a.from, a.to, "plot history: ", from, to)) return kExitUsage;
   json r, ev;
-  const json p = {{"sensor", a.sensor}, {"from_utc_ns", *from}, {"to_utc_ns", *to},
-                  {"points", a.points}, {"values", a.raw ? "raw" : "corrected"}};
-  if (int e = daemon_call(a.out.socket, "history", p, &r); e != 0) return e;
+  if (int e = daemon_call(h.out.socket, Method::history, history_params(a, from, to), &r); e != 0)
+    return e;
   const json ep = {{"sensor", a.sensor},
-                   {"from_utc_ns", *from},
-                   {"to_utc_ns", *to},
+                   {"from_utc_ns", from},
+                   {"to_utc_ns", to},
                    {"kinds", {"sensor_state", "calibration_change"}},
                    {"limit", 10000}};
-  if (int e = daemon_call(a.out.socket, "events", ep, &ev); e != 0) return e;
+  if (int e = daemon_call(h.out.socket, Method::events, ep, &ev); e != 0) return e;
   if (r["points"].empty()) {
     fmt::print(stderr, "plumbctl: plot history: plumbd has no {} values of {} from {} to {}\n",
-               a.raw ? "raw" : "corrected", a.sensor, format_utc_iso(*from), format_utc_iso(*to));
+               a.raw ? "raw" : "corrected", a.sensor, format_utc_iso(from), format_utc_iso(to));
     return kExitCompute;
   }
   const auto markers = event_markers(ev["events"]);
   pp::Figure f;
   f.title = fmt::format("plumb history of {}: {} to {} UTC ({} points, {:g} s buckets from {})",
-                        a.sensor, pp::format_utc_minutes(seconds(json(*from)), false),
-                        pp::format_utc_minutes(seconds(json(*to)), false), r["points"].size(),
+                        a.sensor, pp::format_utc_minutes(seconds(json(from)), false),
+                        pp::format_utc_minutes(seconds(json(to)), false), r["points"].size(),
                         static_cast<double>(r.value("step_ns", std::int64_t{0})) / 1e9,
                         r.value("source", "?"));
   f.panels.push_back(history_panel(r, a, "x", markers));
   f.panels.push_back(history_panel(r, a, "y", markers));
   if (ev.contains("storage_error"))
     f.panels[0].notes.push_back("stored events unavailable: " + ev.value("storage_error", ""));
-  return emit_figure(std::move(f), a.out);
+  return emit_figure(std::move(f), h.out);
 }
 
 // ---- tower
@@ -171,21 +166,9 @@ struct TowerPlotArgs {
 
 int run_tower(const TowerPlotArgs& a) {
   json p = json::object();
-  if (!a.since.empty()) {
-    if (a.since == "reference") {
-      p["since"] = "reference";
-    } else {
-      auto t = parse_time_arg(a.since, plumb::utc_ns());
-      if (!t) {
-        fmt::print(stderr, "plumbctl: plot tower: --since: {} (or \"reference\")\n",
-                   t.error().message);
-        return kExitUsage;
-      }
-      p["since"] = *t;
-    }
-  }
+  if (!a.since.empty() && !since_param(a.since, "plot tower: ", p)) return kExitUsage;
   json r;
-  if (int e = daemon_call(a.out.socket, "tower", p, &r); e != 0) return e;
+  if (int e = daemon_call(a.out.socket, Method::tower, p, &r); e != 0) return e;
   if (!r["height_m"].is_number()) {
     fmt::print(stderr, "plumbctl: plot tower: plumbd's tower reply has no height_m (an older "
                        "plumbd?): cannot place the top\n");
@@ -321,15 +304,15 @@ void register_plot(CLI::App& app, int* exit_code) {
                "unreadable or unwritable, 4 nothing to plot, 5 plumbd unavailable or PLplot "
                "device missing, 6 permission denied, 70 internal.");
 
-  auto ha = std::make_shared<HistoryArgs>();
+  auto ha = std::make_shared<HistoryPlotArgs>();
   CLI::App* hist = plot->add_subcommand(
       "history", "a sensor's tilt against time: bucket means, min/max band, events");
-  hist->add_option("SENSOR", ha->sensor, "sensor id")->required();
-  hist->add_option("--from", ha->from, "start (forms as for history; default -1d)");
-  hist->add_option("--to", ha->to, "end (default now)");
-  hist->add_option("--points", ha->points, "about this many buckets (default 1000)")
+  hist->add_option("SENSOR", ha->span.sensor, "sensor id")->required();
+  hist->add_option("--from", ha->span.from, "start (forms as for history; default -1d)");
+  hist->add_option("--to", ha->span.to, "end (default now)");
+  hist->add_option("--points", ha->span.points, "about this many buckets (default 1000)")
       ->check(CLI::Range(1, 100000));
-  hist->add_flag("--raw", ha->raw, "raw device axes x/y instead of corrected x_T/y_T");
+  hist->add_flag("--raw", ha->span.raw, "raw device axes x/y instead of corrected x_T/y_T");
   add_plot_output_options(hist, ha->out, true);
   hist->callback([ha, exit_code] { *exit_code = run_history(*ha); });
 

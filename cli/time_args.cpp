@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "plumb/time.hpp"
 #include "plumb/time_text.hpp"
 
 namespace plumbctl {
@@ -41,5 +42,19 @@ plumb::Result<std::int64_t> parse_cli_time(const std::string& text, std::int64_t
 }
 
 std::string time_forms_help() { return std::string(plumb::kTimeInputForms); }
+
+bool parse_span(const std::string& from, const std::string& to, std::string_view prefix,
+                std::int64_t& from_utc_ns, std::int64_t& to_utc_ns) {
+  const std::int64_t now = plumb::utc_ns();
+  auto f = parse_cli_time(from, now);
+  auto t = parse_cli_time(to, now);
+  if (!f || !t) {
+    fmt::print(stderr, "plumbctl: {}{}\n", prefix, (!f ? f.error() : t.error()).message);
+    return false;
+  }
+  from_utc_ns = *f;
+  to_utc_ns = *t;
+  return true;
+}
 
 }  // namespace plumbctl

@@ -35,4 +35,19 @@ plumb::Result<std::int64_t> parse_cli_time(const std::string& text, std::int64_t
 // For --help texts: "TIME: now, -15m, ..."
 std::string time_forms_help();
 
+// What a history request asks for (plumbctl history, plumbctl plot history; the daemon's
+// history method, docs/protocol.md): the times as given on the command line.
+struct HistoryArgs {
+  std::string sensor;
+  std::string from = "-1d";
+  std::string to = "now";
+  std::int64_t points = 1000;
+  bool raw = false;  // the raw device axes x_deg/y_deg instead of the corrected xt/yt
+};
+
+// --from and --to as UTC ns (parse_cli_time). When one does not parse: false, after
+// "plumbctl: <prefix><the error>" on stderr (prefix e.g. "plot history: ").
+bool parse_span(const std::string& from, const std::string& to, std::string_view prefix,
+                std::int64_t& from_utc_ns, std::int64_t& to_utc_ns);
+
 }  // namespace plumbctl

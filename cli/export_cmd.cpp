@@ -37,22 +37,17 @@ struct ExportArgs {
 };
 
 int run_export(const ExportArgs& a) {
-  const std::int64_t now = plumb::utc_ns();
-  auto from = parse_cli_time(a.from, now);
-  auto to = parse_cli_time(a.to, now);
-  if (!from || !to) {
-    fmt::print(stderr, "plumbctl: {}\n", (!from ? from.error() : to.error()).message);
-    return kExitUsage;
-  }
-  if (*to <= *from) {
+  std::int64_t from = 0, to = 0;
+  if (!parse_span(a.from, a.to, "", from, to)) return kExitUsage;
+  if (to <= from) {
     fmt::print(stderr, "plumbctl: export: --to ({}) is not after --from ({})\n",
-               plumb::format_rfc3339_utc_ms(*to), plumb::format_rfc3339_utc_ms(*from));
+               plumb::format_rfc3339_utc_ms(to), plumb::format_rfc3339_utc_ms(from));
     return kExitUsage;
   }
   const bool progress = ::isatty(STDERR_FILENO) == 1;
   if (!a.jsonl) fmt::print("{}", sample_csv_header());
   std::int64_t rows = 0;
-  json params = {{"sensor", a.sensor}, {"from_utc_ns", *from}, {"to_utc_ns", *to},
+  json params = {{"sensor", a.sensor}, {"from_utc_ns", from}, {"to_utc_ns", to},
                  {"limit", a.page}};
   for (;;) {
     json r;
@@ -71,8 +66,8 @@ int run_export(const ExportArgs& a) {
     std::fflush(stdout);
     const json& next = r["next_after_utc_ns"];
     if (progress) {
-      const std::int64_t at = next.is_number_integer() ? next.get<std::int64_t>() : *to;
-      const double pct = 100.0 * static_cast<double>(at - *from) / static_cast<double>(*to - *from);
+      const std::int64_t at = next.is_number_integer() ? next.get<std::int64_t>() : to;
+      const double pct = 100.0 * static_cast<double>(at - from) / static_cast<double>(to - from);
       fmt::print(stderr, "\rplumbctl: export {}: {} samples, up to {} ({:.0f}%)   ", a.sensor, rows,
                  table_time(at), pct);
     }

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <ctime>
 #include <string>
@@ -77,6 +78,10 @@ std::string value_label(const Axis& a, double v, const Range& r, bool right_end)
   return fmt::format("{:.{}f}", v, decimals_for(r.max - r.min));
 }
 
+// How a polyline is dotted: every dot, two on two off (dashed series: limits, references),
+// one on one off (the edges of a band).
+enum class Pattern : std::uint8_t { solid, dashed, dotted };
+
 // A grid of cells, each either braille dots or one symbol character.
 class Canvas {
  public:
@@ -89,13 +94,16 @@ class Canvas {
     if (dx < 0 || dy < 0 || dx >= dot_cols() || dy >= dot_rows()) return;
     bits_[index(dx / 2, dy / 4)] |= kBrailleBit[dx % 2][dy % 4];
   }
-  void line(int x0, int y0, int x1, int y1, bool dashed) {
-    // Bresenham; dashed: two dots on, two off.
+  void line(int x0, int y0, int x1, int y1, Pattern pattern) {
+    // Bresenham, the dots kept as the pattern says.
     const int dx = std::abs(x1 - x0), dy = -std::abs(y1 - y0);
     const int sx = x0 < x1 ? 1 : -1, sy = y0 < y1 ? 1 : -1;
     int err = dx + dy, step = 0;
     for (;;) {
-      if (!dashed || step % 4 < 2) dot(x0, y0);
+      const bool on = pattern == Pattern::solid    ? true
+                      : pattern == Pattern::dashed ? step % 4 < 2
+                                                   : step % 2 == 0;
+      if (on) dot(x0, y0);
       ++step;
       if (x0 == x1 && y0 == y1) break;
       const int e2 = 2 * err;
@@ -143,6 +151,34 @@ int to_dot(double v, const Range& r, int n, bool flip) {
   const double d = std::round((flip ? 1.0 - f : f) * (n - 1));
   return static_cast<int>(std::clamp(d, -1.0, static_cast<double>(n)));
 }
+
+// The polyline through (x[i], y[i]); a non-finite value breaks it. A point with no finite
+// neighbour is one dot.
+void polyline(Canvas& cv, const std::vector<double>& x, const std::vector<double>& y,
+              const Range& xr, const Range& yr, Pattern pattern) {
+  const std::size_t n = std::min(x.size(), y.size());
+  bool have_prev = false;
+  int px = 0, py = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(x[i]) || !std::isfinite(y[i])) {
+      have_prev = false;
+      continue;
+    }
+    const int dx = to_dot(x[i], xr, cv.dot_cols(), false);
+    const int dy = to_dot(y[i], yr, cv.dot_rows(), true);
+    if (have_prev) {
+      cv.line(px, py, dx, dy, pattern);
+    } else {
+      cv.dot(dx, dy);
+    }
+    px = dx;
+    py = dy;
+    have_prev = true;
+  }
+}
+
+// A band's legend glyph: the dots of a cell's top and bottom rows, an upper and a lower edge.
+std::string band_glyph() { return braille(0xC9) + braille(0xC9); }  // ⣉⣉
 
 std::string legend_glyph(const Series& s) {
   if (s.style == SeriesStyle::points) return std::string(1, symbol_char(s.symbol));
@@ -195,30 +231,19 @@ void render_panel(const Panel& p, int width, int rows, std::string& out) {
     cols = std::min(cols, 2 * rows);
   }
   Canvas cv(cols, rows);
+  // Bands first (under the series): the lower and the upper edge of each, dotted (docs/plots.md
+  // "Text charts").
+  for (const auto& b : p.bands) {
+    polyline(cv, b.x, b.lo, xr, yr, Pattern::dotted);
+    polyline(cv, b.x, b.hi, xr, yr, Pattern::dotted);
+  }
   for (const auto& s : p.series) {
     const std::size_t n = std::min(s.x.size(), s.y.size());
     const bool lines = s.style != SeriesStyle::points;
     const bool marks = s.style == SeriesStyle::points || s.style == SeriesStyle::line_points;
-    bool have_prev = false;
-    int px = 0, py = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) {
-        have_prev = false;
-        continue;
-      }
-      const int dx = to_dot(s.x[i], xr, cv.dot_cols(), false);
-      const int dy = to_dot(s.y[i], yr, cv.dot_rows(), true);
-      if (lines) {
-        if (have_prev) {
-          cv.line(px, py, dx, dy, s.style == SeriesStyle::dashed);
-        } else {
-          cv.dot(dx, dy);
-        }
-      }
-      px = dx;
-      py = dy;
-      have_prev = true;
-    }
+    if (lines)
+      polyline(cv, s.x, s.y, xr, yr,
+               s.style == SeriesStyle::dashed ? Pattern::dashed : Pattern::solid);
     if (!marks) continue;
     for (std::size_t i = 0; i < n; ++i) {
       if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
@@ -252,6 +277,8 @@ void render_panel(const Panel& p, int width, int rows, std::string& out) {
   out += std::string(static_cast<std::size_t>(margin + 1), ' ') + xl +
          std::string(static_cast<std::size_t>(gap), ' ') + xh + "\n";
   std::vector<std::string> entries;
+  for (const auto& b : p.bands)
+    if (!b.name.empty()) entries.push_back("  " + band_glyph() + " " + b.name);
   for (const auto& s : p.series)
     if (!s.name.empty()) entries.push_back("  " + legend_glyph(s) + " " + s.name);
   bool kind_seen[3] = {false, false, false};

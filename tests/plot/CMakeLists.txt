@@ -3,7 +3,7 @@
 # the real plumbd and plumbsim. Files are checked with zlib (PNG IDAT) and an XML tag scan.
 find_package(ZLIB REQUIRED)
 plumb_add_gtest(plumb_plot_tests
-                SOURCES figure_test.cpp text_chart_test.cpp plplot_backend_test.cpp
+                SOURCES figure_test.cpp text_chart_test.cpp text_band_test.cpp plplot_backend_test.cpp
                 LIBS plumb::plot plumb::core ZLIB::ZLIB)
 
 plumb_add_gtest(plumb_plot_cli_tests SOURCES plot_cli_test.cpp

@@ -14,3 +14,15 @@ target_compile_definitions(plumb_plot_cli_tests PRIVATE PLUMBD_PATH="$<TARGET_FI
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>"
                            PLUMB_TABLE1_CSV="${PROJECT_SOURCE_DIR}/examples/calib/table1.csv")
 add_dependencies(plumb_plot_cli_tests plumbd plumbsim plumbctl)
+
+# plot calib --session on a real calibration session (plumbsim's rig, plumbd, plumbctl): its
+# own executable, a real-time test of about 30 s.
+plumb_add_gtest(plumb_plot_calib_session_tests SOURCES plot_calib_session_test.cpp
+                LIBS plumb::core ZLIB::ZLIB nlohmann_json::nlohmann_json fmt::fmt)
+target_include_directories(plumb_plot_calib_session_tests PRIVATE
+                           ${PROJECT_SOURCE_DIR}/tests/daemon)
+target_compile_definitions(plumb_plot_calib_session_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
+                           PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
+                           PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>"
+                           PLUMB_CALIB14_JSON="${PROJECT_SOURCE_DIR}/sim/scenarios/calib14.json")
+add_dependencies(plumb_plot_calib_session_tests plumbd plumbsim plumbctl)

@@ -286,10 +286,11 @@ void AlarmMonitor::evaluate(std::int64_t mono_ns, storage::Writer& writer) {
   if (!due && !(fresh_values_ && mono_ns - last_eval_mono_ns_ >= kMinEvalIntervalNs)) return;
   fresh_values_ = false;
   last_eval_mono_ns_ = mono_ns;
-  for (const auto& ev : engine_->evaluate(mono_ns, utc_ns(), max_age_ns_)) record(ev, writer);
+  for (const auto& ev : engine_->evaluate(mono_ns, utc_ns(), max_age_ns_)) (void)record(ev, writer);
 }
 
-void AlarmMonitor::record(const alarms::AlarmEvent& ev, storage::Writer& writer) {
+std::future<storage::SqlStatus> AlarmMonitor::record(const alarms::AlarmEvent& ev,
+                                                    storage::Writer& writer) {
   // Called with mu_ held.
   const alarms::AlarmSpec& spec = *ev.spec;
   alarms::AlarmStatus status;
@@ -323,19 +324,21 @@ void AlarmMonitor::record(const alarms::AlarmEvent& ev, storage::Writer& writer)
   e.kind = event_kind(c.kind);
   e.sensor_id = spec.kind == alarms::Kind::silent ? spec.sensors.at(0) : std::string();
   e.detail = alarm_event_detail(spec, c, status);
-  (void)writer.save_alarm_state(std::move(row), std::move(e));  // committed at once, in order
+  auto stored = writer.save_alarm_state(std::move(row), std::move(e));  // committed at once
   if (hook_) hook_->push(alarm_hook_run(spec, c));
+  return stored;
 }
 
-Result<AlarmRow> AlarmMonitor::acknowledge(const std::string& id, const std::string& who,
+Result<AlarmAck> AlarmMonitor::acknowledge(const std::string& id, const std::string& who,
                                            const std::string& reason,
                                            storage::Writer& writer) {
   std::lock_guard lk(mu_);
   auto ev = engine_->acknowledge(id, utc_ns(), who, reason);
   if (!ev) return unexpected(std::move(ev).error());
-  record(*ev, writer);
+  auto stored = record(*ev, writer);
   for (const auto& v : engine_->list()) {
-    if (v.spec->id == id) return AlarmRow{*v.spec, v.status, v.limit, v.suspect};
+    if (v.spec->id == id)
+      return AlarmAck{AlarmRow{*v.spec, v.status, v.limit, v.suspect}, std::move(stored)};
   }
   return fail(Errc::internal, "acknowledged alarm vanished");
 }

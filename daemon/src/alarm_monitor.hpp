@@ -5,12 +5,14 @@
 //
 // Threads: the pipeline thread feeds and evaluates; the socket loop lists and acknowledges;
 // a worker sets the reference after tower.set_reference. One mutex guards the engine; it is
-// taken after the Runtime's own lock, never before it. Nothing here waits on the disk.
+// taken after the Runtime's own lock, never before it. Nothing here waits on the disk (alarms.ack's
+// reply waits on a worker, alarm_requests.hpp).
 #pragma once
 
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <future>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -33,6 +35,13 @@ struct AlarmRow {
   alarms::AlarmStatus status;
   double limit = 0.0;
   bool suspect = false;
+};
+
+// alarms.ack: the acknowledged alarm, and the writer's answer for its state row and event
+// (the reply waits for it: docs/alarms.md "Acknowledging").
+struct AlarmAck {
+  AlarmRow row;
+  std::future<storage::SqlStatus> stored;
 };
 
 class AlarmMonitor {
@@ -59,8 +68,9 @@ class AlarmMonitor {
   void evaluate(std::int64_t mono_ns, storage::Writer& writer);
   [[nodiscard]] std::optional<std::int64_t> deadline_mono_ns(std::int64_t now_mono_ns) const;
 
-  // alarms.ack: the change stored like the others; the error message says why not.
-  Result<AlarmRow> acknowledge(const std::string& id, const std::string& who,
+  // alarms.ack: the change, in memory at once and given to the writer like the others; the
+  // error message says why not.
+  Result<AlarmAck> acknowledge(const std::string& id, const std::string& who,
                                const std::string& reason, storage::Writer& writer);
   [[nodiscard]] std::vector<AlarmRow> list() const;
   [[nodiscard]] alarms::Counts counts() const;
@@ -71,7 +81,7 @@ class AlarmMonitor {
  private:
   void build(const config::Config& cfg, std::int64_t now_mono_ns);
   std::unique_ptr<AlarmHook> make_hook(const alarms::HookSettings& settings);
-  void record(const alarms::AlarmEvent& ev, storage::Writer& writer);
+  std::future<storage::SqlStatus> record(const alarms::AlarmEvent& ev, storage::Writer& writer);
   void apply_reference_locked(const config::Config& cfg);
 
   std::function<void(storage::Event)> emit_;

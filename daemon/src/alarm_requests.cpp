@@ -5,6 +5,9 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <chrono>
+#include <future>
+
 #include "alarm_monitor.hpp"
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/storage/types.hpp"
@@ -75,20 +78,47 @@ std::string alarms_reply(const protocol::Request& r, Runtime& runtime) {
   return protocol::ok_reply(r.id_json, result.dump(-1, ' ', false, json::error_handler_t::replace));
 }
 
-std::string alarms_ack_reply(const protocol::Request& r, const PeerCredentials& peer,
-                             Runtime& runtime) {
+std::optional<std::string> prepare_alarm_ack(SlowRequest& q, Runtime& runtime) {
+  const auto& r = q.request;
   AlarmMonitor* m = runtime.alarms();
   if (m == nullptr) return protocol::error_reply(r.id_json, protocol::ErrorCode::unavailable, "stopping");
-  auto acked = m->acknowledge(r.alarm_id, peer.describe(), r.reason, runtime.writer());
+  auto acked = m->acknowledge(r.alarm_id, q.peer, r.reason, runtime.writer());
   if (!acked) {
     const auto code = acked.error().code == Errc::not_found ? protocol::ErrorCode::not_found
                                                             : protocol::ErrorCode::invalid_params;
     return protocol::error_reply(r.id_json, code,
                                  fmt::format("alarm '{}': {}", r.alarm_id, acked.error().message));
   }
-  spdlog::warn("alarm {} acknowledged by {}: {}", r.alarm_id, peer.describe(), r.reason);
-  return protocol::ok_reply(r.id_json, row_json(*acked).dump(-1, ' ', false,
-                                                             json::error_handler_t::replace));
+  spdlog::warn("alarm {} acknowledged by {}: {}", r.alarm_id, q.peer, r.reason);
+  q.stored_status = std::move(acked->stored);
+  q.alarm_row = row_json(acked->row).dump(-1, ' ', false, json::error_handler_t::replace);
+  return std::nullopt;
+}
+
+std::optional<std::string> answer_alarm_ack(SlowRequest& q, const std::atomic<bool>& stopping) {
+  const auto& r = q.request;
+  if (r.method != protocol::Method::alarms_ack) return std::nullopt;
+  auto& f = q.stored_status;
+  if (!f.valid()) return protocol::error_reply(r.id_json, protocol::ErrorCode::internal, "no storage command");
+  // In slices, so that a stopping daemon does not wait out the whole storage_wait.
+  const auto deadline = std::chrono::steady_clock::now() + q.storage_wait;
+  while (f.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready) {
+    if (stopping.load() || std::chrono::steady_clock::now() >= deadline) {
+      return protocol::error_reply(
+          r.id_json, protocol::ErrorCode::storage_timeout,
+          fmt::format("alarm '{}' is acknowledged, but storage did not store it within {:g} s "
+                      "(disk stalled?); it is stored when storage answers (check plumbctl "
+                      "events --kind alarm_acknowledged)",
+                      r.alarm_id, std::chrono::duration<double>(q.storage_wait).count()));
+    }
+  }
+  if (auto st = f.get(); !st) {
+    return protocol::error_reply(
+        r.id_json, protocol::ErrorCode::storage_error,
+        fmt::format("alarm '{}' is acknowledged until plumbd stops, but storage refused it: {}",
+                    r.alarm_id, st.error().message));
+  }
+  return protocol::ok_reply(r.id_json, q.alarm_row);
 }
 
 json alarm_counts_json(Runtime& runtime) {

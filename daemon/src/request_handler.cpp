@@ -106,6 +106,7 @@ std::optional<Lane> RequestHandler::lane_of(const protocol::Request& r) const {
     case Method::calib_session_mark:
     case Method::calib_session_stop:
     case Method::calib_session_add:
+    case Method::alarms_ack:  // acknowledged on the loop, answered once committed
       return Lane::change;
     case Method::calib_session_upload:
       return std::nullopt;  // into memory on the loop (bounded), no storage
@@ -120,8 +121,7 @@ std::optional<Lane> RequestHandler::lane_of(const protocol::Request& r) const {
     case Method::tower:
     case Method::reload:
     case Method::watch:
-    case Method::alarms:      // from memory (alarm_requests.hpp)
-    case Method::alarms_ack:  // in memory, then given to the writer in arrival order
+    case Method::alarms:  // from memory (alarm_requests.hpp)
       return std::nullopt;
   }
   return std::nullopt;
@@ -139,6 +139,11 @@ std::variant<std::string, SlowRequest> RequestHandler::handle(const protocol::Re
     if (is_tower_change_request(r)) {
       SlowRequest q = slow(r, peer, *lane);
       if (auto e = prepare_tower_change(q, runtime_)) return std::move(*e);
+      return q;
+    }
+    if (r.method == Method::alarms_ack) {
+      SlowRequest q = slow(r, peer, *lane);
+      if (auto e = prepare_alarm_ack(q, runtime_)) return std::move(*e);
       return q;
     }
     if (r.method == Method::calib_session_add) {
@@ -196,8 +201,6 @@ std::variant<std::string, SlowRequest> RequestHandler::handle(const protocol::Re
           r, {{"watching", true}, {"sensor", r.sensor.empty() ? json(nullptr) : json(r.sensor)}});
     case Method::alarms:
       return alarms_reply(r, runtime_);
-    case Method::alarms_ack:
-      return alarms_ack_reply(r, peer, runtime_);
     default:
       break;
   }
@@ -654,6 +657,7 @@ SlowAnswer answer_slow(SlowRequest& q, storage::Reader* reader, Runtime& runtime
   using protocol::Method;
   const auto& r = q.request;
   if (auto a = answer_calib_session(q, reader, runtime, stopping)) return {std::move(*a)};
+  if (auto a = answer_alarm_ack(q, stopping)) return {std::move(*a)};
   if (auto a = answer_tower_change(q, reader, stopping)) {
     if (r.method == Method::tower_set_reference) alarm_reference_changed(q, reader, runtime);
     return {std::move(*a)};

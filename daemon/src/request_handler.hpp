@@ -65,6 +65,8 @@ struct SlowRequest {
   // snapshot when the request arrived, and set_reference's writer answer.
   std::optional<TowerSnapshot> tower_snapshot;
   std::future<storage::SqlResult<storage::TowerReference>> stored_reference;
+  // alarms.ack (alarm_requests.hpp): the alarm's row, replied once stored_status is committed.
+  std::string alarm_row;
 };
 
 class RequestHandler {

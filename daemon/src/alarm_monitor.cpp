@@ -147,6 +147,24 @@ void AlarmMonitor::load(const std::filesystem::path& db_path, const config::Conf
 }
 
 void AlarmMonitor::reconfigure(const config::Config& cfg, std::int64_t now_mono_ns) {
+  // The stored rows, for alarms the reload adds (docs/alarms.md "Restart"): read before the
+  // lock, a small table.
+  std::vector<storage::AlarmStateRow> stored;
+  if (!cfg.alarms.empty()) {
+    if (auto reader = storage::Reader::open(cfg.storage.path)) {
+      if (auto rows = reader->alarm_states()) {
+        stored = std::move(*rows);
+      } else {
+        spdlog::error("alarms: cannot read their stored states ({}): alarms added by the "
+                      "reload start as ok",
+                      rows.error().message);
+      }
+    } else {
+      spdlog::error("alarms: cannot read their stored states from {} ({}): alarms added by "
+                    "the reload start as ok",
+                    cfg.storage.path, reader.error().message);
+    }
+  }
   std::unique_ptr<AlarmHook> old_hook;
   {
     std::lock_guard lk(mu_);
@@ -154,10 +172,28 @@ void AlarmMonitor::reconfigure(const config::Config& cfg, std::int64_t now_mono_
     std::vector<std::pair<alarms::AlarmSpec, alarms::AlarmStatus>> kept;
     for (const auto& v : before) kept.emplace_back(*v.spec, v.status);
     build(cfg, now_mono_ns);
+    std::vector<std::string> restored;
     for (const auto& k : kept) {
       const auto it = std::find_if(cfg.alarms.begin(), cfg.alarms.end(),
                                    [&](const alarms::AlarmSpec& a) { return a.id == k.first.id; });
-      if (it != cfg.alarms.end() && it->kind == k.first.kind) engine_->restore(k.first.id, k.second);
+      if (it != cfg.alarms.end() && it->kind == k.first.kind) {
+        engine_->restore(k.first.id, k.second);
+        restored.push_back(k.first.id);
+      }
+    }
+    // An alarm the reload adds goes on from its stored row when there is one of its id and
+    // kind (an alarm configured before, removed, added back), as at start: not raised again
+    // while it still holds; it clears with its hysteresis and persistence. Else it is ok.
+    for (const auto& row : stored) {
+      if (std::find(restored.begin(), restored.end(), row.id) != restored.end()) continue;
+      const auto it = std::find_if(cfg.alarms.begin(), cfg.alarms.end(),
+                                   [&](const alarms::AlarmSpec& a) { return a.id == row.id; });
+      if (it == cfg.alarms.end() || row.kind != alarms::to_string(it->kind)) continue;
+      if (auto st = status_of(row)) {
+        engine_->restore(row.id, *st);
+        spdlog::info("alarm {}: added by the reload, goes on from its stored state {}", row.id,
+                     alarms::to_string(st->state()));
+      }
     }
     apply_reference_locked(cfg);
     const auto& h = cfg.alarm_hook;

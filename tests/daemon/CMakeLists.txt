@@ -6,7 +6,8 @@ list(REMOVE_ITEM PLUMB_DAEMON_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/calib_e2e
 # waiting for its commit, alarms added by a reload): an executable of their own, so that they
 # run beside the others.
 set(PLUMB_DAEMON_OPS_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/status_degraded_test.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/export_bulk_test.cpp ${CMAKE_CURRENT_SOURCE_DIR}/alarm_ack_commit_test.cpp)
+    ${CMAKE_CURRENT_SOURCE_DIR}/export_bulk_test.cpp ${CMAKE_CURRENT_SOURCE_DIR}/alarm_ack_commit_test.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/alarm_reload_test.cpp)
 list(REMOVE_ITEM PLUMB_DAEMON_TEST_SOURCES ${PLUMB_DAEMON_OPS_TEST_SOURCES})
 plumb_add_gtest(plumb_daemon_ops_tests SOURCES ${PLUMB_DAEMON_OPS_TEST_SOURCES} LIBS plumb::daemon)
 target_compile_definitions(plumb_daemon_ops_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"

@@ -16,3 +16,11 @@ target_compile_definitions(plumb_uplink_broker_tests PRIVATE PLUMBD_PATH="$<TARG
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>")
 add_dependencies(plumb_uplink_broker_tests plumbd plumbsim plumbctl)
+
+# The issue's outage spans (20 s publishing, 30 s down) against the real mosquitto.
+plumb_add_gtest(plumb_uplink_outage_tests SOURCES outage_span_test.cpp
+                LIBS plumb::core nlohmann_json::nlohmann_json fmt::fmt)
+target_compile_definitions(plumb_uplink_outage_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
+                           PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
+                           PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>")
+add_dependencies(plumb_uplink_outage_tests plumbd plumbsim plumbctl)

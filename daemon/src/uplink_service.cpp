@@ -159,20 +159,45 @@ void UplinkService::attempt() {
     fail(uplink::Failure::network, s.error().message);
     return;
   }
-  session_ = std::move(*s);
   state_ = State::connecting;
   connect_started_mono_ns_ = monotonic_ns();
-  if (auto c = session_->connect(); !c) {
-    fail(uplink::Failure::network, c.error().message);
+  // The connect resolves the host name (blocking): on a thread of its own, so that the main
+  // loop goes on (uplink_connect.hpp); the job's eventfd reports in this epoll set.
+  auto job = ConnectJob::start(std::move(*s));
+  if (!job) {
+    fail(uplink::Failure::network, job.error().message);
     return;
   }
+  connect_job_ = std::move(*job);
+  epoll_event ev{};
+  ev.events = EPOLLIN;
+  ev.data.fd = connect_job_->fd();
+  epoll_ctl(ep_, EPOLL_CTL_ADD, connect_job_->fd(), &ev);
   spdlog::debug("uplink {}: connecting to {}", cfg_.name, status_.broker);
+}
+
+void UplinkService::finish_connect() {
+  Status outcome;
+  auto s = connect_job_->take(&outcome);
+  abandon_connect();  // finished: only its eventfd leaves the set
+  if (!outcome) {
+    fail(uplink::Failure::network, outcome.error().message);
+    return;
+  }
+  session_ = std::move(s);
   watch_socket();
+}
+
+void UplinkService::abandon_connect() {
+  if (!connect_job_) return;
+  epoll_ctl(ep_, EPOLL_CTL_DEL, connect_job_->fd(), nullptr);
+  connect_job_.reset();
 }
 
 void UplinkService::fail(uplink::Failure why, const std::string& error) {
   const bool was_connected = state_ == State::connected;
   unwatch_socket();
+  abandon_connect();
   session_.reset();
   in_flight_.clear();
   const std::int64_t now = monotonic_ns();
@@ -231,6 +256,10 @@ void UplinkService::service() {
     if (evs[i].data.fd == timer_fd_) {
       std::uint64_t expirations = 0;
       if (read(timer_fd_, &expirations, sizeof expirations) > 0) timer = true;
+      continue;
+    }
+    if (connect_job_ && evs[i].data.fd == connect_job_->fd()) {
+      finish_connect();
       continue;
     }
     if (!session_ || evs[i].data.fd != watched_fd_) continue;
@@ -313,6 +342,13 @@ void UplinkService::on_timer() {
     if (now >= backoff_.next_attempt_ns()) attempt();
     return;
   }
+  if (connect_job_ && now - connect_started_mono_ns_ > kConnectTimeoutNs) {
+    // Still resolving (a DNS server that does not answer): given up like a stalled connect.
+    fail(uplink::Failure::network,
+         fmt::format("{} not resolved and connected within {} s", cfg_.broker_host,
+                     kConnectTimeoutNs / kNsPerS));
+    return;
+  }
   if (!session_) return;
   if (const int rc = session_->misc(); rc != 0 && rc != 4 /* MOSQ_ERR_NO_CONN: not yet */) {
     disconnect_rc_ = rc;
@@ -368,6 +404,7 @@ void UplinkService::stop() {
     }
   }
   unwatch_socket();
+  abandon_connect();
   session_.reset();
   state_ = State::stopped;
   status_.state = state_text();

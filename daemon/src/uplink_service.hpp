@@ -21,6 +21,7 @@
 #include "plumb/uplink/payload.hpp"
 #include "plumb/uplink/session.hpp"
 #include "plumb/uplink/stream.hpp"
+#include "uplink_connect.hpp"
 
 namespace plumb::daemon {
 
@@ -61,6 +62,8 @@ class UplinkService {
   void attempt();
   void handle_callbacks();
   void fail(uplink::Failure why, const std::string& error);
+  void finish_connect();   // the connect job reported: watch the socket, or fail
+  void abandon_connect();  // a connect job still running is left to finish on its own
   void watch_socket();
   void unwatch_socket();
   void publish_status();
@@ -97,6 +100,9 @@ class UplinkService {
 
   State state_ = State::backoff;
   std::unique_ptr<uplink::MqttSession> session_;
+  // While the host name is resolved and the TCP connect started (uplink_connect.hpp): the
+  // session is the job's, session_ is null and the state is connecting.
+  std::unique_ptr<ConnectJob> connect_job_;
   int watched_fd_ = -1;
   bool watched_out_ = false;
   std::int64_t connect_started_mono_ns_ = 0;

@@ -17,6 +17,17 @@ target_compile_definitions(plumb_uplink_broker_tests PRIVATE PLUMBD_PATH="$<TARG
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>")
 add_dependencies(plumb_uplink_broker_tests plumbd plumbsim plumbctl)
 
+# The real plumbd with LD_PRELOAD shims: a getaddrinfo slow for one name (the broker's name
+# resolved off the main loop).
+add_library(plumb_slow_resolver_shim MODULE slow_resolver_shim.cpp)
+target_link_libraries(plumb_slow_resolver_shim PRIVATE ${CMAKE_DL_LIBS} plumb::warnings)
+plumb_add_gtest(plumb_uplink_shim_tests SOURCES slow_resolve_test.cpp
+                LIBS plumb::core nlohmann_json::nlohmann_json fmt::fmt)
+target_compile_definitions(plumb_uplink_shim_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
+                           PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
+                           PLUMB_SLOW_RESOLVER_SHIM="$<TARGET_FILE:plumb_slow_resolver_shim>")
+add_dependencies(plumb_uplink_shim_tests plumbd plumbsim plumb_slow_resolver_shim)
+
 # The issue's outage spans (20 s publishing, 30 s down) against the real mosquitto.
 plumb_add_gtest(plumb_uplink_outage_tests SOURCES outage_span_test.cpp
                 LIBS plumb::core nlohmann_json::nlohmann_json fmt::fmt)

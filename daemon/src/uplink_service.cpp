@@ -337,6 +337,7 @@ void UplinkService::handle_callbacks() {
 }
 
 void UplinkService::on_timer() {
+  check_clock_step();
   const std::int64_t now = monotonic_ns();
   if (state_ == State::backoff || state_ == State::auth_failed) {
     if (now >= backoff_.next_attempt_ns()) attempt();

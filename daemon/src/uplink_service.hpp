@@ -14,6 +14,7 @@
 #include <string>
 
 #include "plumb/config/config.hpp"
+#include "plumb/daemon/clock_step.hpp"
 #include "plumb/daemon/uplink_status.hpp"
 #include "plumb/storage/reader.hpp"
 #include "plumb/storage/types.hpp"
@@ -70,6 +71,9 @@ class UplinkService {
   [[nodiscard]] std::string broker_text() const;
   const char* state_text() const;
 
+  // uplink_clock.cpp: a step of the wall clock back (docs/uplink.md "Clock steps")
+  void check_clock_step();
+
   // uplink_pump.cpp: streams
   void load_cursors();
   void start_streams(storage::Reader& r);
@@ -122,6 +126,10 @@ class UplinkService {
   std::int64_t last_tower_bucket_ = -1;  // tower_period_s bucket of the last tower instant sent
   std::int64_t last_tower_instant_ = -1;  // and that instant (its levels all go)
   UplinkStatus status_;
+  // Steps of the wall clock (its own watch: the comparison works from the timer's ticks), and
+  // while the streams are held after a step back, the UTC time after which they resume.
+  ClockStepWatch clock_watch_;
+  std::optional<std::int64_t> step_resume_utc_ns_;
 };
 
 }  // namespace plumb::daemon

@@ -66,7 +66,7 @@ void StreamTracker::acked(std::uint64_t batch) {
 }
 
 void StreamTracker::skip_to(Key to) {
-  if (to <= cursor_) return;
+  if (held_ || to <= cursor_) return;
   // Nothing in flight can lie before `to` (the caller checks); batches after it stay.
   std::erase_if(pending_, [&](const auto& p) { return p.second.to <= to; });
   cursor_ = to;
@@ -77,7 +77,26 @@ void StreamTracker::skip_to(Key to) {
   advance();
 }
 
+void StreamTracker::hold_for_step(Key to) {
+  held_ = true;
+  if (to < cursor_) {
+    cursor_ = to;
+    cursor_changed_ = true;
+  }
+  advance();
+}
+
+void StreamTracker::resume(Key head) {
+  held_ = false;
+  start(head);
+}
+
 void StreamTracker::advance() {
+  if (held_) {
+    // The cursor stays; a batch whose messages are all acknowledged is done with.
+    std::erase_if(pending_, [](const auto& p) { return p.second.outstanding == 0; });
+    return;
+  }
   for (auto it = pending_.find(cursor_); it != pending_.end() && it->second.outstanding == 0;
        it = pending_.find(cursor_)) {
     cursor_ = it->second.to;

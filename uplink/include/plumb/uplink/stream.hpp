@@ -51,6 +51,16 @@ class StreamTracker {
   // before `to`.
   void skip_to(Key to);
 
+  // A step of the wall clock back (docs/uplink.md "Clock steps"): rows stamped after it sort
+  // at or before keys already read, where neither stream looks again. The cursor goes back to
+  // `to` (the caller stores it: a restart sends again from there) and is held there: acks no
+  // longer move it (completed batches are dropped), skip_to() does nothing, start() keeps the
+  // hold. resume() ends it once the clock is past what was read: everything after the cursor
+  // goes out again as a backlog (rows sent twice are QoS 1 duplicates, which the key removes).
+  void hold_for_step(Key to);
+  void resume(Key head);
+  [[nodiscard]] bool held() const noexcept { return held_; }
+
   [[nodiscard]] Key cursor() const noexcept { return cursor_; }
   // True once after the cursor moved.
   bool take_cursor_changed() noexcept { return std::exchange(cursor_changed_, false); }
@@ -75,6 +85,7 @@ class StreamTracker {
   Key backlog_end_;
   Key live_next_;
   bool started_ = false;
+  bool held_ = false;
   std::map<Key, Batch> pending_;              // by `from`
   std::map<std::uint64_t, Key> batch_from_;   // id -> from
   std::uint64_t next_batch_ = 1;

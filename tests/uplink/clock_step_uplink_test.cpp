@@ -1,0 +1,94 @@
+// SPDX-License-Identifier: Apache-2.0
+// Issue 14: samples stamped after a step of the wall clock back are sent (docs/uplink.md
+// "Clock steps"). The real plumbd, its wall clock stepped back 12 s by an LD_PRELOAD shim
+// (tests/daemon/clock_shift_shim.cpp) while it publishes to the real mosquitto: the rows it
+// stores after the step sort before keys it had already read. The streams are held at a
+// cursor before the step, and once the clock has passed what was read they are sent again
+// from there: every stored sample arrives (some twice: duplicates by key).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <set>
+
+#include "../daemon/daemon_fixture.hpp"
+#include "broker_fixture.hpp"
+#include "uplink_test_util.hpp"
+
+namespace {
+
+using namespace plumb::testing;
+using namespace std::chrono_literals;
+using plumb::testing::uplink::first_arrivals;
+using plumb::testing::uplink::status;
+using plumb::testing::uplink::stored_samples;
+using plumb::testing::uplink::uplink_section;
+using plumb::testing::uplink::wait_until;
+
+constexpr long kStepBackS = 12;
+
+void set_shift(const std::string& path, long seconds) {
+  const std::string tmp = path + ".tmp";
+  std::ofstream(tmp) << seconds << "\n";
+  std::rename(tmp.c_str(), path.c_str());
+}
+
+TEST(UplinkClockStep, SamplesStampedAfterAStepBackAreSent) {
+  if (!have_mosquitto()) GTEST_SKIP() << kMosquitto << " is absent (Debian package mosquitto)";
+  Broker broker;
+  ASSERT_TRUE(broker.ok()) << read_file(broker.path("setup.log"));
+  ASSERT_TRUE(broker.start()) << broker.log();
+  broker.start_subscriber();
+  ASSERT_TRUE(wait_for_text(broker.path("broker.err"), "Sending SUBACK to plumb-test-sub", 10s))
+      << broker.log();
+  TempDir shift_dir;
+  const std::string shift = shift_dir / "shift";
+  set_shift(shift, 0);
+  Daemon d(uplink_section(broker), {{"LD_PRELOAD", PLUMB_CLOCK_SHIFT_SHIM},
+                                    {"PLUMB_CLOCK_SHIFT_FILE", shift},
+                                    // The shim comes before ASan's runtime in the preload list.
+                                    {"ASAN_OPTIONS", "verify_asan_link_order=0"}});
+  ASSERT_TRUE(d.ready()) << d.log();
+  ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["state"] == "connected"; }, 20s))
+      << status(d).dump() << d.log();
+  // The span before the step: 8 s of publishing, so that the rows read before it cover the
+  // 12 s the clock goes back by for the most part.
+  std::this_thread::sleep_for(8s);
+  ASSERT_GT(status(d)["uplink"]["acked"].get<std::int64_t>(), 2) << status(d).dump();
+  set_shift(shift, -kStepBackS);
+  ASSERT_TRUE(wait_for_text(d.dir() / "d.err", "wall clock stepped back", 10s)) << d.log();
+  ASSERT_TRUE(wait_for_text(d.dir() / "d.err", "the clock is past the step", 40s)) << d.log();
+  // Every stored sample up to 2 s before the newest has arrived, those stamped after the
+  // step included.
+  std::size_t missing = 0, stored_n = 0, after_step = 0;
+  ASSERT_TRUE(wait_until([&] {
+    const auto stored = stored_samples(d);
+    if (stored.empty()) return false;
+    bool in_order = true;
+    const auto got = first_arrivals(broker, &in_order);
+    std::set<std::int64_t> u;
+    if (!got.empty()) u.insert(got.begin()->second.begin(), got.begin()->second.end());
+    const std::int64_t newest = stored.back();
+    missing = stored_n = 0;
+    for (auto t : stored) {
+      if (t >= newest - 2'000'000'000) continue;
+      ++stored_n;
+      missing += u.count(t) == 0;
+    }
+    return missing == 0;
+  }, 30s)) << missing << " of " << stored_n << " stored samples never arrived\n" << d.log();
+  // The rows stored after the step: the log's step line names the time the streams were held
+  // from; at 200 ms polling the 12 s of overlap hold about 60 samples stamped there twice over.
+  const auto stored = stored_samples(d);
+  std::multiset<std::int64_t> seconds;
+  for (auto t : stored) seconds.insert(t / 1'000'000'000);
+  for (auto s : std::set<std::int64_t>(seconds.begin(), seconds.end()))
+    if (seconds.count(s) > 6) ++after_step;  // 5 a second normally; a stepped second has ~10
+  std::fprintf(stderr, "uplink clock step: %zu stored samples checked, %zu seconds stamped twice\n",
+               stored_n, after_step);
+  EXPECT_GT(after_step, 5u) << "the step did not make rows stamped in already-read time";
+  ASSERT_EQ(d.stop(), 0);
+}
+
+}  // namespace

@@ -147,6 +147,24 @@ void AlarmMonitor::load(const std::filesystem::path& db_path, const config::Conf
 }
 
 void AlarmMonitor::reconfigure(const config::Config& cfg, std::int64_t now_mono_ns) {
+  // The stored rows, for alarms the reload adds (docs/alarms.md "Restart"): read before the
+  // lock, a small table.
+  std::vector<storage::AlarmStateRow> stored;
+  if (!cfg.alarms.empty()) {
+    if (auto reader = storage::Reader::open(cfg.storage.path)) {
+      if (auto rows = reader->alarm_states()) {
+        stored = std::move(*rows);
+      } else {
+        spdlog::error("alarms: cannot read their stored states ({}): alarms added by the "
+                      "reload start as ok",
+                      rows.error().message);
+      }
+    } else {
+      spdlog::error("alarms: cannot read their stored states from {} ({}): alarms added by "
+                    "the reload start as ok",
+                    cfg.storage.path, reader.error().message);
+    }
+  }
   std::unique_ptr<AlarmHook> old_hook;
   {
     std::lock_guard lk(mu_);
@@ -155,10 +173,28 @@ void AlarmMonitor::reconfigure(const config::Config& cfg, std::int64_t now_mono_
     kept.reserve(before.size());
     for (const auto& v : before) kept.emplace_back(*v.spec, v.status);
     build(cfg, now_mono_ns);
+    std::vector<std::string> restored;
     for (const auto& k : kept) {
       const auto it = std::find_if(cfg.alarms.begin(), cfg.alarms.end(),
                                    [&](const alarms::AlarmSpec& a) { return a.id == k.first.id; });
-      if (it != cfg.alarms.end() && it->kind == k.first.kind) engine_->restore(k.first.id, k.second);
+      if (it != cfg.alarms.end() && it->kind == k.first.kind) {
+        engine_->restore(k.first.id, k.second);
+        restored.push_back(k.first.id);
+      }
+    }
+    // An alarm the reload adds goes on from its stored row when there is one of its id and
+    // kind (an alarm configured before, removed, added back), as at start: not raised again
+    // while it still holds; it clears with its hysteresis and persistence. Else it is ok.
+    for (const auto& row : stored) {
+      if (std::find(restored.begin(), restored.end(), row.id) != restored.end()) continue;
+      const auto it = std::find_if(cfg.alarms.begin(), cfg.alarms.end(),
+                                   [&](const alarms::AlarmSpec& a) { return a.id == row.id; });
+      if (it == cfg.alarms.end() || row.kind != alarms::to_string(it->kind)) continue;
+      if (auto st = status_of(row)) {
+        engine_->restore(row.id, *st);
+        spdlog::info("alarm {}: added by the reload, goes on from its stored state {}", row.id,
+                     alarms::to_string(st->state()));
+      }
     }
     apply_reference_locked(cfg);
     const auto& h = cfg.alarm_hook;
@@ -287,10 +323,11 @@ void AlarmMonitor::evaluate(std::int64_t mono_ns, storage::Writer& writer) {
   if (!due && !(fresh_values_ && mono_ns - last_eval_mono_ns_ >= kMinEvalIntervalNs)) return;
   fresh_values_ = false;
   last_eval_mono_ns_ = mono_ns;
-  for (const auto& ev : engine_->evaluate(mono_ns, utc_ns(), max_age_ns_)) record(ev, writer);
+  for (const auto& ev : engine_->evaluate(mono_ns, utc_ns(), max_age_ns_)) (void)record(ev, writer);
 }
 
-void AlarmMonitor::record(const alarms::AlarmEvent& ev, storage::Writer& writer) {
+std::future<storage::SqlStatus> AlarmMonitor::record(const alarms::AlarmEvent& ev,
+                                                    storage::Writer& writer) {
   // Called with mu_ held.
   const alarms::AlarmSpec& spec = *ev.spec;
   alarms::AlarmStatus status;
@@ -324,19 +361,21 @@ void AlarmMonitor::record(const alarms::AlarmEvent& ev, storage::Writer& writer)
   e.kind = event_kind(c.kind);
   e.sensor_id = spec.kind == alarms::Kind::silent ? spec.sensors.at(0) : std::string();
   e.detail = alarm_event_detail(spec, c, status);
-  (void)writer.save_alarm_state(std::move(row), std::move(e));  // committed at once, in order
+  auto stored = writer.save_alarm_state(std::move(row), std::move(e));  // committed at once
   if (hook_) hook_->push(alarm_hook_run(spec, c));
+  return stored;
 }
 
-Result<AlarmRow> AlarmMonitor::acknowledge(const std::string& id, const std::string& who,
+Result<AlarmAck> AlarmMonitor::acknowledge(const std::string& id, const std::string& who,
                                            const std::string& reason,
                                            storage::Writer& writer) {
   std::lock_guard lk(mu_);
   auto ev = engine_->acknowledge(id, utc_ns(), who, reason);
   if (!ev) return unexpected(std::move(ev).error());
-  record(*ev, writer);
+  auto stored = record(*ev, writer);
   for (const auto& v : engine_->list()) {
-    if (v.spec->id == id) return AlarmRow{*v.spec, v.status, v.limit, v.suspect};
+    if (v.spec->id == id)
+      return AlarmAck{AlarmRow{*v.spec, v.status, v.limit, v.suspect}, std::move(stored)};
   }
   return fail(Errc::internal, "acknowledged alarm vanished");
 }

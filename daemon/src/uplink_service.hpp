@@ -14,6 +14,7 @@
 #include <string>
 
 #include "plumb/config/config.hpp"
+#include "plumb/daemon/clock_step.hpp"
 #include "plumb/daemon/uplink_status.hpp"
 #include "plumb/storage/reader.hpp"
 #include "plumb/storage/types.hpp"
@@ -21,6 +22,7 @@
 #include "plumb/uplink/payload.hpp"
 #include "plumb/uplink/session.hpp"
 #include "plumb/uplink/stream.hpp"
+#include "uplink_connect.hpp"
 
 namespace plumb::daemon {
 
@@ -61,11 +63,16 @@ class UplinkService {
   void attempt();
   void handle_callbacks();
   void fail(uplink::Failure why, const std::string& error);
+  void finish_connect();   // the connect job reported: watch the socket, or fail
+  void abandon_connect();  // a connect job still running is left to finish on its own
   void watch_socket();
   void unwatch_socket();
   void publish_status();
   [[nodiscard]] std::string broker_text() const;
   const char* state_text() const;
+
+  // uplink_clock.cpp: a step of the wall clock back (docs/uplink.md "Clock steps")
+  void check_clock_step();
 
   // uplink_pump.cpp: streams
   void load_cursors();
@@ -98,6 +105,9 @@ class UplinkService {
 
   State state_ = State::backoff;
   std::unique_ptr<uplink::MqttSession> session_;
+  // While the host name is resolved and the TCP connect started (uplink_connect.hpp): the
+  // session is the job's, session_ is null and the state is connecting.
+  std::unique_ptr<ConnectJob> connect_job_;
   int watched_fd_ = -1;
   bool watched_out_ = false;
   std::int64_t connect_started_mono_ns_ = 0;
@@ -117,6 +127,10 @@ class UplinkService {
   std::int64_t last_tower_bucket_ = -1;  // tower_period_s bucket of the last tower instant sent
   std::int64_t last_tower_instant_ = -1;  // and that instant (its levels all go)
   UplinkStatus status_;
+  // Steps of the wall clock (its own watch: the comparison works from the timer's ticks), and
+  // while the streams are held after a step back, the UTC time after which they resume.
+  ClockStepWatch clock_watch_;
+  std::optional<std::int64_t> step_resume_utc_ns_;
 };
 
 }  // namespace plumb::daemon

@@ -2,6 +2,7 @@
 // plumbctl calib reprocess-status, and following a reprocess job (calib apply
 // --reprocess-from): background re-correction of stored samples (docs/protocol.md
 // "calib.reprocess.status").
+#include <cmath>
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <unistd.h>
@@ -32,7 +33,7 @@ void print_job_progress(const json& j, bool terminal) {
     return;
   }
   const int width = 40;
-  const int filled = static_cast<int>(f * width + 0.5);
+  const int filled = static_cast<int>(std::lround(f * width));
   fmt::print("\rreprocess job {} [{}{}] {:5.1f}% {}/{} {}", j.value("job", 0),
              std::string(static_cast<std::size_t>(filled), '#'),
              std::string(static_cast<std::size_t>(width - filled), '.'), f * 100.0,

@@ -86,16 +86,14 @@ std::optional<Lane> RequestHandler::lane_of(const protocol::Request& r) const {
   using protocol::Method;
   if (r.method == Method::tower && is_tower_change_request(r)) return Lane::read;  // since
   switch (r.method) {
-    case Method::tower_history:
-      return Lane::read;
     case Method::tower_set_reference:
       return Lane::change;
+    case Method::tower_history:
     case Method::history:
     case Method::export_samples:
     case Method::events:
     case Method::calib_show:
     case Method::calib_history:
-      return Lane::read;
     case Method::calib_session_show:
     case Method::calib_session_list:
     case Method::calib_solve:

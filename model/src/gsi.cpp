@@ -32,7 +32,6 @@ Kind kind_of(int wi) {
     case 58:
     case 87:
     case 88:
-      return Kind::length;
     case 81:
     case 82:
     case 83:

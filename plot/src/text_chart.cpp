@@ -138,7 +138,8 @@ class Canvas {
 
  private:
   [[nodiscard]] std::size_t index(int c, int r) const {
-    return static_cast<std::size_t>(r * cols_ + c);
+    return static_cast<std::size_t>(r) * static_cast<std::size_t>(cols_) +
+           static_cast<std::size_t>(c);
   }
   int cols_, rows_;
   std::vector<unsigned> bits_;

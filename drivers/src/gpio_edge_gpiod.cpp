@@ -3,9 +3,11 @@
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <gpiod.h>
+#include <linux/gpio.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstddef>
 #include <cstring>
 
 #include "gpiod_chip.hpp"
@@ -15,26 +17,39 @@ namespace plumb::drivers {
 
 namespace {
 
-// Reads every queued record of an event fd (gpiod_line_event_read_fd_multiple parses the
-// kernel's gpioevent_data; at most 16 per call in libgpiod 1.6).
+// Reads every queued record of an event fd: the kernel's fixed-layout `gpioevent_data`
+// (linux/gpio.h), read directly rather than through gpiod_line_event_read_fd_multiple.
+// libgpiod's `gpiod_line_event` holds a `struct timespec`, whose size depends on the
+// caller's time_t: Debian 12's armhf libgpiod2 is built with 32-bit time_t (12-byte
+// events) and plumb's armhf build with _TIME_BITS=64 (24-byte events), so through libgpiod
+// every event type after the first bytes was read from the wrong offset (docs/cross.md §3).
 DriverResult<int> read_event_fd(int fd, AssertEdge edge, std::string_view name, bool& asserted) {
+  constexpr std::size_t kBatch = 16;
   int total = 0;
   for (;;) {
-    gpiod_line_event events[16];
-    const int n = gpiod_line_event_read_fd_multiple(fd, events, 16);
-    if (n < 0) {
+    gpioevent_data events[kBatch];
+    const ssize_t got = read(fd, events, sizeof events);
+    if (got < 0) {
       if (errno == EAGAIN || errno == EWOULDBLOCK) break;  // drained
       if (errno == EINTR) continue;
       return driver_fail(DriverErrc::io_error,
                          fmt::format("{}: reading GPIO events: {}", name, std::strerror(errno)));
     }
-    if (n == 0) break;
-    for (int i = 0; i < n; ++i) {
-      const bool rising = events[i].event_type == GPIOD_LINE_EVENT_RISING_EDGE;
+    if (got == 0) break;
+    // The kernel queues whole records: a partial one is not an event fd's.
+    if (static_cast<std::size_t>(got) % sizeof(gpioevent_data) != 0) {
+      return driver_fail(DriverErrc::io_error,
+                         fmt::format("{}: GPIO event read of {} bytes is not a whole number of "
+                                     "{}-byte records",
+                                     name, got, sizeof(gpioevent_data)));
+    }
+    const std::size_t n = static_cast<std::size_t>(got) / sizeof(gpioevent_data);
+    for (std::size_t i = 0; i < n; ++i) {
+      const bool rising = events[i].id == GPIOEVENT_EVENT_RISING_EDGE;
       asserted = rising == (edge == AssertEdge::rising);
     }
-    total += n;
-    if (n < 16) break;  // a short read: nothing more queued
+    total += static_cast<int>(n);
+    if (n < kBatch) break;  // a short read: nothing more queued
   }
   return total;
 }

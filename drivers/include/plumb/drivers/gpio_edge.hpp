@@ -5,7 +5,8 @@
 // The seam is the line's event file descriptor: libgpiod hands out the kernel's GPIO event
 // fd (gpiod_line_event_get_fd), which becomes readable when an edge was queued and yields
 // the kernel's `struct gpioevent_data` records (linux/gpio.h: u64 timestamp, u32 id; id 1 =
-// rising, 2 = falling), read with gpiod_line_event_read_fd_multiple. edge_input_from_fd()
+// rising, 2 = falling), read directly with read(2) (not gpiod_line_event_read_fd_multiple:
+// its timespec depends on time_t, docs/cross.md §3). edge_input_from_fd()
 // reads any such fd the same way, so a test writes those records into a pipe and exercises
 // the code the real line runs (there is no gpio-sim here).
 #pragma once

@@ -17,6 +17,12 @@ set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE BOTH)
 # pkgconf's cross wrapper reads the target's .pc files only.
 find_program(PKG_CONFIG_EXECUTABLE NAMES ${PLUMB_TRIPLET}-pkg-config pkg-config)
 set(ENV{PKG_CONFIG_LIBDIR} /usr/lib/${PLUMB_TRIPLET}/pkgconfig:/usr/share/pkgconfig)
+# Extra .pc directories searched first: scripts/cross passes scripts/cross-plplot's (PLplot's
+# -dev package cannot be installed for the target beside the build machine's).
+set(PLUMB_CROSS_PKG_CONFIG_PATH "" CACHE PATH "Extra pkg-config directories of the target")
+if(PLUMB_CROSS_PKG_CONFIG_PATH)
+  set(ENV{PKG_CONFIG_PATH} ${PLUMB_CROSS_PKG_CONFIG_PATH})
+endif()
 find_program(PLUMB_QEMU_PATH ${PLUMB_QEMU})
 if(PLUMB_QEMU_PATH)
   set(CMAKE_CROSSCOMPILING_EMULATOR ${PLUMB_QEMU_PATH} -L /usr/${PLUMB_TRIPLET})

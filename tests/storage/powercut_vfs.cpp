@@ -14,6 +14,7 @@
 #include <sqlite3.h>
 
 #include <algorithm>
+#include <cstddef>
 #include <cstring>
 #include <mutex>
 #include <new>
@@ -38,9 +39,15 @@ struct Pending {
 
 struct PcFile {
   sqlite3_file base;   // pMethods; must be first
-  sqlite3_file* real;  // the wrapped file, allocated right after this struct
+  sqlite3_file* real;  // the wrapped file, allocated after this struct at kRealOffset
   Pending* pending;
 };
+// The wrapped file starts at the next 8-byte boundary (SQLite's allocations are 8-byte
+// aligned): the default VFS's file holds 64-bit members, 8-byte aligned on armhf too, where
+// sizeof(PcFile) is 12 (docs/cross.md §3).
+constexpr std::size_t kFileAlign = 8;
+constexpr std::size_t kRealOffset = (sizeof(PcFile) + kFileAlign - 1) / kFileAlign * kFileAlign;
+static_assert(alignof(sqlite3_int64) <= kFileAlign && alignof(double) <= kFileAlign);
 
 std::mutex g_mu;
 sqlite3_vfs* g_real = nullptr;
@@ -190,7 +197,8 @@ int x_open(sqlite3_vfs*, sqlite3_filename name, sqlite3_file* file, int flags, i
     std::lock_guard lk(g_mu);
     if (g_dead) return SQLITE_CANTOPEN;
   }
-  f->real = reinterpret_cast<sqlite3_file*>(reinterpret_cast<char*>(file) + sizeof(PcFile));
+  f->real =
+      static_cast<sqlite3_file*>(static_cast<void*>(reinterpret_cast<char*>(file) + kRealOffset));
   const int rc = g_real->xOpen(g_real, name, f->real, flags, out_flags);
   if (rc != SQLITE_OK) return rc;
   if (f->real->pMethods == nullptr) return SQLITE_CANTOPEN;
@@ -222,7 +230,7 @@ void register_powercut_vfs() {
   g_real = sqlite3_vfs_find(nullptr);
   g_vfs = *g_real;
   g_vfs.zName = kPowercutVfs;
-  g_vfs.szOsFile = static_cast<int>(sizeof(PcFile)) + g_real->szOsFile;
+  g_vfs.szOsFile = static_cast<int>(kRealOffset) + g_real->szOsFile;
   g_vfs.xOpen = x_open;
   g_vfs.xDelete = x_delete;
   g_vfs.pNext = nullptr;

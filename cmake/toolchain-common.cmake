@@ -4,7 +4,9 @@
 # the libraries from the multiarch -dev packages (`dpkg --add-architecture`, scripts/cross),
 # found in /usr/lib/${PLUMB_TRIPLET} through CMAKE_LIBRARY_ARCHITECTURE; programs (help2man,
 # git) are the build machine's. Test programs and help2man run under qemu-user with the
-# target's libraries (-L /usr/${PLUMB_TRIPLET}: the cross loader; binfmt not needed).
+# target's libraries (-L /: the loader of the multiarch libc6:ARCH, which matches its
+# libc.so.6; the cross toolchain's /usr/TRIPLET/lib loader is another glibc build, and
+# threads crash with it: docs/cross.md §4; binfmt not needed).
 set(CMAKE_SYSTEM_NAME Linux)
 set(CMAKE_C_COMPILER ${PLUMB_TRIPLET}-gcc)
 set(CMAKE_CXX_COMPILER ${PLUMB_TRIPLET}-g++)
@@ -25,5 +27,5 @@ if(PLUMB_CROSS_PKG_CONFIG_PATH)
 endif()
 find_program(PLUMB_QEMU_PATH ${PLUMB_QEMU})
 if(PLUMB_QEMU_PATH)
-  set(CMAKE_CROSSCOMPILING_EMULATOR ${PLUMB_QEMU_PATH} -L /usr/${PLUMB_TRIPLET})
+  set(CMAKE_CROSSCOMPILING_EMULATOR ${PLUMB_QEMU_PATH} -L /)
 endif()

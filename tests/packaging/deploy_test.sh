@@ -8,7 +8,7 @@
 # point into a temporary directory here, as systemd's StateDirectory=/RuntimeDirectory= do.
 #   deploy_test.sh --root DIR      a tree unpacked from the .deb files (dpkg -x; scripts/package)
 #   deploy_test.sh --cmake BUILD   `cmake --install BUILD --prefix /usr` into a DESTDIR (ctest)
-# PLUMB_EMULATOR (e.g. "qemu-aarch64-static -L /usr/aarch64-linux-gnu", scripts/cross) runs
+# PLUMB_EMULATOR (e.g. "qemu-aarch64-static -L /", scripts/cross) runs
 # the installed programs through an emulator. Prints plumbd's start-up time to READY=1.
 set -euo pipefail
 case "${1:-}" in

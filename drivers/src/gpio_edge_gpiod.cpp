@@ -35,7 +35,11 @@ DriverResult<int> read_event_fd(int fd, AssertEdge edge, std::string_view name, 
       return driver_fail(DriverErrc::io_error,
                          fmt::format("{}: reading GPIO events: {}", name, std::strerror(errno)));
     }
-    if (got == 0) break;
+    // End of file: the line's request is gone (libgpiod 1.6 reports it as EIO too).
+    if (got == 0) {
+      return driver_fail(DriverErrc::io_error,
+                         fmt::format("{}: GPIO event fd reached end of file", name));
+    }
     // The kernel queues whole records: a partial one is not an event fd's.
     if (static_cast<std::size_t>(got) % sizeof(gpioevent_data) != 0) {
       return driver_fail(DriverErrc::io_error,

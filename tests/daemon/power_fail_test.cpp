@@ -60,6 +60,24 @@ bool readable(int fd) {
   return poll(&p, 1, 5000) == 1 && (p.revents & (POLLIN | POLLHUP)) != 0;
 }
 
+// The records are read as the kernel's fixed-layout gpioevent_data, never through libgpiod's
+// time_t-sized gpiod_line_event (docs/cross.md §3); a partial record is an error, not an edge.
+TEST(PowerFailWatch, PartialEventRecordIsAnError) {
+  EdgePipe pipe;
+  auto input = plumb::drivers::edge_input_from_fd(pipe.read_fd, AssertEdge::falling, "pf-test");
+  gpioevent_data ev{};
+  ev.id = GPIOEVENT_EVENT_FALLING_EDGE;
+  ASSERT_EQ(write(pipe.write_fd, &ev, sizeof ev - 4), static_cast<ssize_t>(sizeof ev - 4));
+  bool asserted = false;
+  const auto r = input->read_edges(asserted);
+  ASSERT_FALSE(r.has_value());
+  EXPECT_NE(r.error().message.find("pf-test: GPIO event read of 12 bytes is not a whole number "
+                                   "of 16-byte records"),
+            std::string::npos)
+      << r.error().message;
+  EXPECT_FALSE(asserted);
+}
+
 TEST(PowerFailWatch, EdgesThroughTheEventFd) {
   EdgePipe pipe;
   std::vector<std::pair<bool, std::string>> calls;

@@ -10,12 +10,13 @@
 #include <mutex>
 #include <thread>
 
-#include "../daemon/process_util.hpp"
+#include "process_util.hpp"
 #include "plumb/daemon/bus_factory.hpp"
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/drivers/gpio.hpp"
 #include "plumb/sim/sim_bus.hpp"
 #include "plumb/time.hpp"
+#include "wait.hpp"
 
 namespace plumb::daemon {
 namespace {
@@ -161,12 +162,7 @@ struct FakeLines {
 
 template <class Pred>
 bool eventually(Pred pred, std::chrono::milliseconds timeout) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < end) {
-    if (pred()) return true;
-    std::this_thread::sleep_for(20ms);
-  }
-  return pred();
+  return plumb::testing::eventually(pred, timeout, 20ms);
 }
 
 TEST(GpioWiring, RuntimeBindsDeReIntoEveryRequestAndCyclesThePowerLine) {

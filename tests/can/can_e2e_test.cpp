@@ -9,15 +9,14 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
-#include "../daemon/process_util.hpp"
+#include "process_util.hpp"
+#include "rig.hpp"
+#include "tower_toml.hpp"
 #include "plumb/storage/reader.hpp"
 
 namespace {
 
-using plumb::testing::Child;
-using plumb::testing::read_file;
-using plumb::testing::TempDir;
-using plumb::testing::wait_for_text;
+using namespace plumb::testing;  // the support library (tests/support)
 using namespace std::chrono_literals;
 
 // True device values (no mounting, device axes = sensor axes): the CANopen node reports in
@@ -39,49 +38,13 @@ const char* kScenario = R"({
 })";
 
 std::string config_text(const TempDir& dir) {
-  return R"([tower]
-id = "can-e2e"
-x_azimuth_deg = 0.0
-height_m = 30.0
-[[level]]
-name = "L1"
-height_m = 10.0
-[[level]]
-name = "L2"
-height_m = 20.0
-[[bus]]
-name = "can0"
-protocol = "canopen"
-interface = "unix:)" +
-         dir / "bus/can0" + R"("
-heartbeat_timeout_ms = 2000
-[[bus]]
-name = "can1"
-protocol = "j1939"
-interface = "unix:)" +
-         dir / "bus/can1" + R"("
-[[sensor]]
-id = "co"
-bus = "can0"
-level = "L1"
-driver = "cia410"
-address = 5
-poll_interval_ms = 200
-[[sensor]]
-id = "j"
-bus = "can1"
-level = "L2"
-driver = "j1939-ssi2"
-address = 0x80
-poll_interval_ms = 200
-[storage]
-path = ")" +
-         dir / "state/plumb.db" + R"("
-batch_max_ms = 100
-[socket]
-path = ")" +
-         dir / "plumbd.sock" + R"("
-)";
+  return tower_toml("can-e2e", {{"L1", 10.0}, {"L2", 20.0}}) + "[[bus]]\nname = \"can0\"\n" +
+         "protocol = \"canopen\"\ninterface = \"unix:" + dir / "bus/can0" +
+         "\"\nheartbeat_timeout_ms = 2000\n[[bus]]\nname = \"can1\"\nprotocol = \"j1939\"\n" +
+         "interface = \"unix:" + dir / "bus/can1" + "\"\n" +
+         sensor_toml("co", 5, 200, "L1", "cia410", "", "can0") +
+         sensor_toml("j", 0x80, 200, "L2", "j1939-ssi2", "", "can1") +
+         storage_socket_toml(dir / "state/plumb.db", dir / "plumbd.sock", "batch_max_ms = 100\n");
 }
 
 void write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
@@ -121,16 +84,14 @@ TEST(CanEndToEnd, PlumbdPollsSimulatedCanSensorsStoresAndServesThem) {
   write(dir / "plumbd.toml", config_text(dir));
   std::system(("mkdir -p '" + dir / "state" + "' '" + dir / "bus" + "'").c_str());
 
-  Child sim({PLUMBSIM_PATH, "--scenario", dir / "scenario.json", "--link-dir", dir / "bus"}, {},
-            dir / "sim.out", dir / "sim.err");
-  ASSERT_TRUE(wait_for_text(dir / "sim.out", "\"bus\":\"can1\"", 10s))
-      << read_file(dir / "sim.err");
+  SimProcess sim(dir, dir / "scenario.json", 10s, "can1");
+  ASSERT_TRUE(sim.ready()) << sim.err();
   const std::string sim_out = read_file(dir / "sim.out");
   EXPECT_NE(sim_out.find("\"interface\":\"unix:" + dir / "bus/can0" + "\""), std::string::npos)
       << sim_out;
   EXPECT_NE(sim_out.find("\"protocol\":\"canopen\""), std::string::npos) << sim_out;
 
-  Child daemon({PLUMBD_PATH, "--config", dir / "plumbd.toml"}, {}, dir / "d.out", dir / "d.err");
+  DaemonProcess daemon(dir, dir / "plumbd.toml");
   ASSERT_TRUE(wait_for_text(dir / "d.err", "bus can1: j1939 on unix:", 20s))
       << read_file(dir / "d.err");
 
@@ -176,8 +137,7 @@ TEST(CanEndToEnd, PlumbdPollsSimulatedCanSensorsStoresAndServesThem) {
   EXPECT_NE(out.find("\"x_deg\":1.25"), std::string::npos) << out;
   EXPECT_NE(out.find("\"y_deg\":-0.5"), std::string::npos) << out;
 
-  daemon.signal(SIGTERM);
-  ASSERT_EQ(daemon.wait(20s), 0) << read_file(dir / "d.err");
+  ASSERT_EQ(daemon.stop(), 0) << read_file(dir / "d.err");
 
   // Stored.
   auto reader = plumb::storage::Reader::open(dir / "state/plumb.db");
@@ -198,8 +158,7 @@ TEST(CanEndToEnd, PlumbdPollsSimulatedCanSensorsStoresAndServesThem) {
       }
     }
   }
-  sim.signal(SIGTERM);
-  EXPECT_EQ(sim.wait(10s), 0) << read_file(dir / "sim.err");
+  EXPECT_EQ(sim.stop(), 0) << sim.err();
 }
 
 }  // namespace

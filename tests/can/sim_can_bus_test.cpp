@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
-#include "../daemon/process_util.hpp"
+#include "process_util.hpp"
 #include "plumb/drivers/can_bus.hpp"
 #include "plumb/time.hpp"
 

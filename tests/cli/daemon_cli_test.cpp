@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
@@ -30,6 +31,9 @@
 #include <vector>
 
 #include "daemon_client.hpp"
+#include "raw_conn.hpp"
+#include "temp_dir.hpp"
+#include "wait.hpp"
 #include "plumb/storage/reader.hpp"
 #include "plumb/time.hpp"
 
@@ -38,18 +42,8 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 using namespace std::chrono_literals;
-
-// Polls `done` every 100 ms until it holds or `bound` passes (a generous bound: the
-// condition, not the bound, ends the wait). Returns whether it held.
-template <class F>
-bool eventually(F done, std::chrono::milliseconds bound = 60s) {
-  const auto until = std::chrono::steady_clock::now() + bound;
-  for (;;) {
-    if (done()) return true;
-    if (std::chrono::steady_clock::now() >= until) return false;
-    std::this_thread::sleep_for(100ms);
-  }
-}
+using plumb::testing::Conn;
+using plumb::testing::eventually;
 
 struct RunResult {
   int exit_code = -1;
@@ -110,75 +104,13 @@ RunResult run(const std::vector<std::string>& args, const std::optional<AsUser>&
   return r;
 }
 
-// A raw protocol connection for the robustness tests.
-class Conn {
- public:
-  explicit Conn(const std::string& path) {
-    fd_ = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    sockaddr_un a{};
-    a.sun_family = AF_UNIX;
-    std::strncpy(a.sun_path, path.c_str(), sizeof(a.sun_path) - 1);
-    ok_ = connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-  }
-  ~Conn() {
-    if (fd_ >= 0) close(fd_);
-  }
-  Conn(const Conn&) = delete;
-  Conn& operator=(const Conn&) = delete;
-  [[nodiscard]] bool ok() const { return ok_; }
-  [[nodiscard]] int fd() const { return fd_; }
-  bool send_raw(const std::string& s) {
-    std::size_t off = 0;
-    while (off < s.size()) {
-      const ssize_t w = ::send(fd_, s.data() + off, s.size() - off, MSG_NOSIGNAL);
-      if (w <= 0) return false;
-      off += static_cast<std::size_t>(w);
-    }
-    return true;
-  }
-  std::optional<json> reply(int timeout_ms = 5000) {
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-    for (;;) {
-      if (auto nl = buf_.find('\n'); nl != std::string::npos) {
-        auto line = buf_.substr(0, nl);
-        buf_.erase(0, nl + 1);
-        json j = json::parse(line, nullptr, false);
-        if (j.is_discarded()) return std::nullopt;
-        return j;
-      }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-                            deadline - std::chrono::steady_clock::now())
-                            .count();
-      if (left <= 0) return std::nullopt;
-      pollfd p{fd_, POLLIN, 0};
-      if (poll(&p, 1, static_cast<int>(left)) <= 0) return std::nullopt;
-      char b[65536];
-      const ssize_t r = recv(fd_, b, sizeof b, 0);
-      if (r <= 0) return std::nullopt;
-      buf_.append(b, static_cast<std::size_t>(r));
-    }
-  }
-  std::optional<json> call(const std::string& method, const json& params = json::object(),
-                           int id = 1) {
-    if (!send_raw(json{{"id", id}, {"method", method}, {"params", params}}.dump() + "\n")) {
-      return std::nullopt;
-    }
-    return reply();
-  }
-
- private:
-  int fd_ = -1;
-  bool ok_ = false;
-  std::string buf_;
-};
-
 std::string unique_suffix() { return std::to_string(getpid() % 100000); }
 
 class DaemonCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    char tmpl[] = "/tmp/plumb-dcli-XXXXXX";
-    dir_ = mkdtemp(tmpl);
+    tmp_ = std::make_unique<plumb::testing::TempDir>("plumb-dcli");
+    dir_ = tmp_->path();
     chmod(dir_.c_str(), 0755);  // test users must reach the socket
     fs::create_directories(dir_ + "/bus");
     fs::create_directories(dir_ + "/state");
@@ -269,8 +201,7 @@ class DaemonCli : public ::testing::Test {
     }
     if (sim_out_ >= 0) close(sim_out_);
     teardown_users();
-    std::error_code ec;
-    if (std::getenv("PLUMB_KEEP_TEST_DIR") == nullptr) fs::remove_all(dir_, ec);
+    tmp_.reset();
   }
 
   static void setup_users() {
@@ -356,6 +287,7 @@ class DaemonCli : public ::testing::Test {
     return m;
   }
 
+  static inline std::unique_ptr<plumb::testing::TempDir> tmp_;
   static inline std::string dir_, socket_, config_;
   static inline pid_t sim_pid_ = -1, daemon_pid_ = -1;
   static inline int sim_out_ = -1;

@@ -11,23 +11,18 @@
 #include <fstream>
 #include <string>
 
+#include "temp_dir.hpp"
+
 namespace {
 
-struct Dir {
-  Dir() {
-    char tmpl[] = "/tmp/plumb-hint-XXXXXX";
-    path = mkdtemp(tmpl);
-  }
-  ~Dir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-  std::string path;
+// A scratch directory for the socket and its access note.
+struct Dir : plumb::testing::TempDir {
+  Dir() : TempDir("plumb-hint") {}
 };
 
 TEST(PermissionHint, NamesTheConfiguredGroup) {
   Dir d;
-  const std::string sock = d.path + "/plumbd.sock";
+  const std::string sock = d / "plumbd.sock";
   std::ofstream(sock + ".access")
       << R"({"read_group":"plumb","read_group_exists":true,"admin_group":"plumb-admin","admin_group_exists":true})";
   const auto h = plumbctl::permission_hint(sock);
@@ -36,7 +31,7 @@ TEST(PermissionHint, NamesTheConfiguredGroup) {
 
 TEST(PermissionHint, SaysWhenTheConfiguredGroupDoesNotExist) {
   Dir d;
-  const std::string sock = d.path + "/plumbd.sock";
+  const std::string sock = d / "plumbd.sock";
   std::ofstream(sock + ".access")
       << R"({"read_group":"plumb","read_group_exists":false,"admin_group":"plumb-admin","admin_group_exists":false})";
   const auto h = plumbctl::permission_hint(sock);
@@ -48,7 +43,7 @@ TEST(PermissionHint, SaysWhenTheConfiguredGroupDoesNotExist) {
 
 TEST(PermissionHint, WithoutANoteNamesTheSettingNotTheFileGroup) {
   Dir d;
-  const auto h = plumbctl::permission_hint(d.path + "/plumbd.sock");
+  const auto h = plumbctl::permission_hint(d / "plumbd.sock");
   EXPECT_NE(h.find("socket.read_group (default 'plumb'"), std::string::npos) << h;
   EXPECT_EQ(h.find("'root'"), std::string::npos) << h;
 }

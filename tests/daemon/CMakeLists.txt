@@ -2,7 +2,7 @@
 # Tests of plumbd: wiring units, the pipeline, and the real binaries end to end.
 file(GLOB PLUMB_DAEMON_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 list(REMOVE_ITEM PLUMB_DAEMON_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/calib_e2e_test.cpp)
-plumb_add_gtest(plumb_daemon_tests SOURCES ${PLUMB_DAEMON_TEST_SOURCES} LIBS plumb::daemon)
+plumb_add_gtest(plumb_daemon_tests SOURCES ${PLUMB_DAEMON_TEST_SOURCES} LIBS plumb::daemon plumb::test_support)
 target_compile_definitions(plumb_daemon_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>"
@@ -28,7 +28,7 @@ target_compile_definitions(plumb_daemon_tests PRIVATE
 
 # The field calibration of issue 11 end to end (plumbsim's rig, plumbd, plumbctl): its own
 # executable, a long real-time test (14 positions, about a minute).
-plumb_add_gtest(plumb_calib_e2e_tests SOURCES calib_e2e_test.cpp LIBS plumb::daemon)
+plumb_add_gtest(plumb_calib_e2e_tests SOURCES calib_e2e_test.cpp LIBS plumb::daemon plumb::test_support)
 target_compile_definitions(plumb_calib_e2e_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>"

@@ -9,30 +9,28 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "process_util.hpp"
+#include "rig.hpp"
 #include "socket_client.hpp"
+#include "tower_toml.hpp"
+#include "wait.hpp"
 
 namespace {
 
 using namespace std::chrono_literals;
 using nlohmann::json;
-using plumb::testing::Child;
-using plumb::testing::read_file;
-using plumb::testing::TempDir;
+using namespace plumb::testing;  // the support library (tests/support)
 
+// Polls every 50 ms for at most 40 s.
 template <class F>
 bool eventually(F done, std::chrono::seconds limit = 40s) {
-  const auto until = std::chrono::steady_clock::now() + limit;
-  while (!done()) {
-    if (std::chrono::steady_clock::now() >= until) return false;
-    std::this_thread::sleep_for(50ms);
-  }
-  return true;
+  return plumb::testing::eventually(done, limit, 50ms);
 }
 
 // The hook: writes its PLUMB_ALARM_* environment to hook.<id>.<state>.env; for a
@@ -49,67 +47,27 @@ class Rig {
  public:
   Rig(const std::string& scenario, const std::vector<std::pair<std::string, int>>& sensors,
       const std::string& alarms) {
-    std::system(("mkdir -p '" + dir_ / "state" + "' '" + dir_ / "bus" + "'").c_str());
     std::ofstream(dir_ / "hook.sh") << kHook;
     ::chmod((dir_ / "hook.sh").c_str(), 0755);
-    std::string cfg = R"([tower]
-id = "t"
-x_azimuth_deg = 0.0
-height_m = 30.0
-[[level]]
-name = "L1"
-height_m = 10.0
-[[bus]]
-name = "bus0"
-protocol = "modbus-rtu"
-device = ")" + dir_ / "bus/bus0" + R"("
-baud = 115200
-response_timeout_ms = 200
-)";
+    std::string cfg = tower_toml("t") + modbus_bus_toml(dir_ / "bus/bus0");
     for (const auto& [id, address] : sensors) {
-      cfg += "[[sensor]]\nid = \"" + id + "\"\nbus = \"bus0\"\nlevel = \"L1\"\n"
-             "driver = \"jingyan-tll90s\"\naddress = " + std::to_string(address) +
-             "\npoll_interval_ms = 100\n";
+      cfg += sensor_toml(id, address, 100);
     }
-    cfg += "[storage]\npath = \"" + dir_ / "state/plumb.db" + "\"\ndurability_window_s = 1\n"
-           "[socket]\npath = \"" + socket() + "\"\n[alarms]\non_alarm = \"" + dir_ / "hook.sh" +
-           "\"\non_alarm_timeout_s = 0.5\n" + alarms;
+    cfg += storage_socket_toml(dir_ / "state/plumb.db", socket(), "durability_window_s = 1\n") +
+           "[alarms]\non_alarm = \"" + dir_ / "hook.sh" + "\"\non_alarm_timeout_s = 0.5\n" + alarms;
+    std::filesystem::create_directories(dir_ / "state");
     std::ofstream(dir_ / "plumbd.toml") << cfg;
-    sim_ = std::make_unique<Child>(
-        std::vector<std::string>{PLUMBSIM_PATH, "--scenario",
-                                 std::string(PLUMB_SOURCE_DIR) + "/sim/scenarios/" + scenario,
-                                 "--link-dir", dir_ / "bus"},
-        std::map<std::string, std::string>{}, dir_ / "sim.out", dir_ / "sim.err");
-    if (plumb::testing::wait_for_text(dir_ / "sim.out", "\"bus\":\"bus0\"", 20s)) {
+    sim_ = std::make_unique<SimProcess>(dir_, std::string(PLUMB_SOURCE_DIR) + "/sim/scenarios/" + scenario);
+    if (sim_->ready()) {
       t0_ = std::chrono::steady_clock::now();  // scenario time 0, at most a poll late
       start();
     }
   }
-  ~Rig() {
-    if (daemon_) {
-      daemon_->signal(SIGTERM);
-      (void)daemon_->wait(20s);
-    }
-    if (sim_) {
-      sim_->signal(SIGTERM);
-      (void)sim_->wait(10s);
-    }
-  }
   void start() {
-    ready_ = false;
-    daemon_ = std::make_unique<Child>(
-        std::vector<std::string>{PLUMBD_PATH, "--config", dir_ / "plumbd.toml"},
-        std::map<std::string, std::string>{}, dir_ / "d.out", dir_ / "d.err");
-    ready_ = eventually([&] {
-      auto r = plumb::testing::request(socket(), "latest", {}, 2s);
-      return r && r->value("ok", false) && !(*r)["result"]["samples"].empty();
-    });
+    daemon_ = std::make_unique<DaemonProcess>(dir_, dir_ / "plumbd.toml");
+    ready_ = wait_latest(socket(), 40s);
   }
-  void kill_hard() {
-    daemon_->signal(SIGKILL);
-    (void)daemon_->wait(10s);
-    daemon_.reset();
-  }
+  void kill_hard() { daemon_->kill_hard(); }
   [[nodiscard]] bool ready() const { return ready_; }
   // Seconds of scenario time (a lower bound: plumbsim started just before t0_).
   [[nodiscard]] double scenario_s() const {
@@ -120,7 +78,7 @@ response_timeout_ms = 200
   [[nodiscard]] const TempDir& dir() const { return dir_; }
 
   json call(const std::string& method, const json& params = json::object()) const {
-    auto r = plumb::testing::request(socket(), method, params, 15s);
+    auto r = request(socket(), method, params, 15s);
     return r ? *r : json{{"ok", false}};
   }
   json alarm(const std::string& id) const {
@@ -155,8 +113,8 @@ response_timeout_ms = 200
 
  private:
   TempDir dir_;
-  std::unique_ptr<Child> sim_;
-  std::unique_ptr<Child> daemon_;
+  std::unique_ptr<SimProcess> sim_;
+  std::unique_ptr<DaemonProcess> daemon_;
   bool ready_ = false;
   std::chrono::steady_clock::time_point t0_{};
 };

@@ -28,66 +28,27 @@
 #include "plumb/storage/reader.hpp"
 #include "plumb/time.hpp"
 #include "process_util.hpp"
+#include "rig.hpp"
 #include "socket_client.hpp"
+#include "tower_toml.hpp"
 
 namespace {
 
-using plumb::testing::Child;
-using plumb::testing::TempDir;
+using namespace plumb::testing;  // the support library (tests/support)
 using namespace std::chrono_literals;
 
 std::string config_text(const TempDir& dir) {
-  return R"([tower]
-id = "rig"
-x_azimuth_deg = 0.0
-height_m = 30.0
-[[level]]
-name = "L1"
-height_m = 10.0
-[[bus]]
-name = "bus0"
-protocol = "modbus-rtu"
-device = ")" +
-         dir / "bus/bus0" + R"("
-baud = 115200
-response_timeout_ms = 200
-byte_timeout_ms = 50
-turnaround_ms = 5
-[[sensor]]
-id = "cal1"
-bus = "bus0"
-level = "L1"
-driver = "jingyan-tll90s"
-address = 1
-poll_interval_ms = 100
-[storage]
-path = ")" +
-         dir / "state/plumb.db" + R"("
-batch_max_ms = 100
-[socket]
-path = ")" +
-         dir / "plumbd.sock" + R"("
-[calibration]
-settled_window_s = 1.2
-sensor_noise_deg = 0.008
-)";
-}
-
-// Runs plumbctl with the daemon's socket; returns (exit status, stdout).
-std::pair<int, std::string> plumbctl(const TempDir& dir, const std::string& args) {
-  const std::string out = dir / "ctl.out";
-  const std::string cmd = "PLUMB_SOCKET='" + dir / "plumbd.sock" + "' '" +
-                          std::string(PLUMBCTL_PATH) + "' " + args + " > '" + out + "' 2> '" +
-                          dir / "ctl.err" + "'";
-  const int st = std::system(cmd.c_str());
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, plumb::testing::read_file(out)};
+  return tower_toml("rig") + modbus_bus_toml(dir / "bus/bus0", kBusTimings) +
+         sensor_toml("cal1", 1, 100) +
+         storage_socket_toml(dir / "state/plumb.db", dir / "plumbd.sock", "batch_max_ms = 100\n") +
+         "[calibration]\nsettled_window_s = 1.2\nsensor_noise_deg = 0.008\n";
 }
 
 TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
   TempDir dir;
   // The shipped 14-position rig, made faster: the platform holds each position until `next`.
   nlohmann::json sc = nlohmann::json::parse(
-      plumb::testing::read_file(std::string(PLUMB_SOURCE_DIR) + "/sim/scenarios/calib14.json"));
+      read_file(std::string(PLUMB_SOURCE_DIR) + "/sim/scenarios/calib14.json"));
   sc["buses"][0]["baud"] = 115200;
   // move_s + settle_s >= 2.5 s: consecutive positions are at least 2 s apart in the job's
   // whole-second block times (WI 560), pointings of one position at most 1 s apart, so
@@ -108,20 +69,13 @@ TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
             {}, dir / "sim.out", dir / "sim.err");
   const int ctl = ::open((dir / "ctl").c_str(), O_RDWR);
   ASSERT_GE(ctl, 0);
-  ASSERT_TRUE(plumb::testing::wait_for_text(dir / "sim.out", "\"bus\":\"bus0\"", 20s))
-      << plumb::testing::read_file(dir / "sim.err");
-  Child daemon({PLUMBD_PATH, "--config", dir / "plumbd.toml"}, {}, dir / "d.out", dir / "d.err");
-  const auto up = std::chrono::steady_clock::now() + 60s;
-  while (std::chrono::steady_clock::now() < up) {
-    auto r = plumb::testing::request(dir / "plumbd.sock", "status", {}, 2s);
-    if (r && r->value("ok", false) &&
-        (*r)["result"]["health"]["samples_committed"].get<std::uint64_t>() >= 3)
-      break;
-    std::this_thread::sleep_for(100ms);
-  }
+  ASSERT_TRUE(wait_for_text(dir / "sim.out", "\"bus\":\"bus0\"", 20s))
+      << read_file(dir / "sim.err");
+  DaemonProcess daemon(dir, dir / "plumbd.toml");
+  (void)wait_committed(dir / "plumbd.sock", 3, 60s);
 
   auto [st, out] = plumbctl(dir, "calib session start cal1 --label rig --json");
-  ASSERT_EQ(st, 0) << out << plumb::testing::read_file(dir / "ctl.err");
+  ASSERT_EQ(st, 0) << out << read_file(dir / "ctl.err");
   const auto started = nlohmann::json::parse(out);
   ASSERT_TRUE(started["session"].is_number_integer()) << out;
   EXPECT_EQ(started["state"], "open");
@@ -132,19 +86,19 @@ TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
     ASSERT_EQ(::write(ctl, "next\n", 5), 5);
     const std::string ev = "\"calibration\":\"observed\",\"gsi\":\"" + dir / "job.gsi" +
                            "\",\"position\":" + std::to_string(k) + ",";
-    ASSERT_TRUE(plumb::testing::wait_for_text(dir / "sim.out", ev, 60s))
-        << plumb::testing::read_file(dir / "sim.out");
+    ASSERT_TRUE(wait_for_text(dir / "sim.out", ev, 60s))
+        << read_file(dir / "sim.out");
     auto [ms, mo] = plumbctl(dir, "calib session mark " + session_id + " --json");
-    ASSERT_EQ(ms, 0) << mo << plumb::testing::read_file(dir / "ctl.err");
+    ASSERT_EQ(ms, 0) << mo << read_file(dir / "ctl.err");
     EXPECT_EQ(nlohmann::json::parse(mo)["mark"], k) << mo;
   }
-  ASSERT_TRUE(plumb::testing::wait_for_text(dir / "sim.out", "\"calibration\":\"done\"", 10s));
-  const auto truth = nlohmann::json::parse(plumb::testing::read_file(dir / "truth.json"));
+  ASSERT_TRUE(wait_for_text(dir / "sim.out", "\"calibration\":\"done\"", 10s));
+  const auto truth = nlohmann::json::parse(read_file(dir / "truth.json"));
 
   // The rig part: the job holds 14 positions x 6 pointings that model/'s parser reads, and
   // the daemon stored readings that follow the platform (raw x_deg/y_deg = the noise-free
   // sensor readings of the truth file, in each settled window, within the sensor noise).
-  auto gsi = plumb::model::parse_gsi(plumb::testing::read_file(dir / "job.gsi"));
+  auto gsi = plumb::model::parse_gsi(read_file(dir / "job.gsi"));
   ASSERT_TRUE(gsi) << gsi.error().message;
   EXPECT_EQ(gsi->observations.size(), static_cast<std::size_t>(6 * n));
   EXPECT_TRUE(gsi->has_time_words);
@@ -158,7 +112,7 @@ TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
       // settled .. observed, as UTC strings: find the samples between the event times.
       const std::string key =
           "\"calibration\":\"settled\",\"position\":" + std::to_string(k + 1) + ",";
-      const std::string sim_out = plumb::testing::read_file(dir / "sim.out");
+      const std::string sim_out = read_file(dir / "sim.out");
       const auto at = sim_out.find(key);
       ASSERT_NE(at, std::string::npos);
       const auto line_end = sim_out.find('\n', at);
@@ -183,7 +137,7 @@ TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
   }
 
   const std::string err_file = dir / "ctl.err";
-  auto ctl_err = [&] { return plumb::testing::read_file(err_file); };
+  auto ctl_err = [&] { return read_file(err_file); };
   auto [ss, so] = plumbctl(dir, "calib session stop " + session_id + " --json");
   ASSERT_EQ(ss, 0) << so << ctl_err();
   EXPECT_EQ(nlohmann::json::parse(so)["marks"], n) << so;
@@ -191,14 +145,14 @@ TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
   // Refused input: with the default 120 s gap the fast rig's block times make one group, the
   // session has 14 marks. The socket answers session_rejected (16) with the reason, plumbctl
   // exits 3 with it on stderr, and nothing is stored.
-  const std::string job = plumb::testing::read_file(dir / "job.gsi");
+  const std::string job = read_file(dir / "job.gsi");
   const std::int64_t sid = started["session"].get<std::int64_t>();
   {
-    auto chunk = plumb::testing::request(
+    auto chunk = request(
         dir / "plumbd.sock", "calib.session.upload",
         {{"session", sid}, {"offset", 0}, {"data", plumb::base64_encode(job)}});
     ASSERT_TRUE(chunk && chunk->value("ok", false)) << (chunk ? chunk->dump() : "no reply");
-    auto add = plumb::testing::request(dir / "plumbd.sock", "calib.session.add",
+    auto add = request(dir / "plumbd.sock", "calib.session.add",
                                        {{"session", sid},
                                         {"upload", (*chunk)["result"]["upload"]},
                                         {"name", "job.gsi"},

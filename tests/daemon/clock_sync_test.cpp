@@ -13,6 +13,7 @@
 
 #include "daemon_fixture.hpp"
 #include "plumb/reading.hpp"
+#include "wait.hpp"
 
 namespace {
 
@@ -20,15 +21,7 @@ using json = nlohmann::json;
 using plumb::testing::Daemon;
 using namespace std::chrono_literals;
 
-template <class F>
-bool eventually(F done, std::chrono::milliseconds bound = 60s) {
-  const auto until = std::chrono::steady_clock::now() + bound;
-  for (;;) {
-    if (done()) return true;
-    if (std::chrono::steady_clock::now() >= until) return false;
-    std::this_thread::sleep_for(100ms);
-  }
-}
+using plumb::testing::eventually;
 
 json call(const Daemon& d, const std::string& method, const json& params = json::object()) {
   auto r = plumb::testing::request(d.socket(), method, params, 5s);

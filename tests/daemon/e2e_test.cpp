@@ -3,18 +3,19 @@
 // simulated mounting stored as a calibration, corrected values match the scenario's true tilt.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 #include <limits>
 
 #include "plumb/storage/reader.hpp"
 #include "plumb/storage/writer.hpp"
 #include "process_util.hpp"
-#include "socket_client.hpp"
+#include "rig.hpp"
+#include "tower_toml.hpp"
 
 namespace {
 
-using plumb::testing::Child;
-using plumb::testing::TempDir;
+using namespace plumb::testing;  // the support library (tests/support)
 using namespace std::chrono_literals;
 
 // Two levels on one 115200-baud bus. jy: JingYan, straight; wit: WitMotion turned 90 deg,
@@ -23,11 +24,7 @@ using namespace std::chrono_literals;
 constexpr double kJyTrueX = 0.05, kJyTrueY = -0.03;
 constexpr double kWitTrueX = 0.08, kWitTrueY = -0.05;
 
-const char* kScenario = R"({
-  "seed": 7,
-  "buses": [{
-    "name": "bus0", "baud": 115200, "turnaround_ms": 2,
-    "sensors": [
+const std::string kScenario = one_bus_scenario_json(7, R"(
       {"id": "jy", "preset": "jingyan-tll90s", "address": 1,
        "tilt": {"x_deg": 0.05, "y_deg": -0.03},
        "mount": {"offset_x_deg": 0.2, "offset_y_deg": -0.1, "yaw_deg": 1.5},
@@ -35,53 +32,15 @@ const char* kScenario = R"({
       {"id": "wit", "preset": "witmotion-wt901c-485", "address": 80,
        "tilt": {"x_deg": 0.08, "y_deg": -0.05},
        "mount": {"offset_x_deg": -0.15, "offset_y_deg": 0.25, "yaw_deg": 91.0},
-       "noise_deg": 0.002, "device_x": "-Y", "device_y": "-X"}
-    ]
-  }]
-})";
+       "noise_deg": 0.002, "device_x": "-Y", "device_y": "-X"})");
 
 std::string config_text(const TempDir& dir) {
-  return R"([tower]
-id = "e2e"
-x_azimuth_deg = 0.0
-height_m = 30.0
-[[level]]
-name = "L1"
-height_m = 10.0
-[[level]]
-name = "L2"
-height_m = 20.0
-[[bus]]
-name = "bus0"
-protocol = "modbus-rtu"
-device = ")" + dir / "bus/bus0" + R"("
-baud = 115200
-response_timeout_ms = 200
-byte_timeout_ms = 50
-turnaround_ms = 5
-[[sensor]]
-id = "jy"
-bus = "bus0"
-level = "L1"
-driver = "jingyan-tll90s"
-address = 1
-poll_interval_ms = 200
-[[sensor]]
-id = "wit"
-bus = "bus0"
-level = "L2"
-driver = "witmotion-wt901c-485"
-address = 0x50
-x = "-dev_y"
-y = "-dev_x"
-yaw_deg = 90.0
-poll_interval_ms = 200
-[storage]
-path = ")" + dir / "state/plumb.db" + R"("
-batch_max_ms = 100
-[socket]
-path = ")" + dir / "plumbd.sock" + R"("
-)";
+  return tower_toml("e2e", {{"L1", 10.0}, {"L2", 20.0}}) +
+         modbus_bus_toml(dir / "bus/bus0", kBusTimings) +
+         sensor_toml("jy", 1) +
+         sensor_toml("wit", 0x50, 200, "L2", "witmotion-wt901c-485",
+                     "x = \"-dev_y\"\ny = \"-dev_x\"\nyaw_deg = 90.0\n") +
+         storage_socket_toml(dir / "state/plumb.db", dir / "plumbd.sock", "batch_max_ms = 100\n");
 }
 
 void write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
@@ -103,7 +62,7 @@ TEST(EndToEnd, CorrectedTiltMatchesTheSimulatedTruth) {
   TempDir dir;
   write(dir / "scenario.json", kScenario);
   write(dir / "plumbd.toml", config_text(dir));
-  std::system(("mkdir -p '" + dir / "state" + "' '" + dir / "bus" + "'").c_str());
+  std::filesystem::create_directories(dir / "state");
 
   // Store the calibrations before the daemon starts: plumbd reads the active ones at start.
   std::int64_t jy_cal = 0, wit_cal = 0;
@@ -122,25 +81,14 @@ TEST(EndToEnd, CorrectedTiltMatchesTheSimulatedTruth) {
     writer->stop();
   }
 
-  Child sim({PLUMBSIM_PATH, "--scenario", dir / "scenario.json", "--link-dir", dir / "bus"}, {},
-            dir / "sim.out", dir / "sim.err");
-  ASSERT_TRUE(plumb::testing::wait_for_text(dir / "sim.out", "\"bus\":\"bus0\"", 10s))
-      << plumb::testing::read_file(dir / "sim.err");
-  Child daemon({PLUMBD_PATH, "--config", dir / "plumbd.toml"}, {}, dir / "d.out", dir / "d.err");
+  SimProcess sim(dir, dir / "scenario.json", 10s);
+  ASSERT_TRUE(sim.ready()) << sim.err();
+  DaemonProcess daemon(dir, dir / "plumbd.toml");
   // Until both sensors have at least 8 samples stored (about 3.5 s; far longer under ASan on
   // a loaded CI machine, so poll rather than sleep).
-  const auto end = std::chrono::steady_clock::now() + 120s;
-  while (std::chrono::steady_clock::now() < end) {
-    auto r = plumb::testing::request(dir / "plumbd.sock", "status", {}, 2s);
-    if (r && r->value("ok", false) &&
-        (*r)["result"]["health"]["samples_committed"].get<std::uint64_t>() >= 24) {
-      break;
-    }
-    std::this_thread::sleep_for(100ms);
-  }
-  daemon.signal(SIGTERM);
-  ASSERT_EQ(daemon.wait(20s), 0) << plumb::testing::read_file(dir / "d.err");
-  const std::string log = plumb::testing::read_file(dir / "d.err");
+  (void)wait_committed(dir / "plumbd.sock", 24, 120s);
+  ASSERT_EQ(daemon.stop(), 0) << read_file(dir / "d.err");
+  const std::string log = read_file(dir / "d.err");
   EXPECT_NE(log.find("calibration"), std::string::npos) << log;
 
   auto reader = plumb::storage::Reader::open(dir / "state/plumb.db");
@@ -172,8 +120,7 @@ TEST(EndToEnd, CorrectedTiltMatchesTheSimulatedTruth) {
     // Uncorrected, the mounting offset alone (0.2 deg and more) would be far outside this.
     EXPECT_GT(std::abs(all->back().sample.x_deg - c.x), 0.1);
   }
-  sim.signal(SIGTERM);
-  EXPECT_EQ(sim.wait(10s), 0);
+  EXPECT_EQ(sim.stop(), 0);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <limits>
@@ -19,58 +20,24 @@
 #include "plumb/storage/reader.hpp"
 #include "plumb/time.hpp"
 #include "process_util.hpp"
+#include "rig.hpp"
 #include "socket_client.hpp"
+#include "tower_toml.hpp"
 
 namespace {
 
-using plumb::testing::Child;
-using plumb::testing::TempDir;
+using namespace plumb::testing;  // the support library (tests/support)
 using namespace std::chrono_literals;
 
 const char* const kIds[] = {"s01", "s02", "s11", "s12"};
 
-std::string scenario() {
-  nlohmann::json buses = nlohmann::json::array();
-  for (int b = 0; b < 2; ++b) {
-    nlohmann::json sensors = nlohmann::json::array();
-    for (int i = 1; i <= 2; ++i) {
-      sensors.push_back({{"id", "s" + std::to_string(b) + std::to_string(i)},
-                         {"preset", "jingyan-tll90s"},
-                         {"address", i},
-                         {"tilt", {{"x_deg", 0.01 * i}, {"y_deg", -0.02 * i}}}});
-    }
-    buses.push_back({{"name", "bus" + std::to_string(b)},
-                     {"baud", 115200},
-                     {"turnaround_ms", 1},
-                     {"sensors", sensors}});
-  }
-  return nlohmann::json{{"seed", 17}, {"buses", buses}}.dump();
-}
-
 std::string config_text(const TempDir& dir) {
-  std::string t =
-      "[tower]\nid = \"storm\"\nx_azimuth_deg = 0.0\nheight_m = 30.0\n"
-      "[[level]]\nname = \"L1\"\nheight_m = 10.0\n";
-  for (int b = 0; b < 2; ++b) {
-    t += "[[bus]]\nname = \"bus" + std::to_string(b) + "\"\nprotocol = \"modbus-rtu\"\n" +
-         "device = \"" + dir / ("bus/bus" + std::to_string(b)) + "\"\n" +
-         "baud = 115200\nresponse_timeout_ms = 100\nbyte_timeout_ms = 20\n";
-  }
-  for (int b = 0; b < 2; ++b) {
-    for (int i = 1; i <= 2; ++i) {
-      t += "[[sensor]]\nid = \"s" + std::to_string(b) + std::to_string(i) + "\"\nbus = \"bus" +
-           std::to_string(b) +
-           "\"\nlevel = \"L1\"\ndriver = \"jingyan-tll90s\"\naddress = " + std::to_string(i) +
-           "\npoll_interval_ms = 1000\n";
-    }
-  }
-  t += "[storage]\npath = \"" + dir / "state/plumb.db" + "\"\n";
-  t += "[socket]\npath = \"" + dir / "plumbd.sock" + "\"\n";
-  return t;
+  return tower_toml("storm") + two_bus_sensors_toml(dir / "bus", 2, 1000, "byte_timeout_ms = 20\n") +
+         storage_socket_toml(dir / "state/plumb.db", dir / "plumbd.sock");
 }
 
 std::uint64_t readings_of(const std::string& sock, const std::string& id) {
-  auto r = plumb::testing::request(sock, "sensors");
+  auto r = request(sock, "sensors");
   if (!r || !r->value("ok", false)) return 0;
   for (const auto& s : (*r)["result"]["sensors"])
     if (s["id"] == id) return s["readings"].get<std::uint64_t>();
@@ -79,14 +46,12 @@ std::uint64_t readings_of(const std::string& sock, const std::string& id) {
 
 TEST(ReloadStorm, SighupStormKeepsEachSensorsIntervalAndCounters) {
   TempDir dir;
-  std::ofstream(dir / "scenario.json") << scenario();
+  std::ofstream(dir / "scenario.json") << two_bus_scenario_json(17, 2);
   std::ofstream(dir / "plumbd.toml") << config_text(dir);
-  std::system(("mkdir -p '" + dir / "state" + "' '" + dir / "bus" + "'").c_str());
-  Child sim({PLUMBSIM_PATH, "--scenario", dir / "scenario.json", "--link-dir", dir / "bus"}, {},
-            dir / "sim.out", dir / "sim.err");
-  ASSERT_TRUE(plumb::testing::wait_for_text(dir / "sim.out", "\"bus\":\"bus1\"", 20s))
-      << plumb::testing::read_file(dir / "sim.err");
-  Child daemon({PLUMBD_PATH, "--config", dir / "plumbd.toml"}, {}, dir / "d.out", dir / "d.err");
+  std::filesystem::create_directories(dir / "state");
+  SimProcess sim(dir, dir / "scenario.json", 20s, "bus1");
+  ASSERT_TRUE(sim.ready()) << sim.err();
+  DaemonProcess daemon(dir, dir / "plumbd.toml");
   const std::string sock = dir / "plumbd.sock";
 
   // Running: every sensor has answered a few times.
@@ -97,7 +62,7 @@ TEST(ReloadStorm, SighupStormKeepsEachSensorsIntervalAndCounters) {
     std::this_thread::sleep_for(100ms);
   }
   const std::uint64_t before = readings_of(sock, "s01");
-  ASSERT_GE(before, 3u) << plumb::testing::read_file(dir / "d.err");
+  ASSERT_GE(before, 3u) << read_file(dir / "d.err");
 
   const std::int64_t storm_start_utc_ns = plumb::utc_ns();
   for (int k = 0; k < 100; ++k) {
@@ -111,9 +76,8 @@ TEST(ReloadStorm, SighupStormKeepsEachSensorsIntervalAndCounters) {
          (after = readings_of(sock, "s01")) < before + 7)
     std::this_thread::sleep_for(100ms);
   // The counter counted on through the storm (before the fix it restarted at each reload).
-  EXPECT_GE(after, before + 7) << plumb::testing::read_file(dir / "d.err");
-  daemon.signal(SIGTERM);
-  ASSERT_EQ(daemon.wait(60s), 0) << plumb::testing::read_file(dir / "d.err");
+  EXPECT_GE(after, before + 7) << read_file(dir / "d.err");
+  ASSERT_EQ(daemon.stop(60s), 0) << read_file(dir / "d.err");
 
   auto reader = plumb::storage::Reader::open(dir / "state/plumb.db");
   ASSERT_TRUE(reader) << reader.error().message;
@@ -130,8 +94,7 @@ TEST(ReloadStorm, SighupStormKeepsEachSensorsIntervalAndCounters) {
               << " ms apart (interval 1000 ms)\n";
     EXPECT_GE(closest, 500 * plumb::kNsPerMs) << id;
   }
-  sim.signal(SIGTERM);
-  EXPECT_EQ(sim.wait(20s), 0);
+  EXPECT_EQ(sim.stop(), 0);
 }
 
 }  // namespace

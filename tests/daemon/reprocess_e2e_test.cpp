@@ -32,12 +32,13 @@
 #include "plumb/storage/reader.hpp"
 #include "plumb/time.hpp"
 #include "process_util.hpp"
+#include "rig.hpp"
 #include "socket_client.hpp"
+#include "tower_toml.hpp"
 
 namespace {
 
-using plumb::testing::Child;
-using plumb::testing::TempDir;
+using namespace plumb::testing;  // the support library (tests/support)
 using namespace std::chrono_literals;
 
 #if defined(__SANITIZE_ADDRESS__)
@@ -45,57 +46,24 @@ constexpr std::int64_t kHistory = 200'000;
 #else
 constexpr std::int64_t kHistory = 1'000'000;
 #endif
-constexpr std::int64_t kPollIntervalMs = 250;
-constexpr std::int64_t kResponseTimeoutMs = 250;
+constexpr int kPollIntervalMs = 250;
+constexpr int kResponseTimeoutMs = 250;
 constexpr std::int64_t kSecondNs = 1'000'000'000;
 constexpr std::int64_t kHourNs = 3600 * kSecondNs;
 constexpr double kOffsetXDeg = 0.2;  // the calibration applied: mounting, no yaw
 constexpr double kOffsetYDeg = -0.1;
 constexpr double kPi = 3.14159265358979323846;
 
-const char* kScenario = R"({
-  "seed": 5,
-  "buses": [{
-    "name": "bus0", "baud": 115200, "turnaround_ms": 2,
-    "sensors": [
+const std::string kScenario = one_bus_scenario_json(5, R"(
       {"id": "jy1", "preset": "jingyan-tll90s", "address": 1,
        "tilt": {"x_deg": 0.05, "y_deg": -0.03}, "noise_deg": 0.001},
       {"id": "jy2", "preset": "jingyan-tll90s", "address": 2,
-       "tilt": {"x_deg": -0.02, "y_deg": 0.04}, "noise_deg": 0.001}
-    ]
-  }]
-})";
+       "tilt": {"x_deg": -0.02, "y_deg": 0.04}, "noise_deg": 0.001})");
 
 std::string config_text(const TempDir& dir) {
-  std::string sensors;
-  for (int a = 1; a <= 2; ++a) {
-    sensors += "[[sensor]]\nid = \"jy" + std::to_string(a) +
-               "\"\nbus = \"bus0\"\nlevel = \"L1\"\ndriver = \"jingyan-tll90s\"\naddress = " +
-               std::to_string(a) + "\npoll_interval_ms = " + std::to_string(kPollIntervalMs) + "\n";
-  }
-  return R"([tower]
-id = "reproc"
-x_azimuth_deg = 0.0
-height_m = 30.0
-[[level]]
-name = "L1"
-height_m = 10.0
-[[bus]]
-name = "bus0"
-protocol = "modbus-rtu"
-device = ")" +
-         dir / "bus/bus0" +
-         "\"\nbaud = 115200\nresponse_timeout_ms = " + std::to_string(kResponseTimeoutMs) + "\n" +
-         sensors + R"([storage]
-path = ")" +
-         dir / "state/plumb.db" +
-         R"("
-batch_max_ms = 200
-[socket]
-path = ")" +
-         dir / "plumbd.sock" +
-         R"("
-)";
+  return tower_toml("reproc") + modbus_bus_toml(dir / "bus/bus0", "", kResponseTimeoutMs) +
+         sensor_toml("jy1", 1, kPollIntervalMs) + sensor_toml("jy2", 2, kPollIntervalMs) +
+         storage_socket_toml(dir / "state/plumb.db", dir / "plumbd.sock", "batch_max_ms = 200\n");
 }
 
 // The raw history: sample i of jy1, on the storage's 1e-6 deg grid so that it is stored exactly.
@@ -111,15 +79,6 @@ double raw_y(std::int64_t i) {
 double corrected(double raw_deg, double offset_deg) {
   const double r = kPi / 180.0;
   return std::asin(std::sin(raw_deg * r) + std::sin(offset_deg * r)) / r;
-}
-
-std::pair<int, std::string> plumbctl(const TempDir& dir, const std::string& args) {
-  const std::string out = dir / "ctl.out";
-  const std::string cmd = "PLUMB_SOCKET='" + dir / "plumbd.sock" + "' '" +
-                          std::string(PLUMBCTL_PATH) + "' " + args + " > '" + out + "' 2> '" +
-                          dir / "ctl.err" + "'";
-  const int st = std::system(cmd.c_str());
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, plumb::testing::read_file(out)};
 }
 
 // plumbctl with its stdout (and stderr) on a pseudo-terminal: (exit status, what it wrote).
@@ -209,11 +168,9 @@ TEST(ReprocessEndToEnd, HistoryRecorrectedRollupsRebuiltPollingNeverStalls) {
 
   std::ofstream(dir / "scenario.json") << kScenario;
   std::ofstream(dir / "plumbd.toml") << config_text(dir);
-  Child sim({PLUMBSIM_PATH, "--scenario", dir / "scenario.json", "--link-dir", dir / "bus"}, {},
-            dir / "sim.out", dir / "sim.err");
-  ASSERT_TRUE(plumb::testing::wait_for_text(dir / "sim.out", "\"bus\":\"bus0\"", 20s))
-      << plumb::testing::read_file(dir / "sim.err");
-  Child daemon({PLUMBD_PATH, "--config", dir / "plumbd.toml"}, {}, dir / "d.out", dir / "d.err");
+  SimProcess sim(dir, dir / "scenario.json");
+  ASSERT_TRUE(sim.ready()) << sim.err();
+  DaemonProcess daemon(dir, dir / "plumbd.toml");
   // Both sensors polled and stored.
   auto stored_after = [&](const std::string& sensor, std::int64_t t_ns) {
     auto rd = plumb::storage::Reader::open(db);
@@ -228,7 +185,7 @@ TEST(ReprocessEndToEnd, HistoryRecorrectedRollupsRebuiltPollingNeverStalls) {
            !(stored_after("jy1", daemon_start) && stored_after("jy2", daemon_start)))
       std::this_thread::sleep_for(100ms);
     ASSERT_TRUE(stored_after("jy1", daemon_start) && stored_after("jy2", daemon_start))
-        << plumb::testing::read_file(dir / "d.err");
+        << read_file(dir / "d.err");
   }
 
   // Apply with a reprocess of every stored sample; stdout is a file, so plumbctl follows the
@@ -244,7 +201,7 @@ TEST(ReprocessEndToEnd, HistoryRecorrectedRollupsRebuiltPollingNeverStalls) {
                                     "' --model mounting --reprocess-from all --json");
   const double job_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - job_begin).count();
-  ASSERT_EQ(as, 0) << ao << plumb::testing::read_file(dir / "ctl.err");
+  ASSERT_EQ(as, 0) << ao << read_file(dir / "ctl.err");
   std::vector<nlohmann::json> lines;
   {
     std::istringstream in(ao);
@@ -281,7 +238,7 @@ TEST(ReprocessEndToEnd, HistoryRecorrectedRollupsRebuiltPollingNeverStalls) {
   // reprocess-status: the table, and --follow on a terminal draws the bar (complete).
   {
     auto [rs, ro] = plumbctl(dir, "calib reprocess-status jy1");
-    ASSERT_EQ(rs, 0) << ro << plumb::testing::read_file(dir / "ctl.err");
+    ASSERT_EQ(rs, 0) << ro << read_file(dir / "ctl.err");
     EXPECT_NE(ro.find("JOB"), std::string::npos) << ro;
     EXPECT_NE(ro.find("done"), std::string::npos) << ro;
     EXPECT_NE(ro.find("100.0%"), std::string::npos) << ro;
@@ -417,7 +374,7 @@ TEST(ReprocessEndToEnd, HistoryRecorrectedRollupsRebuiltPollingNeverStalls) {
   // (d) memory: a million rows read and rewritten went through SQLite's page caches, which
   // stay within the daemon's heap bound (docs/storage.md "Memory"; issue 17 item 10).
   {
-    auto st = plumb::testing::request(dir / "plumbd.sock", "status", {}, 5s);
+    auto st = request(dir / "plumbd.sock", "status", {}, 5s);
     ASSERT_TRUE(st && st->value("ok", false));
     const auto& m = (*st)["result"]["memory"];
     const auto limit = m["sqlite_heap_limit_bytes"].get<std::int64_t>();
@@ -431,8 +388,7 @@ TEST(ReprocessEndToEnd, HistoryRecorrectedRollupsRebuiltPollingNeverStalls) {
     // 5 MiB the per-connection caches alone would allow.
     EXPECT_LE(used, limit + limit / 4) << m.dump();
   }
-  daemon.signal(SIGTERM);
-  EXPECT_EQ(daemon.wait(20s), 0) << plumb::testing::read_file(dir / "d.err");
+  EXPECT_EQ(daemon.stop(), 0) << read_file(dir / "d.err");
 }
 
 }  // namespace

@@ -28,67 +28,15 @@
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/daemon/socket_server.hpp"
 #include "process_util.hpp"
+#include "raw_conn.hpp"
 
 namespace {
 
 using namespace std::chrono_literals;
 using json = nlohmann::json;
 using plumb::testing::Child;
+using plumb::testing::Conn;
 using plumb::testing::TempDir;
-
-class Conn {
- public:
-  explicit Conn(const std::string& path) {
-    fd_ = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    sockaddr_un a{};
-    a.sun_family = AF_UNIX;
-    std::strncpy(a.sun_path, path.c_str(), sizeof(a.sun_path) - 1);
-    ok_ = connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-  }
-  ~Conn() { close_now(); }
-  Conn(const Conn&) = delete;
-  Conn& operator=(const Conn&) = delete;
-  [[nodiscard]] bool ok() const { return ok_; }
-  void close_now() {
-    if (fd_ >= 0) ::close(fd_);
-    fd_ = -1;
-  }
-  bool send(const json& request) {
-    const std::string s = request.dump() + "\n";
-    return ::send(fd_, s.data(), s.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(s.size());
-  }
-  // The next reply line, or nullopt after timeout.
-  std::optional<json> reply(std::chrono::milliseconds timeout) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    for (;;) {
-      if (auto nl = buf_.find('\n'); nl != std::string::npos) {
-        json j = json::parse(buf_.substr(0, nl), nullptr, false);
-        buf_.erase(0, nl + 1);
-        if (j.is_discarded()) return std::nullopt;
-        return j;
-      }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-                            deadline - std::chrono::steady_clock::now())
-                            .count();
-      if (left <= 0) return std::nullopt;
-      pollfd p{fd_, POLLIN, 0};
-      if (poll(&p, 1, static_cast<int>(left)) <= 0) return std::nullopt;
-      char b[65536];
-      const ssize_t r = recv(fd_, b, sizeof b, 0);
-      if (r <= 0) return std::nullopt;
-      buf_.append(b, static_cast<std::size_t>(r));
-    }
-  }
-  std::optional<json> call(const json& request, std::chrono::milliseconds timeout = 10s) {
-    if (!send(request)) return std::nullopt;
-    return reply(timeout);
-  }
-
- private:
-  int fd_ = -1;
-  bool ok_ = false;
-  std::string buf_;
-};
 
 // Holds worker requests of one method until released (or 60 s, so a failure cannot hang).
 class Gate {
@@ -179,7 +127,7 @@ class SocketWorker : public ::testing::Test {
     bool ready = false;
     while (!ready && std::chrono::steady_clock::now() < deadline) {
       Conn c(socket_);
-      auto s = c.call({{"id", 0}, {"method", "sensors"}});
+      auto s = c.call_request({{"id", 0}, {"method", "sensors"}});
       if (s && (*s)["ok"].get<bool>()) {
         ready = !(*s)["result"]["sensors"].empty();
         for (const auto& v : (*s)["result"]["sensors"])
@@ -223,7 +171,7 @@ TEST_F(SocketWorker, PlumbctlRetriesABusyRefusal) {
   ASSERT_TRUE(c1.send({{"id", 2}, {"method", "events"}}));
   ASSERT_TRUE(c2.send({{"id", 3}, {"method", "events"}}));
   Conn probe(socket_);  // the read lane is full: one held, two queued (worker_queue = 2)
-  auto busy = probe.call({{"id", 4}, {"method", "calib.history"}});
+  auto busy = probe.call_request({{"id", 4}, {"method", "calib.history"}});
   ASSERT_TRUE(busy);
   ASSERT_EQ((*busy)["error"]["code"], 14) << busy->dump();
 
@@ -251,13 +199,13 @@ TEST_F(SocketWorker, HeldHistoryDoesNotDelayOthersAndRepliesKeepRequestOrder) {
   // Another client is served from memory while the history is held.
   Conn b(socket_);
   for (int i = 0; i < 3; ++i) {
-    auto latest = b.call({{"id", 10 + i}, {"method", "latest"}});
+    auto latest = b.call_request({{"id", 10 + i}, {"method", "latest"}});
     ASSERT_TRUE(latest) << "latest not answered while a history is held";
     EXPECT_TRUE((*latest)["ok"].get<bool>()) << latest->dump();
     EXPECT_EQ((*latest)["id"], 10 + i);
     EXPECT_FALSE((*latest)["result"]["samples"].empty());
   }
-  auto status = b.call({{"id", 20}, {"method", "status"}});
+  auto status = b.call_request({{"id", 20}, {"method", "status"}});
   ASSERT_TRUE(status);
   EXPECT_TRUE((*status)["ok"].get<bool>());
 
@@ -266,7 +214,7 @@ TEST_F(SocketWorker, HeldHistoryDoesNotDelayOthersAndRepliesKeepRequestOrder) {
   Conn c1(socket_), c2(socket_), c3(socket_);
   ASSERT_TRUE(c1.send({{"id", 31}, {"method", "events"}}));
   ASSERT_TRUE(c2.send({{"id", 32}, {"method", "events"}}));
-  auto busy = c3.call({{"id", 33}, {"method", "calib.history"}});
+  auto busy = c3.call_request({{"id", 33}, {"method", "calib.history"}});
   ASSERT_TRUE(busy);
   ASSERT_FALSE((*busy)["ok"].get<bool>()) << busy->dump();
   EXPECT_EQ((*busy)["id"], 33);
@@ -277,7 +225,7 @@ TEST_F(SocketWorker, HeldHistoryDoesNotDelayOthersAndRepliesKeepRequestOrder) {
   c1.close_now();
   bool left = false;
   for (int i = 0; i < 200 && !left; ++i) {
-    auto st = b.call({{"id", 40 + i}, {"method", "status"}});
+    auto st = b.call_request({{"id", 40 + i}, {"method", "status"}});
     ASSERT_TRUE(st);
     left = (*st)["result"]["daemon"]["clients"] == 4;
     if (!left) std::this_thread::sleep_for(50ms);
@@ -302,7 +250,7 @@ TEST_F(SocketWorker, HeldHistoryDoesNotDelayOthersAndRepliesKeepRequestOrder) {
   // c1's events request was queued before c2's and skipped: only c2's reached the worker.
   EXPECT_EQ(gate_.entered("events"), 1);
   // c3 was refused, not dropped: it may ask again.
-  auto again = c3.call({{"id", 35}, {"method", "calib.history"}}, 20s);
+  auto again = c3.call_request({{"id", 35}, {"method", "calib.history"}}, 20s);
   ASSERT_TRUE(again);
   EXPECT_TRUE((*again)["ok"].get<bool>()) << again->dump();
 }
@@ -326,7 +274,7 @@ TEST_F(SocketWorker, StalledWriterGivesStorageTimeoutAndTheChangeLandsLater) {
       {"model", "additive"},
       {"parameters", {{"pitch_correction_deg", 0.0123}, {"roll_correction_deg", -0.0456}}}};
   auto applied =
-      c.call({{"id", 5},
+      c.call_request({{"id", 5},
               {"method", "calib.apply"},
               {"params", {{"sensor", "L2-jy"}, {"document", doc}, {"reason", "stall test"}}}},
              30s);
@@ -335,7 +283,7 @@ TEST_F(SocketWorker, StalledWriterGivesStorageTimeoutAndTheChangeLandsLater) {
   EXPECT_EQ((*applied)["error"]["code"], 15) << applied->dump();
   EXPECT_EQ((*applied)["error"]["name"], "storage_timeout");
   // The loop still answers meanwhile, storage reads too (WAL readers are not blocked).
-  auto status = c.call({{"id", 6}, {"method", "status"}});
+  auto status = c.call_request({{"id", 6}, {"method", "status"}});
   ASSERT_TRUE(status && (*status)["ok"].get<bool>());
 
   ASSERT_EQ(sqlite3_exec(lock, "ROLLBACK", nullptr, nullptr, nullptr), SQLITE_OK);
@@ -345,7 +293,7 @@ TEST_F(SocketWorker, StalledWriterGivesStorageTimeoutAndTheChangeLandsLater) {
   json last;
   const auto deadline = std::chrono::steady_clock::now() + 40s;
   while (!landed && std::chrono::steady_clock::now() < deadline) {
-    auto show = c.call({{"id", 7}, {"method", "calib.show"}, {"params", {{"sensor", "L2-jy"}}}});
+    auto show = c.call_request({{"id", 7}, {"method", "calib.show"}, {"params", {{"sensor", "L2-jy"}}}});
     if (show && (*show)["ok"].get<bool>()) {
       last = *show;
       const auto& s = (*show)["result"]["sensors"][0];

@@ -16,39 +16,23 @@
 #include "plumb/storage/reader.hpp"
 #include "plumb/storage/writer.hpp"
 #include "process_util.hpp"
+#include "rig.hpp"
 #include "socket_client.hpp"
+#include "tower_toml.hpp"
 
 namespace {
 
-using plumb::testing::Child;
-using plumb::testing::TempDir;
+using namespace plumb::testing;  // the support library (tests/support)
 using namespace std::chrono_literals;
 
-const char* kScenario = R"({"seed": 5, "buses": [{"name": "bus0", "baud": 115200,
-  "turnaround_ms": 2, "sensors": [
-  {"id": "a", "preset": "jingyan-tll90s", "address": 1, "tilt": {"x_deg": 0.01, "y_deg": 0.02}},
-  {"id": "b", "preset": "jingyan-tll90s", "address": 2, "tilt": {"x_deg": 0.03, "y_deg": 0.04}}]}]})";
-
 std::string config_text(const TempDir& dir, const std::string& socket, const std::string& db) {
-  std::string sensors;
-  for (const char* id : {"a", "b"}) {
-    sensors += std::string("[[sensor]]\nid = \"") + id + "\"\nbus = \"bus0\"\nlevel = \"L1\"\n" +
-               "driver = \"jingyan-tll90s\"\naddress = " + (id[0] == 'a' ? "1" : "2") +
-               "\npoll_interval_ms = 100\n";
-  }
-  return "[tower]\nid = \"recovery\"\nx_azimuth_deg = 0.0\nheight_m = 30.0\n[[level]]\nname = "
-         "\"L1\"\nheight_m = 10.0\n[[bus]]\nname = \"bus0\"\nprotocol = \"modbus-rtu\"\ndevice = "
-         "\"" +
-         dir / "bus/bus0" +
-         "\"\nbaud = 115200\nresponse_timeout_ms = 200\nbyte_timeout_ms = 50\nturnaround_ms = 5\n" +
-         sensors + "[storage]\npath = \"" + db + "\"\nbatch_max_ms = 100\n[socket]\npath = \"" +
-         socket + "\"\n";
+  return ab_config_toml("recovery", dir / "bus", socket, db);
 }
 
 void write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
 
 std::optional<nlohmann::json> result(const std::string& socket, const std::string& method) {
-  auto r = plumb::testing::request(socket, method, {}, 2s);
+  auto r = request(socket, method, {}, 2s);
   if (!r || !r->value("ok", false)) return std::nullopt;
   return (*r)["result"];
 }
@@ -88,34 +72,26 @@ plumb::storage::WriterOptions writer_options(const std::string& db) {
 class StorageRecoveryDaemon : public ::testing::Test {
  protected:
   void SetUp() override {
-    write(dir_ / "scenario.json", kScenario);
-    std::filesystem::create_directories(dir_ / "bus");
+    write(dir_ / "scenario.json", scenario_ab_json(5));
     std::filesystem::create_directories(dir_ / "state");
-    sim_ = std::make_unique<Child>(
-        std::vector<std::string>{PLUMBSIM_PATH, "--scenario", dir_ / "scenario.json", "--link-dir",
-                                 dir_ / "bus"},
-        std::map<std::string, std::string>{}, dir_ / "sim.out", dir_ / "sim.err");
-    ASSERT_TRUE(plumb::testing::wait_for_text(dir_ / "sim.out", "\"bus\":\"bus0\"", 20s))
-        << plumb::testing::read_file(dir_ / "sim.err");
+    sim_ = std::make_unique<SimProcess>(dir_, dir_ / "scenario.json");
+    ASSERT_TRUE(sim_->ready()) << sim_->err();
     write(dir_ / "plumbd.toml", config_text(dir_, sock_, db_));
   }
   void TearDown() override {
     if (sim_) {
-      sim_->signal(SIGTERM);
-      EXPECT_EQ(sim_->wait(20s), 0);
+      EXPECT_EQ(sim_->stop(), 0);
     }
   }
-  std::string log() const { return plumb::testing::read_file(dir_ / "d.err"); }
-  std::unique_ptr<Child> start_daemon() {
-    return std::make_unique<Child>(
-        std::vector<std::string>{PLUMBD_PATH, "--config", dir_ / "plumbd.toml"},
-        std::map<std::string, std::string>{}, dir_ / "d.out", dir_ / "d.err");
+  std::string log() const { return read_file(dir_ / "d.err"); }
+  std::unique_ptr<DaemonProcess> start_daemon() {
+    return std::make_unique<DaemonProcess>(dir_, dir_ / "plumbd.toml");
   }
 
   TempDir dir_;
   const std::string sock_ = dir_ / "plumbd.sock";
   const std::string db_ = dir_ / "state/plumb.db";
-  std::unique_ptr<Child> sim_;
+  std::unique_ptr<SimProcess> sim_;
 };
 
 // Item 3: the database holds a calibration of sensor a, but is locked by another process
@@ -160,8 +136,7 @@ TEST_F(StorageRecoveryDaemon, CalibrationsReachThePipelineWhenStorageOpensLate) 
   EXPECT_NE(log().find("sensor a: calibration " + std::to_string(cal_id) + " from storage"),
             std::string::npos)
       << log();
-  daemon->signal(SIGTERM);
-  ASSERT_EQ(daemon->wait(30s), 0) << log();
+  ASSERT_EQ(daemon->stop(30s), 0) << log();
 
   auto reader = plumb::storage::Reader::open(db_);
   ASSERT_TRUE(reader);
@@ -222,8 +197,7 @@ TEST_F(StorageRecoveryDaemon, CorruptDatabaseComesBackWithItsCalibrations) {
       EXPECT_EQ(s["calibration_id"], cal_a);
     }
   }
-  daemon->signal(SIGTERM);
-  ASSERT_EQ(daemon->wait(30s), 0) << log();
+  ASSERT_EQ(daemon->stop(30s), 0) << log();
 }
 
 // Item 2: corrupt database and no export: the sensors are "uncalibrated after recovery" in
@@ -247,16 +221,16 @@ TEST_F(StorageRecoveryDaemon, SensorsWithoutARestoredCalibrationAreShownAsLost) 
                 (std::string(PLUMBCTL_PATH) + " sensors --socket " + sock_ + " > " + out + " 2>&1")
                     .c_str()),
             0);
-  const std::string text = plumb::testing::read_file(out);
+  const std::string text = read_file(out);
   EXPECT_NE(text.find("LOST"), std::string::npos) << text;
   EXPECT_NE(text.find("uncalibrated after recovery"), std::string::npos) << text;
   ASSERT_EQ(
       std::system((std::string(PLUMBCTL_PATH) + " status --socket " + sock_ + " > " + out + " 2>&1")
                       .c_str()),
       0);
-  EXPECT_NE(plumb::testing::read_file(out).find("uncalibrated after recovery: a, b"),
+  EXPECT_NE(read_file(out).find("uncalibrated after recovery: a, b"),
             std::string::npos)
-      << plumb::testing::read_file(out);
+      << read_file(out);
   // A calibration applied now clears it for that sensor.
   write(
       dir_ / "cal.json",
@@ -265,12 +239,11 @@ TEST_F(StorageRecoveryDaemon, SensorsWithoutARestoredCalibrationAreShownAsLost) 
                          (dir_ / "cal.json") + " --socket " + sock_ + " > " + out + " 2>&1")
                             .c_str()),
             0)
-      << plumb::testing::read_file(out);
+      << read_file(out);
   auto st2 = result(sock_, "status");
   ASSERT_TRUE(st2);
   EXPECT_EQ((*st2)["health"]["uncalibrated_after_recovery"], nlohmann::json({"b"}));
-  daemon->signal(SIGTERM);
-  ASSERT_EQ(daemon->wait(30s), 0) << log();
+  ASSERT_EQ(daemon->stop(30s), 0) << log();
 }
 
 // Item 4 against the daemon, as the reproduction ran it: a user that is not root (plumbd as

@@ -15,6 +15,7 @@
 #include <string>
 
 #include "daemon_fixture.hpp"
+#include "wait.hpp"
 
 namespace {
 
@@ -43,12 +44,7 @@ Ctl plumbctl(const Daemon& d, const std::string& args, bool socket = true,
 
 template <class F>
 bool eventually(F&& f, std::chrono::seconds limit = 20s) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < end) {
-    if (f()) return true;
-    std::this_thread::sleep_for(100ms);
-  }
-  return f();
+  return plumb::testing::eventually(f, limit);
 }
 
 int line_of(const std::string& text, const std::string& needle) {

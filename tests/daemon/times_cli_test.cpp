@@ -20,11 +20,13 @@
 #include "plumb/storage/reader.hpp"
 #include "plumb/time.hpp"
 #include "plumb/time_text.hpp"
+#include "wait.hpp"
 
 namespace {
 
 using json = nlohmann::json;
 using plumb::testing::Daemon;
+using plumb::testing::one_bus_scenario_json;
 using namespace std::chrono_literals;
 
 struct Ctl {
@@ -66,15 +68,7 @@ std::vector<std::string> split(const std::string& line) {
   return out;
 }
 
-template <class F>
-bool eventually(F done, std::chrono::milliseconds bound = 60s) {
-  const auto until = std::chrono::steady_clock::now() + bound;
-  for (;;) {
-    if (done()) return true;
-    if (std::chrono::steady_clock::now() >= until) return false;
-    std::this_thread::sleep_for(100ms);
-  }
-}
+using plumb::testing::eventually;
 
 class TimesCli : public ::testing::Test {
  protected:
@@ -248,19 +242,12 @@ TEST_F(TimesCli, ExportStreamsEverySampleInPages) {
 // watch: a sensor that stopped answering still has its latest reading; it comes first,
 // marked stale with its age, and --count counts only fresh ones.
 TEST(TimesWatch, StaleReadingsAreMarkedAndNotCounted) {
-  const std::string scenario = R"({
-  "seed": 12,
-  "buses": [{
-    "name": "bus0", "baud": 115200, "turnaround_ms": 2,
-    "sensors": [
+  const std::string scenario = one_bus_scenario_json(12, R"(
       {"id": "jy", "preset": "jingyan-tll90s", "address": 1,
        "tilt": {"x_deg": 0.05, "y_deg": -0.03}, "noise_deg": 0.001},
       {"id": "quiet", "preset": "jingyan-tll90s", "address": 2,
        "tilt": {"x_deg": 0.01, "y_deg": 0.02}, "noise_deg": 0.001,
-       "faults": [{"kind": "no_reply", "start_s": 6, "duration_s": 100000}]}
-    ]
-  }]
-})";
+       "faults": [{"kind": "no_reply", "start_s": 6, "duration_s": 100000}]})");
   // A second sensor after the [socket] table (TOML allows array entries anywhere).
   const Daemon d(R"(
 [[sensor]]

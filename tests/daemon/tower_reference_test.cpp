@@ -15,24 +15,17 @@
 #include "daemon_fixture.hpp"
 #include "plumb/daemon/protocol.hpp"
 #include "plumb/time.hpp"
+#include "wait.hpp"
 
 namespace {
 
 using namespace std::chrono_literals;
 using nlohmann::json;
 using plumb::testing::Daemon;
+using plumb::testing::one_bus_scenario_json;
 using plumb::testing::request;
 
-// Polls `done` every 100 ms until it holds or 60 s pass.
-template <class F>
-bool eventually(F done) {
-  const auto until = std::chrono::steady_clock::now() + 60s;
-  while (!done()) {
-    if (std::chrono::steady_clock::now() >= until) return false;
-    std::this_thread::sleep_for(100ms);
-  }
-  return true;
-}
+using plumb::testing::eventually;  // every 100 ms, for at most 60 s
 
 json call(const Daemon& d, const std::string& method, const json& params = json::object()) {
   auto r = request(d.socket(), method, params, 15s);
@@ -199,17 +192,10 @@ TEST(TowerReference, SetSinceReferenceSurvivesRestart) {
 // conventions.md §5 says (one level at 10 m, top at 30 m, fixed base: d_top = 25 m * t).
 TEST(TowerReference, ChangeFollowsAKnownDrift) {
   constexpr double kDriftX = 36.0, kDriftY = -18.0;  // deg per hour: 0.01 and -0.005 deg/s
-  const std::string scenario = R"({
-  "seed": 12,
-  "buses": [{
-    "name": "bus0", "baud": 115200, "turnaround_ms": 2,
-    "sensors": [
+  const std::string scenario = one_bus_scenario_json(12, R"(
       {"id": "jy", "preset": "jingyan-tll90s", "address": 1,
        "tilt": {"x_deg": 0.05, "y_deg": -0.03, "drift_x_deg_per_h": 36.0,
-                "drift_y_deg_per_h": -18.0}, "noise_deg": 0.0005}
-    ]
-  }]
-})";
+                "drift_y_deg_per_h": -18.0}, "noise_deg": 0.0005})");
   Daemon d("", {}, scenario);
   ASSERT_TRUE(d.ready()) << d.log();
   ASSERT_TRUE(tower_now(d).value("ok", false)) << d.log();

@@ -5,7 +5,7 @@ plumb_add_gtest(plumb_drivers_codec_tests
   LIBS plumb::drivers)
 if(TARGET plumb::sim)
   plumb_add_gtest(plumb_drivers_sim_tests SOURCES driver_sim_test.cpp
-    LIBS plumb::drivers plumb::sim plumb::poller)
+    LIBS plumb::drivers plumb::sim plumb::poller plumb::test_support)
 endif()
 plumb_add_gtest(plumb_drivers_replay_tests SOURCES replay_test.cpp LIBS plumb::drivers fmt::fmt)
 add_custom_target(plumb_update_goldens

@@ -13,6 +13,7 @@
 #include "plumb/poller/bus_poller.hpp"
 #include "plumb/sim/sim_bus.hpp"
 #include "plumb/time.hpp"
+#include "temp_dir.hpp"
 
 namespace plumb {
 namespace {
@@ -29,20 +30,9 @@ constexpr std::int64_t kLateMs = 160;
 
 // A per-rig directory for the --link-dir style symlink: pty numbers are reused by other
 // processes (ctest -j), so a disconnect test must reopen by a stable link, as the daemon does.
-struct LinkDir {
-  std::string path;
-  LinkDir() {
-    char tmpl[] = "/tmp/plumb-drv-test-XXXXXX";
-    path = ::mkdtemp(tmpl) ? tmpl : "/tmp";
-  }
-  ~LinkDir() {
-    ::unlink((path + "/bus").c_str());
-    ::rmdir(path.c_str());
-  }
-  LinkDir(const LinkDir&) = delete;
-  LinkDir& operator=(const LinkDir&) = delete;
+struct LinkDir : plumb::testing::TempDir {
+  LinkDir() : TempDir("plumb-drv-test") {}
 };
-
 struct Rig {
   std::unique_ptr<LinkDir> dir;
   std::unique_ptr<sim::SimBus> sim;
@@ -70,7 +60,7 @@ Rig make_rig(const std::vector<sim::SensorSpec>& sensors, const std::string& pro
   spec.name = "test";
   spec.sensors = sensors;
   auto dir = std::make_unique<LinkDir>();
-  auto s = sim::SimBus::create(spec, 42, dir->path + "/bus");
+  auto s = sim::SimBus::create(spec, 42, *dir / "bus");
   EXPECT_TRUE(s) << (s ? "" : s.error().message);
   Rig rig{std::move(dir), std::move(s).value(), nullptr};
   rig.sim->start();
@@ -449,7 +439,7 @@ TEST(DriverSimScript, BusLevelScriptedDisconnect) {
   spec.sensors = {s};
   spec.faults.push_back({FaultKind::disconnect, 0.2, 0.3, -1, 0});
   LinkDir dir;
-  auto sb = sim::SimBus::create(spec, 5, dir.path + "/bus").value();
+  auto sb = sim::SimBus::create(spec, 5, dir / "bus").value();
   sb->start();
   drivers::BusOptions o;
   o.protocol = "bcd";
@@ -619,7 +609,7 @@ TEST(DriverSimJingYan, ThePollerFaultsTheSensorAtOnceWithTheMessage) {
   spec.name = "poller";
   spec.sensors = {jingyan(1, 2)};
   LinkDir dir;
-  auto sb = sim::SimBus::create(spec, 9, dir.path + "/bus").value();
+  auto sb = sim::SimBus::create(spec, 9, dir / "bus").value();
   sb->start();
   drivers::BusOptions o;
   o.protocol = "modbus-rtu";

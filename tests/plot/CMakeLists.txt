@@ -4,11 +4,10 @@
 find_package(ZLIB REQUIRED)
 plumb_add_gtest(plumb_plot_tests
                 SOURCES figure_test.cpp text_chart_test.cpp plplot_backend_test.cpp
-                LIBS plumb::plot plumb::core ZLIB::ZLIB)
+                LIBS plumb::plot plumb::core ZLIB::ZLIB plumb::test_support)
 
 plumb_add_gtest(plumb_plot_cli_tests SOURCES plot_cli_test.cpp
-                LIBS plumb::core ZLIB::ZLIB nlohmann_json::nlohmann_json)
-target_include_directories(plumb_plot_cli_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/daemon)
+                LIBS plumb::core ZLIB::ZLIB nlohmann_json::nlohmann_json plumb::test_support)
 target_compile_definitions(plumb_plot_cli_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>"

@@ -20,26 +20,22 @@
 
 #include "daemon_fixture.hpp"
 #include "image_check.hpp"
+#include "tower_toml.hpp"
+#include "wait.hpp"
 
 namespace {
 
 using json = nlohmann::json;
 using namespace std::chrono_literals;
+using plumb::testing::one_bus_scenario_json;
 using plumb::testing::request;
 
 // One sensor "jy" that stops answering 3 s after the simulator starts, for 3 s: a fault and
 // a recovery in its events.
-const char* kFaultScenario = R"({
-  "seed": 11,
-  "buses": [{
-    "name": "bus0", "baud": 115200, "turnaround_ms": 2,
-    "sensors": [
+const std::string kFaultScenario = one_bus_scenario_json(11, R"(
       {"id": "jy", "preset": "jingyan-tll90s", "address": 1,
        "tilt": {"x_deg": 0.05, "y_deg": -0.03}, "noise_deg": 0.001,
-       "faults": [{"kind": "no_reply", "start_s": 3, "duration_s": 3}]}
-    ]
-  }]
-})";
+       "faults": [{"kind": "no_reply", "start_s": 3, "duration_s": 3}]})");
 
 struct CtlRun {
   int exit_code = -1;
@@ -85,12 +81,7 @@ std::size_t columns_of(const std::string& line) {
 
 template <class F>
 bool eventually(F done, std::chrono::seconds bound = 60s) {
-  const auto end = std::chrono::steady_clock::now() + bound;
-  while (std::chrono::steady_clock::now() < end) {
-    if (done()) return true;
-    std::this_thread::sleep_for(200ms);
-  }
-  return false;
+  return plumb::testing::eventually(done, bound, 200ms);
 }
 
 class PlotCli : public ::testing::Test {

@@ -12,6 +12,7 @@
 
 #include "image_check.hpp"
 #include "plumb/plot/plplot_backend.hpp"
+#include "temp_dir.hpp"
 
 namespace {
 
@@ -20,12 +21,8 @@ using namespace plumb::plot;
 
 class PlplotFiles : public ::testing::Test {
  protected:
-  void SetUp() override {
-    char tmpl[] = "/tmp/plumb-plot-XXXXXX";
-    dir_ = mkdtemp(tmpl);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string dir_;
+  plumb::testing::TempDir tmp_{"plumb-plot"};
+  const std::string dir_ = tmp_.path();
 };
 
 // y from 0 to 10 over 200 points, with a band, a dashed line and two markers.

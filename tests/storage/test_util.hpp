@@ -10,6 +10,7 @@
 #include <string>
 
 #include "plumb/storage/types.hpp"
+#include "temp_dir.hpp"
 
 namespace plumb::storage::test {
 
@@ -22,24 +23,15 @@ Options without_retention(Options o) {
   return o;
 }
 
-// A fresh directory under /tmp, removed with everything in it at scope exit.
+// A fresh directory under /tmp (plumb::testing::TempDir), removed with everything in it at
+// scope exit; path() as a std::filesystem::path, and the database file in it.
 class ScratchDir {
  public:
-  ScratchDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "plumb-storage-XXXXXX").string();
-    path_ = ::mkdtemp(tmpl.data());
-  }
-  ~ScratchDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  ScratchDir(const ScratchDir&) = delete;
-  ScratchDir& operator=(const ScratchDir&) = delete;
-  [[nodiscard]] const std::filesystem::path& path() const { return path_; }
-  [[nodiscard]] std::filesystem::path db() const { return path_ / "plumb.db"; }
+  [[nodiscard]] std::filesystem::path path() const { return dir_.path(); }
+  [[nodiscard]] std::filesystem::path db() const { return path() / "plumb.db"; }
 
  private:
-  std::filesystem::path path_;
+  plumb::testing::TempDir dir_{"plumb-storage"};
 };
 
 inline constexpr std::int64_t kT0Ns = 1'765'000'000'000'000'000;  // 2025-12-06T05:46:40Z

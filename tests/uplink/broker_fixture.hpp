@@ -19,7 +19,7 @@
 #include <thread>
 #include <vector>
 
-#include "../daemon/process_util.hpp"
+#include "process_util.hpp"
 
 namespace plumb::testing {
 

@@ -10,7 +10,7 @@
 #include <map>
 #include <set>
 
-#include "../daemon/daemon_fixture.hpp"
+#include "daemon_fixture.hpp"
 #include "plumb/time.hpp"
 #include "broker_fixture.hpp"
 

@@ -14,7 +14,7 @@
 #include <thread>
 #include <vector>
 
-#include "../daemon/daemon_fixture.hpp"
+#include "daemon_fixture.hpp"
 
 namespace {
 

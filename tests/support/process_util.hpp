@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-// Test helper: run the real binaries (plumbd, plumbsim) as child processes with bounded waits.
+// Test support: run the real binaries (plumbd, plumbsim) as child processes with bounded waits.
 #pragma once
 
 #include <fcntl.h>
@@ -15,6 +15,8 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "temp_dir.hpp"
 
 namespace plumb::testing {
 
@@ -96,22 +98,5 @@ inline bool wait_for_text(const std::string& path, const std::string& needle,
   }
   return false;
 }
-
-// A fresh temporary directory, removed with its contents on destruction.
-class TempDir {
- public:
-  TempDir() {
-    char tmpl[] = "/tmp/plumb-test-XXXXXX";
-    path_ = mkdtemp(tmpl);
-  }
-  ~TempDir() { std::system(("rm -rf '" + path_ + "'").c_str()); }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  [[nodiscard]] const std::string& path() const { return path_; }
-  [[nodiscard]] std::string operator/(const std::string& name) const { return path_ + "/" + name; }
-
- private:
-  std::string path_;
-};
 
 }  // namespace plumb::testing

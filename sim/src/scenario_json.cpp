@@ -10,6 +10,9 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <sstream>
+#include <type_traits>
+#include <variant>
+#include <vector>
 
 #include "plumb/sim/calibration_rig.hpp"
 
@@ -22,7 +25,7 @@ struct Bad {
   std::string message;
 };
 
-void check_keys(const json& j, const std::string& where, std::initializer_list<const char*> keys) {
+void check_keys(const json& j, const std::string& where, const std::vector<const char*>& keys) {
   if (!j.is_object()) throw Bad{fmt::format("{}: expected an object", where)};
   for (const auto& [k, v] : j.items()) {
     bool ok = false;
@@ -40,21 +43,59 @@ void get(const json& j, const char* key, T& out) {
   if (j.contains(key)) out = j.at(key).get<T>();
 }
 
+// A key of a JSON object and the variable its value is read into when it is there; no
+// variable (monostate) for a key the caller reads itself.
+struct Field {
+  const char* key;
+  std::variant<std::monostate, double*, int*, long*, bool*, std::string*> into;
+};
+
+// Checks that `j` (at `where`) is an object with no key beyond those of `fields`, then reads
+// each field that is present, in order.
+void read_fields(const json& j, const std::string& where, std::initializer_list<Field> fields) {
+  std::vector<const char*> keys;
+  for (const Field& f : fields) keys.push_back(f.key);
+  check_keys(j, where, keys);
+  for (const Field& f : fields) {
+    std::visit(
+        [&](auto into) {
+          if constexpr (!std::is_same_v<decltype(into), std::monostate>) get(j, f.key, *into);
+        },
+        f.into);
+  }
+}
+
+// The value of `key` when it is one of `names` (else `message`); `out` unchanged when absent.
+template <class E>
+void pick(const json& j, const char* key, std::initializer_list<std::pair<const char*, E>> names,
+          const std::string& message, E& out) {
+  if (!j.contains(key)) return;
+  const auto t = j.at(key).get<std::string>();
+  for (const auto& [name, value] : names) {
+    if (t == name) {
+      out = value;
+      return;
+    }
+  }
+  throw Bad{message};
+}
+
 std::vector<ScriptedFault> faults(const json& j, const std::string& where) {
   std::vector<ScriptedFault> out;
   if (!j.is_array()) throw Bad{where + ": expected an array"};
   for (std::size_t i = 0; i < j.size(); ++i) {
     const auto& f = j[i];
     const std::string w = fmt::format("{}[{}]", where, i);
-    check_keys(f, w, {"kind", "start_s", "duration_s", "start_request", "count"});
     ScriptedFault sf;
+    read_fields(f, w,
+                {{"kind", {}},
+                 {"start_s", &sf.start_s},
+                 {"duration_s", &sf.duration_s},
+                 {"start_request", &sf.start_request},
+                 {"count", &sf.count}});
     auto kind = parse_fault_kind(f.at("kind").get<std::string>());
     if (!kind) throw Bad{w + ": unknown fault kind " + f.at("kind").dump()};
     sf.kind = *kind;
-    get(f, "start_s", sf.start_s);
-    get(f, "duration_s", sf.duration_s);
-    get(f, "start_request", sf.start_request);
-    get(f, "count", sf.count);
     out.push_back(sf);
   }
   return out;
@@ -71,31 +112,27 @@ SensorSpec sensor(const json& j, const std::string& w) {
   get(j, "address", s.address);
   if (j.contains("tilt")) {
     const auto& t = j.at("tilt");
-    check_keys(t, w + ".tilt",
-               {"x_deg", "y_deg", "drift_x_deg_per_h", "drift_y_deg_per_h", "sway_amplitude_deg",
-                "sway_period_s", "sway_direction_deg", "thermal_amplitude_deg",
-                "thermal_direction_deg", "thermal_peak_hour_utc", "lean"});
-    get(t, "x_deg", s.tilt.x_deg);
-    get(t, "y_deg", s.tilt.y_deg);
-    get(t, "drift_x_deg_per_h", s.tilt.drift_x_deg_per_h);
-    get(t, "drift_y_deg_per_h", s.tilt.drift_y_deg_per_h);
-    get(t, "sway_amplitude_deg", s.tilt.sway_amplitude_deg);
-    get(t, "sway_period_s", s.tilt.sway_period_s);
-    get(t, "sway_direction_deg", s.tilt.sway_direction_deg);
-    get(t, "thermal_amplitude_deg", s.tilt.thermal_amplitude_deg);
-    get(t, "thermal_direction_deg", s.tilt.thermal_direction_deg);
-    get(t, "thermal_peak_hour_utc", s.tilt.thermal_peak_hour_utc);
+    auto& st = s.tilt;
+    read_fields(t, w + ".tilt",
+                {{"x_deg", &st.x_deg},
+                 {"y_deg", &st.y_deg},
+                 {"drift_x_deg_per_h", &st.drift_x_deg_per_h},
+                 {"drift_y_deg_per_h", &st.drift_y_deg_per_h},
+                 {"sway_amplitude_deg", &st.sway_amplitude_deg},
+                 {"sway_period_s", &st.sway_period_s},
+                 {"sway_direction_deg", &st.sway_direction_deg},
+                 {"thermal_amplitude_deg", &st.thermal_amplitude_deg},
+                 {"thermal_direction_deg", &st.thermal_direction_deg},
+                 {"thermal_peak_hour_utc", &st.thermal_peak_hour_utc},
+                 {"lean", {}}});
     if (!(s.tilt.sway_period_s > 0)) throw Bad{w + ".tilt.sway_period_s must be > 0"};
     if (t.contains("lean")) {
       const auto& l = t.at("lean");
       if (!l.is_array()) throw Bad{w + ".tilt.lean: expected an array of {t_s, x_deg, y_deg}"};
       for (std::size_t i = 0; i < l.size(); ++i) {
         const std::string lw = fmt::format("{}.tilt.lean[{}]", w, i);
-        check_keys(l[i], lw, {"t_s", "x_deg", "y_deg"});
         LeanPoint p;
-        get(l[i], "t_s", p.t_s);
-        get(l[i], "x_deg", p.x_deg);
-        get(l[i], "y_deg", p.y_deg);
+        read_fields(l[i], lw, {{"t_s", &p.t_s}, {"x_deg", &p.x_deg}, {"y_deg", &p.y_deg}});
         if (!s.tilt.lean.empty() && !(p.t_s > s.tilt.lean.back().t_s)) {
           throw Bad{lw + ".t_s must be later than the point before"};
         }
@@ -105,21 +142,19 @@ SensorSpec sensor(const json& j, const std::string& w) {
   }
   if (j.contains("temperature")) {
     const auto& t = j.at("temperature");
-    check_keys(t, w + ".temperature", {"mean_c", "amplitude_c"});
-    get(t, "mean_c", s.temperature.mean_c);
-    get(t, "amplitude_c", s.temperature.amplitude_c);
+    read_fields(t, w + ".temperature",
+                {{"mean_c", &s.temperature.mean_c}, {"amplitude_c", &s.temperature.amplitude_c}});
   }
   if (j.contains("mount")) {
     const auto& m = j.at("mount");
-    check_keys(m, w + ".mount",
-               {"offset_x_deg", "offset_y_deg", "yaw_deg", "temp_coeff_x_deg_per_c",
-                "temp_coeff_y_deg_per_c", "temp_ref_c"});
-    get(m, "offset_x_deg", s.mount.offset_x_deg);
-    get(m, "offset_y_deg", s.mount.offset_y_deg);
-    get(m, "yaw_deg", s.mount.yaw_deg);
-    get(m, "temp_coeff_x_deg_per_c", s.mount.temp_coeff_x_deg_per_c);
-    get(m, "temp_coeff_y_deg_per_c", s.mount.temp_coeff_y_deg_per_c);
-    get(m, "temp_ref_c", s.mount.temp_ref_c);
+    auto& sm = s.mount;
+    read_fields(m, w + ".mount",
+                {{"offset_x_deg", &sm.offset_x_deg},
+                 {"offset_y_deg", &sm.offset_y_deg},
+                 {"yaw_deg", &sm.yaw_deg},
+                 {"temp_coeff_x_deg_per_c", &sm.temp_coeff_x_deg_per_c},
+                 {"temp_coeff_y_deg_per_c", &sm.temp_coeff_y_deg_per_c},
+                 {"temp_ref_c", &sm.temp_ref_c}});
   }
   if (j.contains("noise_deg")) s.noise_deg = j.at("noise_deg").get<double>();
   get(j, "device_x", s.device_x);
@@ -147,18 +182,16 @@ SensorSpec sensor(const json& j, const std::string& w) {
   if (j.contains("turnaround_ms")) s.turnaround_ms = j.at("turnaround_ms").get<double>();
   if (j.contains("generic")) {
     const auto& g = j.at("generic");
-    check_keys(g, w + ".generic", {"function", "start_register", "type", "word_order", "scale"});
-    get(g, "function", s.generic_function);
-    get(g, "start_register", s.generic_start_register);
-    get(g, "type", s.generic_type);
-    get(g, "word_order", s.generic_word_order);
-    get(g, "scale", s.generic_scale);
+    read_fields(g, w + ".generic",
+                {{"function", &s.generic_function},
+                 {"start_register", &s.generic_start_register},
+                 {"type", &s.generic_type},
+                 {"word_order", &s.generic_word_order},
+                 {"scale", &s.generic_scale}});
   }
   if (j.contains("jingyan")) {
     const auto& g = j.at("jingyan");
-    check_keys(g, w + ".jingyan", {"mode", "unit"});
-    get(g, "mode", s.jingyan_mode);
-    get(g, "unit", s.jingyan_unit);
+    read_fields(g, w + ".jingyan", {{"mode", &s.jingyan_mode}, {"unit", &s.jingyan_unit}});
     if (s.jingyan_mode < 0 || s.jingyan_mode > 0xFFFF || s.jingyan_unit < 0 ||
         s.jingyan_unit > 0xFFFF)
       throw Bad{w + ".jingyan: mode and unit are register values 0..65535"};
@@ -242,59 +275,40 @@ CalibrationSpec calibration(const json& j) {
   if (j.contains("pivot")) c.pivot_m = neu(j.at("pivot"), w + ".pivot", false, nullptr);
   if (j.contains("station")) {
     const auto& s = j.at("station");
-    check_keys(s, w + ".station",
-               {"distance_m", "azimuth_deg", "pivot_height_m", "omega_deg", "instrument_height_m",
-                "reflector_height_m"});
-    get(s, "distance_m", c.distance_m);
-    get(s, "azimuth_deg", c.azimuth_deg);
-    get(s, "pivot_height_m", c.pivot_height_m);
-    get(s, "omega_deg", c.omega_deg);
-    get(s, "instrument_height_m", c.instrument_height_m);
-    get(s, "reflector_height_m", c.reflector_height_m);
+    read_fields(s, w + ".station",
+                {{"distance_m", &c.distance_m},
+                 {"azimuth_deg", &c.azimuth_deg},
+                 {"pivot_height_m", &c.pivot_height_m},
+                 {"omega_deg", &c.omega_deg},
+                 {"instrument_height_m", &c.instrument_height_m},
+                 {"reflector_height_m", &c.reflector_height_m}});
   }
   if (j.contains("instrument")) {
     const auto& s = j.at("instrument");
-    check_keys(s, w + ".instrument",
-               {"angle_sigma_arcsec", "dist_sigma_mm", "dist_sigma_ppm", "index_error_arcsec",
-                "collimation_arcsec"});
-    get(s, "angle_sigma_arcsec", c.angle_sigma_arcsec);
-    get(s, "dist_sigma_mm", c.dist_sigma_mm);
-    get(s, "dist_sigma_ppm", c.dist_sigma_ppm);
-    get(s, "index_error_arcsec", c.index_error_arcsec);
-    get(s, "collimation_arcsec", c.collimation_arcsec);
+    read_fields(s, w + ".instrument",
+                {{"angle_sigma_arcsec", &c.angle_sigma_arcsec},
+                 {"dist_sigma_mm", &c.dist_sigma_mm},
+                 {"dist_sigma_ppm", &c.dist_sigma_ppm},
+                 {"index_error_arcsec", &c.index_error_arcsec},
+                 {"collimation_arcsec", &c.collimation_arcsec}});
   }
   if (j.contains("gsi")) {
     const auto& g = j.at("gsi");
-    check_keys(g, w + ".gsi",
-               {"faces", "time_words", "angle_unit", "distance_unit", "code_blocks"});
     int faces = 2;
-    get(g, "faces", faces);
+    read_fields(g, w + ".gsi",
+                {{"faces", &faces},
+                 {"time_words", {}},
+                 {"angle_unit", {}},
+                 {"distance_unit", &c.distance_unit},
+                 {"code_blocks", &c.code_blocks}});
     if (faces != 1 && faces != 2) throw Bad{w + ".gsi.faces must be 1 or 2"};
     c.face_two = faces == 2;
-    if (g.contains("time_words")) {
-      const auto t = g.at("time_words").get<std::string>();
-      if (t == "none")
-        c.time_words = TimeWords::none;
-      else if (t == "wi19")
-        c.time_words = TimeWords::wi19;
-      else if (t == "wi560")
-        c.time_words = TimeWords::wi560;
-      else
-        throw Bad{w + ".gsi.time_words must be none, wi19 or wi560"};
-    }
-    if (g.contains("angle_unit")) {
-      const auto t = g.at("angle_unit").get<std::string>();
-      if (t == "gon")
-        c.angle_unit = GsiAngleUnit::gon;
-      else if (t == "deg")
-        c.angle_unit = GsiAngleUnit::deg;
-      else if (t == "dms")
-        c.angle_unit = GsiAngleUnit::dms;
-      else
-        throw Bad{w + ".gsi.angle_unit must be gon, deg or dms"};
-    }
-    get(g, "distance_unit", c.distance_unit);
-    get(g, "code_blocks", c.code_blocks);
+    pick(g, "time_words",
+         {{"none", TimeWords::none}, {"wi19", TimeWords::wi19}, {"wi560", TimeWords::wi560}},
+         w + ".gsi.time_words must be none, wi19 or wi560", c.time_words);
+    pick(g, "angle_unit",
+         {{"gon", GsiAngleUnit::gon}, {"deg", GsiAngleUnit::deg}, {"dms", GsiAngleUnit::dms}},
+         w + ".gsi.angle_unit must be gon, deg or dms", c.angle_unit);
   }
   return c;
 }

@@ -20,28 +20,14 @@ namespace plumb::storage {
 namespace {
 
 using namespace std::chrono_literals;
-using test::kSecondNs;
-using test::kT0Ns;
-using test::make_sample;
+using namespace test;  // tests/storage/test_util.hpp
 
 WriterOptions options(const std::filesystem::path& db) {
-  WriterOptions o;
-  o.db_path = db;
-  o.batch_max_items = 100;
-  o.batch_max_delay = 5ms;
+  WriterOptions o = test::batched_options(db, "fault-boot", 5ms);
   o.retry_interval = 20ms;
-  o.boot_id = "fault-boot";
-  return test::without_retention(o);
+  return o;
 }
 
-bool wait_for(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (!pred()) {
-    if (std::chrono::steady_clock::now() > end) return false;
-    std::this_thread::sleep_for(2ms);
-  }
-  return true;
-}
 
 std::int64_t count_events(const std::filesystem::path& db, EventKind kind) {
   auto r = Reader::open(db);

@@ -17,9 +17,7 @@ namespace plumb::storage {
 namespace {
 
 using namespace std::chrono_literals;
-using test::kSecondNs;
-using test::kT0Ns;
-using test::make_sample;
+using namespace test;  // tests/storage/test_util.hpp
 
 constexpr std::int64_t kHistoryS = 3 * 3600;  // bulk history: 3 h at 1 Hz, flushed often
 
@@ -93,14 +91,10 @@ void wait_stored(const Writer& w, std::uint64_t seq) {
 }
 
 WriterOptions tail_options(const std::filesystem::path& db) {
-  WriterOptions o;
-  o.db_path = db;
-  o.batch_max_items = 100;
-  o.batch_max_delay = 20ms;
-  o.boot_id = "tail-boot";
+  WriterOptions o = test::batched_options(db, "tail-boot", 20ms);
   o.rollup_flush_interval = std::chrono::hours(24);  // the tail stays unflushed
   o.rollup_flush_samples = 1'000'000;
-  return test::without_retention(o);
+  return o;
 }
 
 TEST(StorageLatest, TailSilentBadQualityAndEmptySensors) {

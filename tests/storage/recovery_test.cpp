@@ -29,24 +29,13 @@ using namespace std::chrono_literals;
 using test::make_sample;
 
 WriterOptions options(const std::filesystem::path& db) {
-  WriterOptions o;
-  o.db_path = db;
-  o.batch_max_items = 100;
-  o.batch_max_delay = 5ms;
+  WriterOptions o = test::batched_options(db, "recovery-boot", 5ms);
   o.retry_interval = 20ms;
   o.retry_interval_max = 160ms;
-  o.boot_id = "recovery-boot";
-  return test::without_retention(o);
+  return o;
 }
 
-bool wait_for(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (!pred()) {
-    if (std::chrono::steady_clock::now() > end) return false;
-    std::this_thread::sleep_for(2ms);
-  }
-  return true;
-}
+using test::wait_for;
 
 Calibration additive(const std::string& sensor, double pitch, const std::string& by) {
   Calibration c;

@@ -78,12 +78,7 @@ TEST(CalibRollbackPlan, OldTogglingRowsReplayToWhatWasActivated) {
 }
 
 WriterOptions options(const std::filesystem::path& db) {
-  WriterOptions o;
-  o.db_path = db;
-  o.batch_max_items = 100;
-  o.batch_max_delay = 20ms;
-  o.boot_id = "rollback-boot";
-  return test::without_retention(o);
+  return test::batched_options(db, "rollback-boot", 20ms);
 }
 
 Calibration additive(double k) {

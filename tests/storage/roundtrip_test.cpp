@@ -16,17 +16,10 @@ namespace plumb::storage {
 namespace {
 
 using namespace std::chrono_literals;
-using test::kSecondNs;
-using test::kT0Ns;
-using test::make_sample;
+using namespace test;  // tests/storage/test_util.hpp
 
 WriterOptions fast_options(const std::filesystem::path& db) {
-  WriterOptions o;
-  o.db_path = db;
-  o.batch_max_items = 100;
-  o.batch_max_delay = 20ms;
-  o.boot_id = "test-boot";
-  return test::without_retention(o);
+  return test::batched_options(db, "test-boot", 20ms);
 }
 
 TEST(StorageRoundTrip, SamplesComeBackQuantisedWithBothClocks) {

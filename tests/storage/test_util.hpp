@@ -4,13 +4,17 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
+#include <functional>
 #include <filesystem>
 #include <random>
 #include <string>
 
 #include "plumb/storage/types.hpp"
+#include "plumb/storage/writer.hpp"
 #include "temp_dir.hpp"
+#include "wait.hpp"
 
 namespace plumb::storage::test {
 
@@ -21,6 +25,23 @@ Options without_retention(Options o) {
   o.retention.minute_keep_s = 0;
   o.retention.hour_keep_s = 0;
   return o;
+}
+
+// Writer options on `db` committing batches of at most 100 samples after `batch_max_delay`,
+// named `boot_id`, without retention.
+inline WriterOptions batched_options(const std::filesystem::path& db, const std::string& boot_id,
+                                     std::chrono::milliseconds batch_max_delay) {
+  WriterOptions o;
+  o.db_path = db;
+  o.batch_max_items = 100;
+  o.batch_max_delay = batch_max_delay;
+  o.boot_id = boot_id;
+  return without_retention(o);
+}
+
+// Polls `pred` every 2 ms until it holds; false after `timeout`.
+inline bool wait_for(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
+  return plumb::testing::eventually(pred, timeout, std::chrono::milliseconds(2));
 }
 
 // A fresh directory under /tmp (plumb::testing::TempDir), removed with everything in it at

@@ -17,14 +17,7 @@ namespace {
 using namespace std::chrono_literals;
 using test::make_sample;
 
-bool wait_for(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (!pred()) {
-    if (std::chrono::steady_clock::now() > end) return false;
-    std::this_thread::sleep_for(2ms);
-  }
-  return true;
-}
+using test::wait_for;
 
 WriterOptions window_options(const std::filesystem::path& db, std::chrono::milliseconds window) {
   WriterOptions o;

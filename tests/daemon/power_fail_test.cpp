@@ -25,12 +25,24 @@
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/drivers/gpio_gpiod.hpp"
 #include "plumb/storage/reader.hpp"
+#include "temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 using plumb::VirtualClock;
 using plumb::drivers::AssertEdge;
+
+// The tower of every configuration here: one level, nothing to poll.
+const std::string kTower = R"(
+[tower]
+id = "t"
+x_azimuth_deg = 0.0
+height_m = 10.0
+[[level]]
+name = "L1"
+height_m = 5.0
+)";
 
 // The write end of a pipe standing in for a line's event fd.
 struct EdgePipe {
@@ -117,15 +129,7 @@ TEST(PowerFailWatch, RisingEdgeInputAndAssertedAtStart) {
 }
 
 TEST(PowerFailInput, MissingChipIsReportedNotFatal) {
-  auto cfg = plumb::config::parse(R"(
-[tower]
-id = "t"
-x_azimuth_deg = 0.0
-height_m = 10.0
-[[level]]
-name = "L1"
-height_m = 5.0
-[storage]
+  auto cfg = plumb::config::parse(kTower + R"([storage]
 power_fail_chip = "plumb-no-such-chip"
 power_fail_line = 3
 )",
@@ -162,20 +166,8 @@ class RuntimeVirtualTime : public ::testing::Test {
   static constexpr std::int64_t kS = plumb::kNsPerS;
 
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("plumb-pf-" + std::to_string(getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    auto cfg = plumb::config::parse(R"(
-[tower]
-id = "t"
-x_azimuth_deg = 0.0
-height_m = 10.0
-[[level]]
-name = "L1"
-height_m = 5.0
-[storage]
+    dir_ = tmp_.path();
+    auto cfg = plumb::config::parse(kTower + R"([storage]
 durability_window_s = 30
 )",
                                     "vt.toml");
@@ -190,10 +182,7 @@ durability_window_s = 30
     // daemon_start is an event: committed at once; then every thread waits.
     ASSERT_TRUE(settle());
   }
-  void TearDown() override {
-    rt_.reset();
-    fs::remove_all(dir_);
-  }
+  void TearDown() override { rt_.reset(); }
   // Every thread blocked on the clock (the writer done with what it was woken for).
   bool settle() { return clock_.wait_blocked(kThreads); }
   std::uint64_t sample(int i) {
@@ -218,6 +207,7 @@ durability_window_s = 30
   }
 
   VirtualClock clock_;
+  plumb::testing::TempDir tmp_{"plumb-pf"};
   fs::path dir_;
   std::string db_;
   std::unique_ptr<plumb::daemon::Runtime> rt_;
@@ -319,15 +309,7 @@ TEST_F(RuntimeVirtualTime, StorageFaultBackOffInVirtualTime) {
   rt_.reset();
   const fs::path blocker = dir_ / "not-a-dir";
   { std::ofstream(blocker) << "x"; }
-  auto cfg = plumb::config::parse(R"(
-[tower]
-id = "t"
-x_azimuth_deg = 0.0
-height_m = 10.0
-[[level]]
-name = "L1"
-height_m = 5.0
-)",
+  auto cfg = plumb::config::parse(kTower,
                                   "vt.toml");
   ASSERT_TRUE(cfg) << cfg.error().message();
   cfg->storage.path = (blocker / "plumb.db").string();

@@ -46,9 +46,7 @@ std::uint64_t readings_of(const std::string& sock, const std::string& id) {
 
 TEST(ReloadStorm, SighupStormKeepsEachSensorsIntervalAndCounters) {
   TempDir dir;
-  std::ofstream(dir / "scenario.json") << two_bus_scenario_json(17, 2);
-  std::ofstream(dir / "plumbd.toml") << config_text(dir);
-  std::filesystem::create_directories(dir / "state");
+  write_rig_files(dir, two_bus_scenario_json(17, 2), config_text(dir));
   SimProcess sim(dir, dir / "scenario.json", 20s, "bus1");
   ASSERT_TRUE(sim.ready()) << sim.err();
   DaemonProcess daemon(dir, dir / "plumbd.toml");

@@ -37,9 +37,7 @@ std::string config_text(const TempDir& dir) {
 
 TEST(SigtermFlush, HeavyWritingLosesNoAcknowledgedOrQueuedSample) {
   TempDir dir;
-  std::ofstream(dir / "scenario.json") << two_bus_scenario_json(11, kSensorsPerBus);
-  std::ofstream(dir / "plumbd.toml") << config_text(dir);
-  std::filesystem::create_directories(dir / "state");
+  write_rig_files(dir, two_bus_scenario_json(11, kSensorsPerBus), config_text(dir));
 
   SimProcess sim(dir, dir / "scenario.json", 20s, "bus1");
   ASSERT_TRUE(sim.ready()) << sim.err();

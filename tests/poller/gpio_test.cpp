@@ -51,6 +51,19 @@ TEST(GpiodLine, RealChipToggles) {
   EXPECT_TRUE((*l)->set(false).has_value());
 }
 
+// A modbus-rtu bus on the pty at 115200 baud, plain termios (no RS-485 mode, no lock),
+// answering within 300 ms.
+BusOptions pty_bus_options(const std::string& device) {
+  BusOptions o;
+  o.protocol = "modbus-rtu";
+  o.serial.device = device;
+  o.serial.baud = 115200;
+  o.rs485_mode = false;
+  o.lock = false;
+  o.response_timeout_ms = 300;
+  return o;
+}
+
 // The one DE/RE mechanism: a line bound into BusOptions::direction, which the Modbus bus
 // installs as libmodbus's custom RTS. DE is raised before the request goes out and dropped
 // before the reply can arrive.
@@ -58,13 +71,7 @@ TEST(DirectionHook, DeLineFramesEachModbusRequest) {
   auto pty = poller::test::open_pty();
   poller::test::Responder responder(pty.master.get());
   FakeOutputLine de("de-re", false);
-  BusOptions o;
-  o.protocol = "modbus-rtu";
-  o.serial.device = pty.slave_path;
-  o.serial.baud = 115200;
-  o.rs485_mode = false;
-  o.lock = false;
-  o.response_timeout_ms = 300;
+  BusOptions o = pty_bus_options(pty.slave_path);
   o.direction = direction_hook(de);
   auto bus = make_bus(o);
   ASSERT_TRUE(bus.has_value()) << bus.error().message;
@@ -106,13 +113,7 @@ TEST(DirectionHook, FailingLineIsCountedNotFatal) {
   poller::test::Responder responder(pty.master.get());
   FakeOutputLine de("de-re", false);
   auto failures = std::make_shared<std::atomic<long>>(0);
-  BusOptions o;
-  o.protocol = "modbus-rtu";
-  o.serial.device = pty.slave_path;
-  o.serial.baud = 115200;
-  o.rs485_mode = false;
-  o.lock = false;
-  o.response_timeout_ms = 300;
+  BusOptions o = pty_bus_options(pty.slave_path);
   o.direction = direction_hook(de, failures);
   auto bus = make_bus(o);
   ASSERT_TRUE(bus.has_value()) << bus.error().message;

@@ -22,6 +22,17 @@ WriterOptions fast_options(const std::filesystem::path& db) {
   return test::batched_options(db, "test-boot", 20ms);
 }
 
+// fast_options keeping 600 s of raw samples, at a wall clock 2000 s after kT0Ns, pruning 100
+// rows a step only when asked.
+WriterOptions pruning_options(const std::filesystem::path& db) {
+  auto o = fast_options(db);
+  o.retention.raw_keep_s = 600;
+  o.retention.prune_rows_per_step = 100;
+  o.retention.prune_interval = std::chrono::hours(1);  // only when asked
+  o.now_utc_ns = [] { return kT0Ns + 2000 * kSecondNs; };
+  return o;
+}
+
 TEST(StorageRoundTrip, SamplesComeBackQuantisedWithBothClocks) {
   test::ScratchDir dir;
   auto w = Writer::start(fast_options(dir.db()));
@@ -279,11 +290,7 @@ TEST(StorageRoundTrip, CsvExportUsesConventionNames) {
 
 TEST(StorageRetention, PrunesOldRawInSmallStepsAndKeepsRollups) {
   test::ScratchDir dir;
-  auto o = fast_options(dir.db());
-  o.retention.raw_keep_s = 600;
-  o.retention.prune_rows_per_step = 100;
-  o.retention.prune_interval = std::chrono::hours(1);  // only when asked
-  o.now_utc_ns = [] { return kT0Ns + 2000 * kSecondNs; };
+  auto o = pruning_options(dir.db());
   auto w = Writer::start(o);
   std::uint64_t seq = 0;
   for (int i = 0; i < 2000; ++i) seq = w->enqueue(make_sample("s1", i));
@@ -306,11 +313,7 @@ TEST(StorageRetention, PrunesOldRawInSmallStepsAndKeepsRollups) {
 // first step, the busy one keeps to the per-step limit, and exactly the due rows go.
 TEST(StorageRetention, SilentSensorWithFewDueRowsGoesInTheFirstStep) {
   test::ScratchDir dir;
-  auto o = fast_options(dir.db());
-  o.retention.raw_keep_s = 600;
-  o.retention.prune_rows_per_step = 100;
-  o.retention.prune_interval = std::chrono::hours(1);  // only when asked
-  o.now_utc_ns = [] { return kT0Ns + 2000 * kSecondNs; };
+  auto o = pruning_options(dir.db());
   auto w = Writer::start(o);
   std::uint64_t seq = 0;
   for (int i = 0; i < 2000; ++i) {

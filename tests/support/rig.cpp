@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 
 #include <filesystem>
+#include <fstream>
 #include <thread>
 #include <vector>
 
@@ -13,6 +14,13 @@
 namespace plumb::testing {
 
 using namespace std::chrono_literals;
+
+void write_rig_files(const TempDir& dir, const std::string& scenario_json,
+                     const std::string& config_toml) {
+  std::filesystem::create_directories(dir / "state");
+  std::ofstream(dir / "scenario.json") << scenario_json;
+  std::ofstream(dir / "plumbd.toml") << config_toml;
+}
 
 SimProcess::SimProcess(const TempDir& dir, const std::string& scenario_path,
                        std::chrono::milliseconds ready_within, const std::string& first_bus)

@@ -14,6 +14,11 @@
 
 namespace plumb::testing {
 
+// Writes dir/scenario.json and dir/plumbd.toml and creates dir/state (the usual database
+// directory of the system tests).
+void write_rig_files(const TempDir& dir, const std::string& scenario_json,
+                     const std::string& config_toml);
+
 // plumbsim on `scenario_path`, its buses linked under dir/bus (created), output in
 // dir/sim.out and dir/sim.err; ready once it printed its line for `first_bus`.
 class SimProcess {

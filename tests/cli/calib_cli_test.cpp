@@ -14,16 +14,13 @@
 #include "../model/field_sim.hpp"
 #include "plumb/model/calibration.hpp"
 #include "plumb/model/field_session.hpp"
+#include "rig.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
+using plumb::testing::CliRun;
 
 fs::path temp_dir() {
   const fs::path d = fs::path(PLUMB_BINARY_DIR) / "tests" / "cli" / "calib_cli_tmp";
@@ -39,15 +36,7 @@ std::string slurp(const fs::path& p) {
 // Runs plumbctl with `args` (shell-quoted by the caller), capturing stdout, stderr, status.
 CliRun plumbctl(const std::string& args) {
   const fs::path d = temp_dir();
-  const fs::path out = d / "stdout.txt", err = d / "stderr.txt";
-  const std::string cmd = std::string("'") + PLUMBCTL_PATH + "' " + args + " >'" + out.string() +
-                          "' 2>'" + err.string() + "'";
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(out);
-  r.err = slurp(err);
-  return r;
+  return plumb::testing::run_plumbctl(args, d / "stdout.txt", d / "stderr.txt");
 }
 
 fs::path write_file(const std::string& name, const std::string& text) {

@@ -12,20 +12,11 @@
 #include <string>
 #include <vector>
 
+#include "rig.hpp"
+
 namespace {
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using plumb::testing::CliRun;
 
 std::string temp_path(const std::string& name) {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
@@ -39,15 +30,7 @@ std::string write_file(const std::string& name, const std::string& text) {
 }
 
 CliRun plumbctl(const std::string& args) {
-  const std::string out = temp_path("stdout"), err = temp_path("stderr");
-  const std::string cmd =
-      std::string("'") + PLUMBCTL_PATH + "' " + args + " >'" + out + "' 2>'" + err + "'";
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(out);
-  r.err = slurp(err);
-  return r;
+  return plumb::testing::run_plumbctl(args, temp_path("stdout"), temp_path("stderr"));
 }
 
 const std::string kTv1 =

@@ -98,6 +98,18 @@ std::int64_t wait_committed(const std::string& socket, std::uint64_t at_least,
   return -1;
 }
 
+CliRun run_plumbctl(const std::string& args, const std::string& out_path,
+                    const std::string& err_path) {
+  const std::string cmd = std::string("'") + PLUMBCTL_PATH + "' " + args + " >'" + out_path +
+                          "' 2>'" + err_path + "'";
+  const int status = std::system(cmd.c_str());
+  CliRun r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = read_file(out_path);
+  r.err = read_file(err_path);
+  return r;
+}
+
 std::pair<int, std::string> plumbctl(const TempDir& dir, const std::string& args) {
   const std::string out = dir / "ctl.out";
   const std::string cmd = "PLUMB_SOCKET='" + dir / "plumbd.sock" + "' '" +

@@ -70,6 +70,18 @@ bool wait_latest(const std::string& socket, std::chrono::milliseconds bound);
 std::int64_t wait_committed(const std::string& socket, std::uint64_t at_least,
                             std::chrono::milliseconds bound = std::chrono::seconds(60));
 
+// What a program run to completion left: its exit status (-1 when it did not exit) and output.
+struct CliRun {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+
+// plumbctl `args` (shell words, quoted by the caller), stdout to `out_path` and stderr to
+// `err_path`, both read back.
+CliRun run_plumbctl(const std::string& args, const std::string& out_path,
+                    const std::string& err_path);
+
 // plumbctl `args` (shell words) with PLUMB_SOCKET=dir/plumbd.sock, stdout to dir/ctl.out and
 // stderr to dir/ctl.err: (exit status, stdout).
 std::pair<int, std::string> plumbctl(const TempDir& dir, const std::string& args);

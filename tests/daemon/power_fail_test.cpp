@@ -174,15 +174,19 @@ durability_window_s = 30
     ASSERT_TRUE(cfg) << cfg.error().message();
     cfg->storage.path = (dir_ / "plumb.db").string();
     db_ = cfg->storage.path;
-    plumb::daemon::RuntimeOptions opt;
-    opt.clock = &clock_;
-    auto rt = plumb::daemon::Runtime::start(std::move(*cfg), opt);
-    ASSERT_TRUE(rt) << rt.error().message;
-    rt_ = std::move(*rt);
     // daemon_start is an event: committed at once; then every thread waits.
-    ASSERT_TRUE(settle());
+    ASSERT_NO_FATAL_FAILURE(start_runtime(std::move(*cfg)));
   }
   void TearDown() override { rt_.reset(); }
+  // The runtime on `cfg` with the virtual clock, once every thread waits on it.
+  void start_runtime(plumb::config::Config cfg) {
+    plumb::daemon::RuntimeOptions opt;
+    opt.clock = &clock_;
+    auto rt = plumb::daemon::Runtime::start(std::move(cfg), opt);
+    ASSERT_TRUE(rt) << rt.error().message;
+    rt_ = std::move(*rt);
+    ASSERT_TRUE(settle());
+  }
   // Every thread blocked on the clock (the writer done with what it was woken for).
   bool settle() { return clock_.wait_blocked(kThreads); }
   std::uint64_t sample(int i) {
@@ -309,16 +313,10 @@ TEST_F(RuntimeVirtualTime, StorageFaultBackOffInVirtualTime) {
   rt_.reset();
   const fs::path blocker = dir_ / "not-a-dir";
   { std::ofstream(blocker) << "x"; }
-  auto cfg = plumb::config::parse(kTower,
-                                  "vt.toml");
+  auto cfg = plumb::config::parse(kTower, "vt.toml");
   ASSERT_TRUE(cfg) << cfg.error().message();
   cfg->storage.path = (blocker / "plumb.db").string();
-  plumb::daemon::RuntimeOptions opt;
-  opt.clock = &clock_;
-  auto rt = plumb::daemon::Runtime::start(std::move(*cfg), opt);
-  ASSERT_TRUE(rt) << rt.error().message;
-  rt_ = std::move(*rt);
-  ASSERT_TRUE(settle());
+  ASSERT_NO_FATAL_FAILURE(start_runtime(std::move(*cfg)));
   EXPECT_EQ(rt_->health().storage_state, "faulted");
   const std::uint64_t last = sample(1);
   ASSERT_GT(last, 0u);

@@ -9,12 +9,12 @@ set(PLUMB_DAEMON_OPS_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/status_degraded_te
     ${CMAKE_CURRENT_SOURCE_DIR}/export_bulk_test.cpp ${CMAKE_CURRENT_SOURCE_DIR}/alarm_ack_commit_test.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/alarm_reload_test.cpp)
 list(REMOVE_ITEM PLUMB_DAEMON_TEST_SOURCES ${PLUMB_DAEMON_OPS_TEST_SOURCES})
-plumb_add_gtest(plumb_daemon_ops_tests SOURCES ${PLUMB_DAEMON_OPS_TEST_SOURCES} LIBS plumb::daemon)
+plumb_add_gtest(plumb_daemon_ops_tests SOURCES ${PLUMB_DAEMON_OPS_TEST_SOURCES} LIBS plumb::daemon plumb::test_support)
 target_compile_definitions(plumb_daemon_ops_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>")
 add_dependencies(plumb_daemon_ops_tests plumbd plumbsim plumbctl)
-plumb_add_gtest(plumb_daemon_tests SOURCES ${PLUMB_DAEMON_TEST_SOURCES} LIBS plumb::daemon)
+plumb_add_gtest(plumb_daemon_tests SOURCES ${PLUMB_DAEMON_TEST_SOURCES} LIBS plumb::daemon plumb::test_support)
 target_compile_definitions(plumb_daemon_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>"
@@ -40,7 +40,7 @@ target_compile_definitions(plumb_daemon_tests PRIVATE
 
 # The field calibration of issue 11 end to end (plumbsim's rig, plumbd, plumbctl): its own
 # executable, a long real-time test (14 positions, about a minute).
-plumb_add_gtest(plumb_calib_e2e_tests SOURCES calib_e2e_test.cpp LIBS plumb::daemon)
+plumb_add_gtest(plumb_calib_e2e_tests SOURCES calib_e2e_test.cpp LIBS plumb::daemon plumb::test_support)
 target_compile_definitions(plumb_calib_e2e_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>"

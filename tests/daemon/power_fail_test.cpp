@@ -25,12 +25,24 @@
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/drivers/gpio_gpiod.hpp"
 #include "plumb/storage/reader.hpp"
+#include "temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 using plumb::VirtualClock;
 using plumb::drivers::AssertEdge;
+
+// The tower of every configuration here: one level, nothing to poll.
+const std::string kTower = R"(
+[tower]
+id = "t"
+x_azimuth_deg = 0.0
+height_m = 10.0
+[[level]]
+name = "L1"
+height_m = 5.0
+)";
 
 // The write end of a pipe standing in for a line's event fd.
 struct EdgePipe {
@@ -135,15 +147,7 @@ TEST(PowerFailWatch, RisingEdgeInputAndAssertedAtStart) {
 }
 
 TEST(PowerFailInput, MissingChipIsReportedNotFatal) {
-  auto cfg = plumb::config::parse(R"(
-[tower]
-id = "t"
-x_azimuth_deg = 0.0
-height_m = 10.0
-[[level]]
-name = "L1"
-height_m = 5.0
-[storage]
+  auto cfg = plumb::config::parse(kTower + R"([storage]
 power_fail_chip = "plumb-no-such-chip"
 power_fail_line = 3
 )",
@@ -180,37 +184,26 @@ class RuntimeVirtualTime : public ::testing::Test {
   static constexpr std::int64_t kS = plumb::kNsPerS;
 
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("plumb-pf-" + std::to_string(getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    auto cfg = plumb::config::parse(R"(
-[tower]
-id = "t"
-x_azimuth_deg = 0.0
-height_m = 10.0
-[[level]]
-name = "L1"
-height_m = 5.0
-[storage]
+    dir_ = tmp_.path();
+    auto cfg = plumb::config::parse(kTower + R"([storage]
 durability_window_s = 30
 )",
                                     "vt.toml");
     ASSERT_TRUE(cfg) << cfg.error().message();
     cfg->storage.path = (dir_ / "plumb.db").string();
     db_ = cfg->storage.path;
+    // daemon_start is an event: committed at once; then every thread waits.
+    ASSERT_NO_FATAL_FAILURE(start_runtime(std::move(*cfg)));
+  }
+  void TearDown() override { rt_.reset(); }
+  // The runtime on `cfg` with the virtual clock, once every thread waits on it.
+  void start_runtime(plumb::config::Config cfg) {
     plumb::daemon::RuntimeOptions opt;
     opt.clock = &clock_;
-    auto rt = plumb::daemon::Runtime::start(std::move(*cfg), opt);
+    auto rt = plumb::daemon::Runtime::start(std::move(cfg), opt);
     ASSERT_TRUE(rt) << rt.error().message;
     rt_ = std::move(*rt);
-    // daemon_start is an event: committed at once; then every thread waits.
     ASSERT_TRUE(settle());
-  }
-  void TearDown() override {
-    rt_.reset();
-    fs::remove_all(dir_);
   }
   // Every thread blocked on the clock (the writer done with what it was woken for).
   bool settle() { return clock_.wait_blocked(kThreads); }
@@ -236,6 +229,7 @@ durability_window_s = 30
   }
 
   VirtualClock clock_;
+  plumb::testing::TempDir tmp_{"plumb-pf"};
   fs::path dir_;
   std::string db_;
   std::unique_ptr<plumb::daemon::Runtime> rt_;
@@ -337,24 +331,10 @@ TEST_F(RuntimeVirtualTime, StorageFaultBackOffInVirtualTime) {
   rt_.reset();
   const fs::path blocker = dir_ / "not-a-dir";
   { std::ofstream(blocker) << "x"; }
-  auto cfg = plumb::config::parse(R"(
-[tower]
-id = "t"
-x_azimuth_deg = 0.0
-height_m = 10.0
-[[level]]
-name = "L1"
-height_m = 5.0
-)",
-                                  "vt.toml");
+  auto cfg = plumb::config::parse(kTower, "vt.toml");
   ASSERT_TRUE(cfg) << cfg.error().message();
   cfg->storage.path = (blocker / "plumb.db").string();
-  plumb::daemon::RuntimeOptions opt;
-  opt.clock = &clock_;
-  auto rt = plumb::daemon::Runtime::start(std::move(*cfg), opt);
-  ASSERT_TRUE(rt) << rt.error().message;
-  rt_ = std::move(*rt);
-  ASSERT_TRUE(settle());
+  ASSERT_NO_FATAL_FAILURE(start_runtime(std::move(*cfg)));
   EXPECT_EQ(rt_->health().storage_state, "faulted");
   const std::uint64_t last = sample(1);
   ASSERT_GT(last, 0u);

@@ -4,12 +4,17 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
+#include <functional>
 #include <filesystem>
 #include <random>
 #include <string>
 
 #include "plumb/storage/types.hpp"
+#include "plumb/storage/writer.hpp"
+#include "temp_dir.hpp"
+#include "wait.hpp"
 
 namespace plumb::storage::test {
 
@@ -22,24 +27,32 @@ Options without_retention(Options o) {
   return o;
 }
 
-// A fresh directory under /tmp, removed with everything in it at scope exit.
+// Writer options on `db` committing batches of at most 100 samples after `batch_max_delay`,
+// named `boot_id`, without retention.
+inline WriterOptions batched_options(const std::filesystem::path& db, const std::string& boot_id,
+                                     std::chrono::milliseconds batch_max_delay) {
+  WriterOptions o;
+  o.db_path = db;
+  o.batch_max_items = 100;
+  o.batch_max_delay = batch_max_delay;
+  o.boot_id = boot_id;
+  return without_retention(o);
+}
+
+// Polls `pred` every 2 ms until it holds; false after `timeout`.
+inline bool wait_for(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
+  return plumb::testing::eventually(pred, timeout, std::chrono::milliseconds(2));
+}
+
+// A fresh directory under /tmp (plumb::testing::TempDir), removed with everything in it at
+// scope exit; path() as a std::filesystem::path, and the database file in it.
 class ScratchDir {
  public:
-  ScratchDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "plumb-storage-XXXXXX").string();
-    path_ = ::mkdtemp(tmpl.data());
-  }
-  ~ScratchDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  ScratchDir(const ScratchDir&) = delete;
-  ScratchDir& operator=(const ScratchDir&) = delete;
-  [[nodiscard]] const std::filesystem::path& path() const { return path_; }
-  [[nodiscard]] std::filesystem::path db() const { return path_ / "plumb.db"; }
+  [[nodiscard]] std::filesystem::path path() const { return dir_.path(); }
+  [[nodiscard]] std::filesystem::path db() const { return path() / "plumb.db"; }
 
  private:
-  std::filesystem::path path_;
+  plumb::testing::TempDir dir_{"plumb-storage"};
 };
 
 inline constexpr std::int64_t kT0Ns = 1'765'000'000'000'000'000;  // 2025-12-06T05:46:40Z

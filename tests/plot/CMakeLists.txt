@@ -17,7 +17,7 @@ add_dependencies(plumb_plot_cli_tests plumbd plumbsim plumbctl)
 # plot calib --session on a real calibration session (plumbsim's rig, plumbd, plumbctl): its
 # own executable, a real-time test of about 30 s.
 plumb_add_gtest(plumb_plot_calib_session_tests SOURCES plot_calib_session_test.cpp
-                LIBS plumb::core ZLIB::ZLIB nlohmann_json::nlohmann_json fmt::fmt)
+                LIBS plumb::core ZLIB::ZLIB nlohmann_json::nlohmann_json fmt::fmt plumb::test_support)
 target_include_directories(plumb_plot_calib_session_tests PRIVATE
                            ${PROJECT_SOURCE_DIR}/tests/daemon)
 target_compile_definitions(plumb_plot_calib_session_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"

@@ -22,7 +22,7 @@ add_dependencies(plumb_uplink_broker_tests plumbd plumbsim plumbctl)
 add_library(plumb_slow_resolver_shim MODULE slow_resolver_shim.cpp)
 target_link_libraries(plumb_slow_resolver_shim PRIVATE ${CMAKE_DL_LIBS} plumb::warnings)
 plumb_add_gtest(plumb_uplink_shim_tests SOURCES slow_resolve_test.cpp clock_step_uplink_test.cpp
-                LIBS plumb::core nlohmann_json::nlohmann_json fmt::fmt)
+                LIBS plumb::core nlohmann_json::nlohmann_json fmt::fmt plumb::test_support)
 target_compile_definitions(plumb_uplink_shim_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMB_SLOW_RESOLVER_SHIM="$<TARGET_FILE:plumb_slow_resolver_shim>"
@@ -32,7 +32,7 @@ add_dependencies(plumb_uplink_shim_tests plumbd plumbsim plumb_slow_resolver_shi
 
 # The issue's outage spans (20 s publishing, 30 s down) against the real mosquitto.
 plumb_add_gtest(plumb_uplink_outage_tests SOURCES outage_span_test.cpp
-                LIBS plumb::core nlohmann_json::nlohmann_json fmt::fmt)
+                LIBS plumb::core nlohmann_json::nlohmann_json fmt::fmt plumb::test_support)
 target_compile_definitions(plumb_uplink_outage_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>")

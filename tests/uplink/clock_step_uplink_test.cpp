@@ -12,7 +12,7 @@
 #include <fstream>
 #include <set>
 
-#include "../daemon/daemon_fixture.hpp"
+#include "daemon_fixture.hpp"
 #include "broker_fixture.hpp"
 #include "uplink_test_util.hpp"
 

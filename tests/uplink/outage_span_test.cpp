@@ -17,7 +17,7 @@
 #include <map>
 #include <set>
 
-#include "../daemon/daemon_fixture.hpp"
+#include "daemon_fixture.hpp"
 #include "broker_fixture.hpp"
 #include "plumb/time.hpp"
 #include "uplink_test_util.hpp"

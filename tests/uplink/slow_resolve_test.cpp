@@ -14,7 +14,7 @@
 #include <string>
 #include <thread>
 
-#include "../daemon/daemon_fixture.hpp"
+#include "daemon_fixture.hpp"
 
 namespace {
 

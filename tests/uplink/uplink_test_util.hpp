@@ -16,7 +16,7 @@
 #include <thread>
 #include <vector>
 
-#include "../daemon/daemon_fixture.hpp"
+#include "daemon_fixture.hpp"
 #include "broker_fixture.hpp"
 
 namespace plumb::testing::uplink {

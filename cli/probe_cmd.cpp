@@ -178,9 +178,9 @@ int read_loop(const ProbeArgs& a, pd::Bus& b, int address, const ProbeSensor* co
   }
   int good = 0;
   for (int n = 1; n <= a.count; ++n) {
-    const std::int64_t start = plumb::monotonic_ns();
+    const plumb::MonoTime start = plumb::mono_now();
     // The deadline leaves room for the byte timeout after the response timeout.
-    auto r = b.poll(0, start + (a.timeout_ms + 200) * plumb::kNsPerMs);
+    auto r = b.poll(0, start + plumb::Millis(a.timeout_ms + 200));
     if (r) {
       ++good;
       if (a.json) {
@@ -220,11 +220,11 @@ int read_loop(const ProbeArgs& a, pd::Bus& b, int address, const ProbeSensor* co
       if (r.error().code == pd::DriverErrc::port_busy) return kExitUnavailable;
     }
     if (n < a.count) {
-      const std::int64_t next = start + a.interval_ms * plumb::kNsPerMs;
-      const std::int64_t left = next - plumb::monotonic_ns();
-      if (left > 0) {
-        timespec ts{static_cast<time_t>(left / plumb::kNsPerS),
-                    static_cast<long>(left % plumb::kNsPerS)};
+      const plumb::MonoTime next = start + plumb::Millis(a.interval_ms);
+      const std::int64_t left_ns = (next - plumb::mono_now()).count();
+      if (left_ns > 0) {
+        timespec ts{static_cast<time_t>(left_ns / plumb::kNsPerS),
+                    static_cast<long>(left_ns % plumb::kNsPerS)};
         nanosleep(&ts, nullptr);
       }
     }

@@ -25,6 +25,7 @@ extern char** environ;
 namespace {
 
 using plumb::kNsPerS;
+using plumb::mono_now;
 using plumb::monotonic_ns;
 
 constexpr int kAddress = 0x50;          // WitMotion default slave (docs/devices.md §1)
@@ -48,14 +49,14 @@ Figure run_plumb(const std::string& dev, int baud, double seconds) {
   auto bus = plumb::drivers::make_bus(o).value();
   (void)bus->add_sensor({"s", "witmotion-wt901c-485", kAddress, {}}).value();
   if (!bus->open()) std::abort();
-  (void)bus->poll(0, monotonic_ns() + kNsPerS);  // warm-up
+  (void)bus->poll(0, mono_now() + std::chrono::seconds(1));  // warm-up
   Figure f;
   long ok = 0;
   const std::int64_t c0 = thread_cpu_ns();
   const std::int64_t t0 = monotonic_ns();
   const std::int64_t end = t0 + static_cast<std::int64_t>(seconds * 1e9);
   while (monotonic_ns() < end) {
-    auto r = bus->poll(0, monotonic_ns() + kNsPerS);
+    auto r = bus->poll(0, mono_now() + std::chrono::seconds(1));
     if (r)
       ++ok;
     else

@@ -31,7 +31,7 @@ class InstantBus final : public drivers::Bus {
   drivers::DriverStatus open() override { return {}; }
   void close() noexcept override {}
   bool is_open() const noexcept override { return true; }
-  drivers::DriverResult<RawReading> poll(std::size_t i, std::int64_t) override {
+  drivers::DriverResult<RawReading> poll(std::size_t i, MonoTime) override {
     RawReading r;
     r.sensor_id = sensors_[i].id;
     r.time = now();  // a real driver time-stamps each reply the same way
@@ -59,7 +59,7 @@ void BM_BusPollDirect(benchmark::State& state) {
   std::size_t i = 0;
   const auto n = static_cast<std::size_t>(state.range(0));
   for (auto _ : state) {
-    auto r = bus->poll(i, monotonic_ns() + 300 * kNsPerMs);
+    auto r = bus->poll(i, mono_now() + Millis(300));
     benchmark::DoNotOptimize(r);
     i = (i + 1) % n;
   }
@@ -82,7 +82,7 @@ void BM_PollerScheduledPoll(benchmark::State& state) {
   sink.reserve(4096);
   std::uint64_t k = 0;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(p->run_once(monotonic_ns()));
+    benchmark::DoNotOptimize(p->run_once(mono_now()));
     if (++k % 1024 == 0) {  // the consumer's share: draining what was queued
       sink.clear();
       p->readings().drain(sink);

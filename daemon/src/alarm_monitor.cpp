@@ -16,7 +16,6 @@ namespace plumb::daemon {
 namespace {
 
 using json = nlohmann::json;
-constexpr std::int64_t kNsPerMs = 1'000'000;
 // Evaluations at most this often while values stream in (the tower snapshot comes once a
 // second; a burst of readings between snapshots changes only the disagreements).
 constexpr std::int64_t kMinEvalIntervalNs = 200 * kNsPerMs;

@@ -21,9 +21,6 @@
 namespace plumb::daemon {
 namespace {
 
-constexpr std::int64_t kNsPerMs = 1'000'000;
-
-
 storage::Event make_event(storage::EventKind kind, std::string sensor, std::string detail) {
   storage::Event e;
   e.time = now();
@@ -92,7 +89,7 @@ std::uint64_t proc_write_bytes() {
 Result<std::unique_ptr<Runtime>> Runtime::start(config::Config cfg, RuntimeOptions options) {
   std::unique_ptr<Runtime> rt(new Runtime(std::move(cfg), options));
   rt->start_write_bytes_ = proc_write_bytes();
-  rt->start_mono_ns_ = rt->clock_->now_ns();  // health() measures uptime on the same clock
+  rt->start_ = rt->clock_->now();  // health() measures uptime on the same clock
   if (auto s = rt->start_writer(); !s) return unexpected(std::move(s).error());
   rt->writer_->enqueue(make_event(storage::EventKind::daemon_start, "",
                                   fmt::format("config {}", rt->cfg_.source)));
@@ -109,13 +106,13 @@ Result<std::unique_ptr<Runtime>> Runtime::start(config::Config cfg, RuntimeOptio
   // Alarms before the pollers: their stored states first, so that a restart raises nothing
   // again (docs/alarms.md "Restart").
   rt->alarms_ = std::make_unique<AlarmMonitor>(
-      rt->cfg_, rt->clock_->now_ns(), [r = rt.get()](storage::Event e) {
+      rt->cfg_, to_mono_ns(rt->clock_->now()), [r = rt.get()](storage::Event e) {
         (void)r->with_writer([&](storage::Writer& w) { (void)w.enqueue(std::move(e)); });
       });
   rt->alarms_->load(rt->cfg_.storage.path, rt->cfg_);
   if (auto s = rt->start_pollers(); !s) return unexpected(std::move(s).error());
   rt->record_sensor_infos();
-  rt->pipeline_tick_mono_ns_ = rt->clock_->now_ns();
+  rt->pipeline_tick_ = rt->clock_->now();
   rt->thread_ = std::thread([r = rt.get()] { r->pipeline_loop(); });
   return rt;
 }
@@ -333,17 +330,18 @@ void Runtime::pipeline_loop() {
   // timer of its own. Blocked there it is idle, not stalled (health()).
   pthread_setname_np(pthread_self(), "pipeline");
   while (!stop_.load()) {
-    std::int64_t until = Clock::kForever;
+    MonoTime until = Clock::kForever;
     if (!stall_.load()) {
       drain_once();
-      const std::int64_t t = clock_->now_ns();
+      const MonoTime t = clock_->now();
       // Alarms: after every burst, and at their own deadlines (a persistence completing, a
       // sensor going silent) when no reading comes; no timer when none is pending.
       if (alarms_) {
-        alarms_->evaluate(t, *writer_);
-        until = alarms_->deadline_mono_ns(t).value_or(Clock::kForever);
+        alarms_->evaluate(to_mono_ns(t), *writer_);
+        const auto deadline_ns = alarms_->deadline_mono_ns(to_mono_ns(t));
+        until = deadline_ns ? mono_time(*deadline_ns) : Clock::kForever;
       }
-      pipeline_tick_mono_ns_.store(t);
+      pipeline_tick_.store(t);
       pipeline_idle_.store(true);
     }
     clock_->wait_until(until, output_ready_);
@@ -360,13 +358,13 @@ void Runtime::drain_once() {
   }
   std::lock_guard lock(mu_);
   if (readings.empty() && events.empty()) return;
-  const std::int64_t t = clock_->now_ns();
-  if (sync_checked_mono_ns_ == 0 ||
-      t - sync_checked_mono_ns_ >= opt_.clock_sync_check_ms * kNsPerMs) {
+  const MonoTime t = clock_->now();
+  const std::int64_t t_ns = to_mono_ns(t);  // the alarms' and the tower's time (samples' mono_ns)
+  if (sync_checked_ == MonoTime{} || t - sync_checked_ >= Millis(opt_.clock_sync_check_ms)) {
     // adjtimex at most every clock_sync_check_ms, and only when there are readings to stamp.
     const bool was = unsynced_;
     unsynced_ = opt_.clock_unsynchronised ? opt_.clock_unsynchronised() : utc_clock_unsynchronised();
-    sync_checked_mono_ns_ = t;
+    sync_checked_ = t;
     // A change (or an unsynchronised clock at start) is logged and stored as an event, so that
     // status and events show it (issue 13); a synchronised start is not news.
     if (unsynced_ != was || (!sync_known_ && unsynced_)) {
@@ -422,22 +420,23 @@ void Runtime::drain_once() {
   if (readings.empty()) return;
   std::int64_t max_interval_ms = 1000;
   for (const auto& s : cfg_.sensors) max_interval_ms = std::max(max_interval_ms, s.poll_interval_ms);
-  if (t - last_tower_mono_ns_ < opt_.tower_period_ms * kNsPerMs) {
+  const std::int64_t max_age_ns = Nanos(3 * Millis(max_interval_ms)).count();
+  if (t - last_tower_ < Millis(opt_.tower_period_ms)) {
     // The alarms smooth over their own windows: they get the tower at every burst, so that a
     // sway faster than the live view's period is averaged, not aliased (docs/alarms.md).
     if (alarms_ && alarms_->wants_tower()) {
-      if (auto snap = pipeline_->tower(t, 3 * max_interval_ms * kNsPerMs)) alarms_->on_tower(*snap, t);
+      if (auto snap = pipeline_->tower(t_ns, max_age_ns)) alarms_->on_tower(*snap, t_ns);
     }
   } else {
-    if (auto snap = pipeline_->tower(t, 3 * max_interval_ms * kNsPerMs)) {
-      if (last_tower_store_mono_ns_ == 0 ||
-          t - last_tower_store_mono_ns_ >= opt_.tower_store_period_ms * kNsPerMs) {
+    if (auto snap = pipeline_->tower(t_ns, max_age_ns)) {
+      if (last_tower_store_ == MonoTime{} ||
+          t - last_tower_store_ >= Millis(opt_.tower_store_period_ms)) {
         for (auto& row : pipeline_->tower_rows(*snap)) writer_->enqueue(std::move(row));
-        last_tower_store_mono_ns_ = t;
+        last_tower_store_ = t;
       }
-      if (alarms_) alarms_->on_tower(*snap, t);
+      if (alarms_) alarms_->on_tower(*snap, t_ns);
       tower_ = std::move(snap);
-      last_tower_mono_ns_ = t;
+      last_tower_ = t;
     }
   }
 }
@@ -509,11 +508,11 @@ Status Runtime::reload(config::Config cfg) {
     }
   }
   writer_->enqueue(make_event(storage::EventKind::reload, "", fmt::format("config {}", cfg_.source)));
-  if (alarms_) alarms_->reconfigure(cfg_, clock_->now_ns());
+  if (alarms_) alarms_->reconfigure(cfg_, to_mono_ns(clock_->now()));
   auto started = start_pollers(carry);
   record_sensor_infos();
   stop_.store(false);
-  pipeline_tick_mono_ns_ = clock_->now_ns();
+  pipeline_tick_ = clock_->now();
   thread_ = std::thread([this] { pipeline_loop(); });
   if (!result) return result;
   return started;
@@ -618,8 +617,8 @@ std::optional<TowerSnapshot> Runtime::tower() const {
 
 Health Runtime::health() const {
   Health h;
-  const std::int64_t t = clock_->now_ns();
-  const std::int64_t limit = opt_.stall_limit_ms * kNsPerMs;
+  const MonoTime t = clock_->now();
+  const Nanos limit = Millis(opt_.stall_limit_ms);
   for (const auto& v : sensors()) {
     if (v.uncalibrated_after_recovery) h.uncalibrated_after_recovery.push_back(v.id);
     ++h.sensors;
@@ -627,7 +626,7 @@ Health Runtime::health() const {
     else if (v.state == "degraded") ++h.degraded;
     else ++h.faulted;
   }
-  h.scheduler_alive = pipeline_idle_.load() || t - pipeline_tick_mono_ns_.load() < limit;
+  h.scheduler_alive = pipeline_idle_.load() || t - pipeline_tick_.load() < limit;
   {
     std::lock_guard lock(mu_);
     h.clock_unsynchronised = unsynced_;
@@ -638,7 +637,7 @@ Health Runtime::health() const {
     for (const auto& p : pollers_) {
       for (const auto& st : p->status()) {
         // A sensor long past its due time means the bus thread is not scheduling.
-        if (st.next_due_mono_ns != 0 && t - st.next_due_mono_ns > limit) h.scheduler_alive = false;
+        if (st.next_due != MonoTime{} && t - st.next_due > limit) h.scheduler_alive = false;
       }
     }
   }
@@ -659,7 +658,7 @@ Health Runtime::health() const {
   }
   const std::uint64_t wb = proc_write_bytes();
   h.write_bytes = wb >= start_write_bytes_ ? wb - start_write_bytes_ : 0;
-  const double up_s = static_cast<double>(t - start_mono_ns_) * 1e-9;
+  const double up_s = static_cast<double>((t - start_).count()) * 1e-9;
   if (up_s >= 1.0) h.write_bytes_per_day = static_cast<double>(h.write_bytes) * 86400.0 / up_s;
   if (cfg_.storage.card_endurance_tbw > 0 && h.write_bytes_per_day > 0) {
     h.card_life_years = cfg_.storage.card_endurance_tbw * 1e12 / (h.write_bytes_per_day * 365.25);

@@ -56,9 +56,9 @@ class BcdBus final : public Bus, public PacedBus {
   void close() noexcept override { port_.close(); }
   bool is_open() const noexcept override { return port_.valid(); }
   // PacedBus: the poller waits for the pause (docs/devices.md "Between transactions").
-  std::int64_t ready_mono_ns() const noexcept override { return next_request_ns_; }
+  MonoTime ready_at() const noexcept override { return next_request_; }
 
-  DriverResult<RawReading> poll(std::size_t index, std::int64_t deadline) override {
+  DriverResult<RawReading> poll(std::size_t index, MonoTime deadline) override {
     if (index >= sensors_.size())
       return driver_fail(DriverErrc::invalid_config, fmt::format("no sensor {}", index));
     auto& sensor = sensors_[index];
@@ -71,7 +71,7 @@ class BcdBus final : public Bus, public PacedBus {
           close();
           break;
         case detail::AfterFailure::drain:
-          detail::drain_until_quiet(port_.fd(), detail::frame_quiet_ns(opt_.serial), deadline);
+          detail::drain_until_quiet(port_.fd(), detail::frame_quiet(opt_.serial), deadline);
           break;
         case detail::AfterFailure::keep:
           break;
@@ -81,11 +81,11 @@ class BcdBus final : public Bus, public PacedBus {
   }
 
  private:
-  DriverResult<RawReading> poll_once(BcdSensor& sensor, std::int64_t deadline) {
+  DriverResult<RawReading> poll_once(BcdSensor& sensor, MonoTime deadline) {
     if (!port_.valid()) {
       if (auto o = open(); !o) return unexpected(o.error());
     }
-    detail::sleep_until_mono(std::min(next_request_ns_, deadline));
+    detail::sleep_until_mono(std::min(next_request_, deadline));
     const std::string& who = sensor.who;  // built once in add_sensor
     // Stale input (a late or cut-off reply, noise) is discarded before the request, unless
     // the last transaction ended with a complete, good reply: then nothing is pending, and
@@ -108,13 +108,13 @@ class BcdBus final : public Bus, public PacedBus {
     std::uint8_t buf[64];
     std::size_t have = 0;
     const std::size_t want = sensor.reply_bytes;
-    std::int64_t until = std::min(deadline, monotonic_ns() + opt_.response_timeout_ms * kNsPerMs);
+    MonoTime until = std::min(deadline, mono_now() + Millis(opt_.response_timeout_ms));
     while (have < want) {
       auto n = port_.read_some(std::span(buf + have, sizeof buf - have), until);
       if (!n) {
         DriverError e = n.error();
         e.message = fmt::format("{}: {}", who, e.message);
-        next_request_ns_ = monotonic_ns() + opt_.inter_request_pause_ms * kNsPerMs;
+        next_request_ = mono_now() + Millis(opt_.inter_request_pause_ms);
         return unexpected(std::move(e));
       }
       if (*n == 0) break;  // timed out
@@ -126,10 +126,10 @@ class BcdBus final : public Bus, public PacedBus {
       if (auto len = bcd::announced_length(std::span(buf, have)); len && *len != want) {
         break;  // a frame of another length: decode reports it
       }
-      until = std::min(deadline, monotonic_ns() + opt_.byte_timeout_ms * kNsPerMs);
+      until = std::min(deadline, mono_now() + Millis(opt_.byte_timeout_ms));
     }
     const Timestamp t = now();
-    next_request_ns_ = t.mono_ns + opt_.inter_request_pause_ms * kNsPerMs;
+    next_request_ = mono_time(t.mono_ns) + Millis(opt_.inter_request_pause_ms);
     if (have == 0) return driver_fail(DriverErrc::timeout, fmt::format("{}: no reply", who));
     if (have < want && buf[0] == sensor.config.framing.header) {
       auto len = bcd::announced_length(std::span(buf, have));
@@ -163,7 +163,7 @@ class BcdBus final : public Bus, public PacedBus {
   BusOptions opt_;
   std::vector<BcdSensor> sensors_;
   SerialPort port_;
-  std::int64_t next_request_ns_ = 0;
+  MonoTime next_request_{};
   bool line_clean_ = false;  // the last poll ended with a complete, good reply
 };
 

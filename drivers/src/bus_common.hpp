@@ -4,6 +4,7 @@
 #pragma once
 
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <ctime>
 
@@ -13,27 +14,34 @@
 
 namespace plumb::drivers::detail {
 
-// Sleeps until mono_ns (CLOCK_MONOTONIC), returning at once if it has passed.
-inline void sleep_until_mono(std::int64_t mono_ns) {
-  if (mono_ns <= monotonic_ns()) return;
-  timespec ts{static_cast<time_t>(mono_ns / kNsPerS), static_cast<long>(mono_ns % kNsPerS)};
+// A non-negative duration (or a CLOCK_MONOTONIC time since its epoch) as a timespec, for
+// the system calls that take one (clock_nanosleep, ppoll).
+inline timespec to_timespec(Nanos d) noexcept {
+  const auto s = std::chrono::duration_cast<std::chrono::seconds>(d);
+  return timespec{static_cast<time_t>(s.count()), static_cast<long>((d - s).count())};
+}
+
+// Sleeps until `until` (CLOCK_MONOTONIC), returning at once if it has passed.
+inline void sleep_until_mono(MonoTime until) {
+  if (until <= mono_now()) return;
+  const timespec ts = to_timespec(until.time_since_epoch());
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
   }
 }
 
-// Discards input on fd until it has been quiet for quiet_ns or the deadline passes, so that
+// Discards input on fd until it has been quiet for `quiet` or the deadline passes, so that
 // the tail of a bad or late frame does not poison the next transaction.
-void drain_until_quiet(int fd, std::int64_t quiet_ns, std::int64_t deadline_mono_ns);
+void drain_until_quiet(int fd, Nanos quiet, MonoTime deadline);
 
 // Time of one character on the line: start + data + parity + stop bits (MB Serial Line §2.5.1).
-inline std::int64_t char_time_ns(const SerialSettings& s) {
+inline Nanos char_time(const SerialSettings& s) {
   const int bits = 1 + s.data_bits + (s.parity == 'N' ? 0 : 1) + s.stop_bits;
-  return static_cast<std::int64_t>(bits) * kNsPerS / s.baud;
+  return Nanos(static_cast<std::int64_t>(bits) * kNsPerS / s.baud);
 }
 
 // Silence that ends a bad frame's tail: four characters, at least 2 ms (scheduling).
-inline std::int64_t frame_quiet_ns(const SerialSettings& s) {
-  return std::max<std::int64_t>(4 * char_time_ns(s), 2 * kNsPerMs);
+inline Nanos frame_quiet(const SerialSettings& s) {
+  return std::max<Nanos>(4 * char_time(s), Millis(2));
 }
 
 // What the port needs after a failed transaction: a lost port is closed (the next poll

@@ -26,17 +26,17 @@ struct Node {
   bool set_up = false;
   std::optional<CanFrame> latest;  // newest TPDO1 not yet returned
   Timestamp latest_time;
-  std::int64_t last_heartbeat_ns = 0;
+  MonoTime last_heartbeat{};
   std::optional<NmtState> state;
   std::optional<Emergency> emcy;      // an EMCY not yet reported
   std::optional<CanFrame> sdo_frame;  // an SDO reply not yet looked at
   bool failing = false;
   // After NMT start, heartbeats already queued still say pre-operational: ignore those until
   // the node reports operational or the grace time ends.
-  std::int64_t start_grace_until_ns = 0;
+  MonoTime start_grace_until{};
 };
 // CiA 301 leaves the reaction time to NMT start to the device; half a second is generous.
-constexpr std::int64_t kStartGraceNs = 500 * kNsPerMs;
+constexpr Millis kStartGrace{500};
 
 class CanopenBus final : public Bus {
  public:
@@ -83,7 +83,7 @@ class CanopenBus final : public Bus {
   void close() noexcept override { channel_.close(); }
   bool is_open() const noexcept override { return channel_.valid(); }
 
-  DriverResult<RawReading> poll(std::size_t index, std::int64_t deadline) override {
+  DriverResult<RawReading> poll(std::size_t index, MonoTime deadline) override {
     if (index >= nodes_.size())
       return driver_fail(DriverErrc::invalid_config, fmt::format("no sensor {}", index));
     Node& n = nodes_[index];
@@ -118,13 +118,13 @@ class CanopenBus final : public Bus {
     } else if (c.function == kCobHeartbeat) {
       auto st = decode_heartbeat(f, n->id);
       if (!st) return;
-      n->last_heartbeat_ns = monotonic_ns();
+      n->last_heartbeat = mono_now();
       if (*st == NmtState::boot_up && n->set_up) {
         spdlog::warn("{}: node {} booted again; repeating its set-up", n->options.id, n->id);
         n->set_up = false;
       }
-      if (*st != NmtState::operational && monotonic_ns() < n->start_grace_until_ns) return;
-      n->start_grace_until_ns = 0;
+      if (*st != NmtState::operational && mono_now() < n->start_grace_until) return;
+      n->start_grace_until = MonoTime{};
       n->state = *st;
     } else if (c.function == kCobEmcy) {
       auto e = decode_emcy(f, n->id);
@@ -142,9 +142,10 @@ class CanopenBus final : public Bus {
     }
   }
 
-  // Reads and dispatches frames until `done()` or the deadline (0: only what is queued).
+  // Reads and dispatches frames until `done()` or the deadline (MonoTime{}: only what is
+  // queued).
   template <class Done>
-  DriverStatus pump(std::int64_t deadline, Done done) {
+  DriverStatus pump(MonoTime deadline, Done done) {
     for (;;) {
       if (done()) return {};
       auto f = channel_.read(deadline);
@@ -158,8 +159,8 @@ class CanopenBus final : public Bus {
   }
 
   DriverResult<SdoReply> sdo(Node& n, const CanFrame& request, std::uint16_t index,
-                             std::uint8_t sub, std::int64_t deadline) {
-    const std::int64_t until = std::min(deadline, monotonic_ns() + opt_.sdo_timeout_ms * kNsPerMs);
+                             std::uint8_t sub, MonoTime deadline) {
+    const MonoTime until = std::min(deadline, mono_now() + Millis(opt_.sdo_timeout_ms));
     // A reply already queued is used if it names this object (a stale one is skipped below).
     if (auto w = channel_.write(request, until); !w) return unexpected(w.error());
     for (;;) {
@@ -181,7 +182,7 @@ class CanopenBus final : public Bus {
     }
   }
 
-  DriverStatus set_up(Node& n, std::int64_t deadline) {
+  DriverStatus set_up(Node& n, MonoTime deadline) {
     auto res = sdo(n, encode_sdo_upload(n.id, kObjResolution, 0), kObjResolution, 0, deadline);
     if (!res) return unexpected(res.error());
     if (res->kind != SdoReply::Kind::upload || res->value == 0 || res->value > 0xFFFF)
@@ -206,16 +207,16 @@ class CanopenBus final : public Bus {
     if (auto w = channel_.write(encode_nmt(NmtCommand::start, n.id), deadline); !w) return w;
     n.set_up = true;
     n.state.reset();
-    n.last_heartbeat_ns = monotonic_ns();  // the timeout runs from the start
-    n.start_grace_until_ns = n.last_heartbeat_ns + kStartGraceNs;
+    n.last_heartbeat = mono_now();  // the timeout runs from the start
+    n.start_grace_until = n.last_heartbeat + kStartGrace;
     spdlog::info("{}: node {} started, resolution {} mdeg", n.options.id, n.id, n.resolution_mdeg);
     return {};
   }
 
-  DriverResult<RawReading> poll_once(Node& n, std::int64_t deadline) {
+  DriverResult<RawReading> poll_once(Node& n, MonoTime deadline) {
     if (!channel_.valid())
       if (auto o = open(); !o) return unexpected(o.error());
-    if (auto p = pump(0, [] { return false; }); !p) return unexpected(p.error());
+    if (auto p = pump(MonoTime{}, [] { return false; }); !p) return unexpected(p.error());
     if (!n.set_up)
       if (auto s = set_up(n, deadline); !s) return unexpected(s.error());
     if (n.emcy) {
@@ -226,12 +227,13 @@ class CanopenBus final : public Bus {
                                      n.options.id, n.id, e.code, e.error_register));
     }
     if (opt_.heartbeat_timeout_ms > 0) {
-      const std::int64_t age = monotonic_ns() - n.last_heartbeat_ns;
-      if (age > opt_.heartbeat_timeout_ms * kNsPerMs)
+      const Nanos age = mono_now() - n.last_heartbeat;
+      if (age > Millis(opt_.heartbeat_timeout_ms))
         return driver_fail(
             DriverErrc::timeout,
             fmt::format("{}: node {} heartbeat lost: last one {} ms ago (timeout {} ms)",
-                        n.options.id, n.id, age / kNsPerMs, opt_.heartbeat_timeout_ms));
+                        n.options.id, n.id, std::chrono::duration_cast<Millis>(age).count(),
+                        opt_.heartbeat_timeout_ms));
     }
     if (n.state && *n.state != NmtState::operational) {
       const NmtState st = *n.state;

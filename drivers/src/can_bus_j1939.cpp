@@ -74,7 +74,7 @@ class J1939Bus final : public Bus {
   void close() noexcept override { channel_.close(); }
   bool is_open() const noexcept override { return channel_.valid(); }
 
-  DriverResult<RawReading> poll(std::size_t index, std::int64_t deadline) override {
+  DriverResult<RawReading> poll(std::size_t index, MonoTime deadline) override {
     if (index >= sensors_.size())
       return driver_fail(DriverErrc::invalid_config, fmt::format("no sensor {}", index));
     Sensor& s = sensors_[index];
@@ -105,10 +105,10 @@ class J1939Bus final : public Bus {
     }
   }
 
-  DriverResult<RawReading> poll_once(Sensor& s, std::int64_t deadline) {
+  DriverResult<RawReading> poll_once(Sensor& s, MonoTime deadline) {
     if (!channel_.valid())
       if (auto o = open(); !o) return unexpected(o.error());
-    std::int64_t until = 0;  // first whatever is queued, then wait for one frame
+    MonoTime until{};  // first whatever is queued, then wait for one frame
     for (;;) {
       auto f = channel_.read(until);
       if (!f) {

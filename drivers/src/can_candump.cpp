@@ -144,11 +144,11 @@ DriverResult<Capture> load(const std::string& path) {
 
 DriverStatus replay(const std::vector<LoggedFrame>& frames, CanChannel& out, bool pace) {
   if (frames.empty()) return {};
-  const std::int64_t start = monotonic_ns();
-  const std::int64_t first = frames.front().utc_ns;
+  const MonoTime start = mono_now();
+  const std::int64_t first_utc_ns = frames.front().utc_ns;
   for (const auto& f : frames) {
-    if (pace) detail::sleep_until_mono(start + (f.utc_ns - first));
-    if (auto w = out.write(f.frame, monotonic_ns() + kNsPerS); !w) return w;
+    if (pace) detail::sleep_until_mono(start + Nanos(f.utc_ns - first_utc_ns));
+    if (auto w = out.write(f.frame, mono_now() + std::chrono::seconds(1)); !w) return w;
   }
   return {};
 }

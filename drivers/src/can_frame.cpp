@@ -139,17 +139,17 @@ DriverResult<UniqueFd> CanChannel::listen_unix(const std::string& path) {
   return fd;
 }
 
-DriverResult<CanChannel> CanChannel::accept_unix(const UniqueFd& listener, std::int64_t deadline) {
+DriverResult<CanChannel> CanChannel::accept_unix(const UniqueFd& listener, MonoTime deadline) {
   for (;;) {
     UniqueFd fd(::accept4(listener.get(), nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK));
     if (fd.valid()) return CanChannel(std::move(fd));
     if (errno != EAGAIN && errno != EINTR)
       return driver_fail(DriverErrc::io_error, fmt::format("accept: {}", std::strerror(errno)));
-    const std::int64_t left = deadline - monotonic_ns();
-    if (left <= 0)
+    const Nanos left = deadline - mono_now();
+    if (left <= Nanos(0))
       return driver_fail(DriverErrc::timeout, "no client connected before the deadline");
     pollfd p{listener.get(), POLLIN, 0};
-    (void)::poll(&p, 1, static_cast<int>((left + kNsPerMs - 1) / kNsPerMs));
+    (void)::poll(&p, 1, static_cast<int>(ceil_ms(left)));
   }
 }
 
@@ -187,14 +187,14 @@ void CanChannel::set_filters(std::vector<CanFilter> filters) {
 }
 
 namespace {
-int wait_ms(std::int64_t deadline) {
-  const std::int64_t left = deadline - monotonic_ns();
-  if (left <= 0) return 0;
-  return static_cast<int>((left + kNsPerMs - 1) / kNsPerMs);
+int wait_ms(MonoTime deadline) {
+  const Nanos left = deadline - mono_now();
+  if (left <= Nanos(0)) return 0;
+  return static_cast<int>(ceil_ms(left));
 }
 }  // namespace
 
-DriverStatus CanChannel::write(const CanFrame& f, std::int64_t deadline) {
+DriverStatus CanChannel::write(const CanFrame& f, MonoTime deadline) {
   if (!fd_.valid()) return driver_fail(DriverErrc::port_unavailable, "CAN channel closed");
   const auto rec = to_record(f);
   for (;;) {
@@ -215,7 +215,7 @@ DriverStatus CanChannel::write(const CanFrame& f, std::int64_t deadline) {
   }
 }
 
-DriverResult<std::optional<CanFrame>> CanChannel::read(std::int64_t deadline) {
+DriverResult<std::optional<CanFrame>> CanChannel::read(MonoTime deadline) {
   if (!fd_.valid()) return driver_fail(DriverErrc::port_unavailable, "CAN channel closed");
   std::uint8_t buf[kCanRecordBytes * 2];  // a longer record is detected, not truncated
   for (;;) {

@@ -95,8 +95,7 @@ CanSensorSim::Counters CanSensorSim::counters() const {
 }
 
 void CanSensorSim::send(const CanFrame& f) {
-  (void)ch_.write(f,
-                  monotonic_ns() + 50 * kNsPerMs);  // a full socket loses the frame, as a bus would
+  (void)ch_.write(f, mono_now() + Millis(50));  // a full socket loses the frame, as a bus would
 }
 
 void CanSensorSim::send_tpdo(NodeState& n) {
@@ -252,7 +251,7 @@ void CanSensorSim::run() {
     const std::int64_t now = monotonic_ns();
     const std::int64_t next = std::min(tick(now), now + 20 * kNsPerMs);  // also checks stop_
     for (;;) {
-      auto f = ch_.read(next);
+      auto f = ch_.read(mono_time(next));
       if (!f) {  // the other end has gone
         finished_ = true;
         return;

@@ -23,15 +23,15 @@
 namespace plumb::drivers {
 namespace detail {
 
-void drain_until_quiet(int fd, std::int64_t quiet_ns, std::int64_t deadline) {
+void drain_until_quiet(int fd, Nanos quiet, MonoTime deadline) {
   std::uint8_t junk[256];
-  std::int64_t quiet_until = monotonic_ns() + quiet_ns;
+  MonoTime quiet_until = mono_now() + quiet;
   for (;;) {
-    const std::int64_t now = monotonic_ns();
-    const std::int64_t until = std::min(quiet_until, deadline);
+    const MonoTime now = mono_now();
+    const MonoTime until = std::min(quiet_until, deadline);
     if (now >= until) return;
     pollfd p{fd, POLLIN, 0};
-    const int t = static_cast<int>((until - now + kNsPerMs - 1) / kNsPerMs);
+    const int t = static_cast<int>(ceil_ms(until - now));
     const int r = ::poll(&p, 1, t);
     if (r <= 0) {
       if (r < 0 && errno == EINTR) continue;
@@ -39,7 +39,7 @@ void drain_until_quiet(int fd, std::int64_t quiet_ns, std::int64_t deadline) {
     }
     const ssize_t n = ::read(fd, junk, sizeof junk);
     if (n <= 0) return;
-    quiet_until = monotonic_ns() + quiet_ns;
+    quiet_until = mono_now() + quiet;
   }
 }
 
@@ -63,19 +63,17 @@ struct ReplyRead {
 };
 
 ReplyRead read_reply(int fd, std::uint8_t function, std::uint16_t count,
-                     std::int64_t response_timeout_ns, std::int64_t byte_timeout_ns,
-                     std::int64_t deadline) {
+                     Nanos response_timeout, Nanos byte_timeout, MonoTime deadline) {
   ReplyRead r;
   std::size_t want = 5u + 2u * count;
-  std::int64_t until = std::min(deadline, monotonic_ns() + response_timeout_ns);
+  MonoTime until = std::min(deadline, mono_now() + response_timeout);
   while (r.frame.size() < want) {
-    const std::int64_t now = monotonic_ns();
+    const MonoTime now = mono_now();
     if (now >= until) {
       r.deadline_hit = until == deadline;
       return r;
     }
-    const std::int64_t left = until - now;
-    const timespec ts{static_cast<time_t>(left / kNsPerS), static_cast<long>(left % kNsPerS)};
+    const timespec ts = detail::to_timespec(until - now);
     pollfd p{fd, POLLIN, 0};
     const int n = ::ppoll(&p, 1, &ts, nullptr);
     if (n < 0 && errno == EINTR) continue;
@@ -89,7 +87,7 @@ ReplyRead read_reply(int fd, std::uint8_t function, std::uint16_t count,
     }
     r.frame.insert(r.frame.end(), buf, buf + got);
     if (r.frame.size() >= 2 && r.frame[1] == (function | modbus::kExceptionBit)) want = 5;
-    until = std::min(deadline, monotonic_ns() + byte_timeout_ns);
+    until = std::min(deadline, mono_now() + byte_timeout);
   }
   r.complete = true;
   return r;
@@ -239,9 +237,9 @@ class ModbusBus final : public Bus, public PacedBus {
   }
   bool is_open() const noexcept override { return static_cast<bool>(ctx_); }
   // PacedBus: the poller waits for the pause (docs/devices.md "Between transactions").
-  std::int64_t ready_mono_ns() const noexcept override { return next_request_ns_; }
+  MonoTime ready_at() const noexcept override { return next_request_; }
 
-  DriverResult<RawReading> poll(std::size_t index, std::int64_t deadline) override {
+  DriverResult<RawReading> poll(std::size_t index, MonoTime deadline) override {
     if (index >= sensors_.size())
       return driver_fail(DriverErrc::invalid_config, fmt::format("no sensor {}", index));
     auto& sensor = sensors_[index];
@@ -249,7 +247,7 @@ class ModbusBus final : public Bus, public PacedBus {
   }
 
  private:
-  DriverResult<RawReading> poll_once(ModbusSensor& sensor, std::int64_t deadline) {
+  DriverResult<RawReading> poll_once(ModbusSensor& sensor, MonoTime deadline) {
     if (!ctx_) {
       if (auto o = open(); !o) return unexpected(o.error());
     }
@@ -258,18 +256,17 @@ class ModbusBus final : public Bus, public PacedBus {
       // cycled or swapped): its mode and unit registers first (docs/devices.md).
       if (auto c = check_setup(sensor, deadline); !c) return unexpected(std::move(c).error());
     }
-    detail::sleep_until_mono(std::min(next_request_ns_, deadline));
+    detail::sleep_until_mono(std::min(next_request_, deadline));
     const std::string& who = sensor.who;  // built once in add_sensor
     std::vector<std::uint16_t> all;
     std::uint16_t block_start = 0;
     RawReading reading;
     for (std::size_t b = 0; b < sensor.reads.size(); ++b) {
       const auto& blk = sensor.reads[b];
-      const std::int64_t left = deadline - monotonic_ns();
-      if (left <= 0)
+      if (deadline <= mono_now())
         return driver_fail(DriverErrc::timeout, fmt::format("{}: deadline passed", who));
       auto regs_or = transact(sensor, blk, deadline);
-      next_request_ns_ = monotonic_ns() + opt_.inter_request_pause_ms * kNsPerMs;
+      next_request_ = mono_now() + Millis(opt_.inter_request_pause_ms);
       if (!regs_or) {
         recover(regs_or.error().code, deadline);
         return unexpected(std::move(regs_or).error());
@@ -304,15 +301,15 @@ class ModbusBus final : public Bus, public PacedBus {
   // Reads the sensor's checked registers (RegisterMap::checks) in one transaction and
   // compares them: device_setup when the device is in another mode or unit, so that its
   // registers are never read as the map's counts.
-  DriverStatus check_setup(ModbusSensor& sensor, std::int64_t deadline) {
+  DriverStatus check_setup(ModbusSensor& sensor, MonoTime deadline) {
     const auto blk = modbus::plan_checks(sensor.config.map);
     if (!blk) {
       sensor.setup_checked = true;
       return {};
     }
-    detail::sleep_until_mono(std::min(next_request_ns_, deadline));
+    detail::sleep_until_mono(std::min(next_request_, deadline));
     auto regs = transact(sensor, *blk, deadline);
-    next_request_ns_ = monotonic_ns() + opt_.inter_request_pause_ms * kNsPerMs;
+    next_request_ = mono_now() + Millis(opt_.inter_request_pause_ms);
     if (!regs) {
       recover(regs.error().code, deadline);
       return unexpected(std::move(regs).error());
@@ -330,16 +327,16 @@ class ModbusBus final : public Bus, public PacedBus {
   // reply through read_reply, bounded by the deadline as a whole, decoded by the codec.
   DriverResult<std::vector<std::uint16_t>> transact(const ModbusSensor& sensor,
                                                     const modbus::ReadBlock& blk,
-                                                    std::int64_t deadline) {
+                                                    MonoTime deadline) {
     const std::string& who = sensor.who;
     const int fd = modbus_get_socket(ctx_.get());
     if (dirty_) {
       // The tail of a cut-off reply may still be arriving: the frame is over only when no
       // byte has come for a byte timeout (the gap this bus allows inside a frame).
-      detail::drain_until_quiet(fd, opt_.byte_timeout_ms * kNsPerMs, deadline);
-      dirty_ = monotonic_ns() >= deadline;  // stopped by the deadline: maybe not quiet yet
+      detail::drain_until_quiet(fd, Millis(opt_.byte_timeout_ms), deadline);
+      dirty_ = mono_now() >= deadline;  // stopped by the deadline: maybe not quiet yet
     }
-    if (monotonic_ns() >= deadline)
+    if (mono_now() >= deadline)
       return driver_fail(DriverErrc::timeout, fmt::format("{}: deadline passed", who));
     const auto address = static_cast<std::uint8_t>(sensor.config.address);
     const std::uint8_t function = sensor.config.map.function;
@@ -357,13 +354,13 @@ class ModbusBus final : public Bus, public PacedBus {
     line_clean_ = false;
     if (modbus_send_raw_request(ctx_.get(), raw, sizeof raw) < 0)
       return unexpected(map_errno(errno, who));
-    const std::int64_t sent = monotonic_ns();
-    ReplyRead r = read_reply(fd, function, blk.count, opt_.response_timeout_ms * kNsPerMs,
-                             opt_.byte_timeout_ms * kNsPerMs, deadline);
+    const MonoTime sent = mono_now();
+    ReplyRead r = read_reply(fd, function, blk.count, Millis(opt_.response_timeout_ms),
+                             Millis(opt_.byte_timeout_ms), deadline);
     if (r.error != 0) return unexpected(map_errno(r.error, who));
     if (!r.complete) {
       if (!r.frame.empty()) dirty_ = true;
-      const auto waited_ms = static_cast<double>(monotonic_ns() - sent) / kNsPerMs;
+      const auto waited_ms = std::chrono::duration<double, std::milli>(mono_now() - sent).count();
       if (r.frame.empty())
         return driver_fail(DriverErrc::timeout,
                            fmt::format("{}: no reply within {:.0f} ms{}", who, waited_ms,
@@ -385,7 +382,7 @@ class ModbusBus final : public Bus, public PacedBus {
 
   // After an error: a lost port is closed (reopened by the next poll); after a bad frame the
   // line is drained until quiet so that its tail does not become the next reply.
-  void recover(DriverErrc code, std::int64_t deadline) {
+  void recover(DriverErrc code, MonoTime deadline) {
     switch (detail::after_failure(code)) {
       case detail::AfterFailure::close:
         spdlog::warn("{}: port lost, closing it", opt_.serial.device);
@@ -393,7 +390,7 @@ class ModbusBus final : public Bus, public PacedBus {
         break;
       case detail::AfterFailure::drain:
         detail::drain_until_quiet(modbus_get_socket(ctx_.get()),
-                                  detail::frame_quiet_ns(opt_.serial), deadline);
+                                  detail::frame_quiet(opt_.serial), deadline);
         break;
       case detail::AfterFailure::keep:
         break;
@@ -404,7 +401,7 @@ class ModbusBus final : public Bus, public PacedBus {
   std::vector<ModbusSensor> sensors_;
   UniqueFd lock_;
   ModbusCtx ctx_;
-  std::int64_t next_request_ns_ = 0;
+  MonoTime next_request_{};
   bool dirty_ = false;       // a reply was cut off: its tail may still arrive
   bool line_clean_ = false;  // the last transaction ended with a complete, good reply
 };

@@ -146,14 +146,14 @@ void SerialPort::flush_input() noexcept {
 }
 
 namespace {
-int poll_timeout_ms(std::int64_t deadline_mono_ns) {
-  const std::int64_t left = deadline_mono_ns - monotonic_ns();
-  if (left <= 0) return 0;
-  return static_cast<int>((left + kNsPerMs - 1) / kNsPerMs);
+int poll_timeout_ms(MonoTime deadline) {
+  const Nanos left = deadline - mono_now();
+  if (left <= Nanos(0)) return 0;
+  return static_cast<int>(ceil_ms(left));
 }
 }  // namespace
 
-DriverStatus SerialPort::write_all(std::span<const std::uint8_t> bytes, std::int64_t deadline) {
+DriverStatus SerialPort::write_all(std::span<const std::uint8_t> bytes, MonoTime deadline) {
   std::size_t done = 0;
   while (done < bytes.size()) {
     const ssize_t n = ::write(fd_.get(), bytes.data() + done, bytes.size() - done);
@@ -174,8 +174,7 @@ DriverStatus SerialPort::write_all(std::span<const std::uint8_t> bytes, std::int
   return {};
 }
 
-DriverResult<std::size_t> SerialPort::read_some(std::span<std::uint8_t> buf,
-                                                std::int64_t deadline) {
+DriverResult<std::size_t> SerialPort::read_some(std::span<std::uint8_t> buf, MonoTime deadline) {
   for (;;) {
     const ssize_t n = ::read(fd_.get(), buf.data(), buf.size());
     if (n > 0) return static_cast<std::size_t>(n);

@@ -46,24 +46,26 @@ const char* to_string(EventKind k) noexcept {
 }
 
 namespace {
-constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
+using namespace std::chrono_literals;
+
+constexpr MonoTime kNever = MonoTime::max();
 // A driver returning this much after its deadline has overrun it (scheduling noise below).
-constexpr std::int64_t kOverrunSlackNs = 2 * kNsPerMs;
+constexpr Nanos kOverrunSlack = 2ms;
 // A power line that refused a change is tried again after this.
-constexpr std::int64_t kPowerRetryNs = 1000 * kNsPerMs;
+constexpr Millis kPowerRetry = 1000ms;
 
 // The longest pause a bus may keep (config: inter_request_pause_ms <= 10,000).
-constexpr std::int64_t kMaxPauseNs = 10'000 * kNsPerMs;
+constexpr Nanos kMaxPause = 10'000ms;
 
 // When the bus may send its next request (drivers::PacedBus: the pause after the last
-// transaction); 0 for a bus that keeps no pause. A ready time further ahead than any pause
+// transaction); MonoTime{} for a bus that keeps no pause. A ready time further ahead than any pause
 // comes from another clock (a real driver under a test's VirtualClock): it is ignored, and
 // the driver keeps the pause itself.
-std::int64_t bus_ready_ns(const drivers::Bus& bus, std::int64_t now) noexcept {
+MonoTime bus_ready_at(const drivers::Bus& bus, MonoTime now) noexcept {
   const auto* paced = dynamic_cast<const drivers::PacedBus*>(&bus);
-  if (paced == nullptr) return 0;
-  const std::int64_t ready = paced->ready_mono_ns();
-  return ready - now > kMaxPauseNs ? 0 : ready;
+  if (paced == nullptr) return MonoTime{};
+  const MonoTime ready = paced->ready_at();
+  return ready - now > kMaxPause ? MonoTime{} : ready;
 }
 }  // namespace
 
@@ -71,20 +73,20 @@ struct BusPoller::Sensor {
   SensorPlan plan;
   ReadingValidator validator;
   SensorStatus st;
-  std::int64_t interval_ns = 0;
-  std::int64_t backoff_ns = 0;
+  Nanos interval{0};
+  Nanos backoff{0};
   int retries_left = 0;
   bool retry_pending = false;
   int failures_since_cycle = 0;
-  bool carried_schedule = false;  // next_due_mono_ns came from the previous poller (reload)
+  bool carried_schedule = false;  // next_due came from the previous poller (reload)
 };
 
 struct BusPoller::Switch {
   enum class Phase : std::uint8_t { idle, off, settling };
   PowerSwitchPlan plan;
   Phase phase = Phase::idle;
-  std::int64_t phase_end = 0;
-  std::optional<std::int64_t> last_cycle;
+  MonoTime phase_end{};
+  std::optional<MonoTime> last_cycle;
   bool refusal_reported = false;
 };
 
@@ -137,7 +139,7 @@ BusPoller::BusPoller(std::unique_ptr<drivers::Bus> bus, PollerOptions options,
   for (auto& plan : sensors) {
     Sensor s;
     s.st.id = bus_->sensor(plan.bus_index).id;
-    s.interval_ns = plan.interval_ms * kNsPerMs;
+    s.interval = Millis(plan.interval_ms);
     s.validator = ReadingValidator(plan.limits);
     s.plan = plan;
     sensors_.push_back(std::move(s));
@@ -179,13 +181,13 @@ void BusPoller::carry_over(const std::vector<SensorCarry>& previous) {
     s.st.readings = old.readings;
     s.st.flagged = old.flagged;
     s.st.power_cycles = old.power_cycles;
-    if (!it->keep_schedule || old.next_due_mono_ns == 0) continue;
-    s.st.next_due_mono_ns = old.next_due_mono_ns;
+    if (!it->keep_schedule || old.next_due == MonoTime{}) continue;
+    s.st.next_due = old.next_due;
     s.st.state = old.state;
     s.st.consecutive_failures = old.consecutive_failures;
     s.st.last_error = old.last_error;
     s.st.backoff_ms = old.backoff_ms;
-    s.backoff_ns = old.backoff_ms * kNsPerMs;
+    s.backoff = Millis(old.backoff_ms);
     s.carried_schedule = true;
   }
 }
@@ -197,15 +199,15 @@ namespace {
 // ends its burst while another poller of the group is still inside one leaves the notice to
 // that one, so with the buses' schedules aligned (they start together) the consumer wakes
 // once per cycle instead of once per bus (issue 12 "Wake-ups"). Output never waits for
-// longer than kMaxOutputWaitNs for a busy neighbour: any member announces it then, at its
+// longer than kMaxOutputWait for a busy neighbour: any member announces it then, at its
 // next transaction. A group of one poller is told at the end of each of its bursts.
-constexpr std::int64_t kMaxOutputWaitNs = 1000 * kNsPerMs;
+constexpr Nanos kMaxOutputWait = 1000ms;
 
 struct OutputGroup {
   int members = 0;
   int busy = 0;                       // members inside a burst (awake)
   bool pending = false;               // output queued and not announced yet
-  std::int64_t pending_since_ns = 0;  // when the oldest of it was queued
+  MonoTime pending_since{};           // when the oldest of it was queued
 };
 std::mutex g_output_mu;
 std::map<const Wakeup*, OutputGroup> g_output_groups;
@@ -235,16 +237,16 @@ void output_leave(Wakeup* w) {
 
 // Adds this poller's new output (if any) to the group's and says whether to notify now:
 // at the end of a burst when no other member is inside one, or when output has waited for
-// kMaxOutputWaitNs. burst_end: the poller goes to sleep until a sensor is due.
-bool output_note(Wakeup* w, bool new_output, bool burst_end, std::int64_t now) {
+// kMaxOutputWait. burst_end: the poller goes to sleep until a sensor is due.
+bool output_note(Wakeup* w, bool new_output, bool burst_end, MonoTime now) {
   std::lock_guard lock(g_output_mu);
   auto& g = g_output_groups[w];
   if (burst_end) --g.busy;
   if (new_output && !g.pending) {
     g.pending = true;
-    g.pending_since_ns = now;
+    g.pending_since = now;
   }
-  if (!g.pending || (g.busy > 0 && now - g.pending_since_ns < kMaxOutputWaitNs)) return false;
+  if (!g.pending || (g.busy > 0 && now - g.pending_since < kMaxOutputWait)) return false;
   g.pending = false;
   return true;
 }
@@ -263,10 +265,10 @@ void BusPoller::run_thread() {
   Wakeup* const out = opt_.output_ready;
   if (out != nullptr) output_join(out);
   while (!stop_) {
-    const std::int64_t next = run_once(clock_->now_ns());
-    const std::int64_t now = clock_->now_ns();
+    const MonoTime next = run_once(clock_->now());
+    const MonoTime now = clock_->now();
     // Going to sleep at the end of a burst, not for the bus's pause inside one.
-    const bool burst_end = next > now && next != bus_ready_ns(*bus_, now);
+    const bool burst_end = next > now && next != bus_ready_at(*bus_, now);
     if (out != nullptr) {
       const std::uint64_t pushed = readings_.pushed() + events_.pushed();
       const bool new_output = pushed != output_notified_;
@@ -275,33 +277,33 @@ void BusPoller::run_thread() {
     }
     if (next <= now) continue;
     if (stop_) break;
-    clock_->wait_until(std::min<std::int64_t>(next, now + 3600 * kNsPerS), wake_);
+    clock_->wait_until(std::min<MonoTime>(next, now + 3600s), wake_);
     if (out != nullptr && burst_end) output_awake(out);
   }
   if (out != nullptr) output_leave(out);
 }
 
-std::int64_t BusPoller::earliest_due(std::size_t except) const {
-  std::int64_t t = kNever;
+MonoTime BusPoller::earliest_due(std::size_t except) const {
+  MonoTime t = kNever;
   for (std::size_t i = 0; i < sensors_.size(); ++i) {
     const auto& s = sensors_[i];
     if (i == except) continue;
     if (s.plan.power_switch && switches_[*s.plan.power_switch].phase != Switch::Phase::idle)
       continue;
-    t = std::min(t, s.st.next_due_mono_ns);
+    t = std::min(t, s.st.next_due);
   }
   for (const auto& w : switches_)
     if (w.phase != Switch::Phase::idle) t = std::min(t, w.phase_end);
   return t;
 }
 
-std::int64_t BusPoller::run_once(std::int64_t now) {
+MonoTime BusPoller::run_once(MonoTime now) {
   std::unique_lock lock(mu_);
   if (!scheduled_) {
     // The schedule starts at the first run: every sensor is due at once, in order, except
     // one whose schedule a reload carried over (carry_over).
     for (auto& s : sensors_)
-      if (!s.carried_schedule) s.st.next_due_mono_ns = now;
+      if (!s.carried_schedule) s.st.next_due = now;
     scheduled_ = true;
   }
   if (run_power(now)) return now;
@@ -313,52 +315,52 @@ std::int64_t BusPoller::run_once(std::int64_t now) {
   std::optional<std::size_t> best;
   for (std::size_t i = 0; i < sensors_.size(); ++i) {
     if (!eligible(sensors_[i])) continue;
-    if (!best || sensors_[i].st.next_due_mono_ns < sensors_[*best].st.next_due_mono_ns) best = i;
+    if (!best || sensors_[i].st.next_due < sensors_[*best].st.next_due) best = i;
   }
   // The bus's silence after the last transaction (inter_request_pause_ms, docs/devices.md
   // "Between transactions") is waited for here, in the poller's one sleep, rather than in a
   // second sleep inside the driver's poll(); the transaction deadline starts after it.
-  const std::int64_t ready = bus_ready_ns(*bus_, now);
-  if (best && sensors_[*best].st.next_due_mono_ns <= now) {
+  const MonoTime ready = bus_ready_at(*bus_, now);
+  if (best && sensors_[*best].st.next_due <= now) {
     if (ready > now) {
       return ready;
     }
     lock.unlock();
     attempt(*best, now, false);
-    return clock_->now_ns();
+    return clock_->now();
   }
   // End of the cycle: a retry only in a slot where it cannot delay anyone.
-  const std::int64_t deadline_ns = opt_.transaction_deadline_ms * kNsPerMs;
-  const std::int64_t next = earliest_due(sensors_.size());
+  const Nanos deadline = Millis(opt_.transaction_deadline_ms);
+  const MonoTime next = earliest_due(sensors_.size());
   for (std::size_t i = 0; i < sensors_.size(); ++i) {
     const auto& s = sensors_[i];
     if (!s.retry_pending || !eligible(s)) continue;
-    if (std::max(now, ready) + deadline_ns <= next) {
+    if (std::max(now, ready) + deadline <= next) {
       if (ready > now) {
         return ready;
       }
       lock.unlock();
       attempt(i, now, true);
-      return clock_->now_ns();
+      return clock_->now();
     }
   }
   return next;
 }
 
-bool BusPoller::run_power(std::int64_t now) {
+bool BusPoller::run_power(MonoTime now) {
   for (auto& w : switches_) {
     if (w.phase == Switch::Phase::idle || now < w.phase_end) continue;
     const std::string name(w.plan.line->name());
     if (w.phase == Switch::Phase::off) {
       if (auto r = w.plan.line->set(true); !r) {
-        w.phase_end = now + kPowerRetryNs;
+        w.phase_end = now + kPowerRetry;
         emit(EventKind::power_cycle, name, SensorState::ok, SensorState::ok,
              fmt::format("power on failed: {}; retrying in {} ms", r.error().message,
-                         kPowerRetryNs / kNsPerMs));
+                         kPowerRetry.count()));
         return true;
       }
       w.phase = Switch::Phase::settling;
-      w.phase_end = clock_->now_ns() + w.plan.settle_ms * kNsPerMs;
+      w.phase_end = clock_->now() + Millis(w.plan.settle_ms);
       emit(EventKind::power_cycle, name, SensorState::ok, SensorState::ok,
            fmt::format("power on; settling {} ms", w.plan.settle_ms));
       return true;
@@ -367,8 +369,8 @@ bool BusPoller::run_power(std::int64_t now) {
     const auto index = static_cast<std::size_t>(&w - switches_.data());
     for (auto& s : sensors_) {
       if (s.plan.power_switch != index) continue;
-      s.st.next_due_mono_ns = now;
-      s.backoff_ns = 0;
+      s.st.next_due = now;
+      s.backoff = Nanos(0);
       s.validator.reset();
     }
     emit(EventKind::power_cycle, name, SensorState::ok, SensorState::ok,
@@ -378,8 +380,8 @@ bool BusPoller::run_power(std::int64_t now) {
   return false;
 }
 
-void BusPoller::attempt(std::size_t index, std::int64_t now, bool retry) {
-  const std::int64_t deadline = now + opt_.transaction_deadline_ms * kNsPerMs;
+void BusPoller::attempt(std::size_t index, MonoTime now, bool retry) {
+  const MonoTime deadline = now + Millis(opt_.transaction_deadline_ms);
   std::size_t bus_index = 0;
   {
     std::lock_guard lock(mu_);
@@ -398,18 +400,18 @@ void BusPoller::attempt(std::size_t index, std::int64_t now, bool retry) {
   }
   // The bus is used by this thread only; the lock is not held across the transaction.
   auto r = bus_->poll(bus_index, deadline);
-  const std::int64_t end = clock_->now_ns();
+  const MonoTime end = clock_->now();
 
   std::lock_guard lock(mu_);
   Sensor& s = sensors_[index];
-  if (end > deadline + kOverrunSlackNs) {
+  if (end > deadline + kOverrunSlack) {
     ++stats_.deadline_overruns;
     emit(EventKind::deadline_overrun, s.st.id, s.st.state, s.st.state,
          fmt::format("transaction took {:.1f} ms, deadline {} ms",
-                     static_cast<double>(end - now) / static_cast<double>(kNsPerMs),
+                     std::chrono::duration<double, std::milli>(end - now).count(),
                      opt_.transaction_deadline_ms));
   }
-  const std::int64_t prev_due = s.st.next_due_mono_ns;
+  const MonoTime prev_due = s.st.next_due;
   if (r)
     on_success(s, std::move(*r), end);
   else
@@ -417,18 +419,18 @@ void BusPoller::attempt(std::size_t index, std::int64_t now, bool retry) {
 
   if (s.st.state == SensorState::faulted) {
     // on_failure set the back-off; a success cannot leave the sensor faulted.
-    s.st.next_due_mono_ns = end + s.backoff_ns;
+    s.st.next_due = end + s.backoff;
     s.retry_pending = false;
   } else if (!retry) {
-    std::int64_t next = prev_due + s.interval_ns;
+    MonoTime next = prev_due + s.interval;
     if (next < end) next = end;  // fell behind: poll again at once, never in a burst
-    s.st.next_due_mono_ns = next;
+    s.st.next_due = next;
   }
-  s.st.backoff_ms = s.backoff_ns / kNsPerMs;
+  s.st.backoff_ms = std::chrono::duration_cast<Millis>(s.backoff).count();
   maybe_power_cycle(s, end);
 }
 
-void BusPoller::on_success(Sensor& s, RawReading r, std::int64_t end) {
+void BusPoller::on_success(Sensor& s, RawReading r, MonoTime end) {
   if (r.sensor_id.empty()) r.sensor_id = s.st.id;
   const Verdict v = s.validator.check(r);
   if (v == Verdict::rebaselined)
@@ -456,12 +458,12 @@ void BusPoller::on_success(Sensor& s, RawReading r, std::int64_t end) {
   }
   s.st.consecutive_failures = 0;
   s.failures_since_cycle = 0;
-  s.backoff_ns = 0;
+  s.backoff = Nanos(0);
   ++s.st.readings;
   push_reading(std::move(r));
 }
 
-void BusPoller::on_failure(Sensor& s, const drivers::DriverError& e, std::int64_t /*end*/,
+void BusPoller::on_failure(Sensor& s, const drivers::DriverError& e, MonoTime /*end*/,
                            bool retry) {
   ++s.st.consecutive_failures;
   ++s.failures_since_cycle;
@@ -477,9 +479,9 @@ void BusPoller::on_failure(Sensor& s, const drivers::DriverError& e, std::int64_
     to = SensorState::degraded;
   if (to == SensorState::faulted) {
     // Entering faulted starts the back-off; each further failure doubles it, bounded.
-    s.backoff_ns = s.st.state != SensorState::faulted || s.backoff_ns == 0
-                       ? opt_.backoff_initial_ms * kNsPerMs
-                       : std::min(2 * s.backoff_ns, opt_.backoff_max_ms * kNsPerMs);
+    s.backoff = s.st.state != SensorState::faulted || s.backoff == Nanos(0)
+                    ? Nanos(Millis(opt_.backoff_initial_ms))
+                    : std::min<Nanos>(2 * s.backoff, Millis(opt_.backoff_max_ms));
   }
   if (to != s.st.state)
     set_state(s, to,
@@ -501,18 +503,18 @@ void BusPoller::set_state(Sensor& s, SensorState to, const std::string& reason) 
   emit(EventKind::state_change, s.st.id, from, to, reason);
 }
 
-void BusPoller::maybe_power_cycle(Sensor& s, std::int64_t now) {
+void BusPoller::maybe_power_cycle(Sensor& s, MonoTime now) {
   if (!s.plan.power_switch) return;
   Switch& w = switches_[*s.plan.power_switch];
   if (w.phase != Switch::Phase::idle || s.failures_since_cycle < w.plan.cycle_after_failures)
     return;
   const std::string name(w.plan.line->name());
-  const std::int64_t min_interval_ns = w.plan.min_interval_ms * kNsPerMs;
-  if (w.last_cycle && now - *w.last_cycle < min_interval_ns) {
+  if (w.last_cycle && now - *w.last_cycle < Millis(w.plan.min_interval_ms)) {
     if (!w.refusal_reported)
       emit(EventKind::power_cycle, name, s.st.state, s.st.state,
            fmt::format("cycle for {} refused: last one {} ms ago, limit one per {} ms", s.st.id,
-                       (now - *w.last_cycle) / kNsPerMs, w.plan.min_interval_ms));
+                       std::chrono::duration_cast<Millis>(now - *w.last_cycle).count(),
+                       w.plan.min_interval_ms));
     w.refusal_reported = true;
     return;
   }
@@ -533,7 +535,7 @@ void BusPoller::maybe_power_cycle(Sensor& s, std::int64_t now) {
   ++s.st.power_cycles;
   w.phase = Switch::Phase::off;
   // Timed from the change itself, so the line is off for at least off_ms.
-  w.phase_end = clock_->now_ns() + w.plan.off_ms * kNsPerMs;
+  w.phase_end = clock_->now() + Millis(w.plan.off_ms);
   spdlog::warn("{}: power-cycling {} for {} after {} consecutive failures", opt_.name, name,
                s.st.id, failures);
   emit(EventKind::power_cycle, name, s.st.state, s.st.state,

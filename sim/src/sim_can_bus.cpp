@@ -144,7 +144,7 @@ void SimCanBus::add_client(drivers::CanChannel channel) {
 }
 
 void SimCanBus::run() {
-  std::int64_t next_update = monotonic_ns();
+  MonoTime next_update = mono_now();
   while (!stop_) {
     auto ch = drivers::CanChannel::accept_unix(listener_, next_update);
     if (ch) {
@@ -163,7 +163,7 @@ void SimCanBus::run() {
     std::erase_if(sims_, [](const auto& s) { return s->finished(); });  // clients gone
     const std::int64_t utc = utc_ns();
     for (auto& s : sims_) update(*s, false, utc);
-    next_update = monotonic_ns() + kUpdatePeriodMs * kNsPerMs;
+    next_update = mono_now() + Millis(kUpdatePeriodMs);
   }
 }
 

@@ -68,7 +68,7 @@ bool Writer::push(Item item, bool bounded) noexcept {
   try {
     std::lock_guard lk(mu_);
     if (stop_) return false;
-    if (incoming_.empty()) oldest_incoming_ = steady_now();
+    if (incoming_.empty()) oldest_incoming_ = clock_->now();
     // Events and commands (calibrations, activations, sessions) are durable at once, whatever
     // the durability window (docs/storage.md §3): they commit with everything queued before.
     // So is every item while the power is failing (set_commit_at_once).
@@ -95,7 +95,7 @@ std::uint64_t Writer::enqueue(Sample sample) noexcept {
   try {
     std::lock_guard lk(mu_);
     if (stop_) return 0;
-    if (incoming_.empty()) oldest_incoming_ = steady_now();
+    if (incoming_.empty()) oldest_incoming_ = clock_->now();
     const std::uint64_t seq = next_seq_.load(std::memory_order_relaxed) + 1;
     incoming_.push_back(SampleItem{seq, std::move(sample)});
     next_seq_.store(seq, std::memory_order_release);
@@ -178,7 +178,7 @@ void Writer::flush() noexcept {
 void Writer::set_commit_at_once(bool on) noexcept {
   {
     std::lock_guard lk(mu_);
-    if (on && !commit_at_once_) power_sync_since_ns_ = clock_->now_ns();
+    if (on && !commit_at_once_) power_sync_since_ = clock_->now();
     commit_at_once_ = on;
     if (on) flush_ = true;
   }
@@ -355,7 +355,7 @@ void Writer::enter_fault(const SqlError& error, const char* during) {
   }
   if (first) {
     faults_.fetch_add(1);
-    fault_since_ = steady_now();
+    fault_since_ = clock_->now();
     state_.store(WriterState::faulted);
     spdlog::error("storage: fault during {}: {} (code {}); buffering in memory", during,
                   error.message, error.code);
@@ -380,7 +380,7 @@ void Writer::enter_fault(const SqlError& error, const char* during) {
 }
 
 void Writer::leave_fault() {
-  const auto secs = std::chrono::duration<double>(steady_now() - fault_since_).count();
+  const auto secs = std::chrono::duration<double>(clock_->now() - fault_since_).count();
   spdlog::warn("storage: writing resumed after {:.1f} s", secs);
   note_event(EventKind::storage_resumed, fmt::format("writing resumed after {:.1f} s; {} samples "
                                                      "overflowed so far",
@@ -466,7 +466,7 @@ SqlStatus Writer::commit_batch(std::size_t& taken, bool flush_rollups) {
   for (const auto& [sensor, m] : new_marks) db.marks.emplace(sensor, m);
   if (flush_rollups) {
     db.rollups_flushed(flushed_upto);
-    next_rollup_flush_ = steady_now() + options_.rollup_flush_interval;
+    next_rollup_flush_ = clock_->now() + options_.rollup_flush_interval;
   } else {
     for (const auto& [key, acc] : buckets) db.pending_rollups[key].merge(acc);
     for (const auto& [sensor, u] : upto) {
@@ -530,7 +530,7 @@ void Writer::run_command(Command& cmd) {
 }
 
 void Writer::maybe_prune(bool force) {
-  const auto now = steady_now();
+  const auto now = clock_->now();
   // Short of space on the volume: prune at once, not at the next retention interval (the
   // feed of one interval may be more than the reserve holds).
   const std::int64_t volume_rows = volume_prune_rows_;
@@ -665,7 +665,7 @@ void Writer::budget_wal() {
   const std::int64_t guess = bytes_per_sample_ > 0 ? bytes_per_sample_ : kGuessBytesPerSample;
   // Near the reserve: measure what a stored sample costs (used pages per raw row), at most
   // once a minute (count(*) reads the whole table; the cost per row hardly changes).
-  const auto now = steady_now();
+  const auto now = clock_->now();
   if (deficit(2 * guess) > -reserve && (bytes_per_sample_ == 0 || now >= next_sample_measure_)) {
     next_sample_measure_ = now + std::chrono::minutes(1);
     const auto pages = db.db.query_int("PRAGMA page_count");
@@ -693,7 +693,7 @@ void Writer::budget_wal() {
 void Writer::maybe_flush_rollups(bool stopping) {
   Impl& db = *impl_;
   if (db.pending_rollups.empty()) return;
-  if (!stopping && steady_now() < next_rollup_flush_) return;
+  if (!stopping && clock_->now() < next_rollup_flush_) return;
   std::unordered_map<std::int64_t, std::int64_t> upto;
   {
     Transaction tx(db.db);
@@ -706,20 +706,17 @@ void Writer::maybe_flush_rollups(bool stopping) {
   }
   db.on_commit();
   db.rollups_flushed(upto);
-  next_rollup_flush_ = steady_now() + options_.rollup_flush_interval;
+  next_rollup_flush_ = clock_->now() + options_.rollup_flush_interval;
 }
 
-void Writer::wait_locked(std::unique_lock<std::mutex>& lk,
-                         std::chrono::steady_clock::time_point until,
+void Writer::wait_locked(std::unique_lock<std::mutex>& lk, MonoTime until,
                          const std::function<bool()>& pred) {
   // The Wakeup remembers a notification given between the check and the wait, so none is
   // lost; a stale one only makes the loop check once more.
   while (!pred()) {
-    const auto deadline_ns =
-        std::chrono::duration_cast<std::chrono::nanoseconds>(until.time_since_epoch()).count();
-    if (clock_->now_ns() >= deadline_ns) return;
+    if (clock_->now() >= until) return;
     lk.unlock();
-    (void)clock_->wait_until(deadline_ns, wake_);
+    (void)clock_->wait_until(until, wake_);
     lk.lock();
   }
 }
@@ -727,26 +724,26 @@ void Writer::wait_locked(std::unique_lock<std::mutex>& lk,
 void Writer::wait_retry() {
   const auto delay = backoff_.next();
   if (options_.on_retry_wait) options_.on_retry_wait(delay);
-  const auto until = steady_now() + delay;
+  const auto until = clock_->now() + delay;
   std::unique_lock lk(mu_);
   wait_locked(lk, until, [&] { return stop_; });
 }
 
 void Writer::run() {
-  next_prune_ = steady_now() + options_.retention.prune_interval;
-  next_rollup_flush_ = steady_now() + options_.rollup_flush_interval;
+  next_prune_ = clock_->now() + options_.retention.prune_interval;
+  next_rollup_flush_ = clock_->now() + options_.rollup_flush_interval;
   bool stopping = false;
   bool first_pass = true;  // opens the database at once, not after the first idle wait
   while (true) {
     bool rollups_now = false;
-    std::int64_t power_sync_since_ns = 0;  // a power-fail commit asked for at this time
+    MonoTime power_sync_since{};  // a power-fail commit asked for at this time
     {
       std::unique_lock lk(mu_);
       const auto have_work = [&] {
         return stop_ || flush_ || incoming_.size() >= options_.batch_max_items;
       };
       if (incoming_.empty() && pending_.empty() && !first_pass) {
-        wait_locked(lk, steady_now() + options_.retention.prune_interval,
+        wait_locked(lk, clock_->now() + options_.retention.prune_interval,
                     [&] { return stop_ || flush_ || !incoming_.empty(); });
       }
       if (!incoming_.empty() && !have_work()) {
@@ -758,17 +755,17 @@ void Writer::run() {
       flush_ = false;
       rollups_now = flush_rollups_;
       flush_rollups_ = false;
-      power_sync_since_ns = std::exchange(power_sync_since_ns_, 0);
+      power_sync_since = std::exchange(power_sync_since_, MonoTime{});
     }
     first_pass = false;
     if (!ensure_open()) {
-      if (power_sync_since_ns != 0) {
+      if (power_sync_since != MonoTime{}) {
         spdlog::error(
             "storage: power failing, and the database cannot be opened: {} items are "
             "only in memory",
             buffered_.load());
         std::lock_guard lk(mu_);
-        if (power_sync_since_ns_ == 0) power_sync_since_ns_ = power_sync_since_ns;
+        if (power_sync_since_ == MonoTime{}) power_sync_since_ = power_sync_since;
       }
       if (stopping) break;
       wait_retry();
@@ -792,7 +789,7 @@ void Writer::run() {
       }
       // flush() / events commit at once but leave the rollups pending: they are recomputed
       // from the committed samples after a crash (docs/storage.md §3 "Rollups").
-      const bool flush_rollups = stopping || rollups_now || steady_now() >= next_rollup_flush_ ||
+      const bool flush_rollups = stopping || rollups_now || clock_->now() >= next_rollup_flush_ ||
                                  impl_->pending_samples >= options_.rollup_flush_samples;
       if (auto st = commit_batch(taken, flush_rollups); !st) {
         if (impl_) impl_->on_rollback();
@@ -807,19 +804,19 @@ void Writer::run() {
       backoff_.reset();
     }
     if (failed) {
-      if (power_sync_since_ns != 0) {
+      if (power_sync_since != MonoTime{}) {
         spdlog::error(
             "storage: power failing, and the commit failed: {} items are only in "
             "memory",
             buffered_.load());
         std::lock_guard lk(mu_);
-        if (power_sync_since_ns_ == 0) power_sync_since_ns_ = power_sync_since_ns;
+        if (power_sync_since_ == MonoTime{}) power_sync_since_ = power_sync_since;
       }
-    } else if (power_sync_since_ns != 0) {
+    } else if (power_sync_since != MonoTime{}) {
       spdlog::warn(
           "storage: power failing: everything accepted (up to sample {}) is committed "
           "and synced, {:.1f} ms after the signal",
-          committed_seq(), static_cast<double>(clock_->now_ns() - power_sync_since_ns) * 1e-6);
+          committed_seq(), static_cast<double>((clock_->now() - power_sync_since).count()) * 1e-6);
     }
     if (failed) {
       if (stopping) break;

@@ -320,7 +320,7 @@ TEST(CanWiring, AbsentInterfacesFailClearlyAndNameThemselves) {
     const std::string name = iface.rfind("unix:", 0) == 0 ? iface.substr(5) : iface;
     EXPECT_NE(o.error().message.find(name), std::string::npos) << o.error().message;
     // The poll path reports the same, as a failed reading rather than an exception.
-    auto r = w->poller->bus().poll(0, monotonic_ns() + 100 * kNsPerMs);
+    auto r = w->poller->bus().poll(0, mono_now() + 100ms);
     ASSERT_FALSE(r);
     EXPECT_EQ(r.error().code, drivers::DriverErrc::port_unavailable);
   }

@@ -25,7 +25,7 @@ void sleep_ms(std::int64_t ms) {
   }
 }
 
-std::int64_t in_ms(std::int64_t ms) { return monotonic_ns() + ms * kNsPerMs; }
+MonoTime in_ms(std::int64_t ms) { return mono_now() + Millis(ms); }
 
 struct Rig {
   std::unique_ptr<CanSensorSim> sim;
@@ -248,6 +248,8 @@ TEST(CanRaw, RealInterfaceOrSkip) {
 namespace plumb::drivers {
 namespace {
 
+using namespace std::chrono_literals;
+
 // The plumbsim path: a simulated segment served on a unix socket, the bus on "unix:PATH".
 TEST(CanUnixSegment, BusConnectsToASimulatorByPath) {
   const std::string path = std::string(PLUMB_BINARY_DIR) + "/can-segment-test.sock";
@@ -263,7 +265,7 @@ TEST(CanUnixSegment, BusConnectsToASimulatorByPath) {
   so.address = 5;
   ASSERT_TRUE(bus->add_sensor(so).has_value());
   ASSERT_TRUE(bus->open().has_value());  // connects; the listener's backlog holds it
-  auto end = CanChannel::accept_unix(*listener, monotonic_ns() + kNsPerS);
+  auto end = CanChannel::accept_unix(*listener, mono_now() + 1s);
   ASSERT_TRUE(end.has_value()) << end.error().message;
   CanSensorSim sim(std::move(*end));
   sim.add(node5());

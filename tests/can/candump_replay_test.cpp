@@ -54,9 +54,9 @@ std::string replay(const std::string& name, CanBusOptions o,
     EXPECT_TRUE(candump::replay(group, feed, false).has_value());
     group.clear();
     for (std::size_t i = 0; i < bus->sensor_count(); ++i)
-      out += describe(bus->poll(i, monotonic_ns() + 30 * kNsPerMs), sensors[i].id) + "\n";
+      out += describe(bus->poll(i, mono_now() + Millis(30)), sensors[i].id) + "\n";
     while (true) {  // what the bus sent (SDO requests, NMT, SYNC) is not replayed
-      auto f = feed.read(0);
+      auto f = feed.read(MonoTime{});
       if (!f || !*f) break;
     }
   };

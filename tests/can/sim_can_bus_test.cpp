@@ -13,6 +13,8 @@
 namespace plumb::sim {
 namespace {
 
+using namespace std::chrono_literals;
+
 SensorSpec can_sensor(const std::string& id, const std::string& preset, int address, double x,
                       double y) {
   SensorSpec s;
@@ -67,11 +69,11 @@ TEST(SimCanBus, EveryClientGetsTheScenarioValues) {
     ASSERT_TRUE(bus) << bus.error().message;
     ASSERT_TRUE((*bus)->add_sensor({"n3", "cia410", 3, {}}));
     ASSERT_TRUE((*bus)->add_sensor({"n9", "cia410", 9, {}}));
-    auto r3 = (*bus)->poll(0, monotonic_ns() + 2 * kNsPerS);
+    auto r3 = (*bus)->poll(0, mono_now() + 2s);
     ASSERT_TRUE(r3) << r3.error().message;
     EXPECT_NEAR(r3->x_deg, 2.5, 1e-9);
     EXPECT_NEAR(r3->y_deg, -1.25, 1e-9);
-    auto r9 = (*bus)->poll(1, monotonic_ns() + 2 * kNsPerS);
+    auto r9 = (*bus)->poll(1, mono_now() + 2s);
     ASSERT_TRUE(r9) << r9.error().message;
     EXPECT_NEAR(r9->x_deg, -0.75, 1e-9);
     EXPECT_NEAR(r9->y_deg, -0.5, 1e-9);

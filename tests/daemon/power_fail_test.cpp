@@ -29,6 +29,8 @@
 namespace {
 
 namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+using plumb::MonoTime;
 using plumb::VirtualClock;
 using plumb::drivers::AssertEdge;
 
@@ -228,10 +230,10 @@ TEST_F(RuntimeVirtualTime, SamplesCommitAtTheEndOfTheWindow) {
   for (int i = 1; i <= 5; ++i) last = sample(i);
   ASSERT_GT(last, 0u);
   // 29.9 s of virtual time: the writer waits out its window (and its retention timer).
-  ASSERT_TRUE(clock_.run_for(29'900'000'000, kThreads));
+  ASSERT_TRUE(clock_.run_for(29'900ms, kThreads));
   ASSERT_TRUE(settle());
   EXPECT_LT(rt_->writer().committed_seq(), last) << "committed inside the durability window";
-  ASSERT_TRUE(clock_.run_for(200'000'000, kThreads));
+  ASSERT_TRUE(clock_.run_for(200ms, kThreads));
   ASSERT_TRUE(settle());
   EXPECT_EQ(rt_->writer().committed_seq(), last);
   EXPECT_EQ(rt_->health().samples_committed, last);
@@ -245,17 +247,17 @@ TEST_F(RuntimeVirtualTime, PowerFailEdgeCommitsTheWindowAtOnce) {
   watch.start();
   std::uint64_t last = 0;
   for (int i = 1; i <= 8; ++i) last = sample(i);
-  ASSERT_TRUE(clock_.run_for(10 * kS, kThreads));  // a third of the way into the window
+  ASSERT_TRUE(clock_.run_for(10s, kThreads));  // a third of the way into the window
   ASSERT_TRUE(settle());
   ASSERT_LT(rt_->writer().committed_seq(), last);
-  const std::int64_t edge_at = clock_.now_ns();
+  const MonoTime edge_at = clock_.now();
 
   pipe.edge(false);  // the supply is failing
   ASSERT_TRUE(readable(watch.fd()));
   ASSERT_TRUE(watch.on_ready());
   // The writer commits without the clock moving: not the window, the edge.
   ASSERT_TRUE(settle());
-  EXPECT_EQ(clock_.now_ns(), edge_at);
+  EXPECT_EQ(clock_.now(), edge_at);
   EXPECT_EQ(rt_->writer().committed_seq(), last);
   EXPECT_TRUE(rt_->writer().commit_at_once());
 
@@ -263,7 +265,7 @@ TEST_F(RuntimeVirtualTime, PowerFailEdgeCommitsTheWindowAtOnce) {
   const std::uint64_t during = sample(100);
   ASSERT_TRUE(settle());
   EXPECT_EQ(rt_->writer().committed_seq(), during);
-  EXPECT_EQ(clock_.now_ns(), edge_at);
+  EXPECT_EQ(clock_.now(), edge_at);
 
   // Released (the supply held): the window applies again.
   pipe.edge(true);
@@ -272,10 +274,10 @@ TEST_F(RuntimeVirtualTime, PowerFailEdgeCommitsTheWindowAtOnce) {
   ASSERT_TRUE(settle());
   EXPECT_FALSE(rt_->writer().commit_at_once());
   const std::uint64_t after = sample(200);
-  ASSERT_TRUE(clock_.run_for(29 * kS, kThreads));
+  ASSERT_TRUE(clock_.run_for(29s, kThreads));
   ASSERT_TRUE(settle());
   EXPECT_LT(rt_->writer().committed_seq(), after);
-  ASSERT_TRUE(clock_.run_for(2 * kS, kThreads));
+  ASSERT_TRUE(clock_.run_for(2s, kThreads));
   ASSERT_TRUE(settle());
   EXPECT_EQ(rt_->writer().committed_seq(), after);
 
@@ -288,10 +290,10 @@ TEST_F(RuntimeVirtualTime, PowerFailEdgeCommitsTheWindowAtOnce) {
 // docs/storage.md §3 "Rollups"), not with every commit: in virtual time the committed
 // samples have no stored minute row until the interval since the writer started is over.
 TEST_F(RuntimeVirtualTime, RollupsAreStoredOncePerFlushInterval) {
-  const std::int64_t started = clock_.now_ns();
+  const MonoTime started = clock_.now();
   const std::uint64_t last = sample(1);
   const std::int64_t utc = clock_.stamp().utc_ns;
-  ASSERT_TRUE(clock_.run_for(31 * kS, kThreads));  // past the window: committed
+  ASSERT_TRUE(clock_.run_for(31s, kThreads));  // past the window: committed
   ASSERT_TRUE(settle());
   ASSERT_EQ(rt_->writer().committed_seq(), last);
   const auto minute_rows = [&] {
@@ -303,10 +305,10 @@ TEST_F(RuntimeVirtualTime, RollupsAreStoredOncePerFlushInterval) {
     return rows ? rows->size() : std::size_t{0};
   };
   EXPECT_EQ(minute_rows(), 0u);
-  ASSERT_TRUE(clock_.run_until(started + 590 * kS, kThreads));
+  ASSERT_TRUE(clock_.run_until(started + 590s, kThreads));
   ASSERT_TRUE(settle());
   EXPECT_EQ(minute_rows(), 0u) << "rollups written before the flush interval";
-  ASSERT_TRUE(clock_.run_until(started + 603 * kS, kThreads));
+  ASSERT_TRUE(clock_.run_until(started + 603s, kThreads));
   ASSERT_TRUE(settle());
   EXPECT_EQ(minute_rows(), 1u);
 }
@@ -341,10 +343,10 @@ height_m = 5.0
   const std::uint64_t last = sample(1);
   ASSERT_GT(last, 0u);
   // The pipeline waits without a deadline; the only deadline is the writer's next retry.
-  for (const std::int64_t delay_s : {1, 2, 4, 8, 8}) {
+  for (const std::chrono::seconds delay : {1s, 2s, 4s, 8s, 8s}) {
     ASSERT_TRUE(settle());
-    EXPECT_EQ(clock_.next_deadline() - clock_.now_ns(), delay_s * kS);
-    ASSERT_TRUE(clock_.run_for(delay_s * kS, kThreads));
+    EXPECT_EQ((clock_.next_deadline() - clock_.now()).count(), plumb::Nanos(delay).count());
+    ASSERT_TRUE(clock_.run_for(delay, kThreads));
   }
   ASSERT_TRUE(settle());
   EXPECT_EQ(rt_->writer().committed_seq(), 0u);
@@ -352,7 +354,7 @@ height_m = 5.0
   // Fixed: the next retry (8 s later) opens the database and commits what waited.
   fs::remove(blocker);
   fs::create_directories(blocker);
-  ASSERT_TRUE(clock_.run_for(8 * kS, kThreads));
+  ASSERT_TRUE(clock_.run_for(8s, kThreads));
   ASSERT_TRUE(settle());
   EXPECT_EQ(rt_->writer().committed_seq(), last);
   EXPECT_EQ(rt_->health().storage_state, "healthy");

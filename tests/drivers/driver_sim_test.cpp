@@ -17,6 +17,8 @@
 namespace plumb {
 namespace {
 
+using namespace std::chrono_literals;
+
 using drivers::DriverErrc;
 using sim::FaultKind;
 
@@ -92,7 +94,7 @@ Rig make_rig(const std::vector<sim::SensorSpec>& sensors, const std::string& pro
 // One poll, asserting it ends in time.
 drivers::DriverResult<RawReading> timed_poll(drivers::Bus& bus, std::size_t i) {
   const std::int64_t t0 = monotonic_ns();
-  auto r = bus.poll(i, t0 + 2 * kNsPerS);
+  auto r = bus.poll(i, mono_time(t0) + 2s);
   const std::int64_t ms = (monotonic_ns() - t0) / kNsPerMs;
   EXPECT_LE(ms, kResponseTimeoutMs + kByteTimeoutMs + kSlackMs) << "poll took " << ms << " ms";
   return r;
@@ -222,7 +224,7 @@ TEST_P(PresetTest, DisconnectIsReportedAndTheBusReopens) {
   const std::int64_t give_up = monotonic_ns() + 3 * kNsPerS;
   bool back = false;
   while (!back && monotonic_ns() < give_up) {
-    auto r = rig.bus->poll(0, monotonic_ns() + kNsPerS);
+    auto r = rig.bus->poll(0, mono_now() + 1s);
     back = static_cast<bool>(r);
     if (!back) {
       timespec ts{0, 20'000'000};
@@ -325,7 +327,7 @@ TEST(DriverSim, DeadlineBoundsThePoll) {
   auto rig = make_rig({s}, "modbus-rtu");
   rig.sim->inject(1, FaultKind::no_reply, 1);
   const std::int64_t t0 = monotonic_ns();
-  auto r = rig.bus->poll(0, t0 + 30 * kNsPerMs);  // tighter than the 100 ms response timeout
+  auto r = rig.bus->poll(0, mono_time(t0) + 30ms);  // tighter than the 100 ms response timeout
   const std::int64_t ms = (monotonic_ns() - t0) / kNsPerMs;
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, DriverErrc::timeout);
@@ -338,7 +340,7 @@ TEST(DriverSim, MissingPortIsUnavailable) {
   o.serial.device = "/nonexistent/tty";
   auto bus = drivers::make_bus(o).value();
   ASSERT_TRUE(bus->add_sensor({"s", "bewis-lis344", 0, {}}));
-  auto r = bus->poll(0, monotonic_ns() + kNsPerS);
+  auto r = bus->poll(0, mono_now() + 1s);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, DriverErrc::port_unavailable);
   o.protocol = "modbus-rtu";
@@ -351,6 +353,8 @@ TEST(DriverSim, MissingPortIsUnavailable) {
 
 namespace plumb {
 namespace {
+
+using namespace std::chrono_literals;
 
 TEST(DriverSimScript, ScriptedFaultsByRequestCount) {
   auto s = sensor_spec("bewis-lis344", 0);
@@ -392,9 +396,9 @@ TEST(DriverSimTiming, ByteTimingMakesTheLineRate) {
   o.serial.device = sb->path();
   auto bus = drivers::make_bus(o).value();
   ASSERT_TRUE(bus->add_sensor({"w", "witmotion-wt901c-485", 0x50, {}}));
-  ASSERT_TRUE(bus->poll(0, monotonic_ns() + kNsPerS));
+  ASSERT_TRUE(bus->poll(0, mono_now() + 1s));
   const std::int64_t t0 = monotonic_ns();
-  for (int k = 0; k < 5; ++k) ASSERT_TRUE(bus->poll(0, monotonic_ns() + kNsPerS));
+  for (int k = 0; k < 5; ++k) ASSERT_TRUE(bus->poll(0, mono_now() + 1s));
   const double per_ms = static_cast<double>(monotonic_ns() - t0) / 5e6;
   EXPECT_GE(per_ms, 28.0);
 }
@@ -412,10 +416,10 @@ TEST(DriverSimTiming, InterRequestPauseIsKept) {
   o.inter_request_pause_ms = 40;
   auto bus = drivers::make_bus(o).value();
   ASSERT_TRUE(bus->add_sensor({"r", "rion-sca126t", 0, {}}));
-  ASSERT_TRUE(bus->poll(0, monotonic_ns() + kNsPerS));
+  ASSERT_TRUE(bus->poll(0, mono_now() + 1s));
   const std::int64_t t0 = monotonic_ns();
-  ASSERT_TRUE(bus->poll(0, monotonic_ns() + kNsPerS));
-  ASSERT_TRUE(bus->poll(0, monotonic_ns() + kNsPerS));
+  ASSERT_TRUE(bus->poll(0, mono_now() + 1s));
+  ASSERT_TRUE(bus->poll(0, mono_now() + 1s));
   EXPECT_GE(monotonic_ns() - t0, 2 * 40 * kNsPerMs - 2 * kNsPerMs);
   const auto ex = sb->exchanges();
   ASSERT_EQ(ex.size(), 3u);
@@ -485,6 +489,8 @@ TEST(DriverSimScript, BusLevelScriptedDisconnect) {
 namespace plumb {
 namespace {
 
+using namespace std::chrono_literals;
+
 TEST(DriverSimDirection, DeReHookWrapsEveryRequest) {
   for (const std::string proto : {"modbus-rtu", "bcd"}) {
     SCOPED_TRACE(proto);
@@ -499,7 +505,7 @@ TEST(DriverSimDirection, DeReHookWrapsEveryRequest) {
     o.direction = [changes](bool tx) { changes->push_back(tx); };
     auto bus = drivers::make_bus(o).value();
     ASSERT_TRUE(bus->add_sensor({"d", preset, address, {}}));
-    for (int k = 0; k < 3; ++k) ASSERT_TRUE(bus->poll(0, monotonic_ns() + kNsPerS));
+    for (int k = 0; k < 3; ++k) ASSERT_TRUE(bus->poll(0, mono_now() + 1s));
     // libmodbus also sets the line idle (false) once when the RTS mode is chosen.
     std::vector<bool> tail(changes->end() - 6, changes->end());
     EXPECT_EQ(tail, (std::vector<bool>{true, false, true, false, true, false}));
@@ -512,6 +518,8 @@ TEST(DriverSimDirection, DeReHookWrapsEveryRequest) {
 
 namespace plumb {
 namespace {
+
+using namespace std::chrono_literals;
 
 // JingYan mode (0x0064) and unit (0x0065) registers (docs/devices.md): a device in another
 // mode or unit is refused with device_setup, naming the registers, and its axes are not read.
@@ -596,13 +604,13 @@ TEST(DriverSimJingYan, CheckedAgainOnReconnectAndAfterAFailure) {
   const std::int64_t outage_by = monotonic_ns() + 3 * kNsPerS;
   bool outage = false;
   while (!outage && monotonic_ns() < outage_by)
-    outage = !rig.bus->poll(0, monotonic_ns() + kNsPerS);
+    outage = !rig.bus->poll(0, mono_now() + 1s);
   ASSERT_TRUE(outage) << "the simulated port never went away";
   ASSERT_TRUE(rig.sim->set_jingyan_setup(1, 0, 0));
   const std::int64_t give_up = monotonic_ns() + 3 * kNsPerS;
   bool refused = false;
   while (!refused && monotonic_ns() < give_up) {
-    auto r = rig.bus->poll(0, monotonic_ns() + kNsPerS);
+    auto r = rig.bus->poll(0, mono_now() + 1s);
     ASSERT_FALSE(r) << "read a device in single-axis mode";
     refused = r.error().code == DriverErrc::device_setup;
     if (!refused) {

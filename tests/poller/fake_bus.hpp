@@ -73,8 +73,8 @@ class FakeBus final : public drivers::Bus, public drivers::PacedBus {
   void close() noexcept override { open_ = false; }
   bool is_open() const noexcept override { return open_; }
 
-  drivers::DriverResult<RawReading> poll(std::size_t i, std::int64_t deadline) override {
-    Call c{i, clock_->now_ns(), 0, deadline, false};
+  drivers::DriverResult<RawReading> poll(std::size_t i, MonoTime deadline) override {
+    Call c{i, to_mono_ns(clock_->now()), 0, to_mono_ns(deadline), false};
     // A request before the bus's pause is over would break the silence between frames.
     if (c.start_ns < ready_.load()) early_calls_.fetch_add(1);
     auto& s = sensors_.at(i);
@@ -86,7 +86,7 @@ class FakeBus final : public drivers::Bus, public drivers::PacedBus {
     } else if (m == Mode::error) {
       out = drivers::driver_fail(drivers::DriverErrc::checksum, "CRC mismatch (scripted)");
     } else {
-      sleep_until(std::min(deadline, c.start_ns + s.latency_us.load() * 1000));
+      sleep_until(std::min(deadline, mono_time(c.start_ns) + Nanos(s.latency_us.load() * 1000)));
       RawReading r;
       r.sensor_id = s.options.id;
       r.time = clock_->stamp();
@@ -95,14 +95,14 @@ class FakeBus final : public drivers::Bus, public drivers::PacedBus {
       out = r;
       c.ok = true;
     }
-    c.end_ns = clock_->now_ns();
+    c.end_ns = to_mono_ns(clock_->now());
     if (pause_us.load() > 0) ready_.store(c.end_ns + pause_us.load() * 1000);
     std::lock_guard lock(mu_);
     calls_.push_back(c);
     return out;
   }
 
-  std::int64_t ready_mono_ns() const noexcept override { return ready_.load(); }
+  MonoTime ready_at() const noexcept override { return mono_time(ready_.load()); }
 
   // Silence the bus keeps after each transaction (drivers::BusOptions::inter_request_pause_ms);
   // a poll() before it is over counts in early_calls() instead of sleeping.
@@ -122,8 +122,8 @@ class FakeBus final : public drivers::Bus, public drivers::PacedBus {
   }
 
  private:
-  void sleep_until(std::int64_t t) {
-    while (clock_->now_ns() < t) clock_->wait_until(t, sleep_);
+  void sleep_until(MonoTime t) {
+    while (clock_->now() < t) clock_->wait_until(t, sleep_);
   }
   Clock* clock_;
   Wakeup sleep_;

@@ -72,7 +72,7 @@ TEST(DirectionHook, DeLineFramesEachModbusRequest) {
   std::size_t before = 0;
   for (int k = 0; k < 3; ++k) {
     const std::int64_t t_call = monotonic_ns();
-    auto r = (*bus)->poll(0, t_call + kNsPerS);
+    auto r = (*bus)->poll(0, mono_time(t_call) + std::chrono::seconds(1));
     const std::int64_t t_done = monotonic_ns();
     ASSERT_TRUE(r.has_value()) << r.error().message;
     const auto c = de.changes();
@@ -117,9 +117,9 @@ TEST(DirectionHook, FailingLineIsCountedNotFatal) {
   auto bus = make_bus(o);
   ASSERT_TRUE(bus.has_value()) << bus.error().message;
   ASSERT_TRUE((*bus)->add_sensor({"w", "witmotion-wt901c-485", poller::test::kGood, {}}));
-  ASSERT_TRUE((*bus)->poll(0, monotonic_ns() + kNsPerS).has_value());
+  ASSERT_TRUE((*bus)->poll(0, mono_now() + std::chrono::seconds(1)).has_value());
   de.fail_next(2);
-  auto r = (*bus)->poll(0, monotonic_ns() + kNsPerS);
+  auto r = (*bus)->poll(0, mono_now() + std::chrono::seconds(1));
   EXPECT_EQ(failures->load(), 2);
   // On a pty the level does not matter: the request still goes out and is answered.
   EXPECT_TRUE(r.has_value()) << r.error().message;

@@ -121,9 +121,9 @@ TEST(PollerModbusPty, TricklingSlaveIsCutOffAtTheDeadline) {
   ASSERT_TRUE(made.has_value());
   auto& poller = **made;
   test::StallProbe probe;
-  const std::int64_t t0 = monotonic_ns();
+  const MonoTime t0 = mono_now();
   poller.run_once(t0);  // the trickling slave first (earliest due, lowest index)
-  const std::int64_t took = monotonic_ns() - t0;
+  const std::int64_t took = (mono_now() - t0).count();
   probe.stop();
   std::cout << "[ measure ] trickling slave: transaction " << static_cast<double>(took) / 1e6
             << " ms against a 60 ms deadline\n";
@@ -136,11 +136,12 @@ TEST(PollerModbusPty, TricklingSlaveIsCutOffAtTheDeadline) {
   // answers one request at a time): the bus waits for a byte timeout of silence before its
   // next request, so the good slave is read cleanly once the tail is over.
   std::vector<RawReading> rs;
-  const std::int64_t give_up = monotonic_ns() + 5 * kNsPerS;
-  while (rs.empty() && monotonic_ns() < give_up) {
-    const std::int64_t next = poller.run_once(monotonic_ns());
+  const MonoTime give_up = mono_now() + std::chrono::seconds(5);
+  while (rs.empty() && mono_now() < give_up) {
+    const MonoTime next = poller.run_once(mono_now());
     poller.readings().drain(rs);
-    test::sleep_ms(std::clamp<std::int64_t>((next - monotonic_ns()) / kNsPerMs, 1, 100));
+    const auto wait_ms = std::chrono::duration_cast<Millis>(next - mono_now()).count();
+    test::sleep_ms(std::clamp<std::int64_t>(wait_ms, 1, 100));
   }
   ASSERT_FALSE(rs.empty()) << poller.status()[1].last_error;
   EXPECT_EQ(rs[0].sensor_id, fmt_id(kGood));

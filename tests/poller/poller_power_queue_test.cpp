@@ -122,7 +122,7 @@ TEST(PollerPower, FailedLineIsReportedAndNotHammered) {
   p.power_switch = 0;
   auto poller = BusPoller::create(std::move(owned), opt, {p}).value();
   bus->at(0).mode = Mode::error;
-  for (int k = 0; k < 10; ++k) poller->run_once(monotonic_ns());
+  for (int k = 0; k < 10; ++k) poller->run_once(mono_now());
   EXPECT_TRUE(line.changes().empty());
   std::vector<PollerEvent> all;
   poller->events().drain(all);

@@ -14,6 +14,7 @@
 namespace plumb::poller {
 namespace {
 
+using namespace std::chrono_literals;
 using test::FakeBus;
 using test::Mode;
 
@@ -63,7 +64,7 @@ TEST(PollerSchedule, HealthySensorsKeepTheirRateBesideATimingOutNeighbour) {
   auto rig = make_rig({"bad", "a", "b"}, {70, interval_ms, interval_ms}, opt, &clock);
   rig.bus->at(0).mode = Mode::timeout;
   rig.poller->start();
-  ASSERT_TRUE(clock.run_for(1500 * kNsPerMs, kPollerThread));
+  ASSERT_TRUE(clock.run_for(1500ms, kPollerThread));
   test::stop_in_virtual_time(*rig.poller, clock);
 
   const auto bound_ns = (interval_ms + opt.transaction_deadline_ms) * kNsPerMs;
@@ -110,12 +111,12 @@ TEST(PollerSchedule, TheBusPauseIsKeptInThePollersOwnSleep) {
   auto rig = make_rig({"a", "b", "c", "d"}, {1000, 1000, 1000, 1000}, opt, &clock);
   const std::int64_t pause_ns = 5 * kNsPerMs;
   rig.bus->pause_us = pause_ns / 1000;
-  const std::int64_t t0 = clock.now_ns();
+  const MonoTime t0 = clock.now();
   rig.poller->start();
   int announced = 0;
   for (int cycle = 0; cycle < 3; ++cycle) {
-    ASSERT_TRUE(clock.run_until(t0 + (1000 * cycle + 500) * kNsPerMs, kPollerThread));
-    if (clock.wait_until(clock.now_ns(), output)) ++announced;
+    ASSERT_TRUE(clock.run_until(t0 + cycle * 1000ms + 500ms, kPollerThread));
+    if (clock.wait_until(clock.now(), output)) ++announced;
     EXPECT_EQ(rig.poller->readings().size(), 4u) << "cycle " << cycle;
     std::vector<RawReading> rs;
     rig.poller->readings().drain(rs);
@@ -140,7 +141,7 @@ struct Consumer {
           while (!stop.load()) {
             if (!clock.wait_until(Clock::kForever, output)) continue;
             std::lock_guard lock(mu);
-            wakes.push_back(clock.now_ns());
+            wakes.push_back(clock.now());
           }
         }) {}
   ~Consumer() {
@@ -148,14 +149,14 @@ struct Consumer {
     output_.notify();
     thread.join();
   }
-  std::vector<std::int64_t> times() {
+  std::vector<MonoTime> times() {
     std::lock_guard lock(mu);
     return wakes;
   }
   Wakeup& output_;
   std::atomic<bool> stop{false};
   std::mutex mu;
-  std::vector<std::int64_t> wakes;
+  std::vector<MonoTime> wakes;
   std::thread thread;
 };
 
@@ -170,13 +171,13 @@ TEST(PollerSchedule, BusesSharingAConsumerAnnounceOncePerRound) {
   auto fast = make_rig({"a1", "a2"}, {1000, 1000}, opt, &clock);
   auto slow = make_rig({"b1", "b2"}, {1000, 1000}, opt, &clock);
   for (std::size_t i : {0u, 1u}) slow.bus->at(i).latency_us = 30'000;
-  const std::int64_t t0 = clock.now_ns();
+  const MonoTime t0 = clock.now();
   fast.poller->start();
   slow.poller->start();
-  std::vector<std::int64_t> wakes;
+  std::vector<MonoTime> wakes;
   {
     Consumer consumer(clock, output);
-    ASSERT_TRUE(clock.run_until(t0 + 3500 * kNsPerMs, 3));
+    ASSERT_TRUE(clock.run_until(t0 + 3500ms, 3));
     wakes = consumer.times();
     // Read before stopping: stopping one poller in virtual time lets the other run on.
     EXPECT_EQ(fast.poller->readings().size() + slow.poller->readings().size(), 16u);
@@ -186,8 +187,7 @@ TEST(PollerSchedule, BusesSharingAConsumerAnnounceOncePerRound) {
   ASSERT_EQ(wakes.size(), 4u);  // cycles at 0, 1, 2 and 3 s
   for (std::size_t k = 0; k < wakes.size(); ++k) {
     // The slow bus's burst: two 30 ms transactions.
-    EXPECT_EQ(wakes[k], t0 + static_cast<std::int64_t>(k) * 1000 * kNsPerMs + 60 * kNsPerMs)
-        << "cycle " << k;
+    EXPECT_EQ(wakes[k] - t0, static_cast<int>(k) * 1000ms + 60ms) << "cycle " << k;
   }
 }
 
@@ -205,21 +205,21 @@ TEST(PollerSchedule, OutputWaitsForABusyNeighbourAtMostASecond) {
   for (int i = 0; i < 15; ++i) ids.push_back("s" + std::to_string(i));
   auto busy = make_rig(ids, std::vector<std::int64_t>(ids.size(), 5000), opt, &clock);
   for (std::size_t i = 0; i < ids.size(); ++i) busy.bus->at(i).latency_us = 100'000;
-  const std::int64_t t0 = clock.now_ns();
+  const MonoTime t0 = clock.now();
   quick.poller->start();
   busy.poller->start();
-  std::vector<std::int64_t> wakes;
+  std::vector<MonoTime> wakes;
   {
     Consumer consumer(clock, output);
-    ASSERT_TRUE(clock.run_until(t0 + 2000 * kNsPerMs, 3));
+    ASSERT_TRUE(clock.run_until(t0 + 2000ms, 3));
     wakes = consumer.times();
   }
   test::stop_in_virtual_time(*quick.poller, clock);
   test::stop_in_virtual_time(*busy.poller, clock);
   ASSERT_EQ(wakes.size(), 2u);
-  EXPECT_GE(wakes[0], t0 + 1000 * kNsPerMs);
-  EXPECT_LE(wakes[0], t0 + 1100 * kNsPerMs + 1 * kNsPerMs);
-  EXPECT_EQ(wakes[1], t0 + 1500 * kNsPerMs);  // the long burst's end
+  EXPECT_GE(wakes[0] - t0, 1000ms);
+  EXPECT_LE(wakes[0] - t0, 1100ms + 1ms);
+  EXPECT_EQ(wakes[1] - t0, 1500ms);  // the long burst's end
 }
 
 TEST(PollerSchedule, RetriesRunAtTheEndOfTheCycle) {
@@ -231,7 +231,7 @@ TEST(PollerSchedule, RetriesRunAtTheEndOfTheCycle) {
   auto rig = make_rig({"bad", "good"}, {200, 200}, opt, &clock);
   rig.bus->at(0).mode = Mode::error;  // fails fast
   rig.poller->start();
-  ASSERT_TRUE(clock.run_for(450 * kNsPerMs, kPollerThread));  // three cycles: 0, 200, 400
+  ASSERT_TRUE(clock.run_for(450ms, kPollerThread));  // three cycles: 0, 200, 400
   test::stop_in_virtual_time(*rig.poller, clock);
   const auto calls = rig.bus->calls();
   ASSERT_EQ(calls.size(), 12u);
@@ -252,7 +252,7 @@ TEST(PollerSchedule, ARetryNeverDelaysADueSensor) {
   auto rig = make_rig({"bad", "good"}, {50, 50}, opt, &clock);
   rig.bus->at(0).mode = Mode::timeout;
   rig.poller->start();
-  ASSERT_TRUE(clock.run_for(600 * kNsPerMs, kPollerThread));
+  ASSERT_TRUE(clock.run_for(600ms, kPollerThread));
   test::stop_in_virtual_time(*rig.poller, clock);
   const auto good = rig.bus->calls_of(1);
   ASSERT_GE(good.size(), 11u);
@@ -281,7 +281,7 @@ TEST(PollerSchedule, CreateRejectsBadPlans) {
 TEST(PollerSchedule, RunOnceIsUsableWithoutAThread) {
   PollerOptions opt;
   auto rig = make_rig({"a"}, {0}, opt);
-  for (int i = 0; i < 5; ++i) rig.poller->run_once(monotonic_ns());
+  for (int i = 0; i < 5; ++i) rig.poller->run_once(mono_now());
   EXPECT_EQ(rig.bus->calls().size(), 5u);
   EXPECT_EQ(rig.poller->readings().size(), 5u);
   EXPECT_TRUE(drain_events(*rig.poller).empty());

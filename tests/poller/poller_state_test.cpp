@@ -11,6 +11,7 @@
 namespace plumb::poller {
 namespace {
 
+using namespace std::chrono_literals;
 using test::FakeBus;
 using test::Mode;
 
@@ -53,9 +54,9 @@ TEST(PollerState, FaultedSensorBacksOffExponentiallyBounded) {
   p.interval_ms = 10;
   auto poller = make(bus, opt, {p}, {"bad"}, &clock);
   bus->at(0).mode = Mode::timeout;
-  const std::int64_t t0 = clock.now_ns();
+  const std::int64_t t0 = to_mono_ns(clock.now());  // as the calls' and events' mono_ns
   poller->start();
-  ASSERT_TRUE(clock.run_for(900 * kNsPerMs, kPollerThread));
+  ASSERT_TRUE(clock.run_for(900ms, kPollerThread));
   test::stop_in_virtual_time(*poller, clock);
   const auto calls = bus->calls_of(0);
   // Attempts 1-3 at the interval (each a whole 10 ms deadline), then waits of 40, 80, 160,
@@ -98,9 +99,9 @@ TEST(PollerState, PersistenceCountsOnlyConsecutiveFailures) {
   const Mode script[] = {Mode::error, Mode::error, Mode::error, Mode::answer,
                          Mode::error, Mode::error, Mode::error, Mode::error};
   bus->at(0).mode = script[0];
-  const std::int64_t t0 = clock.now_ns();
+  const MonoTime t0 = clock.now();
   poller->start();
-  const auto at_attempt = [&](int k) { return t0 + k * 100 * kNsPerMs + kNsPerMs; };
+  const auto at_attempt = [&](int k) { return t0 + k * 100ms + 1ms; };
   std::vector<SensorState> seen;
   for (int k = 0; k < 8; ++k) {
     bus->at(0).mode = script[k];  // the poller sleeps until attempt k
@@ -130,18 +131,18 @@ TEST(PollerState, FaultedSensorRecoversAutomatically) {
   auto poller = make(bus, opt, {p}, {"s"}, &clock);
   bus->at(0).mode = Mode::error;
   poller->start();
-  ASSERT_TRUE(clock.run_for(200 * kNsPerMs, kPollerThread));
+  ASSERT_TRUE(clock.run_for(200ms, kPollerThread));
   EXPECT_EQ(poller->status()[0].state, SensorState::faulted);
   EXPECT_EQ(poller->status()[0].backoff_ms, 60);
   bus->at(0).mode = Mode::answer;
-  const std::int64_t t_fixed = clock.now_ns();
+  const std::int64_t t_fixed = to_mono_ns(clock.now());
   // Recovery comes with the next attempt: at most one maximal back-off (60 ms) away, plus the
   // fake's 0.5 ms answer.
-  ASSERT_TRUE(clock.run_for(60 * kNsPerMs + kNsPerMs, kPollerThread));
+  ASSERT_TRUE(clock.run_for(60ms + 1ms, kPollerThread));
   const auto st = poller->status()[0];
   EXPECT_EQ(st.state, SensorState::ok);
   EXPECT_EQ(st.consecutive_failures, 0);
-  ASSERT_TRUE(clock.run_for(100 * kNsPerMs, kPollerThread));
+  ASSERT_TRUE(clock.run_for(100ms, kPollerThread));
   test::stop_in_virtual_time(*poller, clock);
   const auto calls = bus->calls_of(0);
   const auto first_ok =
@@ -175,13 +176,13 @@ TEST(PollerState, OutputIsAnnouncedOncePerBurst) {
   std::vector<SensorPlan> plans(4);
   for (std::size_t i = 0; i < plans.size(); ++i) plans[i].bus_index = i;
   auto poller = make(bus, opt, plans, {"a", "b", "c", "d"}, &clock);
-  const std::int64_t t0 = clock.now_ns();
+  const MonoTime t0 = clock.now();
   poller->start();
   int wakeups = 0;
   for (int cycle = 0; cycle < 5; ++cycle) {
-    ASSERT_TRUE(clock.run_until(t0 + (1000 * cycle + 500) * kNsPerMs, kPollerThread));
+    ASSERT_TRUE(clock.run_until(t0 + cycle * 1000ms + 500ms, kPollerThread));
     // The poller sleeps: it has announced the burst, and only once.
-    if (clock.wait_until(clock.now_ns(), output)) ++wakeups;
+    if (clock.wait_until(clock.now(), output)) ++wakeups;
     EXPECT_EQ(poller->readings().size(), 4u) << "cycle " << cycle;
     std::vector<RawReading> rs;
     poller->readings().drain(rs);
@@ -201,9 +202,9 @@ TEST(PollerState, CarriedScheduleSurvivesARebuild) {
   a.interval_ms = b.interval_ms = 1000;
   b.bus_index = 1;
   auto first = make(bus, opt, {a, b}, {"kept", "changed"}, &clock);
-  const std::int64_t t0 = clock.now_ns();
+  const std::int64_t t0 = to_mono_ns(clock.now());  // as the calls' mono_ns
   first->start();
-  ASSERT_TRUE(clock.run_for(2030 * kNsPerMs, kPollerThread));  // polls at 0, 1000, 2000 ms
+  ASSERT_TRUE(clock.run_for(2030ms, kPollerThread));  // polls at 0, 1000, 2000 ms
   test::stop_in_virtual_time(*first, clock);
   std::vector<SensorCarry> carry;
   for (const auto& st : first->status()) carry.push_back({st, st.id == "kept"});
@@ -212,9 +213,9 @@ TEST(PollerState, CarriedScheduleSurvivesARebuild) {
   FakeBus* bus2 = nullptr;
   auto second = make(bus2, opt, {a, b}, {"kept", "changed"}, &clock);
   second->carry_over(carry);
-  const std::int64_t t_reload = clock.now_ns();
+  const std::int64_t t_reload = to_mono_ns(clock.now());
   second->start();
-  ASSERT_TRUE(clock.run_for(1500 * kNsPerMs, kPollerThread));
+  ASSERT_TRUE(clock.run_for(1500ms, kPollerThread));
   test::stop_in_virtual_time(*second, clock);
   const auto kept = bus2->calls_of(0);
   ASSERT_EQ(kept.size(), 1u);
@@ -238,7 +239,7 @@ TEST(PollerState, BadValuesAreFlaggedNotPassedAsGood) {
   p.limits.max_deg = 30.0;
   p.limits.max_step_deg = 0.5;
   auto poller = make(bus, opt, {p}, {"s"});
-  const auto step = [&] { poller->run_once(monotonic_ns()); };
+  const auto step = [&] { poller->run_once(mono_now()); };
   step();  // good: x 1.0
   bus->at(0).mode = Mode::nan;
   step();

@@ -52,13 +52,13 @@ class Wakeup {
 
 class Clock {
  public:
-  static constexpr std::int64_t kForever = std::numeric_limits<std::int64_t>::max();
+  static constexpr MonoTime kForever = MonoTime::max();
   virtual ~Clock() = default;
-  // Monotonic nanoseconds (CLOCK_MONOTONIC for the real clock).
-  [[nodiscard]] virtual std::int64_t now_ns() const noexcept = 0;
-  // Blocks until now_ns() >= deadline_ns or `wake` is notified; true when notified (the
+  // Monotonic time (CLOCK_MONOTONIC for the real clock).
+  [[nodiscard]] virtual MonoTime now() const noexcept = 0;
+  // Blocks until now() >= deadline or `wake` is notified; true when notified (the
   // notification is consumed), false when the deadline came.
-  virtual bool wait_until(std::int64_t deadline_ns, Wakeup& wake) = 0;
+  virtual bool wait_until(MonoTime deadline, Wakeup& wake) = 0;
   // A Timestamp whose mono_ns is this clock's time (utc_ns: the wall clock, or for a virtual
   // clock its fixed epoch plus the monotonic time).
   [[nodiscard]] virtual Timestamp stamp() const noexcept = 0;
@@ -66,20 +66,19 @@ class Clock {
 
 class RealClock final : public Clock {
  public:
-  [[nodiscard]] std::int64_t now_ns() const noexcept override { return monotonic_ns(); }
-  bool wait_until(std::int64_t deadline_ns, Wakeup& wake) override {
+  [[nodiscard]] MonoTime now() const noexcept override { return mono_now(); }
+  bool wait_until(MonoTime deadline, Wakeup& wake) override {
     std::unique_lock lock(wake.mu_);
-    if (deadline_ns == kForever) {
+    if (deadline == kForever) {
       wake.cv_.wait(lock, [&] { return wake.pending_; });
     } else {
-      const std::chrono::steady_clock::time_point until{std::chrono::nanoseconds(deadline_ns)};
-      wake.cv_.wait_until(lock, until, [&] { return wake.pending_; });
+      wake.cv_.wait_until(lock, deadline, [&] { return wake.pending_; });
     }
     const bool notified = wake.pending_;
     wake.pending_ = false;
     return notified;
   }
-  [[nodiscard]] Timestamp stamp() const noexcept override { return now(); }
+  [[nodiscard]] Timestamp stamp() const noexcept override { return plumb::now(); }
 };
 
 // The process-wide real clock (stateless; shared by every thread).
@@ -90,31 +89,31 @@ inline Clock& real_clock() {
 
 class VirtualClock final : public Clock {
  public:
-  explicit VirtualClock(std::int64_t start_ns = 1'000 * kNsPerS,
+  explicit VirtualClock(MonoTime start = mono_time(1'000 * kNsPerS),
                         std::int64_t utc_epoch_ns = 1'750'000'000 * kNsPerS)
-      : now_(start_ns), utc_epoch_ns_(utc_epoch_ns) {}
+      : now_(start), utc_epoch_ns_(utc_epoch_ns) {}
 
-  [[nodiscard]] std::int64_t now_ns() const noexcept override {
+  [[nodiscard]] MonoTime now() const noexcept override {
     std::lock_guard lock(mu_);
     return now_;
   }
   [[nodiscard]] Timestamp stamp() const noexcept override {
     Timestamp t;
-    t.mono_ns = now_ns();
+    t.mono_ns = to_mono_ns(now());
     t.utc_ns = utc_epoch_ns_ + t.mono_ns;
     return t;
   }
 
-  bool wait_until(std::int64_t deadline_ns, Wakeup& wake) override {
+  bool wait_until(MonoTime deadline, Wakeup& wake) override {
     std::unique_lock lock(wake.mu_);
-    if (!wake.pending_ && deadline_ns > now_ns()) {
+    if (!wake.pending_ && deadline > now()) {
       {
         std::lock_guard g(mu_);
-        waiters_.push_back({&wake, deadline_ns});
+        waiters_.push_back({&wake, deadline});
         wake.waiting_on_ = this;
       }
       changed_.notify_all();
-      wake.cv_.wait(lock, [&] { return wake.pending_ || now_ns() >= deadline_ns; });
+      wake.cv_.wait(lock, [&] { return wake.pending_ || now() >= deadline; });
       std::lock_guard g(mu_);
       remove_locked(&wake);
       wake.waiting_on_ = nullptr;
@@ -125,13 +124,13 @@ class VirtualClock final : public Clock {
   }
 
   // Sets the time (never backwards) and wakes every waiter whose deadline has come.
-  void advance_to(std::int64_t t_ns) {
+  void advance_to(MonoTime t) {
     std::vector<Wakeup*> due;
     {
       std::lock_guard lock(mu_);
-      now_ = std::max(now_, t_ns);
+      now_ = std::max(now_, t);
       for (auto it = waiters_.begin(); it != waiters_.end();) {
-        if (it->deadline_ns <= now_) {
+        if (it->deadline <= now_) {
           due.push_back(it->wake);
           it = waiters_.erase(it);
         } else {
@@ -144,7 +143,7 @@ class VirtualClock final : public Clock {
       w->cv_.notify_all();
     }
   }
-  void advance_by(std::int64_t d_ns) { advance_to(now_ns() + d_ns); }
+  void advance_by(Nanos d) { advance_to(now() + d); }
 
   // Waits (in real time, at most real_timeout) until `threads` threads are blocked in
   // wait_until(); false when they are not (a thread busy or stuck: the test fails).
@@ -156,30 +155,28 @@ class VirtualClock final : public Clock {
 
   // Lets `threads` threads run until virtual time t_end: whenever all of them wait, time
   // jumps to the earliest deadline (or t_end). false if the threads did not settle.
-  bool run_until(std::int64_t t_end_ns, std::size_t threads) {
+  bool run_until(MonoTime t_end, std::size_t threads) {
     for (;;) {
       if (!wait_blocked(threads)) return false;
-      const std::int64_t next = next_deadline();
-      if (next > t_end_ns) {
-        advance_to(t_end_ns);
+      const MonoTime next = next_deadline();
+      if (next > t_end) {
+        advance_to(t_end);
         return true;
       }
       advance_to(next);
     }
   }
-  bool run_for(std::int64_t d_ns, std::size_t threads) {
-    return run_until(now_ns() + d_ns, threads);
-  }
+  bool run_for(Nanos d, std::size_t threads) { return run_until(now() + d, threads); }
 
   // Threads blocked now, and the earliest deadline among them (kForever: none).
   [[nodiscard]] std::size_t blocked() const {
     std::lock_guard lock(mu_);
     return waiters_.size();
   }
-  [[nodiscard]] std::int64_t next_deadline() const {
+  [[nodiscard]] MonoTime next_deadline() const {
     std::lock_guard lock(mu_);
-    std::int64_t next = kForever;
-    for (const auto& w : waiters_) next = std::min(next, w.deadline_ns);
+    MonoTime next = kForever;
+    for (const auto& w : waiters_) next = std::min(next, w.deadline);
     return next;
   }
 
@@ -187,7 +184,7 @@ class VirtualClock final : public Clock {
   friend class Wakeup;
   struct Waiter {
     Wakeup* wake;
-    std::int64_t deadline_ns;
+    MonoTime deadline;
   };
   void remove_locked(Wakeup* w) {
     waiters_.erase(std::remove_if(waiters_.begin(), waiters_.end(),
@@ -204,7 +201,7 @@ class VirtualClock final : public Clock {
 
   mutable std::mutex mu_;
   std::condition_variable changed_;
-  std::int64_t now_;
+  MonoTime now_;
   std::int64_t utc_epoch_ns_;
   std::vector<Waiter> waiters_;
 };

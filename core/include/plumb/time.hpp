@@ -5,8 +5,10 @@
 // value is ever compared across the two clocks.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <ctime>
+#include <type_traits>
 
 namespace plumb {
 
@@ -35,5 +37,30 @@ inline Timestamp now() noexcept {
 
 inline constexpr std::int64_t kNsPerMs = 1'000'000;
 inline constexpr std::int64_t kNsPerS = 1'000'000'000;
+
+// Monotonic time and durations at the interfaces between components (the Clock seam, the
+// drivers' deadlines, the poller's schedule). std::chrono::steady_clock is CLOCK_MONOTONIC in
+// libstdc++ with nanosecond ticks, so a MonoTime counts the same nanoseconds as
+// monotonic_ns() and Timestamp::mono_ns (docs/conventions.md §1): converting between them is
+// exact. Stored and logged values (Timestamp, SQLite, JSON) stay integer nanoseconds with
+// `_ns` in their names; configuration structs keep integer `_ms` fields that mirror their
+// TOML keys, converted once where they reach a schedule.
+using MonoTime = std::chrono::steady_clock::time_point;
+using Nanos = std::chrono::nanoseconds;
+using Millis = std::chrono::milliseconds;
+static_assert(std::is_same_v<MonoTime::duration, Nanos>,
+              "steady_clock must tick in nanoseconds for exact Timestamp::mono_ns conversion");
+
+[[nodiscard]] constexpr MonoTime mono_time(std::int64_t mono_ns) noexcept {
+  return MonoTime(Nanos(mono_ns));
+}
+[[nodiscard]] constexpr std::int64_t to_mono_ns(MonoTime t) noexcept {
+  return t.time_since_epoch().count();
+}
+[[nodiscard]] inline MonoTime mono_now() noexcept { return mono_time(monotonic_ns()); }
+// A duration as a whole number of milliseconds rounded up (for poll(2)-style timeouts).
+[[nodiscard]] constexpr std::int64_t ceil_ms(Nanos d) noexcept {
+  return std::chrono::ceil<Millis>(d).count();
+}
 
 }  // namespace plumb

@@ -171,7 +171,7 @@ class Runtime {
   std::optional<Pipeline> pipeline_;
   std::map<std::string, SensorView> views_;
   std::optional<TowerSnapshot> tower_;
-  std::int64_t last_tower_mono_ns_ = 0;
+  MonoTime last_tower_{};
   // The active calibrations as the writer last read them (plus changes since); valid once
   // stored_calibrations_known_ (the writer opened the database).
   std::map<std::string, ActiveCalibration> stored_calibrations_;
@@ -179,20 +179,20 @@ class Runtime {
 
   Clock* clock_ = nullptr;
   Wakeup output_ready_;  // pollers -> pipeline thread: readings queued, or stop
-  std::int64_t sync_checked_mono_ns_ = 0;
+  MonoTime sync_checked_{};
   bool unsynced_ = false;
   bool sync_known_ = false;  // unsynced_ has been read once (an event only on a change)
   std::int64_t unsynced_since_utc_ns_ = 0;
-  std::int64_t last_tower_store_mono_ns_ = 0;
+  MonoTime last_tower_store_{};
   std::uint64_t start_write_bytes_ = 0;  // /proc/self/io write_bytes at start
-  std::int64_t start_mono_ns_ = 0;
+  MonoTime start_{};
 
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<bool> pipeline_idle_{false};  // blocked waiting for readings: not stalled
   std::atomic<bool> stall_{false};
   bool power_failing_ = false;  // guarded by writer_mu_
-  std::atomic<std::int64_t> pipeline_tick_mono_ns_{0};
+  std::atomic<MonoTime> pipeline_tick_{};
   std::atomic<std::uint64_t> samples_dropped_{0};
   std::optional<ReloadOutcome> last_reload_;
   UplinkStatusBoard uplink_status_;

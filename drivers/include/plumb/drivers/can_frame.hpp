@@ -19,6 +19,7 @@
 
 #include "plumb/drivers/driver.hpp"
 #include "plumb/drivers/serial_port.hpp"
+#include "plumb/time.hpp"
 
 namespace plumb::drivers {
 
@@ -73,8 +74,7 @@ class CanChannel {
   // before the deadline, `connect_unix` is the client (the CAN buses use it for an interface
   // named "unix:PATH").
   static DriverResult<UniqueFd> listen_unix(const std::string& path);
-  static DriverResult<CanChannel> accept_unix(const UniqueFd& listener,
-                                              std::int64_t deadline_mono_ns);
+  static DriverResult<CanChannel> accept_unix(const UniqueFd& listener, MonoTime deadline);
   static DriverResult<CanChannel> connect_unix(const std::string& path,
                                                std::vector<CanFilter> filters);
   // open_raw(interface), or connect_unix for "unix:PATH".
@@ -86,10 +86,10 @@ class CanChannel {
   void close() noexcept { fd_.reset(); }
   void set_filters(std::vector<CanFilter> filters);  // installs kernel filters on CAN_RAW
 
-  DriverStatus write(const CanFrame& f, std::int64_t deadline_mono_ns);
-  // The next frame that passes the filters, or nullopt at the deadline (0 = do not wait).
-  // port_unavailable when the peer has gone (EOF).
-  DriverResult<std::optional<CanFrame>> read(std::int64_t deadline_mono_ns);
+  DriverStatus write(const CanFrame& f, MonoTime deadline);
+  // The next frame that passes the filters, or nullopt at the deadline (MonoTime{} = do not
+  // wait). port_unavailable when the peer has gone (EOF).
+  DriverResult<std::optional<CanFrame>> read(MonoTime deadline);
 
  private:
   UniqueFd fd_;

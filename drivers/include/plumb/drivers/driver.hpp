@@ -26,6 +26,7 @@
 
 #include "plumb/reading.hpp"
 #include "plumb/result.hpp"
+#include "plumb/time.hpp"
 
 namespace plumb::drivers {
 
@@ -150,10 +151,10 @@ class Bus {
   virtual void close() noexcept = 0;
   [[nodiscard]] virtual bool is_open() const noexcept = 0;
 
-  // One read transaction with sensor `index`, finished (reply or error) before
-  // deadline_mono_ns (CLOCK_MONOTONIC) as well as within the configured timeouts. A closed
-  // port is reopened first; a hung-up port is closed and reported as port_unavailable.
-  virtual DriverResult<RawReading> poll(std::size_t index, std::int64_t deadline_mono_ns) = 0;
+  // One read transaction with sensor `index`, finished (reply or error) before `deadline`
+  // (CLOCK_MONOTONIC) as well as within the configured timeouts. A closed port is reopened
+  // first; a hung-up port is closed and reported as port_unavailable.
+  virtual DriverResult<RawReading> poll(std::size_t index, MonoTime deadline) = 0;
 };
 
 // Every driver (preset) name, sorted.

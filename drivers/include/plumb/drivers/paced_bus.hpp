@@ -3,7 +3,7 @@
 // poller can wait for it in its own sleep (issue 12 "Wake-ups").
 #pragma once
 
-#include <cstdint>
+#include "plumb/time.hpp"
 
 namespace plumb::drivers {
 
@@ -21,7 +21,7 @@ class PacedBus {
   // (docs/devices.md "Between transactions"); in the past when the pause is over. A poller
   // waits for it in its own sleep, so that the pause is not a second sleep inside poll();
   // a poll() called earlier still keeps the pause itself.
-  [[nodiscard]] virtual std::int64_t ready_mono_ns() const noexcept = 0;
+  [[nodiscard]] virtual MonoTime ready_at() const noexcept = 0;
 };
 
 }  // namespace plumb::drivers

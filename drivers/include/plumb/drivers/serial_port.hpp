@@ -7,6 +7,7 @@
 #include <string>
 
 #include "plumb/drivers/driver.hpp"
+#include "plumb/time.hpp"
 #include "plumb/unique_fd.hpp"
 
 namespace plumb::drivers {
@@ -55,11 +56,11 @@ class SerialPort {
   void flush_input() noexcept;
   // Waits until everything written has been transmitted (tcdrain(3)).
   void drain_output() noexcept;
-  // Writes everything before deadline_mono_ns.
-  DriverStatus write_all(std::span<const std::uint8_t> bytes, std::int64_t deadline_mono_ns);
-  // Reads whatever arrives, waiting until deadline_mono_ns; returns the number of bytes
+  // Writes everything before the deadline.
+  DriverStatus write_all(std::span<const std::uint8_t> bytes, MonoTime deadline);
+  // Reads whatever arrives, waiting until the deadline; returns the number of bytes
   // (0 at the deadline). port_unavailable on hang-up (EIO/POLLHUP).
-  DriverResult<std::size_t> read_some(std::span<std::uint8_t> buf, std::int64_t deadline_mono_ns);
+  DriverResult<std::size_t> read_some(std::span<std::uint8_t> buf, MonoTime deadline);
 
  private:
   UniqueFd lock_;

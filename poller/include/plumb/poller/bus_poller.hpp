@@ -107,7 +107,7 @@ struct SensorStatus {
   std::string id;
   SensorState state = SensorState::ok;
   int consecutive_failures = 0;
-  std::int64_t next_due_mono_ns = 0;
+  MonoTime next_due{};  // MonoTime{}: not scheduled yet (before the first run_once)
   std::int64_t backoff_ms = 0;
   std::uint64_t attempts = 0;
   std::uint64_t failures = 0;
@@ -157,8 +157,8 @@ class BusPoller {
   void stop();
 
   // Single-threaded use (tests, benchmarks): does at most one transaction or power action
-  // that is due at now_mono_ns and returns when the next one is due.
-  std::int64_t run_once(std::int64_t now_mono_ns);
+  // that is due at `now` and returns when the next one is due.
+  MonoTime run_once(MonoTime now);
 
   BoundedQueue<RawReading>& readings() noexcept { return readings_; }
   BoundedQueue<PollerEvent>& events() noexcept { return events_; }
@@ -174,16 +174,16 @@ class BusPoller {
             std::vector<SensorPlan> sensors);
 
   void run_thread();
-  bool run_power(std::int64_t now);
-  void attempt(std::size_t s, std::int64_t now, bool retry);
-  void on_success(Sensor& s, RawReading r, std::int64_t end);
-  void on_failure(Sensor& s, const drivers::DriverError& e, std::int64_t end, bool retry);
+  bool run_power(MonoTime now);
+  void attempt(std::size_t s, MonoTime now, bool retry);
+  void on_success(Sensor& s, RawReading r, MonoTime end);
+  void on_failure(Sensor& s, const drivers::DriverError& e, MonoTime end, bool retry);
   void set_state(Sensor& s, SensorState to, const std::string& reason);
-  void maybe_power_cycle(Sensor& s, std::int64_t now);
+  void maybe_power_cycle(Sensor& s, MonoTime now);
   void push_reading(RawReading r);
   void emit(EventKind kind, const std::string& source, SensorState from, SensorState to,
             std::string reason);
-  [[nodiscard]] std::int64_t earliest_due(std::size_t except) const;
+  [[nodiscard]] MonoTime earliest_due(std::size_t except) const;
 
   std::unique_ptr<drivers::Bus> bus_;
   PollerOptions opt_;

@@ -260,11 +260,8 @@ class Writer {
   void maybe_prune(bool now = false);
   void wait_retry();
   // Waits (lk held on entry and return) until pred() or the deadline, on the clock.
-  void wait_locked(std::unique_lock<std::mutex>& lk, std::chrono::steady_clock::time_point until,
+  void wait_locked(std::unique_lock<std::mutex>& lk, MonoTime until,
                    const std::function<bool()>& pred);
-  [[nodiscard]] std::chrono::steady_clock::time_point steady_now() const noexcept {
-    return std::chrono::steady_clock::time_point{std::chrono::nanoseconds(clock_->now_ns())};
-  }
   void after_open(const OpenReport& report);
 
   WriterOptions options_;
@@ -275,11 +272,11 @@ class Writer {
   Wakeup wake_;            // producers -> writer thread (on clock_)
   std::condition_variable committed_cv_;
   std::vector<Item> incoming_;
-  std::chrono::steady_clock::time_point oldest_incoming_{};
+  MonoTime oldest_incoming_{};
   bool stop_ = false;
   bool flush_ = false;
   bool commit_at_once_ = false;           // power failing: every item commits as it arrives
-  std::int64_t power_sync_since_ns_ = 0;  // set_commit_at_once(true) not yet durable (clock_)
+  MonoTime power_sync_since_{};  // set_commit_at_once(true) not yet durable (clock_)
   bool flush_rollups_ = false;  // wait_committed(): the pending rollups too
   std::function<void(std::uint64_t)> ack_callback_;
   std::string last_error_;
@@ -309,10 +306,10 @@ class Writer {
   std::deque<Item> pending_;
   std::unique_ptr<Impl> impl_;
   std::vector<Event> own_events_;  // faults etc., written with the next successful batch
-  std::chrono::steady_clock::time_point next_prune_{};
-  std::chrono::steady_clock::time_point next_rollup_flush_{};
-  std::chrono::steady_clock::time_point next_volume_warning_{};
-  std::chrono::steady_clock::time_point fault_since_{};
+  MonoTime next_prune_{};
+  MonoTime next_rollup_flush_{};
+  MonoTime next_volume_warning_{};
+  MonoTime fault_since_{};
   std::int64_t applied_max_page_count_ = 0;
   RetryBackoff backoff_{options_.retry_interval, options_.retry_interval_max};
   std::int64_t applied_wal_budget_ = 0;
@@ -320,7 +317,7 @@ class Writer {
   // budget"): the deficit below the reserve plus the projected growth, in rows; 0 = none.
   std::int64_t volume_prune_rows_ = 0;
   std::int64_t bytes_per_sample_ = 0;  // last measured (used pages / raw rows); 0 = unknown
-  std::chrono::steady_clock::time_point next_sample_measure_{};  // count(*) scans the table
+  MonoTime next_sample_measure_{};  // count(*) scans the table
   int last_error_code_ = 0;  // primary SQLite code of the last fault
 };
 

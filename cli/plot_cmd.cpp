@@ -45,10 +45,10 @@ constexpr double kGapBuckets = 2.5;
 
 // o[key], or null when o is not an object or has no such key (never inserts).
 const json& at(const json& o, const std::string& key) {
-  static const json null_json;
-  if (!o.is_object()) return null_json;
+  static const json kNullJson;
+  if (!o.is_object()) return kNullJson;
   const auto it = o.find(key);
-  return it == o.end() ? null_json : *it;
+  return it == o.end() ? kNullJson : *it;
 }
 
 double seconds(const json& utc_ns) {

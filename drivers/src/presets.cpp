@@ -60,19 +60,19 @@ RegisterMap generic_map() {
 }
 
 const std::vector<ModbusPreset>& modbus_table() {
-  static const std::vector<ModbusPreset> t{
+  static const std::vector<ModbusPreset> kTable{
       {"jingyan-tll90s", "JingYan TLL90S, int32 0.001 deg at 0x66", 1, jingyan_map()},
       {"modbus-generic", "generic Modbus RTU register map (set it with options)", 1, generic_map()},
       {"witmotion-wt901c-485", "WitMotion WT901C-485 / HWT901B-485, 0x3D roll, 0x3E pitch", 0x50,
        witmotion_map()},
   };
-  return t;
+  return kTable;
 }
 
 // Bewis / RION read-XY replies (docs/devices.md §2 table). The measuring ranges of these models
 // are order options not given in docs/devices.md: +-90 deg by default, configurable.
 const std::vector<BcdPreset>& bcd_table() {
-  static const std::vector<BcdPreset> t{
+  static const std::vector<BcdPreset> kTable{
       {"bewis-bwm826",
        "Bewis BWM826, 2-byte address, X/Y SXXX.XXXX",
        0,
@@ -95,7 +95,7 @@ const std::vector<BcdPreset>& bcd_table() {
        -90.0,
        90.0},
   };
-  return t;
+  return kTable;
 }
 
 constexpr std::string_view kModbusKeys[] = {

@@ -182,6 +182,7 @@ void draw_legend(const Panel& p) {
           colour_index(marker_colour(static_cast<MarkerKind>(k))), 2, "");
   if (opt.empty()) return;
   std::vector<const char*> text_ptr;
+  text_ptr.reserve(text.size());
   for (const auto& t : text) text_ptr.push_back(t.c_str());
   PLFLT w = 0, h = 0;
   plschr(0.0, kSmall);

@@ -141,7 +141,7 @@ BusPoller::BusPoller(std::unique_ptr<drivers::Bus> bus, PollerOptions options,
     s.st.id = bus_->sensor(plan.bus_index).id;
     s.interval = Millis(plan.interval_ms);
     s.validator = ReadingValidator(plan.limits);
-    s.plan = plan;
+    s.plan = std::move(plan);
     sensors_.push_back(std::move(s));
   }
   for (const auto& p : opt_.power_switches) {

@@ -118,7 +118,7 @@ PlatformTilt platform_tilt(double beta_deg, double gamma_deg) {
 }
 
 Status validate(CalibrationSpec& s) {
-  auto bad = [](std::string m) { return fail(Errc::invalid_argument, "calibration: " + m); };
+  auto bad = [](const std::string& m) { return fail(Errc::invalid_argument, "calibration: " + m); };
   if (s.sensor.empty()) return bad("'sensor' names no sensor");
   if (s.positions.empty()) return bad("no positions");
   if (!(s.move_s >= 0) || !(s.settle_s >= 0) || !(s.pointing_s > 0) || !(s.hold_s >= 0) ||
@@ -275,7 +275,7 @@ std::vector<RigEvent> CalibrationRig::events_until(double t_s) const {
 
 double CalibrationRig::next_event_after(double t_s) const {
   std::lock_guard lock(mu_);
-  double best = NAN;
+  double best = std::numeric_limits<double>::quiet_NaN();
   for (const auto& s : sched_)
     for (double t : {s.move_start_s, s.settled_s, s.observed_s})
       if (!std::isnan(t) && t > t_s && (std::isnan(best) || t < best)) best = t;

@@ -41,10 +41,10 @@ const char* to_string(FaultKind k) noexcept {
 }
 
 const std::vector<FaultKind>& all_fault_kinds() {
-  static const std::vector<FaultKind> k{
+  static const std::vector<FaultKind> kAll{
       FaultKind::no_reply, FaultKind::late_reply,    FaultKind::crc_error,   FaultKind::truncated,
       FaultKind::garbage,  FaultKind::wrong_address, FaultKind::stuck_value, FaultKind::disconnect};
-  return k;
+  return kAll;
 }
 
 std::optional<FaultKind> parse_fault_kind(const std::string& text) {

@@ -210,14 +210,14 @@ RigPosition rig_position(const json& j, const std::string& w) {
   get(j, "pitch_deg", p.beta_deg);
   get(j, "roll_deg", p.gamma_deg);
   if (xy) {
-    constexpr double k = std::numbers::pi / 180.0;
+    constexpr double kRadPerDeg = std::numbers::pi / 180.0;
     double x = 0, y = 0;
     get(j, "x_deg", x);
     get(j, "y_deg", y);
     p.beta_deg = -x;
-    const double sg = std::sin(y * k) / std::cos(p.beta_deg * k);
+    const double sg = std::sin(y * kRadPerDeg) / std::cos(p.beta_deg * kRadPerDeg);
     if (!(std::fabs(sg) <= 1)) throw Bad{w + ": x_deg/y_deg is not a platform attitude"};
-    p.gamma_deg = std::asin(sg) / k;
+    p.gamma_deg = std::asin(sg) / kRadPerDeg;
   }
   if (j.contains("settle_s")) p.settle_s = j.at("settle_s").get<double>();
   if (j.contains("temperature_c")) p.temperature_c = j.at("temperature_c").get<double>();

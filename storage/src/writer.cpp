@@ -207,7 +207,10 @@ WriterStats Writer::stats() const {
   return s;
 }
 
+// `then` is taken by value like `fn`: it is copied into the command, because push() may
+// refuse the command after moving from it and `then` is still called then.
 std::future<SqlStatus> Writer::submit(std::function<SqlStatus(Impl&)> fn, bool exports,
+                                      // NOLINTNEXTLINE(performance-unnecessary-value-param)
                                       std::function<void(const SqlStatus&)> then) {
   auto cmd = std::make_unique<Command>();
   cmd->run = std::move(fn);

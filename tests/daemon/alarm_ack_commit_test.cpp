@@ -110,6 +110,8 @@ TEST(AlarmAckCommit, OkReplyMeansStoredAndAStalledDiskGivesStorageTimeout) {
   // its commands back, as with a stalled disk.
   sqlite3* lock = nullptr;
   ASSERT_EQ(sqlite3_open((d.dir() / "state/plumb.db").c_str(), &lock), SQLITE_OK);
+  // The writer may be inside a commit right now: wait for it rather than fail (busy).
+  sqlite3_busy_timeout(lock, 10'000);
   ASSERT_EQ(sqlite3_exec(lock, "BEGIN EXCLUSIVE", nullptr, nullptr, nullptr), SQLITE_OK)
       << sqlite3_errmsg(lock);
   ASSERT_TRUE(eventually([&] {

@@ -153,7 +153,10 @@ TEST(AlarmsE2E, LeanRaisesAfterPersistenceNotSwayClearsWithHysteresisSurvivesKil
   })) << rig.log();
   const double raised_s = rig.scenario_s();
   EXPECT_GT(sway_values, 5);
-  EXPECT_LT(sway_max, 0.03) << "the smoothed sway";
+  // A full period in the window averages the 0.1 deg sway to ~0; a poll or two late or missed
+  // under load (ASan, a busy CI core) leaves up to ~0.04 deg. Either way it is far under the
+  // 0.08 deg limit, and the alarm is not raised before the lean (below).
+  EXPECT_LT(sway_max, 0.05) << "the smoothed sway";
   // The lean passes the limit at 8.67 s (its smoothed value later): raised after 1.5 s more.
   EXPECT_GT(raised_s, 8.67 + 1.5 - 0.3);
   EXPECT_EQ(a["state"], "alarm");

@@ -260,6 +260,8 @@ TEST_F(SocketWorker, StalledWriterGivesStorageTimeoutAndTheChangeLandsLater) {
   // and it holds commands back until it can write again, as with a stalled disk.
   sqlite3* lock = nullptr;
   ASSERT_EQ(sqlite3_open(db_path_.c_str(), &lock), SQLITE_OK);
+  // The writer may be inside a commit right now: wait for it rather than fail (busy).
+  sqlite3_busy_timeout(lock, 10'000);
   ASSERT_EQ(sqlite3_exec(lock, "BEGIN EXCLUSIVE", nullptr, nullptr, nullptr), SQLITE_OK)
       << sqlite3_errmsg(lock);
   const auto faulted_by = std::chrono::steady_clock::now() + 30s;

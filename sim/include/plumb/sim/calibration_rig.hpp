@@ -20,6 +20,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <mutex>
 #include <optional>
 #include <random>
@@ -161,10 +162,10 @@ class CalibrationRig {
 
   // Phase start times of position k (0-based), NaN while not scheduled.
   struct Schedule {
-    double move_start_s = NAN;
-    double settled_s = NAN;
-    double observe_start_s = NAN;
-    double observed_s = NAN;
+    double move_start_s = std::numeric_limits<double>::quiet_NaN();
+    double settled_s = std::numeric_limits<double>::quiet_NaN();
+    double observe_start_s = std::numeric_limits<double>::quiet_NaN();
+    double observed_s = std::numeric_limits<double>::quiet_NaN();
   };
   [[nodiscard]] Schedule schedule(std::size_t k) const;
 

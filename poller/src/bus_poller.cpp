@@ -129,7 +129,9 @@ Result<std::unique_ptr<BusPoller>> BusPoller::create(std::unique_ptr<drivers::Bu
       new BusPoller(std::move(bus), std::move(options), std::move(sensors)));
 }
 
+// `sensors` is moved in by make(); a reference would be no cheaper.
 BusPoller::BusPoller(std::unique_ptr<drivers::Bus> bus, PollerOptions options,
+                     // NOLINTNEXTLINE(performance-unnecessary-value-param)
                      std::vector<SensorPlan> sensors)
     : bus_(std::move(bus)),
       opt_(std::move(options)),
@@ -141,7 +143,7 @@ BusPoller::BusPoller(std::unique_ptr<drivers::Bus> bus, PollerOptions options,
     s.st.id = bus_->sensor(plan.bus_index).id;
     s.interval = Millis(plan.interval_ms);
     s.validator = ReadingValidator(plan.limits);
-    s.plan = std::move(plan);
+    s.plan = plan;
     sensors_.push_back(std::move(s));
   }
   for (const auto& p : opt_.power_switches) {

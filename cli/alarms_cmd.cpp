@@ -2,9 +2,9 @@
 // plumbctl alarms [--json] and plumbctl alarms ack ID --reason TEXT (docs/alarms.md,
 // docs/protocol.md `alarms`, `alarms.ack`), and status's line counting them (the exit code
 // they decide is status_exit.cpp's, with the other Nagios-style reasons).
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <CLI/CLI.hpp>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>

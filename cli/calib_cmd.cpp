@@ -21,10 +21,10 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "daemon_call.hpp"
-#include "plumb/protocol/calibration_document.hpp"
 #include "csv.hpp"
+#include "daemon_call.hpp"
 #include "plumb/model/calibration.hpp"
+#include "plumb/protocol/calibration_document.hpp"
 #include "plumb/result.hpp"
 
 namespace plumbctl {
@@ -344,8 +344,8 @@ void print_csv(const std::vector<pm::CalibrationSession>& s, const pm::Calibrati
 
 // The position pairs of plumbd's sessions (calib.solve, docs/protocol.md), as the rows the
 // FILE form reads; *details = the daemon's "sessions" array (pairing details).
-plumb::Result<std::vector<pm::CalibrationSession>> daemon_sessions(const SolveArgs& a, json* details,
-                                                                   int* exit_code) {
+plumb::Result<std::vector<pm::CalibrationSession>> daemon_sessions(const SolveArgs& a,
+                                                                   json* details, int* exit_code) {
   json p = {{"sensor", a.sensor}};
   if (!a.session.empty()) p["sessions"] = a.session;
   json r;
@@ -363,7 +363,8 @@ int run_solve(const SolveArgs& a) {
   json details;
   int daemon_exit = 0;
   const std::string source = a.sensor.empty() ? a.file : "plumbd sensor " + a.sensor;
-  auto sessions = a.sensor.empty() ? load_sessions(a.file) : daemon_sessions(a, &details, &daemon_exit);
+  auto sessions =
+      a.sensor.empty() ? load_sessions(a.file) : daemon_sessions(a, &details, &daemon_exit);
   if (daemon_exit != 0) return daemon_exit;
   if (!sessions) {
     spdlog::error("{}", sessions.error().message);
@@ -403,7 +404,9 @@ plumb::Result<std::vector<pm::CalibrationSession>> load_calibration_sessions(
 
 std::vector<pm::CalibrationSession> sessions_from_pairs(const nlohmann::ordered_json& pairs) {
   std::vector<pm::CalibrationSession> out;
-  auto opt = [](const json& v) { return v.is_number() ? std::optional<double>(v.get<double>()) : std::nullopt; };
+  auto opt = [](const json& v) {
+    return v.is_number() ? std::optional<double>(v.get<double>()) : std::nullopt;
+  };
   for (const auto& q : pairs) {
     pm::CalibrationSession s;
     s.id = q.value("session", "");
@@ -427,8 +430,9 @@ void register_calib(CLI::App& app, int* exit_code) {
   cal->require_subcommand(1);
   auto sa = std::make_shared<SolveArgs>();
   CLI::App* solve = cal->add_subcommand(
-      "solve", "additive and mounting models, per-session residuals and a recommendation\n"
-               "  e.g. plumbctl calib solve examples/calib/table1.csv --json > solve.json");
+      "solve",
+      "additive and mounting models, per-session residuals and a recommendation\n"
+      "  e.g. plumbctl calib solve examples/calib/table1.csv --json > solve.json");
   solve->add_option("FILE", sa->file, "sessions CSV (offline)");
   solve->add_option("--sensor", sa->sensor, "solve from plumbd's sessions of this sensor instead");
   solve->add_option("--session", sa->session, "only these sessions (repeatable; with --sensor)");

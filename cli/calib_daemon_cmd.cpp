@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // plumbctl calib show, history, apply and rollback: the calibrations plumbd holds, and
 // changing the active one (docs/protocol.md "calib.show" ... "calib.rollback").
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <CLI/CLI.hpp>
 #include <cstdlib>
 #include <fstream>
 #include <memory>
@@ -13,10 +13,10 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "daemon_call.hpp"
-#include "daemon_commands.hpp"
 #include "csv_out.hpp"
+#include "daemon_call.hpp"
 #include "daemon_client.hpp"
+#include "daemon_commands.hpp"
 #include "plumb/time.hpp"
 #include "time_args.hpp"
 
@@ -29,7 +29,8 @@ using plumb::protocol::Method;
 std::string params_text(const json& ps) {
   std::string s;
   for (const auto& p : ps) {
-    s += fmt::format("{}{} = {:.5f}", s.empty() ? "" : ", ", p.value("name", ""), p.value("value", 0.0));
+    s += fmt::format("{}{} = {:.5f}", s.empty() ? "" : ", ", p.value("name", ""),
+                     p.value("value", 0.0));
   }
   return s;
 }
@@ -43,7 +44,8 @@ int run_calib_show(const DaemonArgs& c, const std::string& sensor) {
     print_json(r);
     return kExitOk;
   }
-  fmt::print("{:<14} {:>6} {:<9} {:<20} {}\n", "SENSOR", "CALIB", "MODEL", time_heading("APPLIED"), "PARAMETERS");
+  fmt::print("{:<14} {:>6} {:<9} {:<20} {}\n", "SENSOR", "CALIB", "MODEL", time_heading("APPLIED"),
+             "PARAMETERS");
   for (const auto& s : r["sensors"]) {
     const auto& cal = s["calibration"];
     if (cal.is_null()) {
@@ -51,8 +53,9 @@ int run_calib_show(const DaemonArgs& c, const std::string& sensor) {
                  "none (nominal mapping and yaw only)");
       continue;
     }
-    fmt::print("{:<14} {:>6} {:<9} {:<20} {}\n", s.value("sensor", ""), s.value("calibration_id", 0),
-               cal.value("model", ""), local_of(cal["applied_utc_ns"]), params_text(cal["parameters"]));
+    fmt::print("{:<14} {:>6} {:<9} {:<20} {}\n", s.value("sensor", ""),
+               s.value("calibration_id", 0), cal.value("model", ""),
+               local_of(cal["applied_utc_ns"]), params_text(cal["parameters"]));
   }
   return kExitOk;
 }
@@ -70,24 +73,25 @@ int run_calib_history(const DaemonArgs& c, const std::string& sensor) {
     fmt::print("record,sensor,calibration_id,utc,utc_ns,by,model,parameters,reason\n");
     for (const auto& s : r["sensors"]) {
       for (const auto& cal : s["calibrations"]) {
-        fmt::print("{}", csv_line({"calibration", csv_of(s, "sensor"), csv_of(cal, "id"),
-                                   format_utc_iso(cal.value("applied_utc_ns", std::int64_t{0})),
-                                   csv_of(cal, "applied_utc_ns"), csv_of(cal, "applied_by"),
-                                   csv_of(cal, "model"), csv_field(params_text(cal["parameters"])),
-                                   ""}));
+        fmt::print("{}",
+                   csv_line({"calibration", csv_of(s, "sensor"), csv_of(cal, "id"),
+                             format_utc_iso(cal.value("applied_utc_ns", std::int64_t{0})),
+                             csv_of(cal, "applied_utc_ns"), csv_of(cal, "applied_by"),
+                             csv_of(cal, "model"), csv_field(params_text(cal["parameters"])), ""}));
       }
       for (const auto& x : s["activations"]) {
-        fmt::print("{}", csv_line({"activation", csv_of(s, "sensor"), csv_of(x, "calibration_id"),
-                                   format_utc_iso(x.value("utc_ns", std::int64_t{0})),
-                                   csv_of(x, "utc_ns"), csv_of(x, "activated_by"), "", "",
-                                   csv_of(x, "reason")}));
+        fmt::print(
+            "{}", csv_line({"activation", csv_of(s, "sensor"), csv_of(x, "calibration_id"),
+                            format_utc_iso(x.value("utc_ns", std::int64_t{0})), csv_of(x, "utc_ns"),
+                            csv_of(x, "activated_by"), "", "", csv_of(x, "reason")}));
       }
     }
     return kExitOk;
   }
   for (const auto& s : r["sensors"]) {
     fmt::print("sensor {}\n", s.value("sensor", ""));
-    fmt::print("  {:>6} {:<9} {:<20} {:<28} {}\n", "CALIB", "MODEL", time_heading("APPLIED"), "BY", "PARAMETERS");
+    fmt::print("  {:>6} {:<9} {:<20} {:<28} {}\n", "CALIB", "MODEL", time_heading("APPLIED"), "BY",
+               "PARAMETERS");
     for (const auto& cal : s["calibrations"]) {
       fmt::print("  {:>6} {:<9} {:<20} {:<28} {}\n", cal.value("id", 0), cal.value("model", ""),
                  local_of(cal["applied_utc_ns"]), cal.value("applied_by", "").substr(0, 28),
@@ -172,12 +176,16 @@ int run_calib_apply(const DaemonArgs& c, const ApplyArgs& a) {
   ss << in.rdbuf();
   json doc = json::parse(ss.str(), nullptr, false);
   if (doc.is_discarded() || !doc.is_object()) {
-    fmt::print(stderr, "plumbctl: {}: not a JSON object (a calib solve --json output or an "
-               "exported calibration)\n", a.file);
+    fmt::print(stderr,
+               "plumbctl: {}: not a JSON object (a calib solve --json output or an "
+               "exported calibration)\n",
+               a.file);
     return kExitInput;
   }
-  json p = {{"sensor", a.sensor}, {"document", doc},
-            {"reason", a.reason.empty() ? fmt::format("plumbctl calib apply --file {}", a.file) : a.reason}};
+  json p = {{"sensor", a.sensor},
+            {"document", doc},
+            {"reason",
+             a.reason.empty() ? fmt::format("plumbctl calib apply --file {}", a.file) : a.reason}};
   if (!a.model.empty()) p["model"] = a.model;
   if (!reprocess_param(a, p)) return kExitUsage;
   return apply_and_follow(c, a, p);
@@ -217,13 +225,15 @@ int run_calib_rollback(const DaemonArgs& c, const std::string& sensor, const std
 
 void add_calib_daemon_commands(CLI::App& calib, const DaemonGroup& g) {
   auto cs = std::make_shared<std::string>();
-  auto* show = calib.add_subcommand("show", "the active calibration of each sensor (plumbd)\n  e.g. plumbctl calib show L1-wit");
+  auto* show = calib.add_subcommand(
+      "show", "the active calibration of each sensor (plumbd)\n  e.g. plumbctl calib show L1-wit");
   show->add_option("SENSOR", *cs, "only this sensor");
   add_daemon_options(show, *g.args);
   show->callback([a = g.args, cs, code = g.exit_code] { *code = run_calib_show(*a, *cs); });
 
-  auto* hist = calib.add_subcommand(
-      "history", "every calibration and activation of a sensor (plumbd)\n  e.g. plumbctl calib history L1-wit --csv");
+  auto* hist = calib.add_subcommand("history",
+                                    "every calibration and activation of a sensor (plumbd)\n  e.g. "
+                                    "plumbctl calib history L1-wit --csv");
   hist->add_option("SENSOR", *cs, "only this sensor");
   add_daemon_options(hist, *g.args);
   hist->add_flag("--csv", g.args->csv,
@@ -233,11 +243,12 @@ void add_calib_daemon_commands(CLI::App& calib, const DaemonGroup& g) {
   hist->callback([a = g.args, cs, code = g.exit_code] { *code = run_calib_history(*a, *cs); });
 
   auto aa = std::make_shared<ApplyArgs>();
-  auto* apply = calib.add_subcommand(
-      "apply", "store and activate a calibration document (plumbd, admin)\n  e.g. plumbctl calib apply L1-wit --file solve.json");
+  auto* apply = calib.add_subcommand("apply",
+                                     "store and activate a calibration document (plumbd, admin)\n  "
+                                     "e.g. plumbctl calib apply L1-wit --file solve.json");
   apply->add_option("SENSOR", aa->sensor, "sensor id")->required();
-  auto* apply_file =
-      apply->add_option("--file,-f", aa->file, "calib solve --json output, or an exported calibration");
+  auto* apply_file = apply->add_option("--file,-f", aa->file,
+                                       "calib solve --json output, or an exported calibration");
   auto* apply_session = apply->add_option(
       "--session", aa->sessions, "solve from these sessions on plumbd (repeatable; provenance)");
   apply_file->excludes(apply_session);
@@ -246,7 +257,9 @@ void add_calib_daemon_commands(CLI::App& calib, const DaemonGroup& g) {
   apply->add_option("--reprocess-from", aa->reprocess_from,
                     "then re-correct stored samples from TIME (forms as for history) or 'all'");
   apply->add_flag("--no-wait", aa->no_wait, "do not follow the reprocess job's progress");
-  apply->add_option("--model", aa->model, "additive or mounting (default: the document's recommendation)")
+  apply
+      ->add_option("--model", aa->model,
+                   "additive or mounting (default: the document's recommendation)")
       ->check(CLI::IsMember({"additive", "mounting"}));
   apply->add_option("--reason", aa->reason, "recorded with the activation");
   add_daemon_options(apply, *g.args);
@@ -254,11 +267,13 @@ void add_calib_daemon_commands(CLI::App& calib, const DaemonGroup& g) {
 
   auto rollback_to = std::make_shared<std::string>();
   auto* rollback = calib.add_subcommand(
-      "rollback", "step back one calibration in the sensor's history, or --to one (plumbd, admin)\n"
-                  "  e.g. plumbctl calib rollback L1-wit --to 3");
+      "rollback",
+      "step back one calibration in the sensor's history, or --to one (plumbd, admin)\n"
+      "  e.g. plumbctl calib rollback L1-wit --to 3");
   rollback->add_option("SENSOR", *cs, "sensor id")->required();
-  rollback->add_option("--to", *rollback_to,
-                       "activate this calibration id (calib history), or 'none' for no calibration");
+  rollback->add_option(
+      "--to", *rollback_to,
+      "activate this calibration id (calib history), or 'none' for no calibration");
   add_daemon_options(rollback, *g.args);
   rollback->callback([a = g.args, cs, rollback_to, code = g.exit_code] {
     *code = run_calib_rollback(*a, *cs, *rollback_to);

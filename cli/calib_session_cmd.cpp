@@ -2,9 +2,9 @@
 // plumbctl calib session start, mark, stop, add, show and list: a field calibration on
 // plumbd, position by position, with the total station's job file (docs/protocol.md
 // "Calibration sessions", docs/calibration.md).
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <CLI/CLI.hpp>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -28,10 +28,11 @@ using json = nlohmann::ordered_json;
 using plumb::protocol::Method;
 
 std::string session_line(const json& s) {
-  return fmt::format("session {} of sensor {} ({}), started {}{}{}", s.value("session", 0),
-                     s.value("sensor", ""), s.value("state", ""), local_of(s["start_utc_ns"]),
-                     s["end_utc_ns"].is_number() ? ", stopped " + local_of(s["end_utc_ns"]) : "",
-                     s.value("label", "").empty() ? "" : ", label \"" + s.value("label", "") + "\"");
+  return fmt::format(
+      "session {} of sensor {} ({}), started {}{}{}", s.value("session", 0), s.value("sensor", ""),
+      s.value("state", ""), local_of(s["start_utc_ns"]),
+      s["end_utc_ns"].is_number() ? ", stopped " + local_of(s["end_utc_ns"]) : "",
+      s.value("label", "").empty() ? "" : ", label \"" + s.value("label", "") + "\"");
 }
 
 struct SessionStartArgs {
@@ -49,8 +50,10 @@ int run_session_start(const DaemonArgs& c, const SessionStartArgs& a) {
     return kExitOk;
   }
   fmt::print("{}\n", session_line(r));
-  fmt::print("next: tilt the platform, let it settle, observe the prisms, then "
-             "'plumbctl calib session mark {}'\n", r.value("session", 0));
+  fmt::print(
+      "next: tilt the platform, let it settle, observe the prisms, then "
+      "'plumbctl calib session mark {}'\n",
+      r.value("session", 0));
   return kExitOk;
 }
 
@@ -75,7 +78,8 @@ int run_session_mark(const DaemonArgs& c, const SessionIdArgs& a) {
 
 int run_session_stop(const DaemonArgs& c, const SessionIdArgs& a) {
   json r;
-  if (int e = call_daemon(c, Method::calib_session_stop, {{"session", a.session}}, &r); e != 0) return e;
+  if (int e = call_daemon(c, Method::calib_session_stop, {{"session", a.session}}, &r); e != 0)
+    return e;
   if (c.json) {
     print_json(r);
     return kExitOk;
@@ -153,7 +157,8 @@ int run_session_add(const DaemonArgs& c, const SessionAddArgs& a) {
       return kExitInput;
     }
     for (const auto& lp : *l)
-      layout.push_back({{"prism", lp.prism}, {"n_m", lp.p_m[0]}, {"e_m", lp.p_m[1]}, {"u_m", lp.p_m[2]}});
+      layout.push_back(
+          {{"prism", lp.prism}, {"n_m", lp.p_m[0]}, {"e_m", lp.p_m[1]}, {"u_m", lp.p_m[2]}});
   }
   // In chunks of 32 KiB (docs/protocol.md calib.session.upload): a request line is bounded
   // by 64 KiB, real job files are not.
@@ -200,7 +205,8 @@ struct SessionShowArgs {
 
 int run_session_show(const DaemonArgs& c, const SessionShowArgs& a) {
   json r;
-  if (int e = call_daemon(c, Method::calib_session_show, {{"session", a.session}}, &r); e != 0) return e;
+  if (int e = call_daemon(c, Method::calib_session_show, {{"session", a.session}}, &r); e != 0)
+    return e;
   if (c.json) {
     print_json(r);
     return kExitOk;
@@ -252,49 +258,58 @@ void add_calib_session_commands(CLI::App& calib, const DaemonGroup& g) {
   session->require_subcommand(1);
   auto ssa = std::make_shared<SessionStartArgs>();
   auto* s_start = session->add_subcommand(
-      "start", "open a session: keep SENSOR's full-rate readings (admin)\n"
-               "  e.g. plumbctl calib session start L2-jy --label \"tower A, level 2\"");
+      "start",
+      "open a session: keep SENSOR's full-rate readings (admin)\n"
+      "  e.g. plumbctl calib session start L2-jy --label \"tower A, level 2\"");
   s_start->add_option("SENSOR", ssa->sensor, "sensor id")->required();
   s_start->add_option("--label", ssa->label, "free text (site, technician, ...)");
   add_daemon_options(s_start, *g.args);
   s_start->callback([a = g.args, ssa, code = g.exit_code] { *code = run_session_start(*a, *ssa); });
 
   auto sia = std::make_shared<SessionIdArgs>();
-  auto* s_mark = session->add_subcommand(
-      "mark", "record a pointing epoch: one per platform position (admin)\n"
-              "  e.g. plumbctl calib session mark 3 --note \"position 1\"");
+  auto* s_mark =
+      session->add_subcommand("mark",
+                              "record a pointing epoch: one per platform position (admin)\n"
+                              "  e.g. plumbctl calib session mark 3 --note \"position 1\"");
   s_mark->add_option("ID", sia->session, "session id")->required();
   s_mark->add_option("--note", sia->note, "free text for this position");
   add_daemon_options(s_mark, *g.args);
   s_mark->callback([a = g.args, sia, code = g.exit_code] { *code = run_session_mark(*a, *sia); });
 
-  auto* s_stop = session->add_subcommand("stop", "close a session (admin)\n  e.g. plumbctl calib session stop 3");
+  auto* s_stop = session->add_subcommand(
+      "stop", "close a session (admin)\n  e.g. plumbctl calib session stop 3");
   s_stop->add_option("ID", sia->session, "session id")->required();
   add_daemon_options(s_stop, *g.args);
   s_stop->callback([a = g.args, sia, code = g.exit_code] { *code = run_session_stop(*a, *sia); });
 
   auto saa = std::make_shared<SessionAddArgs>();
   auto* s_add = session->add_subcommand(
-      "add", "send the total station's job file; plumbd computes the per-position table (admin)\n"
-             "  e.g. plumbctl calib session add 3 JOB.GSI --layout layout.csv");
+      "add",
+      "send the total station's job file; plumbd computes the per-position table (admin)\n"
+      "  e.g. plumbctl calib session add 3 JOB.GSI --layout layout.csv");
   s_add->add_option("ID", saa->session, "session id")->required();
   s_add->add_option("FILE", saa->file, "GSI-8/16 or CSV observation file")->required();
   s_add->add_option("--format", saa->format, "gsi or csv (default: from the file)")
       ->check(CLI::IsMember({"gsi", "csv"}));
-  s_add->add_option("--layout", saa->layout, "prism layout file: least-squares fit instead of three prisms");
-  s_add->add_option("--omega", saa->omega_deg, "circle orientation [deg] (only alpha depends on it)");
-  s_add->add_option("--window", saa->window_s,
-                    "settled window [s] before each mark (default 60; docs/calibration.md §4)")
+  s_add->add_option("--layout", saa->layout,
+                    "prism layout file: least-squares fit instead of three prisms");
+  s_add->add_option("--omega", saa->omega_deg,
+                    "circle orientation [deg] (only alpha depends on it)");
+  s_add
+      ->add_option("--window", saa->window_s,
+                   "settled window [s] before each mark (default 60; docs/calibration.md §4)")
       ->check(CLI::PositiveNumber);
-  s_add->add_option("--group-gap", saa->group_gap_s,
-                    "file times: a gap above this [s] starts a position (default 120)")
+  s_add
+      ->add_option("--group-gap", saa->group_gap_s,
+                   "file times: a gap above this [s] starts a position (default 120)")
       ->check(CLI::PositiveNumber);
   add_daemon_options(s_add, *g.args);
   s_add->callback([a = g.args, saa, code = g.exit_code] { *code = run_session_add(*a, *saa); });
 
   auto sha = std::make_shared<SessionShowArgs>();
-  auto* s_show = session->add_subcommand(
-      "show", "a session's marks, files and per-position table\n  e.g. plumbctl calib session show 3 --csv");
+  auto* s_show = session->add_subcommand("show",
+                                         "a session's marks, files and per-position table\n  e.g. "
+                                         "plumbctl calib session show 3 --csv");
   s_show->add_option("ID", sha->session, "session id")->required();
   add_daemon_options(s_show, *g.args);
   s_show->add_flag("--csv", sha->csv, "exactly the CSV 'plumbctl calib solve FILE' reads")
@@ -302,7 +317,8 @@ void add_calib_session_commands(CLI::App& calib, const DaemonGroup& g) {
   s_show->callback([a = g.args, sha, code = g.exit_code] { *code = run_session_show(*a, *sha); });
 
   auto sls = std::make_shared<std::string>();
-  auto* s_list = session->add_subcommand("list", "every session (of one sensor)\n  e.g. plumbctl calib session list L2-jy");
+  auto* s_list = session->add_subcommand(
+      "list", "every session (of one sensor)\n  e.g. plumbctl calib session list L2-jy");
   s_list->add_option("SENSOR", *sls, "only this sensor");
   add_daemon_options(s_list, *g.args);
   s_list->callback([a = g.args, sls, code = g.exit_code] { *code = run_session_list(*a, *sls); });

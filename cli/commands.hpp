@@ -29,7 +29,7 @@ enum ExitCode : int {
 
 // Each group adds its subcommands; the callback stores the exit code in *exit_code.
 void register_geodesy(CLI::App& app, int* exit_code);
-void register_calib(CLI::App& app, int* exit_code);    // calib_cmd.cpp
+void register_calib(CLI::App& app, int* exit_code);  // calib_cmd.cpp
 void register_probe(CLI::App& app, int* exit_code);  // probe_cmd.cpp (needs plumb::drivers)
 // daemon_cmd.cpp: status, sensors, ... and calib show|history|apply|rollback|session|
 // reprocess-status (after register_calib, onto its group; daemon_commands.hpp).

@@ -85,8 +85,8 @@ plumb::Result<CsvTable> parse_csv(std::string_view text, std::string_view name) 
   while (pos <= text.size()) {
     if (pos == text.size()) break;
     std::size_t eol = text.find_first_of("\r\n", pos);
-    std::string_view line = text.substr(pos, eol == std::string_view::npos ? text.size() - pos
-                                                                           : eol - pos);
+    std::string_view line =
+        text.substr(pos, eol == std::string_view::npos ? text.size() - pos : eol - pos);
     ++line_no;
     if (eol == std::string_view::npos) {
       pos = text.size();
@@ -110,8 +110,8 @@ plumb::Result<CsvTable> parse_csv(std::string_view text, std::string_view name) 
       for (std::size_t k = 0; k < table.header.size(); ++k) {
         if (table.header[k].empty()) {
           return plumb::fail(plumb::Errc::parse_error,
-                             fmt::format("{}:{}:{}: empty column name in the header",
-                                         table.path, line_no, row.columns[k]));
+                             fmt::format("{}:{}:{}: empty column name in the header", table.path,
+                                         line_no, row.columns[k]));
         }
       }
       continue;
@@ -155,9 +155,8 @@ plumb::Result<std::size_t> require_column(const CsvTable& table,
     list += list.empty() ? "" : " or ";
     list += fmt::format("'{}'", n);
   }
-  return plumb::fail(plumb::Errc::parse_error,
-                     fmt::format("{}:{}: the header has no column {}", table.path,
-                                 table.header_line, list));
+  return plumb::fail(plumb::Errc::parse_error, fmt::format("{}:{}: the header has no column {}",
+                                                           table.path, table.header_line, list));
 }
 
 std::string cell_location(const CsvTable& table, const CsvRow& row, std::size_t col) {
@@ -168,9 +167,9 @@ std::string cell_location(const CsvTable& table, const CsvRow& row, std::size_t 
 plumb::Result<std::string> cell_text(const CsvTable& table, const CsvRow& row, std::size_t col) {
   const std::string& colname = col < table.header.size() ? table.header[col] : "?";
   if (col >= row.cells.size() || row.cells[col].empty()) {
-    return plumb::fail(plumb::Errc::parse_error,
-                       fmt::format("{}: column '{}': missing value",
-                                   cell_location(table, row, col), colname));
+    return plumb::fail(
+        plumb::Errc::parse_error,
+        fmt::format("{}: column '{}': missing value", cell_location(table, row, col), colname));
   }
   return row.cells[col];
 }

@@ -18,14 +18,14 @@
 namespace plumbctl {
 
 struct CsvRow {
-  std::size_t line = 0;              // 1-based line number in the file
+  std::size_t line = 0;  // 1-based line number in the file
   std::vector<std::string> cells;
   std::vector<std::size_t> columns;  // 1-based character column where each cell starts
 };
 
 struct CsvTable {
-  std::string path;                  // as given, for messages
-  std::vector<std::string> header;   // lower-cased, trimmed column names
+  std::string path;                 // as given, for messages
+  std::vector<std::string> header;  // lower-cased, trimmed column names
   std::size_t header_line = 0;
   std::vector<CsvRow> rows;
 };

@@ -2,9 +2,9 @@
 // One request to plumbd, with the busy retry and the exit codes (daemon_call.hpp).
 #include "daemon_call.hpp"
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -21,18 +21,22 @@ using json = nlohmann::ordered_json;
 using plumb::protocol::ErrorCode;
 
 void add_daemon_options(CLI::App* cmd, DaemonArgs& a, bool with_json) {
-  cmd->add_option("--socket", a.socket, "plumbd's socket (default $PLUMB_SOCKET or /run/plumb/plumbd.sock)");
+  cmd->add_option("--socket", a.socket,
+                  "plumbd's socket (default $PLUMB_SOCKET or /run/plumb/plumbd.sock)");
   if (with_json) cmd->add_flag("--json", a.json, "JSON output for scripts");
   add_local_flag(cmd);
 }
 
 int exit_for(ClientErrc e) {
   switch (e) {
-    case ClientErrc::not_running: return kExitUnavailable;
-    case ClientErrc::permission: return kExitPermission;
+    case ClientErrc::not_running:
+      return kExitUnavailable;
+    case ClientErrc::permission:
+      return kExitPermission;
     case ClientErrc::timeout:
     case ClientErrc::closed:
-    case ClientErrc::io: return kExitUnavailable;
+    case ClientErrc::io:
+      return kExitUnavailable;
   }
   return kExitInternal;
 }
@@ -56,7 +60,8 @@ int exit_for_daemon_error(std::int64_t code) {
     case ErrorCode::busy:
     case ErrorCode::storage_timeout:
       return kExitUnavailable;
-    default: return kExitInternal;
+    default:
+      return kExitInternal;
   }
 }
 
@@ -119,12 +124,13 @@ int daemon_call(const std::string& socket, plumb::protocol::Method method, const
 }
 
 json history_params(const HistoryArgs& a, std::int64_t from_utc_ns, std::int64_t to_utc_ns) {
-  return {{"sensor", a.sensor},
-          {"from_utc_ns", from_utc_ns},
-          {"to_utc_ns", to_utc_ns},
-          {"points", a.points},
-          {"values", plumb::protocol::to_string(a.raw ? plumb::protocol::HistoryValues::raw
-                                                      : plumb::protocol::HistoryValues::corrected)}};
+  return {
+      {"sensor", a.sensor},
+      {"from_utc_ns", from_utc_ns},
+      {"to_utc_ns", to_utc_ns},
+      {"points", a.points},
+      {"values", plumb::protocol::to_string(a.raw ? plumb::protocol::HistoryValues::raw
+                                                  : plumb::protocol::HistoryValues::corrected)}};
 }
 
 bool since_param(const std::string& text, std::string_view prefix, json& p) {
@@ -147,7 +153,8 @@ std::string num(const json& v, int decimals) {
 }
 
 std::string local_of(const json& utc_ns) {
-  return utc_ns.is_number_integer() ? format_local_time(utc_ns.get<std::int64_t>()) : std::string("-");
+  return utc_ns.is_number_integer() ? format_local_time(utc_ns.get<std::int64_t>())
+                                    : std::string("-");
 }
 
 void print_json(const json& j) { fmt::print("{}\n", j.dump(2)); }

@@ -1,9 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // plumbctl's socket client for plumbd and the daemon commands' time formats (daemon_client.hpp).
 #include "daemon_client.hpp"
-#include "time_args.hpp"
-
-#include "permission_hint.hpp"
 
 #include <fmt/format.h>
 #include <poll.h>
@@ -16,7 +13,9 @@
 #include <cstring>
 #include <ctime>
 
+#include "permission_hint.hpp"
 #include "plumb/time_text.hpp"
+#include "time_args.hpp"
 
 namespace plumbctl {
 namespace {
@@ -35,7 +34,6 @@ bool wait_fd(int fd, short events, int timeout_ms) {
 }
 
 }  // namespace
-
 
 std::string default_socket_path() {
   if (const char* p = std::getenv("PLUMB_SOCKET"); p != nullptr && *p != '\0') return p;
@@ -72,17 +70,20 @@ plumb::Result<void, ClientError> DaemonClient::send_line(const std::string& line
   std::string data = line + "\n";
   std::size_t off = 0;
   while (off < data.size()) {
-    const ssize_t w = ::send(fd_.get(), data.data() + off, data.size() - off, MSG_NOSIGNAL | MSG_DONTWAIT);
+    const ssize_t w =
+        ::send(fd_.get(), data.data() + off, data.size() - off, MSG_NOSIGNAL | MSG_DONTWAIT);
     if (w >= 0) {
       off += static_cast<std::size_t>(w);
       continue;
     }
     if (errno == EINTR) continue;
     if (errno == EAGAIN || errno == EWOULDBLOCK) {
-      if (!wait_fd(fd_.get(), POLLOUT, timeout_ms)) return cfail(ClientErrc::timeout, "the daemon does not read");
+      if (!wait_fd(fd_.get(), POLLOUT, timeout_ms))
+        return cfail(ClientErrc::timeout, "the daemon does not read");
       continue;
     }
-    if (errno == EPIPE || errno == ECONNRESET) return cfail(ClientErrc::closed, "the daemon closed the connection");
+    if (errno == EPIPE || errno == ECONNRESET)
+      return cfail(ClientErrc::closed, "the daemon closed the connection");
     return cfail(ClientErrc::io, fmt::format("send: {}", std::strerror(errno)));
   }
   return {};
@@ -96,7 +97,8 @@ plumb::Result<std::string, ClientError> DaemonClient::read_line(int timeout_ms) 
       return line;
     }
     if (!wait_fd(fd_.get(), POLLIN, timeout_ms)) {
-      return cfail(ClientErrc::timeout, fmt::format("no answer from plumbd within {} ms", timeout_ms));
+      return cfail(ClientErrc::timeout,
+                   fmt::format("no answer from plumbd within {} ms", timeout_ms));
     }
     char buf[65536];
     const ssize_t r = ::recv(fd_.get(), buf, sizeof buf, 0);

@@ -18,7 +18,7 @@ enum class ClientErrc : std::uint8_t {
   permission,   // the socket file's mode/group keep us out
   io,           // anything else (message says what)
   timeout,
-  closed,       // the daemon closed the connection
+  closed,  // the daemon closed the connection
 };
 
 struct ClientError {

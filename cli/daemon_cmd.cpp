@@ -10,7 +10,6 @@
 // 2 usage or unknown sensor, 3 unreadable or rejected calibration file, 5 daemon not running
 // or unavailable, 6 permission denied, 70 protocol violation.
 #include <CLI/CLI.hpp>
-
 #include <memory>
 
 #include "commands.hpp"

@@ -60,8 +60,10 @@ void print_status_notes(const nlohmann::ordered_json& r) {
 
 int print_reload_outcome(const nlohmann::ordered_json& r, bool json) {
   if (!r.contains("applied")) {  // a daemon before issue 13: {"reload": "requested"}
-    if (json) fmt::print("{}\n", r.dump(2));
-    else fmt::print("reload requested; 'plumbctl events --kind reload' shows when it happened\n");
+    if (json)
+      fmt::print("{}\n", r.dump(2));
+    else
+      fmt::print("reload requested; 'plumbctl events --kind reload' shows when it happened\n");
     return 0;
   }
   const bool applied = r.value("applied", false);

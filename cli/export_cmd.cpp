@@ -3,18 +3,18 @@
 // no point limit. Pages through plumbd's "export" method with its cursor (docs/protocol.md
 // "Export"), so neither the daemon nor plumbctl holds more than one page; progress goes to
 // stderr when stderr is a terminal.
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "commands.hpp"
-#include "daemon_call.hpp"
 #include "csv_out.hpp"
+#include "daemon_call.hpp"
 #include "daemon_client.hpp"
 #include "plumb/time.hpp"
 #include "plumb/time_text.hpp"
@@ -47,8 +47,7 @@ int run_export(const ExportArgs& a) {
   const bool progress = ::isatty(STDERR_FILENO) == 1;
   if (!a.jsonl) fmt::print("{}", sample_csv_header());
   std::int64_t rows = 0;
-  json params = {{"sensor", a.sensor}, {"from_utc_ns", from}, {"to_utc_ns", to},
-                 {"limit", a.page}};
+  json params = {{"sensor", a.sensor}, {"from_utc_ns", from}, {"to_utc_ns", to}, {"limit", a.page}};
   for (;;) {
     json r;
     if (int e = daemon_call(a.socket, Method::export_samples, params, &r); e != 0) {

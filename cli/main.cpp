@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // plumbctl entry point: parses the command line and runs one command.
-#include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
 
 #include "commands.hpp"
 #include "plumb/version.hpp"

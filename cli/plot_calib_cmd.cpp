@@ -6,9 +6,9 @@
 // The numbers are the model library's (model::estimate_calibration, as `calib solve`); this
 // file only lays them out. --file reads the sessions CSV of `calib solve FILE`; --session
 // asks plumbd for the session's sensor (calib.session.show) and its pairs (calib.solve).
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <CLI/CLI.hpp>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -40,16 +40,24 @@ pp::Panel calib_panel(const std::vector<pm::CalibrationSession>& s, const pm::Ca
   const char* axis = pitch ? "pitch" : "roll";
   const char* other = pitch ? "roll" : "pitch";
   p.title = fmt::format("{}: geodetic - measured, and the models' residuals", axis);
-  p.x = {fmt::format("measured {} ({})", other, pitch ? "gamma" : "beta"), "deg",
-         pp::AxisScale::linear, {}, {}, false};
-  p.y = {fmt::format("{} difference / residual", axis), "deg", pp::AxisScale::linear, {}, {},
-         true};
-  pp::Series diff{"difference geodetic - measured", {}, {}, pp::SeriesStyle::points,
-                  pp::Colour::blue, pp::Symbol::circle, {}};
+  p.x = {fmt::format("measured {} ({})", other, pitch ? "gamma" : "beta"),
+         "deg",
+         pp::AxisScale::linear,
+         {},
+         {},
+         false};
+  p.y = {fmt::format("{} difference / residual", axis), "deg", pp::AxisScale::linear, {}, {}, true};
+  pp::Series diff{"difference geodetic - measured",
+                  {},
+                  {},
+                  pp::SeriesStyle::points,
+                  pp::Colour::blue,
+                  pp::Symbol::circle,
+                  {}};
   pp::Series add{"additive model residual", {}, {}, pp::SeriesStyle::points, pp::Colour::orange,
-                 pp::Symbol::cross, {}};
+                 pp::Symbol::cross,         {}};
   pp::Series mnt{"mounting model residual", {}, {}, pp::SeriesStyle::points, pp::Colour::green,
-                 pp::Symbol::plus, {}};
+                 pp::Symbol::plus,          {}};
   for (std::size_t i = 0; i < r.residuals.size() && i < s.size(); ++i) {
     const auto& q = r.residuals[i];
     const double x = pitch ? s[i].measured_roll_deg : s[i].measured_pitch_deg;
@@ -61,8 +69,8 @@ pp::Panel calib_panel(const std::vector<pm::CalibrationSession>& s, const pm::Ca
   }
   p.series = {diff, add, mnt};
   const auto& ax = pitch ? r.additive.pitch : r.additive.roll;
-  p.notes.push_back(fmt::format("additive correction {:+.4f} deg (std {:.4f}, n {})",
-                                ax.mean_deg, ax.std_deg, ax.n));
+  p.notes.push_back(fmt::format("additive correction {:+.4f} deg (std {:.4f}, n {})", ax.mean_deg,
+                                ax.std_deg, ax.n));
   p.notes.push_back(fmt::format("r({} difference, measured {}) = {:+.2f}", axis, other,
                                 pitch ? r.additive.r_dpitch_roll : r.additive.r_droll_pitch));
   return p;
@@ -73,12 +81,11 @@ pp::Figure calib_figure(const std::string& source, const std::vector<pm::Calibra
   const auto& m = r.mounting;
   pp::Figure f;
   f.columns = 2;
-  const std::string yaw =
-      m.yaw_estimable
-          ? fmt::format("mounting yaw {:+.3f} +/- {:.3f} deg, p = {:.4f} ({})", *m.yaw_deg,
-                        *m.yaw_se_deg, *m.yaw_p_value,
-                        m.yaw_significant ? "significant" : "not significant")
-          : "mounting yaw not estimable";
+  const std::string yaw = m.yaw_estimable
+                              ? fmt::format("mounting yaw {:+.3f} +/- {:.3f} deg, p = {:.4f} ({})",
+                                            *m.yaw_deg, *m.yaw_se_deg, *m.yaw_p_value,
+                                            m.yaw_significant ? "significant" : "not significant")
+                              : "mounting yaw not estimable";
   f.title = fmt::format("calibration {} ({} positions): recommended model {}", source, s.size(),
                         pm::to_string(r.recommended));
   f.panels = {calib_panel(s, r, true), calib_panel(s, r, false)};
@@ -89,8 +96,9 @@ pp::Figure calib_figure(const std::string& source, const std::vector<pm::Calibra
 
 int run_calib(const CalibPlotArgs& a) {
   if ((a.session > 0) == !a.file.empty()) {
-    fmt::print(stderr, "plumbctl: plot calib: give --session ID (plumbd) or --file F (the "
-                       "sessions CSV of calib solve)\n");
+    fmt::print(stderr,
+               "plumbctl: plot calib: give --session ID (plumbd) or --file F (the "
+               "sessions CSV of calib solve)\n");
     return kExitUsage;
   }
   std::vector<pm::CalibrationSession> sessions;
@@ -105,7 +113,8 @@ int run_calib(const CalibPlotArgs& a) {
     source = a.file;
   } else {
     json show, solve;
-    if (int e = daemon_call(a.out.socket, Method::calib_session_show, {{"session", a.session}}, &show);
+    if (int e =
+            daemon_call(a.out.socket, Method::calib_session_show, {{"session", a.session}}, &show);
         e != 0)
       return e;
     const std::string sensor = show.value("sensor", "");

@@ -8,16 +8,16 @@
 // This file turns the daemon's replies (history, events, tower; docs/protocol.md) into the
 // plot data model (plot/include/plumb/plot/figure.hpp); plumb::plot draws it. -o FILE.png or
 // FILE.svg writes a file with PLplot, otherwise a text chart goes to stdout.
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <memory>
-#include <numbers>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <vector>
@@ -26,10 +26,10 @@
 #include "daemon_call.hpp"
 #include "daemon_client.hpp"
 #include "plot_output.hpp"
-#include "time_args.hpp"
 #include "plumb/plot/plplot_backend.hpp"
 #include "plumb/plot/text_chart.hpp"
 #include "plumb/time.hpp"
+#include "time_args.hpp"
 
 namespace plumbctl {
 namespace {
@@ -81,11 +81,11 @@ std::vector<pp::Marker> event_markers(const json& events) {
     } else if (kind == "calibration_change") {
       for (const char* what : {"activated calibration ", "rolled back to calibration "}) {
         if (detail.rfind(what, 0) != 0) continue;
-        const std::string id = detail.substr(std::string(what).size(),
-                                             detail.find(' ', std::string(what).size()) -
-                                                 std::string(what).size());
-        m.push_back({t, pp::MarkerKind::calibration,
-                     (what[0] == 'a' ? "calib " : "rollback to ") + id});
+        const std::string id =
+            detail.substr(std::string(what).size(),
+                          detail.find(' ', std::string(what).size()) - std::string(what).size());
+        m.push_back(
+            {t, pp::MarkerKind::calibration, (what[0] == 'a' ? "calib " : "rollback to ") + id});
       }
     }
   }
@@ -96,9 +96,9 @@ pp::Panel history_panel(const json& r, const HistoryArgs& a, const std::string& 
                         const std::vector<pp::Marker>& markers) {
   pp::Panel p;
   const std::string key = a.raw ? axis : axis + "t";
-  p.title = a.raw ? fmt::format("{}: raw device axis {} (before mapping and calibration)",
-                                a.sensor, axis)
-                  : fmt::format("{}: corrected tilt {}_T (tower frame, + end up)", a.sensor, axis);
+  p.title =
+      a.raw ? fmt::format("{}: raw device axis {} (before mapping and calibration)", a.sensor, axis)
+            : fmt::format("{}: corrected tilt {}_T (tower frame, + end up)", a.sensor, axis);
   p.x = {"time", "", pp::AxisScale::time_utc_s, {}, {}, false};
   p.y = {a.raw ? axis : axis + "_T", "deg", pp::AxisScale::linear, {}, {}, false};
   pp::Series mean{"bucket mean", {}, {}, pp::SeriesStyle::line, pp::Colour::blue, {}, {}};
@@ -170,8 +170,9 @@ int run_tower(const TowerPlotArgs& a) {
   json r;
   if (int e = daemon_call(a.out.socket, Method::tower, p, &r); e != 0) return e;
   if (!r["height_m"].is_number()) {
-    fmt::print(stderr, "plumbctl: plot tower: plumbd's tower reply has no height_m (an older "
-                       "plumbd?): cannot place the top\n");
+    fmt::print(stderr,
+               "plumbctl: plot tower: plumbd's tower reply has no height_m (an older "
+               "plumbd?): cannot place the top\n");
     return kExitInternal;
   }
   const double height_m = r["height_m"].get<double>();
@@ -184,12 +185,14 @@ int run_tower(const TowerPlotArgs& a) {
   const std::string na = ne ? "north d_N" : "d_x_T", nb = ne ? "east d_E" : "d_y_T";
   const std::string what = change ? "displacement change" : "displacement";
 
-  pp::Series sa{na, {0.0}, {0.0}, pp::SeriesStyle::line_points, pp::Colour::blue,
-                pp::Symbol::circle, {"base"}};
-  pp::Series sb{nb, {0.0}, {0.0}, pp::SeriesStyle::line_points, pp::Colour::orange,
-                pp::Symbol::cross, {}};
-  pp::Series plan{"tower axis, base to top", {0.0}, {0.0}, pp::SeriesStyle::line_points,
-                  pp::Colour::purple, pp::Symbol::circle, {"base"}};
+  pp::Series sa{
+      na,      {0.0}, {0.0}, pp::SeriesStyle::line_points, pp::Colour::blue, pp::Symbol::circle,
+      {"base"}};
+  pp::Series sb{
+      nb, {0.0}, {0.0}, pp::SeriesStyle::line_points, pp::Colour::orange, pp::Symbol::cross, {}};
+  pp::Series plan{
+      "tower axis, base to top", {0.0},   {0.0}, pp::SeriesStyle::line_points, pp::Colour::purple,
+      pp::Symbol::circle,        {"base"}};
   auto add = [&](const json& d, double h, const std::string& name) {
     const double va = number(at(d, ka)) * kMmPerM, vb = number(at(d, kb)) * kMmPerM;
     sa.x.push_back(va);
@@ -221,11 +224,15 @@ int run_tower(const TowerPlotArgs& a) {
     // Plumbness limit: |d(h)| <= ratio * h (TIA-222: 0.25 % of the height; docs/plots.md).
     const double r_mm = *a.limit_ratio * height_m * kMmPerM;
     const std::string name = fmt::format("limit {:g} % of height", *a.limit_ratio * 100.0);
-    profile.series.push_back(
-        {name, {-r_mm, 0.0, r_mm}, {height_m, 0.0, height_m}, pp::SeriesStyle::dashed,
-         pp::Colour::red, pp::Symbol::circle, {}});
+    profile.series.push_back({name,
+                              {-r_mm, 0.0, r_mm},
+                              {height_m, 0.0, height_m},
+                              pp::SeriesStyle::dashed,
+                              pp::Colour::red,
+                              pp::Symbol::circle,
+                              {}});
     pp::Series circle{name + " at the top", {}, {}, pp::SeriesStyle::dashed, pp::Colour::red,
-                      pp::Symbol::circle, {}};
+                      pp::Symbol::circle,   {}};
     for (int i = 0; i <= 72; ++i) {
       const double t = 2.0 * std::numbers::pi * i / 72.0;
       circle.x.push_back(r_mm * std::sin(t));
@@ -245,10 +252,10 @@ int run_tower(const TowerPlotArgs& a) {
   if (change) {
     const json& s = r["since"];
     const json& id = at(s, "reference_id");
-    f.title = fmt::format("tower {}: change at {} UTC since {} (epoch {} UTC)", text_of(r["tower"]),
-                          when, id.is_number() ? "reference " + id.dump()
-                                               : std::string("the stored values"),
-                          pp::format_utc_minutes(seconds(at(s, "epoch_utc_ns")), false));
+    f.title =
+        fmt::format("tower {}: change at {} UTC since {} (epoch {} UTC)", text_of(r["tower"]), when,
+                    id.is_number() ? "reference " + id.dump() : std::string("the stored values"),
+                    pp::format_utc_minutes(seconds(at(s, "epoch_utc_ns")), false));
   } else {
     f.title = fmt::format("tower {}: displacement at {} UTC", text_of(r["tower"]), when);
   }
@@ -276,7 +283,8 @@ int emit_figure(pp::Figure figure, const PlotOutput& out) {
   int w = 0, h = 0;
   char tail = '\0';
   if (std::sscanf(out.size.c_str(), "%dx%d%c", &w, &h, &tail) != 2) {
-    fmt::print(stderr, "plumbctl: --size: expected WIDTHxHEIGHT in pixels, e.g. 1000x700, got '{}'\n",
+    fmt::print(stderr,
+               "plumbctl: --size: expected WIDTHxHEIGHT in pixels, e.g. 1000x700, got '{}'\n",
                out.size);
     return kExitUsage;
   }
@@ -286,9 +294,12 @@ int emit_figure(pp::Figure figure, const PlotOutput& out) {
   if (!r) {
     fmt::print(stderr, "plumbctl: plot: {}\n", r.error().message);
     switch (r.error().code) {
-      case plumb::Errc::invalid_argument: return kExitUsage;
-      case plumb::Errc::unsupported: return kExitUnavailable;
-      default: return kExitInput;
+      case plumb::Errc::invalid_argument:
+        return kExitUsage;
+      case plumb::Errc::unsupported:
+        return kExitUnavailable;
+      default:
+        return kExitInput;
     }
   }
   const auto format = pp::format_for_path(out.file);
@@ -300,9 +311,10 @@ void register_plot(CLI::App& app, int* exit_code) {
   CLI::App* plot = app.add_subcommand(
       "plot", "figures from plumbd's data: -o FILE.png|FILE.svg, or a text chart");
   plot->require_subcommand(1);
-  plot->footer("docs/plots.md says what each figure shows. Exit codes: 0 ok, 2 usage, 3 file "
-               "unreadable or unwritable, 4 nothing to plot, 5 plumbd unavailable or PLplot "
-               "device missing, 6 permission denied, 70 internal.");
+  plot->footer(
+      "docs/plots.md says what each figure shows. Exit codes: 0 ok, 2 usage, 3 file "
+      "unreadable or unwritable, 4 nothing to plot, 5 plumbd unavailable or PLplot "
+      "device missing, 6 permission denied, 70 internal.");
 
   auto ha = std::make_shared<HistoryPlotArgs>();
   CLI::App* hist = plot->add_subcommand(
@@ -323,8 +335,9 @@ void register_plot(CLI::App& app, int* exit_code) {
                     "the change since TIME (forms as for history) or since the stored reference");
   tower->add_option("--frame", ta->frame, "ne (north/east, default) or tower (x_T/y_T)")
       ->check(CLI::IsMember({"ne", "tower"}));
-  tower->add_option("--limit-ratio", ta->limit_ratio,
-                    "draw the plumbness limit |d| <= R x height (TIA-222: 0.0025)")
+  tower
+      ->add_option("--limit-ratio", ta->limit_ratio,
+                   "draw the plumbness limit |d| <= R x height (TIA-222: 0.0025)")
       ->check(CLI::Range(1e-6, 0.1));
   add_plot_output_options(tower, ta->out, true);
   tower->callback([ta, exit_code] { *exit_code = run_tower(*ta); });

@@ -20,8 +20,8 @@
 #include <ctime>
 #include <iostream>
 #include <map>
-#include <sstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -93,8 +93,9 @@ pd::DriverResult<std::unique_ptr<pd::Bus>> make_can_probe_bus(const ProbeArgs& a
 // probe --sensor ID: the configured bus, driver, address and options; mapped and corrected.
 int run_probe_sensor(const ProbeArgs& a) {
   if (!a.device.empty() || !a.can.empty() || !a.driver.empty()) {
-    spdlog::error("--sensor takes the bus and driver from the configuration: drop --device, "
-                  "--can and --driver");
+    spdlog::error(
+        "--sensor takes the bus and driver from the configuration: drop --device, "
+        "--can and --driver");
     return kExitUsage;
   }
   const std::string path = a.config.empty() ? default_config_path() : a.config;
@@ -239,10 +240,10 @@ void register_probe(CLI::App& app, int* exit_code) {
   for (auto n : {pd::kDriverCia410, pd::kDriverJ1939Ssi, pd::kDriverJ1939Ssi2}) all.emplace_back(n);
   for (const auto& n : all) names += (names.empty() ? "" : ", ") + n;
   auto* cmd = app.add_subcommand(
-      "probe", "read a sensor K times with the daemon's driver (commissioning check)\n"
-               "  e.g. plumbctl probe --driver jingyan-tll90s --device /dev/ttyUSB0 --address 1 --count 5");
-  cmd->add_option("--driver", args->driver, "driver name: " + names)
-      ->check(CLI::IsMember(all));
+      "probe",
+      "read a sensor K times with the daemon's driver (commissioning check)\n"
+      "  e.g. plumbctl probe --driver jingyan-tll90s --device /dev/ttyUSB0 --address 1 --count 5");
+  cmd->add_option("--driver", args->driver, "driver name: " + names)->check(CLI::IsMember(all));
   cmd->add_option("--sensor", args->sensor,
                   "a configured sensor: bus, driver, address and options from the configuration; "
                   "also prints the mapped X/Y and the corrected tilt xt/yt");

@@ -23,9 +23,9 @@ struct ProbeSensor {
   plumb::drivers::CanBusOptions can_bus;  // CAN buses
   plumb::drivers::SensorOptions sensor;
   std::optional<plumb::model::ApplyPlan> plan;  // always set by probe_sensor_from_config
-  std::int64_t calibration_id = 0;  // 0: none
-  std::string calibration_note;     // why none, when the database could not say
-  std::string describe;             // "sensor L1-wit on bus rs485-a (/dev/ttyUSB0, 9600 8N1), ..."
+  std::int64_t calibration_id = 0;              // 0: none
+  std::string calibration_note;                 // why none, when the database could not say
+  std::string describe;  // "sensor L1-wit on bus rs485-a (/dev/ttyUSB0, 9600 8N1), ..."
 };
 
 // $PLUMB_CONFIG, else /etc/plumb/plumbd.toml.

@@ -60,9 +60,8 @@ plumb::Result<ProbeSensor> probe_sensor_from_config(const std::string& config_pa
     known += (known.empty() ? "" : ", ") + c.id;
   }
   if (s == nullptr) {
-    return plumb::fail(plumb::Errc::not_found,
-                       fmt::format("{}: no sensor '{}' (configured: {})", config_path, sensor_id,
-                                   known));
+    return plumb::fail(plumb::Errc::not_found, fmt::format("{}: no sensor '{}' (configured: {})",
+                                                           config_path, sensor_id, known));
   }
   const plumb::config::Bus* b = cfg->find_bus(s->bus);
   ProbeSensor p;
@@ -89,9 +88,7 @@ plumb::Result<ProbeSensor> probe_sensor_from_config(const std::string& config_pa
   p.describe = fmt::format(
       "sensor {} ({}) on bus {} ({}), x = {}, y = {}, yaw {} deg, calibration {}{}", s->id,
       s->driver.driver, b->name,
-      p.can ? b->can.interface
-            : fmt::format("{}, {} {}{}{}", ser.device, ser.baud, ser.data_bits, ser.parity,
-                          ser.stop_bits),
+      p.can ? b->can.interface : fmt::format("{}, {} {}{}{}", ser.device, ser.baud, ser.data_bits, ser.parity, ser.stop_bits),
       axis(s->x), axis(s->y), s->nominal_yaw_deg,
       cal.id == 0 ? std::string("none") : std::to_string(cal.id),
       p.calibration_note.empty() ? "" : " (" + p.calibration_note + ")");

@@ -2,12 +2,12 @@
 // plumbctl calib reprocess-status, and following a reprocess job (calib apply
 // --reprocess-from): background re-correction of stored samples (docs/protocol.md
 // "calib.reprocess.status").
-#include <cmath>
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -49,7 +49,8 @@ int follow_reprocess(const DaemonArgs& c, std::int64_t job_id) {
   const bool terminal = isatty(STDOUT_FILENO) != 0 && !c.json;
   for (;;) {
     json r;
-    if (int e = call_daemon(c, Method::calib_reprocess_status, json::object(), &r); e != 0) return e;
+    if (int e = call_daemon(c, Method::calib_reprocess_status, json::object(), &r); e != 0)
+      return e;
     const json* job = nullptr;
     for (const auto& j : r["jobs"]) {
       if (j.value("job", 0) == job_id) job = &j;
@@ -63,7 +64,8 @@ int follow_reprocess(const DaemonArgs& c, std::int64_t job_id) {
     if (state == "done" || state == "failed") {
       if (terminal) fmt::print("\n");
       if (state == "failed") {
-        fmt::print(stderr, "plumbctl: reprocess job {} failed: {}\n", job_id, job->value("error", ""));
+        fmt::print(stderr, "plumbctl: reprocess job {} failed: {}\n", job_id,
+                   job->value("error", ""));
         return kExitUnavailable;
       }
       return kExitOk;
@@ -112,13 +114,16 @@ int run_reprocess_status(const DaemonArgs& c, const ReprocessStatusArgs& a) {
 
 void add_reprocess_status_command(CLI::App& calib, const DaemonGroup& g) {
   auto rsa = std::make_shared<ReprocessStatusArgs>();
-  auto* reproc = calib.add_subcommand(
-      "reprocess-status", "background re-correction jobs (calib apply --reprocess-from)\n"
-                          "  e.g. plumbctl calib reprocess-status L2-jy --follow");
+  auto* reproc =
+      calib.add_subcommand("reprocess-status",
+                           "background re-correction jobs (calib apply --reprocess-from)\n"
+                           "  e.g. plumbctl calib reprocess-status L2-jy --follow");
   reproc->add_option("SENSOR", rsa->sensor, "only this sensor");
-  reproc->add_flag("--follow", rsa->follow, "follow the latest job until it ends (bar or JSON lines)");
+  reproc->add_flag("--follow", rsa->follow,
+                   "follow the latest job until it ends (bar or JSON lines)");
   add_daemon_options(reproc, *g.args);
-  reproc->callback([a = g.args, rsa, code = g.exit_code] { *code = run_reprocess_status(*a, *rsa); });
+  reproc->callback(
+      [a = g.args, rsa, code = g.exit_code] { *code = run_reprocess_status(*a, *rsa); });
   reproc->footer(g.footer);
 }
 

@@ -1,19 +1,19 @@
 // SPDX-License-Identifier: Apache-2.0
 // plumbctl latest, watch and history: a sensor's samples from plumbd, the latest, live, or
 // over a time span (docs/protocol.md "latest", "watch", "history").
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "commands.hpp"
-#include "daemon_call.hpp"
-#include "daemon_commands.hpp"
 #include "csv_out.hpp"
+#include "daemon_call.hpp"
 #include "daemon_client.hpp"
+#include "daemon_commands.hpp"
 #include "plumb/protocol/framing.hpp"
 #include "plumb/time.hpp"
 #include "time_args.hpp"
@@ -28,22 +28,22 @@ using plumb::protocol::Method;
 void print_sample_row(const json& s, const std::string& note = {}) {
   fmt::print("{:<14} {:<20} {:>9} {:>9} {:>9} {:>9} {:>8} {:>6}{}\n", s.value("sensor", ""),
              local_of(s["utc_ns"]), num(s["x_deg"]), num(s["y_deg"]), num(s["xt_deg"]),
-             num(s["yt_deg"]), num(s["tilt_deg"]), s["calibration_id"].is_number() ? s["calibration_id"].dump() : "-",
-             note);
+             num(s["yt_deg"]), num(s["tilt_deg"]),
+             s["calibration_id"].is_number() ? s["calibration_id"].dump() : "-", note);
 }
 
 // "  [stale: taken 3m12s before the watch began]"
 std::string stale_note(std::int64_t age_ns) {
   const std::int64_t s = age_ns / plumb::kNsPerS;
-  std::string age = s >= 3600   ? fmt::format("{}h{:02}m", s / 3600, (s % 3600) / 60)
-                    : s >= 60   ? fmt::format("{}m{:02}s", s / 60, s % 60)
-                                : fmt::format("{:.1f}s", static_cast<double>(age_ns) / 1e9);
+  std::string age = s >= 3600 ? fmt::format("{}h{:02}m", s / 3600, (s % 3600) / 60)
+                    : s >= 60 ? fmt::format("{}m{:02}s", s / 60, s % 60)
+                              : fmt::format("{:.1f}s", static_cast<double>(age_ns) / 1e9);
   return fmt::format("  [stale: taken {} before the watch began]", age);
 }
 
 void print_sample_header() {
-  fmt::print("{:<14} {:<20} {:>9} {:>9} {:>9} {:>9} {:>8} {:>6}\n", "SENSOR", time_heading("TIME"), "x_deg",
-             "y_deg", "xt_deg", "yt_deg", "tilt_deg", "CALIB");
+  fmt::print("{:<14} {:<20} {:>9} {:>9} {:>9} {:>9} {:>8} {:>6}\n", "SENSOR", time_heading("TIME"),
+             "x_deg", "y_deg", "xt_deg", "yt_deg", "tilt_deg", "CALIB");
 }
 
 int run_latest(const DaemonArgs& c, const std::string& sensor) {
@@ -145,9 +145,10 @@ int run_history(const DaemonArgs& c, const HistoryCommandArgs& h) {
   const std::string ay = a.raw ? "y" : "yt";
   if (h.csv) {
     // calibration_id "2+3": the point mixes calibrations (docs/protocol.md "history").
-    fmt::print("utc,utc_ns,sensor,calibration_id,count,{0}_deg,{0}_min_deg,{0}_max_deg,{0}_std_deg,"
-               "{1}_deg,{1}_min_deg,{1}_max_deg,{1}_std_deg\n",
-               ax, ay);
+    fmt::print(
+        "utc,utc_ns,sensor,calibration_id,count,{0}_deg,{0}_min_deg,{0}_max_deg,{0}_std_deg,"
+        "{1}_deg,{1}_min_deg,{1}_max_deg,{1}_std_deg\n",
+        ax, ay);
     for (const auto& q : r["points"]) {
       fmt::print("{},{},{},{},{}", format_utc_iso(q["utc_ns"].get<std::int64_t>()),
                  q["utc_ns"].get<std::int64_t>(), csv_field(a.sensor), point_calibration(q),
@@ -175,8 +176,9 @@ int run_history(const DaemonArgs& c, const HistoryCommandArgs& h) {
                num(q[ay + "_deg"]), num(q[ay + "_std_deg"]), cal.empty() ? "-" : cal);
   }
   if (mixed) {
-    fmt::print("CALIB 2+3: the point mixes samples corrected with calibrations 2 and 3 (a "
-               "calibration was applied within it); use fewer --points or a narrower span\n");
+    fmt::print(
+        "CALIB 2+3: the point mixes samples corrected with calibrations 2 and 3 (a "
+        "calibration was applied within it); use fewer --points or a narrower span\n");
   }
   return kExitOk;
 }
@@ -186,12 +188,14 @@ int run_history(const DaemonArgs& c, const HistoryCommandArgs& h) {
 void add_latest_command(CLI::App& app, const DaemonGroup& g) {
   auto latest_sensor = std::make_shared<std::string>();
   auto* latest = app.add_subcommand(
-      "latest", "the latest sample of each sensor (raw and corrected)\n  e.g. plumbctl latest L1-wit --csv");
+      "latest",
+      "the latest sample of each sensor (raw and corrected)\n  e.g. plumbctl latest L1-wit --csv");
   latest->add_option("SENSOR", *latest_sensor, "only this sensor");
   add_daemon_options(latest, *g.args);
   latest->add_flag("--csv", g.args->csv, "CSV (columns as plumbctl export)")
       ->excludes(latest->get_option("--json"));
-  latest->callback([a = g.args, latest_sensor, code = g.exit_code] { *code = run_latest(*a, *latest_sensor); });
+  latest->callback(
+      [a = g.args, latest_sensor, code = g.exit_code] { *code = run_latest(*a, *latest_sensor); });
 
   latest->footer(g.footer);
 }
@@ -212,12 +216,15 @@ void add_watch_history_commands(CLI::App& app, const DaemonGroup& g) {
   auto* history = app.add_subcommand(
       "history",
       "a sensor's tilt over a time span, as N points; the first starts at the span's first "
-      "sample\n  e.g. plumbctl history L1-wit --from \"2026-12-17 21:40\" --to now --points 50 --csv");
+      "sample\n  e.g. plumbctl history L1-wit --from \"2026-12-17 21:40\" --to now --points 50 "
+      "--csv");
   history->add_option("SENSOR", ha->span.sensor, "sensor id")->required();
   history->add_option("--from", ha->span.from, "start (default -1d); TIME: " + time_forms_help());
   history->add_option("--to", ha->span.to, "end (same forms; default now)");
-  history->add_option("--points", ha->span.points, "about this many points (default 1000)")->check(CLI::Range(1, 100000));
-  history->add_flag("--raw", ha->span.raw, "raw device axes x_deg/y_deg instead of corrected xt_deg/yt_deg");
+  history->add_option("--points", ha->span.points, "about this many points (default 1000)")
+      ->check(CLI::Range(1, 100000));
+  history->add_flag("--raw", ha->span.raw,
+                    "raw device axes x_deg/y_deg instead of corrected xt_deg/yt_deg");
   auto* csv = history->add_flag(
       "--csv", ha->csv,
       "CSV: utc (RFC 3339 UTC, ms), utc_ns, sensor, calibration_id (2+3: mixed), count, ...");

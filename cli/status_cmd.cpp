@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 // plumbctl status, sensors and reload: plumbd's health, its sensors, and a configuration
 // reload (docs/protocol.md "status", "sensors", "reload").
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -39,17 +39,19 @@ int run_status(const DaemonArgs& c) {
   fmt::print("version {} (commit {})\n", d.value("version", "?"), d.value("commit", "?"));
   fmt::print("{}\n", h.value("summary", ""));
   if (!h.value("clock_synchronised", true)) {
-    fmt::print("clock UNSYNCHRONISED since {}: the kernel reports the wall clock not "
-               "synchronised (NTP not yet, or lost); UTC stamps carry quality bit 4 (16)\n",
-               local_of(h["clock_unsynchronised_since_utc_ns"]));
+    fmt::print(
+        "clock UNSYNCHRONISED since {}: the kernel reports the wall clock not "
+        "synchronised (NTP not yet, or lost); UTC stamps carry quality bit 4 (16)\n",
+        local_of(h["clock_unsynchronised_since_utc_ns"]));
   }
   if (const auto& rec = h["storage_recovery"]; rec.is_object()) {
-    fmt::print("storage recovered: corrupt database moved aside to {}; {} calibrations and {} "
-               "activations restored from {}\n",
-               rec.value("moved_aside", ""), rec.value("calibrations_restored", 0),
-               rec.value("activations_restored", 0),
-               rec["restored_from"].is_string() ? rec["restored_from"].get<std::string>()
-                                                : std::string("no export"));
+    fmt::print(
+        "storage recovered: corrupt database moved aside to {}; {} calibrations and {} "
+        "activations restored from {}\n",
+        rec.value("moved_aside", ""), rec.value("calibrations_restored", 0),
+        rec.value("activations_restored", 0),
+        rec["restored_from"].is_string() ? rec["restored_from"].get<std::string>()
+                                         : std::string("no export"));
     if (h.contains("uncalibrated_after_recovery") && !h["uncalibrated_after_recovery"].empty()) {
       std::vector<std::string> ids;
       for (const auto& id : h["uncalibrated_after_recovery"]) ids.push_back(id.get<std::string>());
@@ -94,8 +96,9 @@ int run_sensors(const DaemonArgs& c) {
                s.value("last_error", ""));
   }
   if (lost) {
-    fmt::print("LOST: uncalibrated after recovery: the database was corrupt and started anew, and "
-               "this calibration could not be restored from the export (plumbctl calib apply)\n");
+    fmt::print(
+        "LOST: uncalibrated after recovery: the database was corrupt and started anew, and "
+        "this calibration could not be restored from the export (plumbctl calib apply)\n");
   }
   return kExitOk;
 }
@@ -110,18 +113,21 @@ int run_reload(const DaemonArgs& c) {
 }  // namespace
 
 void add_status_commands(CLI::App& app, const DaemonGroup& g) {
-  auto* status = app.add_subcommand("status", "plumbd's health: sensors, storage, threads\n  e.g. plumbctl status --json");
+  auto* status = app.add_subcommand(
+      "status", "plumbd's health: sensors, storage, threads\n  e.g. plumbctl status --json");
   add_daemon_options(status, *g.args);
   status->callback([a = g.args, code = g.exit_code] { *code = run_status(*a); });
 
-  auto* sensors = app.add_subcommand("sensors", "every configured sensor and its state\n  e.g. plumbctl sensors --local");
+  auto* sensors = app.add_subcommand(
+      "sensors", "every configured sensor and its state\n  e.g. plumbctl sensors --local");
   add_daemon_options(sensors, *g.args);
   sensors->callback([a = g.args, code = g.exit_code] { *code = run_sensors(*a); });
   for (auto* cmd : {status, sensors}) cmd->footer(g.footer);
 }
 
 void add_reload_command(CLI::App& app, const DaemonGroup& g) {
-  auto* reload = app.add_subcommand("reload", "make plumbd re-read its configuration (admin)\n  e.g. plumbctl reload");
+  auto* reload = app.add_subcommand(
+      "reload", "make plumbd re-read its configuration (admin)\n  e.g. plumbctl reload");
   add_daemon_options(reload, *g.args);
   reload->callback([a = g.args, code = g.exit_code] { *code = run_reload(*a); });
   reload->footer(g.footer);

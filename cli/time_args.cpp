@@ -2,8 +2,9 @@
 // plumbctl's table times and command-line times (time_args.hpp).
 #include "time_args.hpp"
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+
+#include <CLI/CLI.hpp>
 
 #include "plumb/time.hpp"
 #include "plumb/time_text.hpp"

@@ -2,17 +2,17 @@
 // plumbctl tower, tower set-reference and tower history: per-level tilt and top
 // displacement, the tower's reference epoch, and the change since it over time
 // (docs/protocol.md "tower", "Tower reference epochs").
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <CLI/CLI.hpp>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "commands.hpp"
 #include "daemon_call.hpp"
-#include "daemon_commands.hpp"
 #include "daemon_client.hpp"
+#include "daemon_commands.hpp"
 #include "plumb/time.hpp"
 #include "time_args.hpp"
 
@@ -62,9 +62,10 @@ int run_tower(const DaemonArgs& c, const TowerArgs& a) {
                l.value("sensors", 0));
   }
   const auto& t = r["top"];
-  fmt::print("top displacement: dn {:.1f} mm, de {:.1f} mm (tower frame dx {:.1f} mm, dy {:.1f} mm)\n",
-             t.value("dn_m", 0.0) * 1000.0, t.value("de_m", 0.0) * 1000.0,
-             t.value("dx_t_m", 0.0) * 1000.0, t.value("dy_t_m", 0.0) * 1000.0);
+  fmt::print(
+      "top displacement: dn {:.1f} mm, de {:.1f} mm (tower frame dx {:.1f} mm, dy {:.1f} mm)\n",
+      t.value("dn_m", 0.0) * 1000.0, t.value("de_m", 0.0) * 1000.0, t.value("dx_t_m", 0.0) * 1000.0,
+      t.value("dy_t_m", 0.0) * 1000.0);
   if (r.contains("change")) {
     const auto& ch = r["change"];
     fmt::print("change since {} (base {}):\n", since_text(r["since"]), ch.value("base", ""));
@@ -143,8 +144,8 @@ int run_tower_history(const DaemonArgs& c, const TowerHistoryArgs& a) {
   fmt::print("tower {}, change since {} (base {}; {} points, step {} s)\n", r.value("tower", ""),
              since_text(r["since"]), r.value("base", ""), r["points"].size(),
              r.value("step_ns", std::int64_t{0}) / plumb::kNsPerS);
-  fmt::print("{:<20} {:>6} {:<6} {:>10} {:>10} {:>10} {:>10}\n", time_heading("TIME"), "COUNT", "LEVEL",
-             "dxt_deg", "dyt_deg", "top_dn_mm", "top_de_mm");
+  fmt::print("{:<20} {:>6} {:<6} {:>10} {:>10} {:>10} {:>10}\n", time_heading("TIME"), "COUNT",
+             "LEVEL", "dxt_deg", "dyt_deg", "top_dn_mm", "top_de_mm");
   for (const auto& q : r["points"]) {
     const auto& d = q["top_change"];
     for (const auto& l : q["levels"]) {
@@ -165,8 +166,9 @@ int run_tower_history(const DaemonArgs& c, const TowerHistoryArgs& a) {
 void add_tower_commands(CLI::App& app, const DaemonGroup& g) {
   auto ta = std::make_shared<TowerArgs>();
   auto* tower = app.add_subcommand(
-      "tower", "per-level tilt and top displacement now (and the change since a reference)\n"
-               "  e.g. plumbctl tower --since reference");
+      "tower",
+      "per-level tilt and top displacement now (and the change since a reference)\n"
+      "  e.g. plumbctl tower --since reference");
   tower->add_option("--since", ta->since,
                     "also the change since TIME (forms as for history --from) or since the stored "
                     "reference: --since reference");
@@ -178,12 +180,14 @@ void add_tower_commands(CLI::App& app, const DaemonGroup& g) {
       "  e.g. plumbctl tower set-reference \"2026-12-01 12:00\"");
   set_ref->add_option("TIME", *set_time, "the epoch (forms as for history --from); default now");
   add_daemon_options(set_ref, *g.args);
-  set_ref->callback(
-      [a = g.args, set_time, code = g.exit_code] { *code = run_tower_set_reference(*a, *set_time); });
+  set_ref->callback([a = g.args, set_time, code = g.exit_code] {
+    *code = run_tower_set_reference(*a, *set_time);
+  });
   auto tha = std::make_shared<TowerHistoryArgs>();
   auto* tower_hist = tower->add_subcommand(
-      "history", "the change since the reference over a time span, from the stored tower values\n"
-                 "  e.g. plumbctl tower history --from -7d --csv");
+      "history",
+      "the change since the reference over a time span, from the stored tower values\n"
+      "  e.g. plumbctl tower history --from -7d --csv");
   tower_hist->add_option("--from", tha->from, "start (forms as for history; default -1d)");
   tower_hist->add_option("--to", tha->to, "end (default now)");
   tower_hist->add_option("--since", tha->since, "reference (default) or a TIME");
@@ -192,7 +196,8 @@ void add_tower_commands(CLI::App& app, const DaemonGroup& g) {
   auto* tcsv = tower_hist->add_flag("--csv", tha->csv, "CSV, one line per point and level");
   add_daemon_options(tower_hist, *g.args);
   tcsv->excludes(tower_hist->get_option("--json"));
-  tower_hist->callback([a = g.args, tha, code = g.exit_code] { *code = run_tower_history(*a, *tha); });
+  tower_hist->callback(
+      [a = g.args, tha, code = g.exit_code] { *code = run_tower_history(*a, *tha); });
   tower->callback([tower, a = g.args, ta, code = g.exit_code] {
     if (!tower->get_subcommands().empty()) return;  // set-reference or history ran
     *code = run_tower(*a, *ta);

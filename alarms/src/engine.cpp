@@ -96,7 +96,8 @@ std::set<std::string> Engine::levels_of(const Item& item) const {
       // d(upper) - d(lower) integrates the slopes of the levels from lower to upper.
       const int lo = s.from_level.empty() ? 0 : level_index(s.from_level);
       const int hi = level_index(s.level);
-      for (int k = std::max(0, lo); k <= hi; ++k) out.insert(level_order_[static_cast<std::size_t>(k)]);
+      for (int k = std::max(0, lo); k <= hi; ++k)
+        out.insert(level_order_[static_cast<std::size_t>(k)]);
       break;
     }
     case Kind::disagreement:
@@ -212,9 +213,12 @@ std::vector<AlarmEvent> Engine::evaluate(std::int64_t mono_ns, std::int64_t utc_
     if (k == Kind::rate) {
       value = i->rate.per_hour(mono_ns);
     } else if (auto m = i->mean.mean(mono_ns)) {
-      if (k == Kind::tilt) value = tilt_magnitude_deg(*m);
-      else if (k == Kind::displacement) value = 1000.0 * std::hypot((*m)[0], (*m)[1]);
-      else value = std::hypot((*m)[0], (*m)[1]);
+      if (k == Kind::tilt)
+        value = tilt_magnitude_deg(*m);
+      else if (k == Kind::displacement)
+        value = 1000.0 * std::hypot((*m)[0], (*m)[1]);
+      else
+        value = std::hypot((*m)[0], (*m)[1]);
     }
     i->suspect = false;
     for (const auto& l : levels_of(*i)) i->suspect = i->suspect || suspect_levels.count(l) > 0;
@@ -255,10 +259,20 @@ Counts Engine::counts() const {
   for (const auto& i : items_) {
     ++c.configured;
     switch (i->eval.status().state()) {
-      case State::ok: break;
-      case State::warn: ++c.warn; ++c.active; break;
-      case State::alarm: ++c.alarm; ++c.active; break;
-      case State::acknowledged: ++c.acknowledged; ++c.active; break;
+      case State::ok:
+        break;
+      case State::warn:
+        ++c.warn;
+        ++c.active;
+        break;
+      case State::alarm:
+        ++c.alarm;
+        ++c.active;
+        break;
+      case State::acknowledged:
+        ++c.acknowledged;
+        ++c.active;
+        break;
     }
   }
   return c;

@@ -135,7 +135,8 @@ std::optional<Change> Evaluator::update(std::int64_t mono_ns, std::int64_t utc_n
 Result<Change> Evaluator::acknowledge(std::int64_t utc_ns, const std::string& who,
                                       const std::string& reason) {
   if (status_.severity == Severity::ok) {
-    return fail(Errc::invalid_argument, "the alarm is not active (state ok): nothing to acknowledge");
+    return fail(Errc::invalid_argument,
+                "the alarm is not active (state ok): nothing to acknowledge");
   }
   if (status_.acknowledged) {
     return fail(Errc::invalid_argument,

@@ -7,14 +7,15 @@
 namespace plumb::alarms {
 namespace {
 
-constexpr std::array<Kind, 6> kKinds{Kind::plumbness,    Kind::tilt,         Kind::displacement,
-                                     Kind::rate,         Kind::disagreement, Kind::silent};
+constexpr std::array<Kind, 6> kKinds{Kind::plumbness, Kind::tilt,         Kind::displacement,
+                                     Kind::rate,      Kind::disagreement, Kind::silent};
 
 // docs/alarms.md "Presets": the figures of the tower standards, as ratios of horizontal
 // offset to vertical distance. Presets for the site engineer to confirm, not advice.
 constexpr std::array<Preset, 4> kPresets{{
-    {"tia-222-plumbness", 0.0025, "TIA-222: horizontal offset at most 0.25 % of the vertical "
-                                  "distance between two elevations"},
+    {"tia-222-plumbness", 0.0025,
+     "TIA-222: horizontal offset at most 0.25 % of the vertical "
+     "distance between two elevations"},
     {"eia-222-d-guyed", 1.0 / 400.0, "EIA-222-D: guyed tower plumbness 1:400"},
     {"eia-222-d-self-supporting", 1.0 / 250.0, "EIA-222-D: self-supporting tower plumbness 1:250"},
     {"eia-222-d-guyed-linearity", 1.0 / 1000.0, "EIA-222-D: guyed tower linearity 1:1000"},
@@ -24,12 +25,18 @@ constexpr std::array<Preset, 4> kPresets{{
 
 const char* to_string(Kind k) noexcept {
   switch (k) {
-    case Kind::plumbness: return "plumbness";
-    case Kind::tilt: return "tilt";
-    case Kind::displacement: return "displacement";
-    case Kind::rate: return "rate";
-    case Kind::disagreement: return "disagreement";
-    case Kind::silent: return "silent";
+    case Kind::plumbness:
+      return "plumbness";
+    case Kind::tilt:
+      return "tilt";
+    case Kind::displacement:
+      return "displacement";
+    case Kind::rate:
+      return "rate";
+    case Kind::disagreement:
+      return "disagreement";
+    case Kind::silent:
+      return "silent";
   }
   return "?";
 }
@@ -43,12 +50,18 @@ std::optional<Kind> kind_from_string(std::string_view s) noexcept {
 
 const char* unit_of(Kind k) noexcept {
   switch (k) {
-    case Kind::plumbness: return "m/m";
-    case Kind::tilt: return "deg";
-    case Kind::displacement: return "mm";
-    case Kind::rate: return "deg/h";
-    case Kind::disagreement: return "deg";
-    case Kind::silent: return "s";
+    case Kind::plumbness:
+      return "m/m";
+    case Kind::tilt:
+      return "deg";
+    case Kind::displacement:
+      return "mm";
+    case Kind::rate:
+      return "deg/h";
+    case Kind::disagreement:
+      return "deg";
+    case Kind::silent:
+      return "s";
   }
   return "?";
 }
@@ -59,9 +72,12 @@ bool is_structural(Kind k) noexcept {
 
 const char* to_string(Severity s) noexcept {
   switch (s) {
-    case Severity::ok: return "ok";
-    case Severity::warn: return "warn";
-    case Severity::alarm: return "alarm";
+    case Severity::ok:
+      return "ok";
+    case Severity::warn:
+      return "warn";
+    case Severity::alarm:
+      return "alarm";
   }
   return "?";
 }
@@ -75,10 +91,14 @@ std::optional<Severity> severity_from_string(std::string_view s) noexcept {
 
 const char* to_string(State s) noexcept {
   switch (s) {
-    case State::ok: return "ok";
-    case State::warn: return "warn";
-    case State::alarm: return "alarm";
-    case State::acknowledged: return "acknowledged";
+    case State::ok:
+      return "ok";
+    case State::warn:
+      return "warn";
+    case State::alarm:
+      return "alarm";
+    case State::acknowledged:
+      return "acknowledged";
   }
   return "?";
 }

@@ -102,7 +102,8 @@ std::string kind_names() {
 
 std::string preset_names() {
   std::string s;
-  for (const auto& p : alarms::plumbness_presets()) s += (s.empty() ? "" : ", ") + std::string(p.name);
+  for (const auto& p : alarms::plumbness_presets())
+    s += (s.empty() ? "" : ", ") + std::string(p.name);
   return s;
 }
 
@@ -180,8 +181,8 @@ void read_sensor_keys(Keys& r, const Config& c, AlarmSpec& a) {
     }
     if (ids.size() != 2) {
       r.add(nullptr, "sensors",
-            fmt::format("missing; level '{}' has {} sensors, so name the two to compare",
-                        a.level, ids.size()));
+            fmt::format("missing; level '{}' has {} sensors, so name the two to compare", a.level,
+                        ids.size()));
       return;
     }
   }
@@ -340,9 +341,9 @@ void read_alarm_config(const toml::table& root, Config& c, std::vector<AlarmProb
     r.finish();
     if (!a.id.empty()) {
       if (auto [it, fresh] = seen.emplace(a.id, a.line); !fresh) {
-        problems.push_back({a.line, key + ".id",
-                            fmt::format("duplicate alarm id '{}' (first at line {})", a.id,
-                                        it->second)});
+        problems.push_back(
+            {a.line, key + ".id",
+             fmt::format("duplicate alarm id '{}' (first at line {})", a.id, it->second)});
       }
     }
     c.alarms.push_back(std::move(a));

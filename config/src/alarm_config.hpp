@@ -3,10 +3,10 @@
 // (docs/alarms.md "Configuration"). Private to plumb::config: config.cpp calls it.
 #pragma once
 
+#include <toml++/toml.h>
+
 #include <string>
 #include <vector>
-
-#include <toml++/toml.h>
 
 #include "plumb/config/config.hpp"
 
@@ -14,7 +14,7 @@ namespace plumb::config::detail {
 
 struct AlarmProblem {
   int line = 0;
-  std::string key;   // "alarm[0].kind"; empty for a message about the file
+  std::string key;  // "alarm[0].kind"; empty for a message about the file
   std::string what;
 };
 

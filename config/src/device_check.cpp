@@ -24,7 +24,8 @@ std::vector<std::string> device_warnings(const Config& cfg) {
         "{}:{}: key '{}.device': warning: serial device {} {} now; plumbd starts anyway and "
         "retries the port (an adapter plugged in later is used)",
         cfg.source, line_of_key(b, "device"), b.key, dev,
-        e == ENOENT ? std::string("does not exist") : fmt::format("cannot be read ({})", std::strerror(e))));
+        e == ENOENT ? std::string("does not exist")
+                    : fmt::format("cannot be read ({})", std::strerror(e))));
   }
   return out;
 }

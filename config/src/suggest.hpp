@@ -16,7 +16,8 @@ std::size_t edit_distance(std::string_view a, std::string_view b);
 
 // The candidate nearest `word` when close enough to be a typo: at most 1 edit for words of
 // up to 5 characters, 2 up to 10, else 3. Ties: the first candidate.
-std::optional<std::string> nearest(std::string_view word, const std::vector<std::string>& candidates);
+std::optional<std::string> nearest(std::string_view word,
+                                   const std::vector<std::string>& candidates);
 
 // "; did you mean 'K'?" or "".
 std::string did_you_mean(std::string_view word, const std::vector<std::string>& candidates);

@@ -141,7 +141,8 @@ void read_uplink(const toml::node& node, std::string_view tower_id, Uplink& u,
   k.unknown();
   if (!u.enabled) return;
   const int line = u.line;
-  if (u.broker_host.empty()) problem(line, "uplink.broker_host", "required (the broker's host name or address)");
+  if (u.broker_host.empty())
+    problem(line, "uplink.broker_host", "required (the broker's host name or address)");
   if (u.client_id.empty()) u.client_id = fmt::format("plumb-{}", tower_id);
   if (u.name.empty()) problem(line, "uplink.name", "must not be empty");
   if (u.topic_prefix.empty() || u.topic_prefix.find_first_of("+#") != std::string::npos ||

@@ -2,10 +2,11 @@
 // Reads the [uplink] table (uplink_config.cpp), called from settings_reader.cpp's read_sections.
 #pragma once
 
+#include <toml++/toml.h>
+
 #include <functional>
 #include <string>
 #include <string_view>
-#include <toml++/toml.h>
 
 #include "plumb/config/uplink.hpp"
 

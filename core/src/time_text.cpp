@@ -4,8 +4,8 @@
 
 #include <fmt/format.h>
 
-#include <chrono>
 #include <cerrno>
+#include <chrono>
 #include <cstdlib>
 #include <ctime>
 #include <limits>
@@ -108,14 +108,25 @@ Result<std::int64_t> parse_relative(std::string_view text, std::string_view rel,
       ++i;
     }
     if (i == start) return bad(text, fmt::format("expected a number at '{}'", rel.substr(i)));
-    if (i >= rel.size()) return bad(text, fmt::format("the amount {} has no unit (s, m, h, d, w)", n));
+    if (i >= rel.size())
+      return bad(text, fmt::format("the amount {} has no unit (s, m, h, d, w)", n));
     std::int64_t unit_s = 0;
     switch (rel[i]) {
-      case 's': unit_s = 1; break;
-      case 'm': unit_s = 60; break;
-      case 'h': unit_s = 3600; break;
-      case 'd': unit_s = 86'400; break;
-      case 'w': unit_s = 7 * 86'400; break;
+      case 's':
+        unit_s = 1;
+        break;
+      case 'm':
+        unit_s = 60;
+        break;
+      case 'h':
+        unit_s = 3600;
+        break;
+      case 'd':
+        unit_s = 86'400;
+        break;
+      case 'w':
+        unit_s = 7 * 86'400;
+        break;
       default:
         return bad(text, fmt::format("unknown unit '{}' (s, m, h, d, w)", rel[i]));
     }
@@ -224,8 +235,8 @@ Result<std::int64_t> parse_absolute(std::string_view text, bool local) {
     if (!t) return bad(text, "not a time of the local zone");
     utc_s = *t;
   } else {
-    utc_s = days.time_since_epoch().count() * 86'400LL + c.hour * 3600LL + c.minute * 60LL +
-            c.second;
+    utc_s =
+        days.time_since_epoch().count() * 86'400LL + c.hour * 3600LL + c.minute * 60LL + c.second;
   }
   constexpr std::int64_t kMaxS = std::numeric_limits<std::int64_t>::max() / kNsPerS - 1;
   if (utc_s > kMaxS || utc_s < -kMaxS) return bad(text, "outside 1678..2262");
@@ -239,7 +250,9 @@ std::string format_rfc3339_utc_ms(std::int64_t utc_ns) {
   return fmt::format("{}.{:03}Z", date_time(c, 'T'), c.frac_ns / kNsPerMs);
 }
 
-std::string format_table_utc(std::int64_t utc_ns) { return date_time(civil_utc(utc_ns), ' ') + "Z"; }
+std::string format_table_utc(std::int64_t utc_ns) {
+  return date_time(civil_utc(utc_ns), ' ') + "Z";
+}
 
 std::string format_compact_utc(std::int64_t utc_ns) {
   const Civil c = civil_utc(utc_ns);

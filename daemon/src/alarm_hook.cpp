@@ -126,8 +126,9 @@ std::string AlarmHook::run_one(const HookRun& run) {
   if (rc != 0) {
     return fmt::format("on_alarm {} could not be started: {}", path, std::strerror(rc));
   }
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::milliseconds(static_cast<std::int64_t>(settings_.timeout_s * 1000));
+  const auto deadline =
+      std::chrono::steady_clock::now() +
+      std::chrono::milliseconds(static_cast<std::int64_t>(settings_.timeout_s * 1000));
   int status = 0;
   auto pause = std::chrono::milliseconds(1);
   for (;;) {

@@ -22,9 +22,12 @@ constexpr std::int64_t kMinEvalIntervalNs = 200 * kNsPerMs;
 
 storage::EventKind event_kind(alarms::ChangeKind k) {
   switch (k) {
-    case alarms::ChangeKind::raised: return storage::EventKind::alarm_raised;
-    case alarms::ChangeKind::cleared: return storage::EventKind::alarm_cleared;
-    case alarms::ChangeKind::acknowledged: return storage::EventKind::alarm_acknowledged;
+    case alarms::ChangeKind::raised:
+      return storage::EventKind::alarm_raised;
+    case alarms::ChangeKind::cleared:
+      return storage::EventKind::alarm_cleared;
+    case alarms::ChangeKind::acknowledged:
+      return storage::EventKind::alarm_acknowledged;
   }
   return storage::EventKind::alarm_raised;
 }
@@ -154,14 +157,16 @@ void AlarmMonitor::reconfigure(const config::Config& cfg, std::int64_t now_mono_
       if (auto rows = reader->alarm_states()) {
         stored = std::move(*rows);
       } else {
-        spdlog::error("alarms: cannot read their stored states ({}): alarms added by the "
-                      "reload start as ok",
-                      rows.error().message);
+        spdlog::error(
+            "alarms: cannot read their stored states ({}): alarms added by the "
+            "reload start as ok",
+            rows.error().message);
       }
     } else {
-      spdlog::error("alarms: cannot read their stored states from {} ({}): alarms added by "
-                    "the reload start as ok",
-                    cfg.storage.path, reader.error().message);
+      spdlog::error(
+          "alarms: cannot read their stored states from {} ({}): alarms added by "
+          "the reload start as ok",
+          cfg.storage.path, reader.error().message);
     }
   }
   std::unique_ptr<AlarmHook> old_hook;
@@ -210,15 +215,15 @@ void AlarmMonitor::reconfigure(const config::Config& cfg, std::int64_t now_mono_
 std::unique_ptr<AlarmHook> AlarmMonitor::make_hook(const alarms::HookSettings& settings) {
   if (settings.command.empty()) return nullptr;
   auto emit = emit_;
-  return std::make_unique<AlarmHook>(
-      settings, [emit](const std::string& id, const std::string& message) {
-        spdlog::error("alarm {}: {}", id, message);
-        storage::Event e;
-        e.time = now();
-        e.kind = storage::EventKind::alarm_hook_failed;
-        e.detail = json{{"id", id}, {"message", message}}.dump();
-        emit(std::move(e));
-      });
+  return std::make_unique<AlarmHook>(settings,
+                                     [emit](const std::string& id, const std::string& message) {
+                                       spdlog::error("alarm {}: {}", id, message);
+                                       storage::Event e;
+                                       e.time = now();
+                                       e.kind = storage::EventKind::alarm_hook_failed;
+                                       e.detail = json{{"id", id}, {"message", message}}.dump();
+                                       emit(std::move(e));
+                                     });
 }
 
 void AlarmMonitor::set_reference(const std::optional<storage::TowerReference>& ref,
@@ -238,9 +243,10 @@ void AlarmMonitor::apply_reference_locked(const config::Config& cfg) {
   std::vector<model::LevelSlope> slopes;
   alarms::TowerValues tv;
   if (reference_->levels.size() != cfg.levels.size()) {
-    spdlog::warn("alarms: the tower reference {} has {} levels, the tower {}: alarms against "
-                 "the reference are not evaluated until a new reference is set",
-                 reference_->id, reference_->levels.size(), cfg.levels.size());
+    spdlog::warn(
+        "alarms: the tower reference {} has {} levels, the tower {}: alarms against "
+        "the reference are not evaluated until a new reference is set",
+        reference_->id, reference_->levels.size(), cfg.levels.size());
     engine_->set_reference(std::nullopt);
     return;
   }
@@ -326,7 +332,7 @@ void AlarmMonitor::evaluate(std::int64_t mono_ns, storage::Writer& writer) {
 }
 
 std::future<storage::SqlStatus> AlarmMonitor::record(const alarms::AlarmEvent& ev,
-                                                    storage::Writer& writer) {
+                                                     storage::Writer& writer) {
   // Called with mu_ held.
   const alarms::AlarmSpec& spec = *ev.spec;
   alarms::AlarmStatus status;
@@ -338,8 +344,8 @@ std::future<storage::SqlStatus> AlarmMonitor::record(const alarms::AlarmEvent& e
     }
   }
   const auto& c = ev.change;
-  const auto log_level = c.kind == alarms::ChangeKind::raised ? spdlog::level::warn
-                                                              : spdlog::level::info;
+  const auto log_level =
+      c.kind == alarms::ChangeKind::raised ? spdlog::level::warn : spdlog::level::info;
   spdlog::log(log_level, "alarm {} ({}): {} -> {}, value {:.6g} {} (limit {:.6g})", spec.id,
               alarms::to_string(spec.kind), alarms::to_string(c.previous),
               alarms::to_string(c.state), c.value, alarms::unit_of(spec.kind), c.limit);
@@ -366,8 +372,7 @@ std::future<storage::SqlStatus> AlarmMonitor::record(const alarms::AlarmEvent& e
 }
 
 Result<AlarmAck> AlarmMonitor::acknowledge(const std::string& id, const std::string& who,
-                                           const std::string& reason,
-                                           storage::Writer& writer) {
+                                           const std::string& reason, storage::Writer& writer) {
   std::lock_guard lk(mu_);
   auto ev = engine_->acknowledge(id, utc_ns(), who, reason);
   if (!ev) return unexpected(std::move(ev).error());

@@ -33,8 +33,8 @@ json row_json(const AlarmRow& a) {
             {"alarm_limit", opt(s.alarm_limit)},
             {"unit", alarms::unit_of(s.kind)},
             {"since_utc_ns", st.since_utc_ns},
-            {"since_utc", st.since_utc_ns != 0 ? json(storage::format_utc_ns(st.since_utc_ns))
-                                               : json(nullptr)},
+            {"since_utc",
+             st.since_utc_ns != 0 ? json(storage::format_utc_ns(st.since_utc_ns)) : json(nullptr)},
             {"hysteresis", s.hysteresis},
             {"persistence_s", s.persistence_s},
             {"suspect", a.suspect}};
@@ -81,7 +81,8 @@ std::string alarms_reply(const protocol::Request& r, Runtime& runtime) {
 std::optional<std::string> prepare_alarm_ack(SlowRequest& q, Runtime& runtime) {
   const auto& r = q.request;
   AlarmMonitor* m = runtime.alarms();
-  if (m == nullptr) return protocol::error_reply(r.id_json, protocol::ErrorCode::unavailable, "stopping");
+  if (m == nullptr)
+    return protocol::error_reply(r.id_json, protocol::ErrorCode::unavailable, "stopping");
   auto acked = m->acknowledge(r.alarm_id, q.peer, r.reason, runtime.writer());
   if (!acked) {
     const auto code = acked.error().code == Errc::not_found ? protocol::ErrorCode::not_found
@@ -99,7 +100,8 @@ std::optional<std::string> answer_alarm_ack(SlowRequest& q, const std::atomic<bo
   const auto& r = q.request;
   if (r.method != protocol::Method::alarms_ack) return std::nullopt;
   auto& f = q.stored_status;
-  if (!f.valid()) return protocol::error_reply(r.id_json, protocol::ErrorCode::internal, "no storage command");
+  if (!f.valid())
+    return protocol::error_reply(r.id_json, protocol::ErrorCode::internal, "no storage command");
   // In slices, so that a stopping daemon does not wait out the whole storage_wait.
   const auto deadline = std::chrono::steady_clock::now() + q.storage_wait;
   while (f.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready) {
@@ -131,9 +133,10 @@ void alarm_reference_changed(const SlowRequest& q, storage::Reader* reader, Runt
   if (m == nullptr || reader == nullptr || !q.config) return;
   auto ref = reader->tower_reference(q.config->tower.id);
   if (!ref) {
-    spdlog::error("alarms: cannot read the new tower reference ({}); alarms against the "
-                  "reference use it after the next restart",
-                  ref.error().message);
+    spdlog::error(
+        "alarms: cannot read the new tower reference ({}); alarms against the "
+        "reference use it after the next restart",
+        ref.error().message);
     return;
   }
   m->set_reference(*ref, *q.config);

@@ -217,9 +217,9 @@ struct Refusal {
 };
 
 json job_json(const storage::ReprocessJob& j) {
-  const double fraction =
-      j.total_rows > 0 ? static_cast<double>(j.done_rows) / static_cast<double>(j.total_rows)
-                       : (j.state == "done" ? 1.0 : 0.0);
+  const double fraction = j.total_rows > 0
+                              ? static_cast<double>(j.done_rows) / static_cast<double>(j.total_rows)
+                              : (j.state == "done" ? 1.0 : 0.0);
   return {{"job", j.id},
           {"sensor", j.sensor_id},
           {"calibration_id", j.calibration_id},
@@ -312,14 +312,14 @@ std::string session_add(SlowRequest& q, storage::Reader* rd, Runtime& runtime,
   o.max_sigma_deg = q.config->calibration.max_sigma_deg;
   if (r.window_s) o.window_s = *r.window_s;           // docs/calibration.md §4
   if (r.group_gap_s) o.group_gap_s = *r.group_gap_s;  // docs/calibration.md "Grouping", 120 s
-  o.sensor_type =
-      sc->type == config::SensorType::atan ? model::SensorType::atan_type : model::SensorType::asin_type;
+  o.sensor_type = sc->type == config::SensorType::atan ? model::SensorType::atan_type
+                                                       : model::SensorType::asin_type;
   if (!r.layout_points.empty()) o.layout = r.layout_points;
   const auto format = r.format == "gsi"   ? model::ObservationFormat::gsi
                       : r.format == "csv" ? model::ObservationFormat::csv
                                           : model::ObservationFormat::auto_detect;
-  auto table = model::compute_field_session(q.file_content, r.file_name, format, mark_times,
-                                            *readings, o);
+  auto table =
+      model::compute_field_session(q.file_content, r.file_name, format, mark_times, *readings, o);
   if (!table) {
     return err(r, ErrorCode::session_rejected,
                fmt::format("{}: {} (nothing stored)", r.file_name, table.error().message));
@@ -369,10 +369,10 @@ struct UsedSession {
   model::FieldSessionTable table;
 };
 
-Result<std::vector<UsedSession>, Refusal> used_sessions(const SlowRequest& q,
-                                                         storage::Reader* rd) {
+Result<std::vector<UsedSession>, Refusal> used_sessions(const SlowRequest& q, storage::Reader* rd) {
   const auto& r = q.request;
-  if (rd == nullptr) return unexpected(Refusal{ErrorCode::storage_error, "the database cannot be opened"});
+  if (rd == nullptr)
+    return unexpected(Refusal{ErrorCode::storage_error, "the database cannot be opened"});
   std::vector<storage::CalibrationSession> chosen;
   if (r.session_ids.empty()) {
     auto all = rd->sessions(r.sensor);
@@ -384,9 +384,9 @@ Result<std::vector<UsedSession>, Refusal> used_sessions(const SlowRequest& q,
       if (!s) return unexpected(Refusal{ErrorCode::storage_error, s.error().message});
       if (!*s) return unexpected(Refusal{ErrorCode::not_found, fmt::format("no session {}", id)});
       if ((*s)->sensor_id != r.sensor) {
-        return unexpected(Refusal{ErrorCode::invalid_params,
-                                  fmt::format("session {} is of sensor {}, not {}", id,
-                                              (*s)->sensor_id, r.sensor)});
+        return unexpected(Refusal{
+            ErrorCode::invalid_params,
+            fmt::format("session {} is of sensor {}, not {}", id, (*s)->sensor_id, r.sensor)});
       }
       chosen.push_back(**s);
     }
@@ -397,15 +397,16 @@ Result<std::vector<UsedSession>, Refusal> used_sessions(const SlowRequest& q,
     if (!files) return unexpected(Refusal{ErrorCode::storage_error, files.error().message});
     if (files->empty()) {
       if (!r.session_ids.empty()) {
-        return unexpected(Refusal{ErrorCode::session_rejected,
-                                  fmt::format("session {} has no job file yet (calib session add)", s.id)});
+        return unexpected(
+            Refusal{ErrorCode::session_rejected,
+                    fmt::format("session {} has no job file yet (calib session add)", s.id)});
       }
       continue;  // all sessions: those without a file are not part of the solve
     }
     auto table = model::field_session_from_json(files->back().result_json);
     if (!table) {
-      return unexpected(Refusal{ErrorCode::internal, fmt::format("session {}: stored table: {}", s.id,
-                                                                 table.error().message)});
+      return unexpected(Refusal{ErrorCode::internal, fmt::format("session {}: stored table: {}",
+                                                                 s.id, table.error().message)});
     }
     out.push_back({s, files->back(), std::move(*table)});
   }
@@ -441,16 +442,21 @@ Pairs make_pairs(const std::vector<UsedSession>& used, const std::vector<std::st
         auto row = rows[k++];
         if (several) row.id = fmt::format("{}.{}", u.session.id, row.id);
         pair_id = row.id;
-        p.pairs.push_back({{"session", row.id},
-                           {"measured_pitch_deg", row.measured_pitch_deg},
-                           {"measured_roll_deg", row.measured_roll_deg},
-                           {"geodetic_pitch_deg", row.geodetic_pitch_deg},
-                           {"geodetic_roll_deg", row.geodetic_roll_deg},
-                           {"measured_pitch_std_deg", row.measured_pitch_std_deg ? json(*row.measured_pitch_std_deg) : json(nullptr)},
-                           {"measured_roll_std_deg", row.measured_roll_std_deg ? json(*row.measured_roll_std_deg) : json(nullptr)},
-                           {"geodetic_pitch_sigma_deg", row.geodetic_pitch_sigma_deg ? json(*row.geodetic_pitch_sigma_deg) : json(nullptr)},
-                           {"geodetic_roll_sigma_deg", row.geodetic_roll_sigma_deg ? json(*row.geodetic_roll_sigma_deg) : json(nullptr)},
-                           {"temperature_c", row.temperature_c ? json(*row.temperature_c) : json(nullptr)}});
+        p.pairs.push_back(
+            {{"session", row.id},
+             {"measured_pitch_deg", row.measured_pitch_deg},
+             {"measured_roll_deg", row.measured_roll_deg},
+             {"geodetic_pitch_deg", row.geodetic_pitch_deg},
+             {"geodetic_roll_deg", row.geodetic_roll_deg},
+             {"measured_pitch_std_deg",
+              row.measured_pitch_std_deg ? json(*row.measured_pitch_std_deg) : json(nullptr)},
+             {"measured_roll_std_deg",
+              row.measured_roll_std_deg ? json(*row.measured_roll_std_deg) : json(nullptr)},
+             {"geodetic_pitch_sigma_deg",
+              row.geodetic_pitch_sigma_deg ? json(*row.geodetic_pitch_sigma_deg) : json(nullptr)},
+             {"geodetic_roll_sigma_deg",
+              row.geodetic_roll_sigma_deg ? json(*row.geodetic_roll_sigma_deg) : json(nullptr)},
+             {"temperature_c", row.temperature_c ? json(*row.temperature_c) : json(nullptr)}});
         p.rows.push_back(std::move(row));
       }
       positions.push_back({{"position", pos.index + 1},
@@ -466,16 +472,17 @@ Pairs make_pairs(const std::vector<UsedSession>& used, const std::vector<std::st
     for (const auto& g : gates) {
       p.gate_failures.push_back(fmt::format("session {}: {}", u.session.id, g.message));
     }
-    p.sessions.push_back({{"session", u.session.id},
-                          {"sensor", u.session.sensor_id},
-                          {"label", u.session.label},
-                          {"start_utc_ns", u.session.start_utc_ns},
-                          {"end_utc_ns", u.session.end_utc_ns},
-                          {"file", {{"file", u.file.id}, {"name", u.file.name}, {"sha256", u.file.sha256}}},
-                          {"grouping", model::to_string(u.table.grouping)},
-                          {"grouping_note", u.table.grouping_note},
-                          {"positions", positions},
-                          {"gates", gates_json(gates)}});
+    p.sessions.push_back(
+        {{"session", u.session.id},
+         {"sensor", u.session.sensor_id},
+         {"label", u.session.label},
+         {"start_utc_ns", u.session.start_utc_ns},
+         {"end_utc_ns", u.session.end_utc_ns},
+         {"file", {{"file", u.file.id}, {"name", u.file.name}, {"sha256", u.file.sha256}}},
+         {"grouping", model::to_string(u.table.grouping)},
+         {"grouping_note", u.table.grouping_note},
+         {"positions", positions},
+         {"gates", gates_json(gates)}});
   }
   return p;
 }
@@ -509,7 +516,7 @@ std::string apply_sessions(SlowRequest& q, storage::Reader* rd, Runtime& runtime
   const model::EstimatorOptions eo;
   auto rep = model::estimate_calibration(p.rows, eo);
   if (!rep) return err(r, ErrorCode::calibration_rejected, rep.error().message);
-  const auto kind = r.calibration.model.empty()   ? rep->recommended
+  const auto kind = r.calibration.model.empty()         ? rep->recommended
                     : r.calibration.model == "mounting" ? model::CalibrationModelKind::mounting
                                                         : model::CalibrationModelKind::additive;
   auto cal = model::calibration_from_report(*rep, kind, "");
@@ -519,17 +526,15 @@ std::string apply_sessions(SlowRequest& q, storage::Reader* rd, Runtime& runtime
   c.model = model::to_string(kind);
   namespace pp = protocol;  // the stored parameter names (calibration_document.hpp)
   if (kind == model::CalibrationModelKind::additive) {
-    c.parameters = {
-        {std::string(pp::kParamPitchCorrectionDeg), cal->pitch_correction_deg,
-         rep->additive.pitch.se_deg},
-        {std::string(pp::kParamRollCorrectionDeg), cal->roll_correction_deg,
-         rep->additive.roll.se_deg}};
+    c.parameters = {{std::string(pp::kParamPitchCorrectionDeg), cal->pitch_correction_deg,
+                     rep->additive.pitch.se_deg},
+                    {std::string(pp::kParamRollCorrectionDeg), cal->roll_correction_deg,
+                     rep->additive.roll.se_deg}};
   } else {
     const auto& m = rep->mounting;
-    c.parameters = {
-        {std::string(pp::kParamYawDeg), cal->yaw_deg, m.yaw_se_deg.value_or(0.0)},
-        {std::string(pp::kParamOffsetXDeg), cal->offset_x_deg, m.offset_pitch_se_deg},
-        {std::string(pp::kParamOffsetYDeg), cal->offset_y_deg, m.offset_roll_se_deg}};
+    c.parameters = {{std::string(pp::kParamYawDeg), cal->yaw_deg, m.yaw_se_deg.value_or(0.0)},
+                    {std::string(pp::kParamOffsetXDeg), cal->offset_x_deg, m.offset_pitch_se_deg},
+                    {std::string(pp::kParamOffsetYDeg), cal->offset_y_deg, m.offset_roll_se_deg}};
   }
   json sessions = json::array();
   for (const auto& u : *used) {
@@ -554,7 +559,8 @@ std::string apply_sessions(SlowRequest& q, storage::Reader* rd, Runtime& runtime
     reason += "; gates overridden:";
     for (const auto& o : r.overrides) reason += " " + o;
   }
-  if (!runtime.with_writer([&](storage::Writer& w) { q.stored = w.add_calibration(c, true, reason); }))
+  if (!runtime.with_writer(
+          [&](storage::Writer& w) { q.stored = w.add_calibration(c, true, reason); }))
     return err(r, ErrorCode::unavailable, "storage is stopping");
   if (!wait_writer(q.stored, q, stopping)) return timeout(q);
   std::string reply = apply_stored(q, q.stored.get(), runtime);

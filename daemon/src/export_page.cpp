@@ -18,14 +18,15 @@ std::string export_page(const protocol::Request& r, storage::Reader* rd) {
   }
   // Samples are unique per (utc_ns, sensor) (docs/storage.md §2), so the last time of a page
   // is an exact cursor: the next page starts 1 ns after it.
-  const std::int64_t lo = r.after_utc_ns ? std::max(r.from_utc_ns, *r.after_utc_ns + 1)
-                                         : r.from_utc_ns;
+  const std::int64_t lo =
+      r.after_utc_ns ? std::max(r.from_utc_ns, *r.after_utc_ns + 1) : r.from_utc_ns;
   storage::SqlResult<std::vector<storage::StoredSample>> rows =
       std::vector<storage::StoredSample>{};
   if (lo < r.to_utc_ns) {
     // One more than the page: whether another page follows, without an empty last request.
     rows = rd->samples(r.sensor, lo, r.to_utc_ns, r.limit + 1);
-    if (!rows) return protocol::error_reply(r.id_json, ErrorCode::storage_error, rows.error().message);
+    if (!rows)
+      return protocol::error_reply(r.id_json, ErrorCode::storage_error, rows.error().message);
   }
   const bool more = static_cast<std::int64_t>(rows->size()) > r.limit;
   if (more) rows->resize(static_cast<std::size_t>(r.limit));
@@ -36,14 +37,15 @@ std::string export_page(const protocol::Request& r, storage::Reader* rd) {
     const auto& row = (*rows)[i];
     std::string one = sample_json(row.sample);
     one.pop_back();  // the closing brace
-    one += ",\"mono_ns\":" + std::to_string(row.sample.time.mono_ns) + ",\"boot_id\":" +
-           json(row.boot_id).dump() + "}";
+    one += ",\"mono_ns\":" + std::to_string(row.sample.time.mono_ns) +
+           ",\"boot_id\":" + json(row.boot_id).dump() + "}";
     if (i > 0) samples += ',';
     samples += one;
   }
   samples += "]";
   const json next = more ? json(rows->back().sample.time.utc_ns) : json(nullptr);
-  const json head = {{"sensor", r.sensor}, {"from_utc_ns", r.from_utc_ns}, {"to_utc_ns", r.to_utc_ns}};
+  const json head = {
+      {"sensor", r.sensor}, {"from_utc_ns", r.from_utc_ns}, {"to_utc_ns", r.to_utc_ns}};
   // The samples are already JSON text: spliced in rather than parsed again.
   std::string result = head.dump();
   result.pop_back();  // the closing brace

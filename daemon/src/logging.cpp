@@ -7,12 +7,11 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cctype>
+#include <chrono>
 #include <cinttypes>
 #include <cstdio>
 #include <cstdlib>
-
-#include <cctype>
-#include <chrono>
 #include <mutex>
 #include <string>
 #include <unordered_map>
@@ -23,11 +22,16 @@ namespace {
 // sd-daemon(3) priority prefixes, by spdlog level.
 const char* priority_prefix(spdlog::level::level_enum l) {
   switch (l) {
-    case spdlog::level::critical: return "<2>";
-    case spdlog::level::err: return "<3>";
-    case spdlog::level::warn: return "<4>";
-    case spdlog::level::info: return "<6>";
-    default: return "<7>";  // debug, trace
+    case spdlog::level::critical:
+      return "<2>";
+    case spdlog::level::err:
+      return "<3>";
+    case spdlog::level::warn:
+      return "<4>";
+    case spdlog::level::info:
+      return "<6>";
+    default:
+      return "<7>";  // debug, trace
   }
 }
 
@@ -41,11 +45,12 @@ class JournalSink final : public spdlog::sinks::base_sink<std::mutex> {
     const auto now = std::chrono::steady_clock::now();
     std::size_t suppressed = 0;
     if (window_.count() > 0) {
-      std::string key = fmt::format("{}|{}|", static_cast<int>(msg.level),
-                                    std::string_view(msg.logger_name.data(), msg.logger_name.size()));
+      std::string key =
+          fmt::format("{}|{}|", static_cast<int>(msg.level),
+                      std::string_view(msg.logger_name.data(), msg.logger_name.size()));
       // Numbers vary between repeats ("timeout after 203 ms"); names with digits ("L1",
       // "ttyUSB0") do not: mask digit runs that do not follow a letter.
-      bool in_run = false;   // inside a run of letters and digits
+      bool in_run = false;       // inside a run of letters and digits
       bool run_is_name = false;  // ... that began with a letter
       for (char c : std::string_view(msg.payload.data(), msg.payload.size())) {
         const auto u = static_cast<unsigned char>(c);
@@ -77,10 +82,9 @@ class JournalSink final : public spdlog::sinks::base_sink<std::mutex> {
     }
     spdlog::memory_buf_t formatted;
     if (suppressed > 0) {
-      const std::string payload =
-          fmt::format("[{} similar message{} suppressed] {}", suppressed,
-                      suppressed == 1 ? "" : "s",
-                      std::string_view(msg.payload.data(), msg.payload.size()));
+      const std::string payload = fmt::format(
+          "[{} similar message{} suppressed] {}", suppressed, suppressed == 1 ? "" : "s",
+          std::string_view(msg.payload.data(), msg.payload.size()));
       spdlog::details::log_msg copy = msg;
       copy.payload = payload;
       formatter_->format(copy, formatted);

@@ -162,12 +162,12 @@ storage::Sample Pipeline::process(const RawReading& r) {
   const model::TowerTilt t = st.plan.apply(r.x_deg, r.y_deg, r.temperature_c);
   if (t.temperature_missing) s.quality |= kQualityNoTemperature;
   if (t.status != model::ApplyStatus::ok) {
-    s.quality |= t.status == model::ApplyStatus::invalid_input ? kQualityNonFinite
-                                                               : kQualityOutOfRange;
+    s.quality |=
+        t.status == model::ApplyStatus::invalid_input ? kQualityNonFinite : kQualityOutOfRange;
     return s;
   }
-  s.corrected = storage::CorrectedTilt{t.xt_deg, t.yt_deg, t.tilt_deg, t.lean_azimuth_deg,
-                                       st.calibration_id};
+  s.corrected =
+      storage::CorrectedTilt{t.xt_deg, t.yt_deg, t.tilt_deg, t.lean_azimuth_deg, st.calibration_id};
   st.last_good = t;
   st.last_good_mono_ns = r.time.mono_ns;
   st.last_good_utc_ns = r.time.utc_ns;

@@ -45,15 +45,15 @@ namespace {
 // The corrections of one chunk under the job's calibration, with the pipeline's rules
 // (pipeline.cpp Pipeline::process): bad quality keeps no corrected values, a reading the
 // model cannot correct neither.
-Result<std::vector<storage::Recorrection>> correct_chunk(const config::Config& cfg,
-                                                         const storage::ReprocessJob& job,
-                                                         const storage::Calibration& stored,
-                                                         const std::vector<storage::StoredSample>& rows) {
+Result<std::vector<storage::Recorrection>> correct_chunk(
+    const config::Config& cfg, const storage::ReprocessJob& job, const storage::Calibration& stored,
+    const std::vector<storage::StoredSample>& rows) {
   const config::Sensor* sensor = nullptr;
   for (const auto& s : cfg.sensors) {
     if (s.id == job.sensor_id) sensor = &s;
   }
-  if (sensor == nullptr) return fail(Errc::not_found, "sensor " + job.sensor_id + " is not configured");
+  if (sensor == nullptr)
+    return fail(Errc::not_found, "sensor " + job.sensor_id + " is not configured");
   auto active = from_stored(stored);
   if (!active) return unexpected(std::move(active).error());
   auto plan = model::ApplyPlan::make(sensor_setup(cfg, *sensor, *active));
@@ -144,10 +144,11 @@ void Reprocessor::run() {
         e.time = plumb::now();
         e.kind = storage::EventKind::calibration_change;
         e.sensor_id = job->sensor_id;
-        e.detail = state == "done"
-                       ? fmt::format("reprocess job {} done: {} samples re-corrected with calibration {}",
-                                     job->id, job->done_rows, job->calibration_id)
-                       : fmt::format("reprocess job {} failed: {}", job->id, error);
+        e.detail =
+            state == "done"
+                ? fmt::format("reprocess job {} done: {} samples re-corrected with calibration {}",
+                              job->id, job->done_rows, job->calibration_id)
+                : fmt::format("reprocess job {} failed: {}", job->id, error);
         w.enqueue(std::move(e));
       });
       if (f.valid()) (void)wait(f, stop_);
@@ -171,7 +172,8 @@ void Reprocessor::run() {
       finish("failed", fmt::format("calibration {} not found", job->calibration_id));
       continue;
     }
-    auto rows = rd->samples(job->sensor_id, job->next_utc_ns, job->to_utc_ns, options_.chunk_samples);
+    auto rows =
+        rd->samples(job->sensor_id, job->next_utc_ns, job->to_utc_ns, options_.chunk_samples);
     if (!rows) {
       finish("failed", rows.error().message);
       continue;
@@ -194,11 +196,13 @@ void Reprocessor::run() {
     job->next_utc_ns = rows->back().sample.time.utc_ns + 1;
     job->updated_utc_ns = utc_ns();
     std::future<storage::SqlStatus> f;
-    if (!runtime_.with_writer([&](storage::Writer& w) { f = w.reprocess_chunk(*job, std::move(*updates)); }))
+    if (!runtime_.with_writer(
+            [&](storage::Writer& w) { f = w.reprocess_chunk(*job, std::move(*updates)); }))
       return;
     if (!wait(f, stop_)) return;  // stopping: the job resumes at the next start
     if (auto st = f.get(); !st) {
-      spdlog::warn("reprocess job {}: chunk not written ({}); retrying", job->id, st.error().message);
+      spdlog::warn("reprocess job {}: chunk not written ({}); retrying", job->id,
+                   st.error().message);
       rd.reset();  // reopened for the retry: storage may have been reopened meanwhile
       idle(options_.idle_poll_ms);
       continue;

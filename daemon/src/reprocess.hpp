@@ -27,9 +27,9 @@ namespace plumb::daemon {
 class Runtime;
 
 struct ReprocessOptions {
-  std::int64_t chunk_samples = 2000;   // samples per writer command
-  std::int64_t idle_poll_ms = 1000;    // retry delay while the table cannot be read
-  std::int64_t pause_between_ms = 5;   // between chunks, after the writer answered
+  std::int64_t chunk_samples = 2000;  // samples per writer command
+  std::int64_t idle_poll_ms = 1000;   // retry delay while the table cannot be read
+  std::int64_t pause_between_ms = 5;  // between chunks, after the writer answered
 };
 
 class Reprocessor {

@@ -3,12 +3,6 @@
 // worker (request_handler.hpp).
 #include "request_handler.hpp"
 
-#include "alarm_requests.hpp"
-#include "calib_session.hpp"
-#include "export_page.hpp"
-#include "sample_json.hpp"
-#include "tower_reference.hpp"
-
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 #include <sqlite3.h>
@@ -20,11 +14,16 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "alarm_requests.hpp"
+#include "calib_session.hpp"
+#include "export_page.hpp"
 #include "plumb/daemon/pipeline.hpp"
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/digest.hpp"
 #include "plumb/time.hpp"
 #include "plumb/version.hpp"
+#include "sample_json.hpp"
+#include "tower_reference.hpp"
 
 namespace plumb::daemon {
 namespace {
@@ -161,8 +160,8 @@ std::variant<std::string, SlowRequest> RequestHandler::handle(const protocol::Re
       }
       if (const auto digest = sha256_hex(bytes); digest != r.sha256) {
         return err(r, ErrorCode::upload_mismatch,
-                   fmt::format("upload '{}': sha256 {} is not the file's {}", r.upload_id,
-                               digest, r.sha256));
+                   fmt::format("upload '{}': sha256 {} is not the file's {}", r.upload_id, digest,
+                               r.sha256));
       }
       SlowRequest q = slow(r, peer, *lane);
       q.file_content = std::move(it->second.bytes);
@@ -255,8 +254,7 @@ SlowRequest RequestHandler::slow(const protocol::Request& r, const PeerCredentia
         q.calibration.applied_by = q.peer;
         q.calibration.applied_utc_ns = utc_ns();
         q.stored = runtime_.writer().add_calibration(
-            q.calibration, true,
-            r.reason.empty() ? std::string("plumbctl calib apply") : r.reason);
+            q.calibration, true, r.reason.empty() ? std::string("plumbctl calib apply") : r.reason);
       }
       break;
     default:
@@ -321,22 +319,23 @@ std::string RequestHandler::status(const protocol::Request& r, std::size_t clien
                  {"config", runtime_.config().source},
                  {"clients", clients}};
   j["tower"] = runtime_.config().tower.id;
-  j["health"] = {{"summary", h.summary()},
-                 {"sensors", h.sensors},
-                 {"ok", h.ok},
-                 {"degraded", h.degraded},
-                 {"faulted", h.faulted},
-                 {"samples_accepted", h.samples_accepted},
-                 {"samples_committed", h.samples_committed},
-                 {"samples_dropped", h.samples_dropped},
-                 {"storage_state", h.storage_state},
-                 {"storage_error", h.storage_error},
-                 {"scheduler_alive", h.scheduler_alive},
-                 {"writer_alive", h.writer_alive},
-                 {"uncalibrated_after_recovery", h.uncalibrated_after_recovery},
-                 {"clock_synchronised", !h.clock_unsynchronised},
-                 {"clock_unsynchronised_since_utc_ns",
-                  h.clock_unsynchronised ? json(h.clock_unsynchronised_since_utc_ns) : json(nullptr)}};
+  j["health"] = {
+      {"summary", h.summary()},
+      {"sensors", h.sensors},
+      {"ok", h.ok},
+      {"degraded", h.degraded},
+      {"faulted", h.faulted},
+      {"samples_accepted", h.samples_accepted},
+      {"samples_committed", h.samples_committed},
+      {"samples_dropped", h.samples_dropped},
+      {"storage_state", h.storage_state},
+      {"storage_error", h.storage_error},
+      {"scheduler_alive", h.scheduler_alive},
+      {"writer_alive", h.writer_alive},
+      {"uncalibrated_after_recovery", h.uncalibrated_after_recovery},
+      {"clock_synchronised", !h.clock_unsynchronised},
+      {"clock_unsynchronised_since_utc_ns",
+       h.clock_unsynchronised ? json(h.clock_unsynchronised_since_utc_ns) : json(nullptr)}};
   if (h.recovery) {
     const auto& rec = *h.recovery;
     j["health"]["storage_recovery"] = {
@@ -578,7 +577,8 @@ std::string calib_history(const SlowRequest& q, storage::Reader* rd) {
 }
 
 // calib.apply once the writer has answered: the pipeline corrects new readings with it.
-std::string apply_stored_impl(SlowRequest& q, storage::SqlResult<std::int64_t> id, Runtime& runtime) {
+std::string apply_stored_impl(SlowRequest& q, storage::SqlResult<std::int64_t> id,
+                              Runtime& runtime) {
   const auto& r = q.request;
   if (!id) return err(r, ErrorCode::storage_error, id.error().message);
   storage::Calibration c = q.calibration;
@@ -630,8 +630,7 @@ std::string latest(const SlowRequest& q, storage::Reader* rd) {
     if (sample) {
       a.push_back(sample_to_json(*sample));
     } else if (rd != nullptr) {  // nothing polled since start: the last stored one
-      if (auto s = rd->latest(id); s && *s)
-        a.push_back(sample_to_json((*s)->sample));
+      if (auto s = rd->latest(id); s && *s) a.push_back(sample_to_json((*s)->sample));
     }
   }
   return ok(q.request, {{"samples", a}});

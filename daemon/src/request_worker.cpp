@@ -3,8 +3,6 @@
 // loop through an eventfd (request_worker.hpp).
 #include "request_worker.hpp"
 
-#include "plumb/daemon/runtime.hpp"
-
 #include <fmt/format.h>
 #include <pthread.h>
 #include <spdlog/spdlog.h>
@@ -15,6 +13,8 @@
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+
+#include "plumb/daemon/runtime.hpp"
 
 namespace plumb::daemon {
 

@@ -21,8 +21,8 @@
 #include <thread>
 #include <vector>
 
-#include "plumb/unique_fd.hpp"
 #include "plumb/result.hpp"
+#include "plumb/unique_fd.hpp"
 #include "reprocess.hpp"
 #include "request_handler.hpp"
 

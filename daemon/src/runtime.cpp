@@ -91,8 +91,8 @@ Result<std::unique_ptr<Runtime>> Runtime::start(config::Config cfg, RuntimeOptio
   rt->start_write_bytes_ = proc_write_bytes();
   rt->start_ = rt->clock_->now();  // health() measures uptime on the same clock
   if (auto s = rt->start_writer(); !s) return unexpected(std::move(s).error());
-  rt->writer_->enqueue(make_event(storage::EventKind::daemon_start, "",
-                                  fmt::format("config {}", rt->cfg_.source)));
+  rt->writer_->enqueue(
+      make_event(storage::EventKind::daemon_start, "", fmt::format("config {}", rt->cfg_.source)));
   {
     // Under the lock: the writer's on_open hook may install calibrations at any moment, and
     // either finds the pipeline or its calibrations are the ones it is created with.
@@ -128,9 +128,9 @@ Status Runtime::start_writer() {
   storage::WriterOptions w;
   w.db_path = cfg_.storage.path;
   w.batch_max_items = static_cast<std::size_t>(cfg_.storage.batch_max_samples);
-  w.batch_max_delay = std::chrono::milliseconds(
-      cfg_.storage.batch_max_ms > 0 ? cfg_.storage.batch_max_ms
-                                    : cfg_.storage.durability_window_s * 1000);
+  w.batch_max_delay = std::chrono::milliseconds(cfg_.storage.batch_max_ms > 0
+                                                    ? cfg_.storage.batch_max_ms
+                                                    : cfg_.storage.durability_window_s * 1000);
   w.retention.raw_keep_s = cfg_.storage.raw_retention_days * 86'400;
   w.retention.max_db_bytes = cfg_.storage.max_size_mb * 1024 * 1024;
   w.clock = clock_;
@@ -161,9 +161,10 @@ Status Runtime::start_writer() {
     spdlog::warn("storage {} is still opening; samples are buffered in memory meanwhile",
                  cfg_.storage.path);
   } else if (st.state != storage::WriterState::healthy) {
-    spdlog::error("storage {} not writable ({}); samples are buffered in memory and writing "
-                  "is retried",
-                  cfg_.storage.path, st.last_error);
+    spdlog::error(
+        "storage {} not writable ({}); samples are buffered in memory and writing "
+        "is retried",
+        cfg_.storage.path, st.last_error);
   }
   return {};
 }
@@ -175,8 +176,7 @@ std::function<void(storage::Sample&)> Runtime::on_storage_open(
     if (auto a = from_stored(c)) {
       cals.emplace(c.sensor_id, *a);
     } else {
-      spdlog::error("sensor {}: {}; the sensor runs uncalibrated", c.sensor_id,
-                    a.error().message);
+      spdlog::error("sensor {}: {}; the sensor runs uncalibrated", c.sensor_id, a.error().message);
     }
   }
   std::lock_guard lock(mu_);
@@ -219,17 +219,19 @@ std::optional<std::map<std::string, ActiveCalibration>> Runtime::load_calibratio
   std::map<std::string, ActiveCalibration> out;
   auto reader = storage::Reader::open(cfg_.storage.path);
   if (!reader) {
-    spdlog::warn("cannot read calibrations from {} ({}): sensors start uncalibrated and get "
-                 "their calibrations when storage opens",
-                 cfg_.storage.path, reader.error().message);
+    spdlog::warn(
+        "cannot read calibrations from {} ({}): sensors start uncalibrated and get "
+        "their calibrations when storage opens",
+        cfg_.storage.path, reader.error().message);
     return std::nullopt;
   }
   for (const auto& s : cfg_.sensors) {
     auto id = reader->active_calibration(s.id);
     if (!id) {
-      spdlog::warn("cannot read calibrations from {} ({}): sensors start uncalibrated and get "
-                   "their calibrations when storage opens",
-                   cfg_.storage.path, id.error().message);
+      spdlog::warn(
+          "cannot read calibrations from {} ({}): sensors start uncalibrated and get "
+          "their calibrations when storage opens",
+          cfg_.storage.path, id.error().message);
       return std::nullopt;
     }
     if (*id == 0) continue;
@@ -281,8 +283,7 @@ std::vector<poller::SensorCarry> Runtime::carry_for(const config::Config& next) 
 Status Runtime::start_pollers(const std::vector<poller::SensorCarry>& carry) {
   // The previous pollers (reload) are gone: their lines can be released and requested again.
   if (pollers_.empty()) gpio_lines_.clear();
-  const GpioLineOpener opener =
-      opt_.open_gpio_line ? opt_.open_gpio_line : libgpiod_line_opener();
+  const GpioLineOpener opener = opt_.open_gpio_line ? opt_.open_gpio_line : libgpiod_line_opener();
   for (const auto& bus : cfg_.buses) {
     auto w = wire_bus(cfg_, bus, opener, clock_, &output_ready_);
     if (!w) return unexpected(std::move(w).error());
@@ -290,9 +291,10 @@ Status Runtime::start_pollers(const std::vector<poller::SensorCarry>& carry) {
       // Not fatal (the poller reopens it on every poll), but said at once and clearly: this
       // is where a kernel without AF_CAN or a missing interface shows.
       if (auto o = w->poller->bus().open(); !o) {
-        spdlog::error("bus {}: CAN interface {} not available yet: {}; its sensors fail until it "
-                      "is",
-                      bus.name, bus.can.interface, o.error().message);
+        spdlog::error(
+            "bus {}: CAN interface {} not available yet: {}; its sensors fail until it "
+            "is",
+            bus.name, bus.can.interface, o.error().message);
       }
     }
     if (!carry.empty()) w->poller->carry_over(carry);
@@ -363,7 +365,8 @@ void Runtime::drain_once() {
   if (sync_checked_ == MonoTime{} || t - sync_checked_ >= Millis(opt_.clock_sync_check_ms)) {
     // adjtimex at most every clock_sync_check_ms, and only when there are readings to stamp.
     const bool was = unsynced_;
-    unsynced_ = opt_.clock_unsynchronised ? opt_.clock_unsynchronised() : utc_clock_unsynchronised();
+    unsynced_ =
+        opt_.clock_unsynchronised ? opt_.clock_unsynchronised() : utc_clock_unsynchronised();
     sync_checked_ = t;
     // A change (or an unsynchronised clock at start) is logged and stored as an event, so that
     // status and events show it (issue 13); a synchronised start is not news.
@@ -402,11 +405,10 @@ void Runtime::drain_once() {
   }
   for (const auto& e : events) {
     // The poller has logged the event already; here it is only stored.
-    std::string detail =
-        e.kind == poller::EventKind::state_change
-            ? fmt::format("{} -> {}: {}", poller::to_string(e.from), poller::to_string(e.to),
-                          e.reason)
-            : fmt::format("{}: {}", poller::to_string(e.kind), e.reason);
+    std::string detail = e.kind == poller::EventKind::state_change
+                             ? fmt::format("{} -> {}: {}", poller::to_string(e.from),
+                                           poller::to_string(e.to), e.reason)
+                             : fmt::format("{}: {}", poller::to_string(e.kind), e.reason);
     storage::Event se;
     se.time = e.time;
     // A sensor's power switch cycling is a power_cycle event (its detail says which step);
@@ -419,7 +421,8 @@ void Runtime::drain_once() {
   }
   if (readings.empty()) return;
   std::int64_t max_interval_ms = 1000;
-  for (const auto& s : cfg_.sensors) max_interval_ms = std::max(max_interval_ms, s.poll_interval_ms);
+  for (const auto& s : cfg_.sensors)
+    max_interval_ms = std::max(max_interval_ms, s.poll_interval_ms);
   const std::int64_t max_age_ns = Nanos(3 * Millis(max_interval_ms)).count();
   if (t - last_tower_ < Millis(opt_.tower_period_ms)) {
     // The alarms smooth over their own windows: they get the tower at every burst, so that a
@@ -482,9 +485,10 @@ Status Runtime::reload(config::Config cfg) {
       for (const auto& s : cfg_.sensors) {
         const std::int64_t before = pipeline_->calibration_id(s.id);
         if (before != 0 && calibrations.count(s.id) == 0) {
-          spdlog::warn("sensor {}: calibration {} is in the old database {}, not in {}; the "
-                       "sensor now runs uncalibrated (plumbctl calib apply)",
-                       s.id, before, old_storage, cfg_.storage.path);
+          spdlog::warn(
+              "sensor {}: calibration {} is in the old database {}, not in {}; the "
+              "sensor now runs uncalibrated (plumbctl calib apply)",
+              s.id, before, old_storage, cfg_.storage.path);
         }
       }
     }
@@ -502,12 +506,12 @@ Status Runtime::reload(config::Config cfg) {
       // Validation makes this unlikely, but never leave the daemon without its pipeline
       // thread (the watchdog would stop and systemd restart it into the same state): keep
       // the previous pipeline and go on polling.
-      spdlog::error("reload: {}; the previous pipeline stays in use",
-                    pipeline.error().message);
+      spdlog::error("reload: {}; the previous pipeline stays in use", pipeline.error().message);
       result = fail(pipeline.error().code, pipeline.error().message);
     }
   }
-  writer_->enqueue(make_event(storage::EventKind::reload, "", fmt::format("config {}", cfg_.source)));
+  writer_->enqueue(
+      make_event(storage::EventKind::reload, "", fmt::format("config {}", cfg_.source)));
   if (alarms_) alarms_->reconfigure(cfg_, to_mono_ns(clock_->now()));
   auto started = start_pollers(carry);
   record_sensor_infos();
@@ -530,8 +534,8 @@ void Runtime::stop() {
   std::lock_guard writer_lock(writer_mu_);
   writer_->stop();
   const auto st = writer_->stats();
-  spdlog::info("stopped: {} samples accepted, {} committed, {} buffered", st.accepted,
-               st.committed, st.buffered);
+  spdlog::info("stopped: {} samples accepted, {} committed, {} buffered", st.accepted, st.committed,
+               st.buffered);
   writer_.reset();
 }
 
@@ -556,8 +560,7 @@ bool Runtime::with_writer(const std::function<void(storage::Writer&)>& fn) {
 
 std::vector<SensorView> Runtime::sensors() const {
   std::vector<SensorView> out;
-  const auto recovery =
-      writer_ ? writer_->recovery() : storage::RecoveryReport{};
+  const auto recovery = writer_ ? writer_->recovery() : storage::RecoveryReport{};
   // After a corrupt database was replaced: a sensor without a calibration now whose
   // calibration could not come back (no usable export, or its entries failed).
   const auto lost = [&](const SensorView& v) {
@@ -622,9 +625,12 @@ Health Runtime::health() const {
   for (const auto& v : sensors()) {
     if (v.uncalibrated_after_recovery) h.uncalibrated_after_recovery.push_back(v.id);
     ++h.sensors;
-    if (v.state == "ok") ++h.ok;
-    else if (v.state == "degraded") ++h.degraded;
-    else ++h.faulted;
+    if (v.state == "ok")
+      ++h.ok;
+    else if (v.state == "degraded")
+      ++h.degraded;
+    else
+      ++h.faulted;
   }
   h.scheduler_alive = pipeline_idle_.load() || t - pipeline_tick_.load() < limit;
   {
@@ -647,10 +653,18 @@ Health Runtime::health() const {
     h.samples_committed = st.committed;
     h.samples_dropped = st.overflowed + samples_dropped_.load();
     switch (st.state) {
-      case storage::WriterState::starting: h.storage_state = "starting"; break;
-      case storage::WriterState::healthy: h.storage_state = "healthy"; break;
-      case storage::WriterState::faulted: h.storage_state = "faulted"; break;
-      case storage::WriterState::stopped: h.storage_state = "stopped"; break;
+      case storage::WriterState::starting:
+        h.storage_state = "starting";
+        break;
+      case storage::WriterState::healthy:
+        h.storage_state = "healthy";
+        break;
+      case storage::WriterState::faulted:
+        h.storage_state = "faulted";
+        break;
+      case storage::WriterState::stopped:
+        h.storage_state = "stopped";
+        break;
     }
     if (st.state == storage::WriterState::faulted) h.storage_error = st.last_error;
     h.writer_alive = st.state != storage::WriterState::stopped;

@@ -21,8 +21,8 @@
 #include <memory>
 #include <variant>
 
-#include "plumb/protocol/protocol.hpp"
 #include "plumb/daemon/runtime.hpp"
+#include "plumb/protocol/protocol.hpp"
 #include "plumb/time.hpp"
 #include "request_handler.hpp"
 #include "request_worker.hpp"

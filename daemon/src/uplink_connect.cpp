@@ -31,7 +31,8 @@ struct ConnectJob::Shared {
 
 ConnectJob::ConnectJob(std::shared_ptr<Shared> shared) : shared_(std::move(shared)) {}
 
-Result<std::unique_ptr<ConnectJob>> ConnectJob::start(std::unique_ptr<uplink::MqttSession> session) {
+Result<std::unique_ptr<ConnectJob>> ConnectJob::start(
+    std::unique_ptr<uplink::MqttSession> session) {
   auto shared = std::make_shared<Shared>();
   shared->efd = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (shared->efd < 0) {

@@ -18,10 +18,11 @@ namespace {
 std::string fingerprint(const config::Config& c) {
   const auto& u = c.uplink;
   return fmt::format(
-      "{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}",
+      "{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{"
+      "}",
       u.enabled, u.name, u.broker_host, u.broker_port, u.protocol, u.client_id, u.username,
-      u.password_file, u.password_credential, u.ca_file, u.cert_file, u.key_file,
-      u.allow_insecure, u.topic_prefix, u.per_sample, u.rollup_std, u.publish_interval_s, u.tower_period_s,
+      u.password_file, u.password_credential, u.ca_file, u.cert_file, u.key_file, u.allow_insecure,
+      u.topic_prefix, u.per_sample, u.rollup_std, u.publish_interval_s, u.tower_period_s,
       u.batch_max_records, u.backlog_rate_msgs_per_s, u.max_inflight, u.keepalive_s,
       u.ack_timeout_s, u.read_interval_ms, u.settle_ms, u.reconnect_initial_s, u.reconnect_max_s,
       u.auth_retry_s, c.storage.path, c.tower.id, c.sensors.size());
@@ -29,8 +30,7 @@ std::string fingerprint(const config::Config& c) {
 
 }  // namespace
 
-UplinkHost::UplinkHost(Runtime& runtime)
-    : runtime_(runtime), ep_(epoll_create1(EPOLL_CLOEXEC)) {
+UplinkHost::UplinkHost(Runtime& runtime) : runtime_(runtime), ep_(epoll_create1(EPOLL_CLOEXEC)) {
   start();
 }
 

@@ -80,8 +80,8 @@ void UplinkService::start_streams(storage::Reader& r) {
   for (std::size_t i = 0; i < kStreams; ++i) {
     trackers_[i].start(heads[i].value_or(trackers_[i].cursor()));
     if (trackers_[i].in_backlog()) {
-      spdlog::info("uplink {}: {} backlog to send (oldest first, at most {} messages/s)",
-                   cfg_.name, kStreamNames[i], cfg_.backlog_rate_msgs_per_s);
+      spdlog::info("uplink {}: {} backlog to send (oldest first, at most {} messages/s)", cfg_.name,
+                   kStreamNames[i], cfg_.backlog_rate_msgs_per_s);
     }
   }
   count_backlog(r);
@@ -92,8 +92,8 @@ std::size_t UplinkService::free_window() const {
   return in_flight_.size() >= window ? 0 : window - in_flight_.size();
 }
 
-bool UplinkService::send(std::size_t stream, uplink::Span span, const std::vector<Message>& messages,
-                         bool backlog) {
+bool UplinkService::send(std::size_t stream, uplink::Span span,
+                         const std::vector<Message>& messages, bool backlog) {
   // The window (max_inflight): a batch waits while it does not fit, unless nothing is in
   // flight (one batch is at most one message per sensor, docs/uplink.md "Memory").
   if (!messages.empty() && messages.size() > free_window() && !in_flight_.empty()) return false;
@@ -128,10 +128,11 @@ void UplinkService::check_gap(storage::Reader& r) {
                                  {"after_utc_ns", t.cursor().utc_ns},
                                  {"before_utc_ns", (*oldest)->utc_ns},
                                  {"reason", "pruned by retention before it was sent"}};
-  spdlog::warn("uplink {}: samples stamped after {} and before {} were pruned before they could "
-               "be sent: gap event",
-               cfg_.name, storage::format_utc_ns(t.cursor().utc_ns),
-               storage::format_utc_ns((*oldest)->utc_ns));
+  spdlog::warn(
+      "uplink {}: samples stamped after {} and before {} were pruned before they could "
+      "be sent: gap event",
+      cfg_.name, storage::format_utc_ns(t.cursor().utc_ns),
+      storage::format_utc_ns((*oldest)->utc_ns));
   hooks_.event({plumb::now(), storage::EventKind::gap, "", detail.dump()});
   t.skip_to(before);
 }
@@ -177,7 +178,8 @@ bool UplinkService::pump_samples(storage::Reader& r, bool backlog) {
         const std::vector<const storage::StoredSample*> part(
             list.begin() + static_cast<std::ptrdiff_t>(i),
             list.begin() + static_cast<std::ptrdiff_t>(std::min(list.size(), i + per_message)));
-        messages.push_back({topics_.samples(sensor), uplink::samples_payload(tower_id_, sensor, part)});
+        messages.push_back(
+            {topics_.samples(sensor), uplink::samples_payload(tower_id_, sensor, part)});
       }
     }
   } else {
@@ -189,7 +191,8 @@ bool UplinkService::pump_samples(storage::Reader& r, bool backlog) {
         const std::vector<const uplink::MinuteRollup*> part(
             list.begin() + static_cast<std::ptrdiff_t>(i),
             list.begin() + static_cast<std::ptrdiff_t>(std::min(list.size(), i + per_message)));
-        messages.push_back({topics_.samples(sensor), uplink::rollups_payload(tower_id_, sensor, part, cfg_.rollup_std)});
+        messages.push_back({topics_.samples(sensor),
+                            uplink::rollups_payload(tower_id_, sensor, part, cfg_.rollup_std)});
       }
     }
   }
@@ -209,10 +212,11 @@ bool UplinkService::pump_tower(storage::Reader& r, bool backlog) {
     }
   }
   if (!span) return false;
-  auto rows = storage::tower_values_after(r, tower_id_, span->from, span->to,
-                                          cfg_.batch_max_records);
+  auto rows =
+      storage::tower_values_after(r, tower_id_, span->from, span->to, cfg_.batch_max_records);
   if (!rows) return false;
-  if (static_cast<std::int64_t>(rows->size()) == cfg_.batch_max_records) span->to = rows->back().key;
+  if (static_cast<std::int64_t>(rows->size()) == cfg_.batch_max_records)
+    span->to = rows->back().key;
   // One stored instant per tower_period_s (the byte budget, docs/uplink.md "Backhaul"): the
   // first of each period; the cursor passes the others.
   std::vector<storage::TowerValue> keep;
@@ -225,7 +229,8 @@ bool UplinkService::pump_tower(storage::Reader& r, bool backlog) {
     keep.push_back(k.value);
   }
   std::vector<Message> messages;
-  if (!keep.empty()) messages.push_back({topics_.tower(), uplink::tower_payload(tower_id_, tower_base_, keep)});
+  if (!keep.empty())
+    messages.push_back({topics_.tower(), uplink::tower_payload(tower_id_, tower_base_, keep)});
   return send(kTower, *span, messages, backlog);
 }
 
@@ -240,8 +245,9 @@ bool UplinkService::pump_events(storage::Reader& r, bool backlog) {
   if (!span || free_window() < 2) return false;
   const std::int64_t limit =
       std::min<std::int64_t>(cfg_.batch_max_records, static_cast<std::int64_t>(free_window()) - 1);
-  auto rows = storage::events_after(r, span->from.utc_ns == Key::before_all().utc_ns ? 0 : span->from.utc_ns,
-                                    span->to.utc_ns, limit);
+  auto rows = storage::events_after(
+      r, span->from.utc_ns == Key::before_all().utc_ns ? 0 : span->from.utc_ns, span->to.utc_ns,
+      limit);
   if (!rows || rows->empty()) return false;
   span->to = Key{rows->back().id, 0};
   std::vector<Message> messages;
@@ -252,12 +258,14 @@ bool UplinkService::pump_events(storage::Reader& r, bool backlog) {
     if (auto a = uplink::alarm_message(tower_id_, e)) {
       messages.push_back({topics_.alarm(a->id), std::move(a->payload), true});
     } else {
-      spdlog::debug("uplink {}: event {} ({}): detail is not a JSON object with an id; not "
-                    "published on alarm/<id>",
-                    cfg_.name, e.id, e.kind);
+      spdlog::debug(
+          "uplink {}: event {} ({}): detail is not a JSON object with an id; not "
+          "published on alarm/<id>",
+          cfg_.name, e.id, e.kind);
     }
   }
-  messages.insert(messages.begin(), Message{topics_.event(), uplink::events_payload(tower_id_, list)});
+  messages.insert(messages.begin(),
+                  Message{topics_.event(), uplink::events_payload(tower_id_, list)});
   return send(kEvents, *span, messages, backlog);
 }
 

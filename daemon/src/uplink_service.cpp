@@ -50,7 +50,8 @@ Result<std::string> read_password(const config::Uplink& u) {
   }
   if (path.empty()) return std::string();
   std::ifstream in(path);
-  if (!in) return fail(Errc::io_error, fmt::format("password file {}: {}", path, std::strerror(errno)));
+  if (!in)
+    return fail(Errc::io_error, fmt::format("password file {}: {}", path, std::strerror(errno)));
   std::string line;
   std::getline(in, line);
   if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -76,7 +77,8 @@ UplinkService::UplinkService(const config::Config& cfg, int epoll_fd, UplinkHook
   status_.broker = broker_text();
   timer_fd_ = timerfd_create(CLOCK_MONOTONIC, TFD_CLOEXEC | TFD_NONBLOCK);
   const std::int64_t period_ns = cfg_.read_interval_ms * kNsPerMs;
-  const timespec ts{static_cast<time_t>(period_ns / kNsPerS), static_cast<long>(period_ns % kNsPerS)};
+  const timespec ts{static_cast<time_t>(period_ns / kNsPerS),
+                    static_cast<long>(period_ns % kNsPerS)};
   const itimerspec its{ts, ts};
   timerfd_settime(timer_fd_, 0, &its, nullptr);
   epoll_event ev{};
@@ -105,11 +107,16 @@ std::string UplinkService::broker_text() const {
 
 const char* UplinkService::state_text() const {
   switch (state_) {
-    case State::connecting: return "connecting";
-    case State::connected: return "connected";
-    case State::backoff: return "backoff";
-    case State::auth_failed: return "auth_failed";
-    case State::stopped: return "stopped";
+    case State::connecting:
+      return "connecting";
+    case State::connected:
+      return "connected";
+    case State::backoff:
+      return "backoff";
+    case State::auth_failed:
+      return "auth_failed";
+    case State::stopped:
+      return "stopped";
   }
   return "stopped";
 }
@@ -136,7 +143,8 @@ void UplinkService::attempt() {
   o.keepalive_s = static_cast<int>(cfg_.keepalive_s);
   o.max_inflight = static_cast<int>(cfg_.max_inflight + sensors_ + 2);
   o.will_topic = topics_.status();
-  o.will_payload = uplink::status_payload(tower_id_, "offline", "connection lost", std::nullopt, "");
+  o.will_payload =
+      uplink::status_payload(tower_id_, "offline", "connection lost", std::nullopt, "");
   uplink::SessionCallbacks cb;
   cb.on_connect = [this](int rc) { connack_rc_ = rc; };
   cb.on_disconnect = [this](int rc) { disconnect_rc_ = rc; };
@@ -145,8 +153,8 @@ void UplinkService::attempt() {
     if (it == in_flight_.end()) return;  // the status, or a message of an earlier session
     if (reason >= 0x80) {
       // MQTT 5: the broker did not take the message (not authorised, quota): not acknowledged.
-      error_ = fmt::format("the broker refused message {} (PUBACK reason code 0x{:02x})", mid,
-                           reason);
+      error_ =
+          fmt::format("the broker refused message {} (PUBACK reason code 0x{:02x})", mid, reason);
       disconnect_rc_ = -1;
       return;
     }
@@ -213,9 +221,10 @@ void UplinkService::fail(uplink::Failure why, const std::string& error) {
     hooks_.event({plumb::now(), storage::EventKind::uplink_disconnected, "",
                   fmt::format("{}: {}", status_.broker, error)});
   } else if (why == uplink::Failure::auth) {
-    spdlog::error("uplink {}: {} refused the credentials: {}; again in {:.1f} s (check "
-                  "uplink.username and the password file)",
-                  cfg_.name, status_.broker, error, wait_s);
+    spdlog::error(
+        "uplink {}: {} refused the credentials: {}; again in {:.1f} s (check "
+        "uplink.username and the password file)",
+        cfg_.name, status_.broker, error, wait_s);
     if (!auth_streak_) {
       hooks_.event({plumb::now(), storage::EventKind::uplink_auth_failed, "",
                     fmt::format("{}: {}", status_.broker, error)});
@@ -345,9 +354,8 @@ void UplinkService::on_timer() {
   }
   if (connect_job_ && now - connect_started_mono_ns_ > kConnectTimeoutNs) {
     // Still resolving (a DNS server that does not answer): given up like a stalled connect.
-    fail(uplink::Failure::network,
-         fmt::format("{} not resolved and connected within {} s", cfg_.broker_host,
-                     kConnectTimeoutNs / kNsPerS));
+    fail(uplink::Failure::network, fmt::format("{} not resolved and connected within {} s",
+                                               cfg_.broker_host, kConnectTimeoutNs / kNsPerS));
     return;
   }
   if (!session_) return;
@@ -382,8 +390,8 @@ void UplinkService::on_timer() {
 
 void UplinkService::publish_status() {
   if (!session_) return;
-  const auto payload = uplink::status_payload(tower_id_, "online", "", utc_ns(),
-                                              std::string(plumb::kVersion));
+  const auto payload =
+      uplink::status_payload(tower_id_, "online", "", utc_ns(), std::string(plumb::kVersion));
   if (auto mid = session_->publish(topics_.status(), payload, true); !mid) {
     spdlog::warn("uplink {}: {}", cfg_.name, mid.error().message);
   }

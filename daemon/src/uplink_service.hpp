@@ -124,7 +124,7 @@ class UplinkService {
   uplink::RateLimiter backlog_rate_;
   std::int64_t last_cursor_save_mono_ns_ = 0;
   std::int64_t last_backlog_count_mono_ns_ = 0;
-  std::int64_t last_tower_bucket_ = -1;  // tower_period_s bucket of the last tower instant sent
+  std::int64_t last_tower_bucket_ = -1;   // tower_period_s bucket of the last tower instant sent
   std::int64_t last_tower_instant_ = -1;  // and that instant (its levels all go)
   UplinkStatus status_;
   // Steps of the wall clock (its own watch: the comparison works from the timer's ticks), and

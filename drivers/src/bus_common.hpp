@@ -9,8 +9,8 @@
 #include <ctime>
 
 #include "plumb/drivers/driver.hpp"
-#include "recovery.hpp"
 #include "plumb/time.hpp"
+#include "recovery.hpp"
 
 namespace plumb::drivers::detail {
 
@@ -60,6 +60,5 @@ constexpr AfterFailure after_failure(DriverErrc code) noexcept {
       return AfterFailure::keep;
   }
 }
-
 
 }  // namespace plumb::drivers::detail

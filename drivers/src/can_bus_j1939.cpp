@@ -6,8 +6,8 @@
 #include <optional>
 #include <vector>
 
-#include "plumb/drivers/can_bus.hpp"
 #include "factories.hpp"
+#include "plumb/drivers/can_bus.hpp"
 #include "plumb/drivers/can_j1939.hpp"
 #include "plumb/time.hpp"
 #include "recovery.hpp"

@@ -99,7 +99,8 @@ void CanSensorSim::send(const CanFrame& f) {
 }
 
 void CanSensorSim::send_tpdo(NodeState& n) {
-  // TPDO1 0x180 + node: 0x6010 then 0x6020, i16 little endian in resolution units (docs/devices.md §3).
+  // TPDO1 0x180 + node: 0x6010 then 0x6020, i16 little endian in resolution units (docs/devices.md
+  // §3).
   const double unit = n.cfg.resolution_mdeg * 0.001;
   const auto x =
       static_cast<std::uint16_t>(static_cast<std::int16_t>(std::lround(n.cfg.long_deg / unit)));

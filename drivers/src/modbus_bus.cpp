@@ -62,8 +62,8 @@ struct ReplyRead {
   int error = 0;              // errno of a failed read (the port went away)
 };
 
-ReplyRead read_reply(int fd, std::uint8_t function, std::uint16_t count,
-                     Nanos response_timeout, Nanos byte_timeout, MonoTime deadline) {
+ReplyRead read_reply(int fd, std::uint8_t function, std::uint16_t count, Nanos response_timeout,
+                     Nanos byte_timeout, MonoTime deadline) {
   ReplyRead r;
   std::size_t want = 5u + 2u * count;
   MonoTime until = std::min(deadline, mono_now() + response_timeout);
@@ -389,8 +389,8 @@ class ModbusBus final : public Bus, public PacedBus {
         close();
         break;
       case detail::AfterFailure::drain:
-        detail::drain_until_quiet(modbus_get_socket(ctx_.get()),
-                                  detail::frame_quiet(opt_.serial), deadline);
+        detail::drain_until_quiet(modbus_get_socket(ctx_.get()), detail::frame_quiet(opt_.serial),
+                                  deadline);
         break;
       case detail::AfterFailure::keep:
         break;

@@ -165,7 +165,8 @@ GeoResult<std::vector<ReducedObservation>> reduce_observations(
 }
 
 Vec3 polar_to_neu(double hz_deg, double v_deg, double s_m, double omega_deg) {
-  // docs/geodesy.md eq. 3: A = Hz + omega is the line-of-sight azimuth (erratum 3), z the zenith angle.
+  // docs/geodesy.md eq. 3: A = Hz + omega is the line-of-sight azimuth (erratum 3), z the zenith
+  // angle.
   const double a_rad = units::deg_to_rad(hz_deg + omega_deg);
   const double z_rad = units::deg_to_rad(v_deg);
   const double h_m = s_m * std::sin(z_rad);

@@ -121,8 +121,8 @@ Result<TowerChange> tower_change(std::span<const LevelAxisTilt> now,
   for (std::size_t k = 0; k < a.size(); ++k) {
     const Displacement& x = pa->at_levels[k];
     const Displacement& y = pb->at_levels[k];
-    c.at_levels.push_back({x.dx_t_m - y.dx_t_m, x.dy_t_m - y.dy_t_m, x.dn_m - y.dn_m,
-                           x.de_m - y.de_m});
+    c.at_levels.push_back(
+        {x.dx_t_m - y.dx_t_m, x.dy_t_m - y.dy_t_m, x.dn_m - y.dn_m, x.de_m - y.de_m});
   }
   return c;
 }

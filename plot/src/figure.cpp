@@ -62,18 +62,24 @@ Range padded(const Axis& a, Extent e) {
 
 const char* to_string(MarkerKind k) noexcept {
   switch (k) {
-    case MarkerKind::calibration: return "calibration change";
-    case MarkerKind::fault: return "sensor fault";
-    case MarkerKind::recovery: return "sensor recovered";
+    case MarkerKind::calibration:
+      return "calibration change";
+    case MarkerKind::fault:
+      return "sensor fault";
+    case MarkerKind::recovery:
+      return "sensor recovered";
   }
   return "event";
 }
 
 char marker_letter(MarkerKind k) noexcept {
   switch (k) {
-    case MarkerKind::calibration: return 'C';
-    case MarkerKind::fault: return 'F';
-    case MarkerKind::recovery: return 'R';
+    case MarkerKind::calibration:
+      return 'C';
+    case MarkerKind::fault:
+      return 'F';
+    case MarkerKind::recovery:
+      return 'R';
   }
   return '?';
 }

@@ -56,7 +56,9 @@ std::optional<FileFormat> format_for_path(const std::string& path) {
   return std::nullopt;
 }
 
-const char* plplot_device(FileFormat f) noexcept { return f == FileFormat::png ? "pngcairo" : "svg"; }
+const char* plplot_device(FileFormat f) noexcept {
+  return f == FileFormat::png ? "pngcairo" : "svg";
+}
 
 Result<void> render_file(const Figure& figure, const std::string& path) {
   const auto format = format_for_path(path);
@@ -76,8 +78,7 @@ Result<void> render_file(const Figure& figure, const std::string& path) {
   const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
   {
     std::ofstream probe(tmp, std::ios::binary | std::ios::trunc);
-    if (!probe)
-      return fail(Errc::io_error, path + ": cannot write: " + std::strerror(errno));
+    if (!probe) return fail(Errc::io_error, path + ": cannot write: " + std::strerror(errno));
   }
   plsexit(on_plplot_exit);
   plsdev(device);

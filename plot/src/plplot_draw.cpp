@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // Drawing one Panel with PLplot: viewport, grid, axes with units (time axes with
 // pltimefmt), bands, series, event markers, legend (plplot_backend.cpp calls it).
+#include "plplot_draw.hpp"
+
 #include <plplot.h>
 
 #include <algorithm>
@@ -8,7 +10,6 @@
 #include <string>
 #include <vector>
 
-#include "plplot_draw.hpp"
 #include "plumb/plot/text_chart.hpp"
 
 namespace plumb::plot {
@@ -20,7 +21,7 @@ namespace {
 constexpr int kColours = 7;
 constexpr int kGrid = kColours + 1;
 constexpr int kBandBase = kColours + 2;
-constexpr int kRgb[kColours][3] = {{0, 0, 0},     {31, 119, 180}, {214, 39, 40}, {44, 160, 44},
+constexpr int kRgb[kColours][3] = {{0, 0, 0},      {31, 119, 180},  {214, 39, 40},  {44, 160, 44},
                                    {255, 127, 14}, {148, 103, 189}, {127, 127, 127}};
 
 // Character heights (scale of PLplot's default): axis text, labels of points and markers,
@@ -33,9 +34,12 @@ int band_index(Colour c) { return kBandBase + static_cast<int>(c); }
 
 Colour marker_colour(MarkerKind k) {
   switch (k) {
-    case MarkerKind::calibration: return Colour::purple;
-    case MarkerKind::fault: return Colour::red;
-    case MarkerKind::recovery: return Colour::green;
+    case MarkerKind::calibration:
+      return Colour::purple;
+    case MarkerKind::fault:
+      return Colour::red;
+    case MarkerKind::recovery:
+      return Colour::green;
   }
   return Colour::grey;
 }
@@ -43,11 +47,16 @@ Colour marker_colour(MarkerKind k) {
 // The glyph of a point symbol (drawn as text by plstring, the same in the legend).
 const char* symbol_glyph(Symbol s) {
   switch (s) {
-    case Symbol::circle: return "○";
-    case Symbol::cross: return "×";
-    case Symbol::plus: return "+";
-    case Symbol::square: return "□";
-    case Symbol::diamond: return "◇";
+    case Symbol::circle:
+      return "○";
+    case Symbol::cross:
+      return "×";
+    case Symbol::plus:
+      return "+";
+    case Symbol::square:
+      return "□";
+    case Symbol::diamond:
+      return "◇";
   }
   return "○";
 }

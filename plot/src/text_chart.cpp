@@ -25,11 +25,16 @@ constexpr unsigned kBrailleBit[2][4] = {{0x01, 0x02, 0x04, 0x40}, {0x08, 0x10, 0
 
 char symbol_char(Symbol s) {
   switch (s) {
-    case Symbol::circle: return 'o';
-    case Symbol::cross: return 'x';
-    case Symbol::plus: return '+';
-    case Symbol::square: return '#';
-    case Symbol::diamond: return '*';
+    case Symbol::circle:
+      return 'o';
+    case Symbol::cross:
+      return 'x';
+    case Symbol::plus:
+      return '+';
+    case Symbol::square:
+      return '#';
+    case Symbol::diamond:
+      return '*';
   }
   return 'o';
 }
@@ -69,8 +74,7 @@ std::string utc(double t_s, bool date, bool seconds) {
 
 std::string value_label(const Axis& a, double v, const Range& r, bool right_end) {
   if (a.scale == AxisScale::time_utc_s) {
-    const bool same_day =
-        std::floor(r.min / 86400.0) == std::floor(r.max / 86400.0) && right_end;
+    const bool same_day = std::floor(r.min / 86400.0) == std::floor(r.max / 86400.0) && right_end;
     // Seconds when the span is under 10 minutes (minutes alone would repeat).
     const bool seconds = r.max - r.min < 600.0;
     return utc(v, !same_day, seconds) + (right_end ? " UTC" : "");
@@ -86,7 +90,9 @@ enum class Pattern : std::uint8_t { solid, dashed, dotted };
 class Canvas {
  public:
   Canvas(int cols, int rows)
-      : cols_(cols), rows_(rows), bits_(static_cast<std::size_t>(cols * rows), 0u),
+      : cols_(cols),
+        rows_(rows),
+        bits_(static_cast<std::size_t>(cols * rows), 0u),
         symbol_(static_cast<std::size_t>(cols * rows), '\0') {}
   [[nodiscard]] int dot_cols() const { return cols_ * 2; }
   [[nodiscard]] int dot_rows() const { return rows_ * 4; }
@@ -184,7 +190,7 @@ std::string band_glyph() { return braille(0xC9) + braille(0xC9); }  // ⣉⣉
 std::string legend_glyph(const Series& s) {
   if (s.style == SeriesStyle::points) return std::string(1, symbol_char(s.symbol));
   if (s.style == SeriesStyle::dashed) return braille(0x09) + braille(0x00);  // ⠉⠀
-  return braille(0x24) + braille(0x24);                                       // ⠤⠤
+  return braille(0x24) + braille(0x24);                                      // ⠤⠤
 }
 
 // Columns of UTF-8 text: one per code point (braille, box drawing and ASCII are one wide).
@@ -301,9 +307,7 @@ void render_panel(const Panel& p, int width, int rows, std::string& out) {
 
 }  // namespace
 
-std::string format_utc_minutes(double t_s, bool short_form) {
-  return utc(t_s, !short_form, false);
-}
+std::string format_utc_minutes(double t_s, bool short_form) { return utc(t_s, !short_form, false); }
 
 std::string render_text(const Figure& figure, int width, int rows) {
   width = std::max(width, kMinWidth);

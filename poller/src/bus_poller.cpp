@@ -207,9 +207,9 @@ constexpr Nanos kMaxOutputWait = 1000ms;
 
 struct OutputGroup {
   int members = 0;
-  int busy = 0;                       // members inside a burst (awake)
-  bool pending = false;               // output queued and not announced yet
-  MonoTime pending_since{};           // when the oldest of it was queued
+  int busy = 0;              // members inside a burst (awake)
+  bool pending = false;      // output queued and not announced yet
+  MonoTime pending_since{};  // when the oldest of it was queued
 };
 std::mutex g_output_mu;
 std::map<const Wakeup*, OutputGroup> g_output_groups;
@@ -465,8 +465,7 @@ void BusPoller::on_success(Sensor& s, RawReading r, MonoTime end) {
   push_reading(std::move(r));
 }
 
-void BusPoller::on_failure(Sensor& s, const drivers::DriverError& e, MonoTime /*end*/,
-                           bool retry) {
+void BusPoller::on_failure(Sensor& s, const drivers::DriverError& e, MonoTime /*end*/, bool retry) {
   ++s.st.consecutive_failures;
   ++s.failures_since_cycle;
   ++s.st.failures;

@@ -59,7 +59,8 @@ Result<storage::Calibration, ProtocolError> from_solve_report(const json& doc,
       auto v = finite_number((*a)[sr::kMeanDeg], fmt::format("additive.{}.mean_deg", axis));
       if (!v) return unexpected(std::move(v).error());
       double se = 0.0;
-      if (const auto s = a->find(sr::kSeDeg); s != a->end() && s->is_number()) se = s->get<double>();
+      if (const auto s = a->find(sr::kSeDeg); s != a->end() && s->is_number())
+        se = s->get<double>();
       c.parameters.push_back({std::string(name), *v, std::isfinite(se) ? se : 0.0});
     }
   } else if (model == kModelMounting) {
@@ -142,7 +143,8 @@ Result<storage::Calibration, ProtocolError> from_exported(const json& doc,
   if (const auto id = doc.find("id"); id != doc.end() && id->is_number_integer()) {
     prov["exported_id"] = *id;
   }
-  if (const auto s = doc.find("sensor"); s != doc.end() && s->is_string()) prov["exported_sensor"] = *s;
+  if (const auto s = doc.find("sensor"); s != doc.end() && s->is_string())
+    prov["exported_sensor"] = *s;
   c.provenance_json = prov.dump();
   return c;
 }
@@ -173,7 +175,8 @@ Result<storage::Calibration, ProtocolError> calibration_from_document(
     }
     return from_exported(*pick, sensor_id, model);
   }
-  if (doc.contains("model") && doc.contains("parameters")) return from_exported(doc, sensor_id, model);
+  if (doc.contains("model") && doc.contains("parameters"))
+    return from_exported(doc, sensor_id, model);
   return perr(ErrorCode::calibration_rejected,
               "not a calibration document: expected `plumbctl calib solve --json` output or an "
               "exported calibration (model + parameters)");

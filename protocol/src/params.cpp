@@ -30,7 +30,8 @@ std::string event_kind_list() {
 Result<bool, ProtocolError> opt_string(const json& params, const char* key, std::string& out) {
   const auto it = params.find(key);
   if (it == params.end() || it->is_null()) return false;
-  if (!it->is_string()) return perr(ErrorCode::invalid_params, fmt::format("'{}' must be a string", key));
+  if (!it->is_string())
+    return perr(ErrorCode::invalid_params, fmt::format("'{}' must be a string", key));
   out = it->get<std::string>();
   return true;
 }
@@ -91,8 +92,7 @@ std::string iso(std::int64_t utc_ns) { return format_rfc3339_utc_ms(utc_ns); }
 
 // history / tower.history: the span [from_utc_ns, to_utc_ns) (default: the last day) and
 // the number of points.
-Result<bool, ProtocolError> span_params(const json& params, std::int64_t now_utc_ns,
-                                        Request& r) {
+Result<bool, ProtocolError> span_params(const json& params, std::int64_t now_utc_ns, Request& r) {
   r.to_utc_ns = now_utc_ns;
   r.from_utc_ns = now_utc_ns - 86'400 * kNsPerS;
   if (auto e = opt_int(params, "from_utc_ns", 0, kMaxTimeNs, r.from_utc_ns); !e) return e;

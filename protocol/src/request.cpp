@@ -60,7 +60,7 @@ Result<Request, ProtocolError> parse_request(std::string_view line, std::int64_t
     if (!res) return res.error();
     return std::nullopt;
   };
-#define PLUMB_TRY_PARAM(expr)                               \
+#define PLUMB_TRY_PARAM(expr) \
   if (auto e_ = check(expr)) return unexpected(std::move(*e_))
 
   switch (r.method) {
@@ -73,7 +73,8 @@ Result<Request, ProtocolError> parse_request(std::string_view line, std::int64_t
       // docs/alarms.md "Acknowledging": who acknowledged comes from the peer, why from here.
       PLUMB_TRY_PARAM(bounded_string(p, "id", 64, r.alarm_id));
       PLUMB_TRY_PARAM(bounded_string(p, "reason", 1000, r.reason));
-      if (r.alarm_id.empty()) return perr(ErrorCode::invalid_params, "'id' (the alarm) is required");
+      if (r.alarm_id.empty())
+        return perr(ErrorCode::invalid_params, "'id' (the alarm) is required");
       if (r.reason.empty()) {
         return perr(ErrorCode::invalid_params, "'reason' is required: say why it is acknowledged");
       }
@@ -147,8 +148,8 @@ Result<Request, ProtocolError> parse_request(std::string_view line, std::int64_t
         for (const auto& e : *k) {
           if (!e.is_string()) {
             return perr(ErrorCode::invalid_params,
-                        fmt::format("'kinds' holds {}, not a kind name; valid kinds: {}",
-                                    e.dump(), event_kind_list()));
+                        fmt::format("'kinds' holds {}, not a kind name; valid kinds: {}", e.dump(),
+                                    event_kind_list()));
           }
           if (!storage::event_kind_from_string(e.get<std::string>())) {
             return perr(ErrorCode::invalid_params,

@@ -57,7 +57,8 @@ Result<bool, ProtocolError> calib_params(const json& p, Request& r) {
         break;
       }
       if (d == p.end() || !d->is_object()) {
-        return perr(ErrorCode::invalid_params, "'document' (a JSON object) or 'sessions' is required");
+        return perr(ErrorCode::invalid_params,
+                    "'document' (a JSON object) or 'sessions' is required");
       }
       auto c = calibration_from_document(d->dump(), r.sensor, model);
       if (!c) return unexpected(std::move(c).error());
@@ -87,8 +88,8 @@ Result<bool, ProtocolError> calib_params(const json& p, Request& r) {
     case Method::calib_session_upload: {
       PLUMB_TRY_PARAM(session_param(p, true, r.session_id));
       PLUMB_TRY_PARAM(bounded_string(p, "upload", 64, r.upload_id));
-      PLUMB_TRY_PARAM(opt_int(p, "offset", 0, static_cast<std::int64_t>(kMaxSessionFileBytes),
-                              r.offset));
+      PLUMB_TRY_PARAM(
+          opt_int(p, "offset", 0, static_cast<std::int64_t>(kMaxSessionFileBytes), r.offset));
       std::string b64;
       PLUMB_TRY_PARAM(opt_string(p, "data", b64));
       auto bytes = base64_decode(b64);
@@ -106,14 +107,16 @@ Result<bool, ProtocolError> calib_params(const json& p, Request& r) {
       if (r.upload_id.empty()) return perr(ErrorCode::invalid_params, "'upload' is required");
       PLUMB_TRY_PARAM(bounded_string(p, "name", 255, r.file_name));
       if (r.file_name.empty() || r.file_name.find('/') != std::string::npos)
-        return perr(ErrorCode::invalid_params, "'name' (the file's name, no directory) is required");
-      if (auto got = opt_int(p, "length", 0, static_cast<std::int64_t>(kMaxSessionFileBytes),
-                             r.length);
+        return perr(ErrorCode::invalid_params,
+                    "'name' (the file's name, no directory) is required");
+      if (auto got =
+              opt_int(p, "length", 0, static_cast<std::int64_t>(kMaxSessionFileBytes), r.length);
           !got || !*got) {
         return perr(ErrorCode::invalid_params, "'length' (bytes of the file) is required");
       }
       PLUMB_TRY_PARAM(bounded_string(p, "sha256", 64, r.sha256));
-      if (r.sha256.size() != 64) return perr(ErrorCode::invalid_params, "'sha256' (64 hex digits) is required");
+      if (r.sha256.size() != 64)
+        return perr(ErrorCode::invalid_params, "'sha256' (64 hex digits) is required");
       PLUMB_TRY_PARAM(opt_string(p, "format", r.format));
       if (!r.format.empty() && r.format != "gsi" && r.format != "csv")
         return perr(ErrorCode::invalid_params, "'format' must be \"gsi\" or \"csv\"");

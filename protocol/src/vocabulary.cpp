@@ -45,23 +45,40 @@ constexpr std::array<MethodName, 26> kMethods{{
 
 const char* to_string(ErrorCode code) noexcept {
   switch (code) {
-    case ErrorCode::parse_error: return "parse_error";
-    case ErrorCode::invalid_request: return "invalid_request";
-    case ErrorCode::unknown_method: return "unknown_method";
-    case ErrorCode::invalid_params: return "invalid_params";
-    case ErrorCode::request_too_large: return "request_too_large";
-    case ErrorCode::permission_denied: return "permission_denied";
-    case ErrorCode::not_found: return "not_found";
-    case ErrorCode::storage_error: return "storage_error";
-    case ErrorCode::calibration_rejected: return "calibration_rejected";
-    case ErrorCode::too_many_clients: return "too_many_clients";
-    case ErrorCode::internal: return "internal";
-    case ErrorCode::unsupported_version: return "unsupported_version";
-    case ErrorCode::unavailable: return "unavailable";
-    case ErrorCode::busy: return "busy";
-    case ErrorCode::storage_timeout: return "storage_timeout";
-    case ErrorCode::session_rejected: return "session_rejected";
-    case ErrorCode::upload_mismatch: return "upload_mismatch";
+    case ErrorCode::parse_error:
+      return "parse_error";
+    case ErrorCode::invalid_request:
+      return "invalid_request";
+    case ErrorCode::unknown_method:
+      return "unknown_method";
+    case ErrorCode::invalid_params:
+      return "invalid_params";
+    case ErrorCode::request_too_large:
+      return "request_too_large";
+    case ErrorCode::permission_denied:
+      return "permission_denied";
+    case ErrorCode::not_found:
+      return "not_found";
+    case ErrorCode::storage_error:
+      return "storage_error";
+    case ErrorCode::calibration_rejected:
+      return "calibration_rejected";
+    case ErrorCode::too_many_clients:
+      return "too_many_clients";
+    case ErrorCode::internal:
+      return "internal";
+    case ErrorCode::unsupported_version:
+      return "unsupported_version";
+    case ErrorCode::unavailable:
+      return "unavailable";
+    case ErrorCode::busy:
+      return "busy";
+    case ErrorCode::storage_timeout:
+      return "storage_timeout";
+    case ErrorCode::session_rejected:
+      return "session_rejected";
+    case ErrorCode::upload_mismatch:
+      return "upload_mismatch";
   }
   return "unknown";
 }

@@ -25,8 +25,8 @@
 #include "plumb/sim/scenario_json.hpp"
 #include "plumb/sim/sim_bus.hpp"
 #include "plumb/time.hpp"
-#include "plumb/version.hpp"
 #include "plumb/time_text.hpp"
+#include "plumb/version.hpp"
 
 namespace {
 

@@ -22,7 +22,6 @@
 
 namespace plumb::sim {
 
-
 namespace {
 
 std::uint64_t splitmix(std::uint64_t x) {

@@ -41,7 +41,7 @@ SqlStatus upsert_state(Db& db, const AlarmStateRow& r) {
 }  // namespace
 
 std::future<SqlStatus> Writer::save_alarm_state(AlarmStateRow row,
-                                                 const std::optional<Event>& event) {
+                                                const std::optional<Event>& event) {
   // On failure (a fault, or the writer stopping before it ran) the event goes on as an
   // ordinary one: it is buffered and retried like every event, so it is not lost.
   auto then = [this, event](const SqlStatus& st) {
@@ -59,8 +59,8 @@ std::future<SqlStatus> Writer::save_alarm_state(AlarmStateRow row,
 SqlResult<std::vector<AlarmStateRow>> Reader::alarm_states() {
   std::vector<AlarmStateRow> out;
   // A database no writer has opened since alarms came (the table is made at open) has none.
-  auto has = db_.prepare("SELECT 1 FROM sqlite_master WHERE type='table' AND name='alarm_states'",
-                         false);
+  auto has =
+      db_.prepare("SELECT 1 FROM sqlite_master WHERE type='table' AND name='alarm_states'", false);
   if (!has) return unexpected(std::move(has).error());
   const int hrc = has->step();
   if (hrc == SQLITE_DONE) return out;

@@ -199,7 +199,8 @@ std::future<SqlResult<std::int64_t>> Writer::rollback_calibration(const std::str
           }
         }
         auto plan = plan_rollback(rows, to);
-        if (!plan) return sql_fail(SQLITE_NOTFOUND, "sensor " + sensor_id + ": " + plan.error().message);
+        if (!plan)
+          return sql_fail(SQLITE_NOTFOUND, "sensor " + sensor_id + ": " + plan.error().message);
         *id = plan->target_id;
         if (auto a = db.activate(*key, plan->target_id, who, plan->reason, plumb::utc_ns()); !a)
           return a;
@@ -263,8 +264,8 @@ std::future<SqlStatus> Writer::close_session(std::int64_t session_id, std::int64
         st->bind(2, end_utc_ns);
         if (auto r = db.db.run(*st, "close session"); !r) return r;
         if (sqlite3_changes(db.db.get()) == 0) {
-          return sql_fail(SQLITE_NOTFOUND,
-                          "no open session " + std::to_string(session_id) + " (unknown or stopped)");
+          return sql_fail(SQLITE_NOTFOUND, "no open session " + std::to_string(session_id) +
+                                               " (unknown or stopped)");
         }
         // Readings copied while the close was queued behind later samples.
         auto trim =
@@ -291,8 +292,7 @@ std::future<SqlResult<std::int64_t>> Writer::mark_session(std::int64_t session_i
         if (open->step() != SQLITE_ROW)
           return sql_fail(SQLITE_NOTFOUND, "no session " + std::to_string(session_id));
         if (open->col_int(0) != 0)
-          return sql_fail(SQLITE_NOTFOUND,
-                          "session " + std::to_string(session_id) + " is stopped");
+          return sql_fail(SQLITE_NOTFOUND, "session " + std::to_string(session_id) + " is stopped");
         auto next = db.db.prepare(
             "SELECT COALESCE(MAX(seq), 0) + 1 FROM session_marks WHERE session=?1", false);
         if (!next) return unexpected(std::move(next).error());
@@ -371,8 +371,9 @@ SqlStatus write_job(Writer::Impl& db, const ReprocessJob& j, std::int64_t* id) {
 std::future<SqlResult<std::int64_t>> Writer::save_reprocess_job(ReprocessJob job) {
   auto id = std::make_shared<std::int64_t>(0);
   auto answer = with_value(id);
-  (void)submit([job = std::move(job), id](Impl& db) -> SqlStatus { return write_job(db, job, id.get()); },
-               false, std::move(answer.then));
+  (void)submit(
+      [job = std::move(job), id](Impl& db) -> SqlStatus { return write_job(db, job, id.get()); },
+      false, std::move(answer.then));
   return std::move(answer.future);
 }
 

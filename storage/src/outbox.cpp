@@ -65,8 +65,10 @@ SqlResult<std::vector<KeyedSample>> samples_after(Reader& r, OutboxKey after, Ou
 }
 
 SqlResult<std::optional<OutboxKey>> newest_sample_key(Reader& r) {
-  return one_key(r.db(), "SELECT utc_ns, sensor FROM samples ORDER BY utc_ns DESC, sensor DESC "
-                 "LIMIT 1", nullptr, "newest sample");
+  return one_key(r.db(),
+                 "SELECT utc_ns, sensor FROM samples ORDER BY utc_ns DESC, sensor DESC "
+                 "LIMIT 1",
+                 nullptr, "newest sample");
 }
 
 SqlResult<std::optional<OutboxKey>> oldest_sample_key(Reader& r) {
@@ -112,8 +114,10 @@ SqlResult<std::vector<KeyedTowerValue>> tower_values_after(Reader& r, const std:
 }
 
 SqlResult<std::optional<OutboxKey>> newest_tower_key(Reader& r, const std::string& tower) {
-  return one_key(r.db(), "SELECT utc_ns, level FROM tower_values WHERE tower = ?1 ORDER BY "
-                 "utc_ns DESC, level DESC LIMIT 1", &tower, "newest tower value");
+  return one_key(r.db(),
+                 "SELECT utc_ns, level FROM tower_values WHERE tower = ?1 ORDER BY "
+                 "utc_ns DESC, level DESC LIMIT 1",
+                 &tower, "newest tower value");
 }
 
 SqlResult<std::vector<KeyedEvent>> events_after(Reader& r, std::int64_t after_id,
@@ -144,8 +148,8 @@ SqlResult<std::vector<KeyedEvent>> events_after(Reader& r, std::int64_t after_id
 }
 
 SqlResult<std::optional<std::int64_t>> newest_event_id(Reader& r) {
-  auto key = one_key(r.db(), "SELECT id, 0 FROM events ORDER BY id DESC LIMIT 1", nullptr,
-                     "newest event");
+  auto key =
+      one_key(r.db(), "SELECT id, 0 FROM events ORDER BY id DESC LIMIT 1", nullptr, "newest event");
   if (!key) return unexpected(std::move(key).error());
   if (!*key) return std::optional<std::int64_t>();
   return std::optional<std::int64_t>((*key)->utc_ns);

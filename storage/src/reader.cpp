@@ -10,17 +10,17 @@
 #include <nlohmann/json.hpp>
 
 #include "plumb/reading.hpp"
-#include "plumb/time_text.hpp"
 #include "plumb/storage/codec.hpp"
 #include "plumb/storage/rollup.hpp"
 #include "plumb/storage/schema.hpp"
+#include "plumb/time_text.hpp"
 #include "reader_common.hpp"
 #include "sample_row.hpp"
 
 namespace plumb::storage {
 
-using detail::kLatestTailMarginNs;
 using detail::ceil_s;
+using detail::kLatestTailMarginNs;
 using detail::kRollupSelect;
 using detail::read_bucket;
 
@@ -326,8 +326,8 @@ SqlResult<std::vector<CalibrationSession>> Reader::all_sessions() {
 
 SqlResult<std::vector<SessionMark>> Reader::session_marks(std::int64_t session_id) {
   std::vector<SessionMark> out;
-  auto st = db_.prepare(
-      "SELECT seq, utc_ns, note FROM session_marks WHERE session=?1 ORDER BY seq", false);
+  auto st = db_.prepare("SELECT seq, utc_ns, note FROM session_marks WHERE session=?1 ORDER BY seq",
+                        false);
   if (!st) return unexpected(std::move(st).error());
   st->bind(1, session_id);
   int rc;

@@ -56,15 +56,16 @@ Result<RollbackPlan> plan_rollback(const std::vector<CalibrationActivation>& act
                   *to == 0 ? std::string("no calibration is active already")
                            : fmt::format("calibration {} is active already", *to));
     }
-    return RollbackPlan{*to, *to == 0 ? std::string("rollback to none")
-                                      : fmt::format("rollback to {}", *to)};
+    return RollbackPlan{
+        *to, *to == 0 ? std::string("rollback to none") : fmt::format("rollback to {}", *to)};
   }
   if (p.at <= 0) {
     return fail(Errc::not_found,
-                p.at < 0 ? std::string("no calibration is active: nothing to roll back")
-                         : fmt::format("calibration {} is the first of this sensor: nothing earlier "
-                                       "to roll back to (--to none returns to no calibration)",
-                                       active));
+                p.at < 0
+                    ? std::string("no calibration is active: nothing to roll back")
+                    : fmt::format("calibration {} is the first of this sensor: nothing earlier "
+                                  "to roll back to (--to none returns to no calibration)",
+                                  active));
   }
   return RollbackPlan{p.stack[static_cast<std::size_t>(p.at - 1)], std::string(kRollbackReason)};
 }

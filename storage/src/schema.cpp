@@ -137,10 +137,11 @@ INSERT INTO rollup_marks(sensor, upto_utc_ns)
 
 // Tables of the field calibration workflow (issue 11; docs/storage.md §2): marks, job files
 // and reprocess jobs; the towers' reference epochs (tower_references, conventions.md
-// §5); and the alarms' states (alarm_states, docs/alarms.md "Restart"). Created with CREATE TABLE IF NOT EXISTS after the versioned migrations, on every
-// open, in one transaction: they only add tables, so a file of any schema version gets them
-// without a version bump (another branch may bump the version for the samples layout; both
-// compose). A later version may fold them into a migration.
+// §5); and the alarms' states (alarm_states, docs/alarms.md "Restart"). Created with CREATE TABLE
+// IF NOT EXISTS after the versioned migrations, on every open, in one transaction: they only add
+// tables, so a file of any schema version gets them without a version bump (another branch may bump
+// the version for the samples layout; both compose). A later version may fold them into a
+// migration.
 constexpr const char* kWorkflowTables = R"sql(
 CREATE TABLE IF NOT EXISTS session_marks(
   session INTEGER NOT NULL,

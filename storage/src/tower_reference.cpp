@@ -101,10 +101,10 @@ std::future<SqlResult<TowerReference>> Writer::set_tower_reference(const std::st
         auto near = nearest_values(db.db, tower_id, epoch_utc_ns, tolerance_ns);
         if (!near) return unexpected(std::move(near).error());
         if (!*near) {
-          return sql_fail(SQLITE_NOTFOUND,
-                          "no stored tower values of tower " + tower_id + " within " +
-                              std::to_string(tolerance_ns / 1'000'000'000) + " s of " +
-                              format_utc_ns(epoch_utc_ns));
+          return sql_fail(SQLITE_NOTFOUND, "no stored tower values of tower " + tower_id +
+                                               " within " +
+                                               std::to_string(tolerance_ns / 1'000'000'000) +
+                                               " s of " + format_utc_ns(epoch_utc_ns));
         }
         TowerReference r = std::move(**near);
         r.set_utc_ns = plumb::utc_ns();

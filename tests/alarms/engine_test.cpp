@@ -2,12 +2,12 @@
 // plumb::alarms::Engine in virtual time: every kind's quantity (docs/alarms.md "Kinds"), the
 // lean that raises after its persistence and the sway that does not, a faulty sensor that
 // gives a disagreement and holds the structural alarms, silent sensors, the reference epoch.
+#include "plumb/alarms/engine.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
-
-#include "plumb/alarms/engine.hpp"
 
 namespace {
 

@@ -1,12 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 // The state machine and the smoothing of plumb::alarms in virtual time (docs/alarms.md
 // "State machine", "Smoothing"): explicit timestamps, nothing sleeps.
+#include "plumb/alarms/evaluator.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 
-#include "plumb/alarms/evaluator.hpp"
 #include "plumb/alarms/smoothing.hpp"
 
 namespace {

@@ -10,12 +10,12 @@
 #include <mutex>
 #include <thread>
 
-#include "process_util.hpp"
 #include "plumb/daemon/bus_factory.hpp"
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/drivers/gpio.hpp"
 #include "plumb/sim/sim_bus.hpp"
 #include "plumb/time.hpp"
+#include "process_util.hpp"
 #include "wait.hpp"
 
 namespace plumb::daemon {

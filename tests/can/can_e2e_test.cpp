@@ -9,10 +9,10 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "plumb/storage/reader.hpp"
 #include "process_util.hpp"
 #include "rig.hpp"
 #include "tower_toml.hpp"
-#include "plumb/storage/reader.hpp"
 
 namespace {
 

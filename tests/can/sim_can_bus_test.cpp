@@ -6,9 +6,9 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
-#include "process_util.hpp"
 #include "plumb/drivers/can_bus.hpp"
 #include "plumb/time.hpp"
+#include "process_util.hpp"
 
 namespace plumb::sim {
 namespace {

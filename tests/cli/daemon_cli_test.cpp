@@ -31,11 +31,11 @@
 #include <vector>
 
 #include "daemon_client.hpp"
+#include "plumb/storage/reader.hpp"
+#include "plumb/time.hpp"
 #include "raw_conn.hpp"
 #include "temp_dir.hpp"
 #include "wait.hpp"
-#include "plumb/storage/reader.hpp"
-#include "plumb/time.hpp"
 
 namespace {
 

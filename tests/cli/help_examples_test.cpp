@@ -23,13 +23,33 @@ std::string help_of(const std::string& command) {
 }
 
 TEST(PlumbctlHelp, EveryCommandHasAnExample) {
-  const std::vector<std::string> commands = {
-      "status", "sensors", "latest", "tower", "tower set-reference", "tower history", "watch",
-      "history", "events", "reload", "export", "probe", "calib solve", "calib show",
-      "calib history", "calib apply", "calib rollback", "calib session start",
-      "calib session mark", "calib session stop", "calib session add", "calib session show",
-      "calib session list", "calib reprocess-status", "geodesy attitude",
-      "geodesy observations", "geodesy plan"};
+  const std::vector<std::string> commands = {"status",
+                                             "sensors",
+                                             "latest",
+                                             "tower",
+                                             "tower set-reference",
+                                             "tower history",
+                                             "watch",
+                                             "history",
+                                             "events",
+                                             "reload",
+                                             "export",
+                                             "probe",
+                                             "calib solve",
+                                             "calib show",
+                                             "calib history",
+                                             "calib apply",
+                                             "calib rollback",
+                                             "calib session start",
+                                             "calib session mark",
+                                             "calib session stop",
+                                             "calib session add",
+                                             "calib session show",
+                                             "calib session list",
+                                             "calib reprocess-status",
+                                             "geodesy attitude",
+                                             "geodesy observations",
+                                             "geodesy plan"};
   for (const auto& c : commands) {
     const std::string h = help_of(c);
     EXPECT_NE(h.find("e.g. plumbctl " + c.substr(0, c.find(' '))), std::string::npos)

@@ -96,28 +96,43 @@ TEST(AlarmConfig, ErrorsNameFileLineAndKey) {
     const char* expect;
   };
   const Case cases[] = {
-      {"id = \"x\"\nkind = \"lean\"\nalarm_limit = 1", "t.toml:26: key 'alarm[0].kind': expected one of plumbness, tilt"},
-      {"id = \"x\"\nkind = \"tilt\"\nlevel = \"L9\"\nalarm_limit = 1", "t.toml:27: key 'alarm[0].level': no [[level]] named 'L9'"},
-      {"id = \"x\"\nkind = \"tilt\"\nlevel = \"L1\"", "t.toml:24: key 'alarm[0].alarm_limit': missing"},
-      {"id = \"x\"\nkind = \"tilt\"\nlevel = \"L1\"\nwarn_limit = 2\nalarm_limit = 1", "key 'alarm[0].warn_limit': 2 is not below alarm_limit 1"},
-      {"id = \"x\"\nkind = \"tilt\"\nlevel = \"L1\"\nalarm_limit = 1\nhysteresis = 1.5", "key 'alarm[0].hysteresis': expected a number in [0.01, 1]"},
-      {"id = \"x\"\nkind = \"tilt\"\nlevel = \"L1\"\nalarm_limit = 1\nsensors = [\"s1\", \"s2\"]", "key 'alarm[0].sensors': applies to kind disagreement only"},
-      {"id = \"x\"\nkind = \"tilt\"\nlevel = \"L1\"\nalarm_limit = 1\nlimit = 2", "t.toml:29: key 'alarm[0].limit': unknown key"},
-      {"id = \"x y\"\nkind = \"silent\"\nsensor = \"s1\"\nalarm_limit = 5", "key 'alarm[0].id': 'x y': expected"},
-      {"id = \"x\"\nkind = \"silent\"\nsensor = \"nope\"\nalarm_limit = 5", "key 'alarm[0].sensor': no [[sensor]] with id 'nope'"},
-      {"id = \"x\"\nkind = \"plumbness\"\nlevel = \"L1\"\npreset = \"tia\"", "key 'alarm[0].preset': expected one of tia-222-plumbness"},
-      {"id = \"x\"\nkind = \"plumbness\"\nlevel = \"L1\"\npreset = \"eia-222-d-guyed\"\nalarm_limit = 0.01", "give either preset or alarm_limit"},
-      {"id = \"x\"\nkind = \"disagreement\"\nlevel = \"L1\"\nalarm_limit = 0.1", "level 'L1' has 1 sensors"},
-      {"id = \"x\"\nkind = \"rate\"\nlevel = \"L1\"\nalarm_limit = 0.1\nagainst = \"reference\"", "a rate is a change already"},
+      {"id = \"x\"\nkind = \"lean\"\nalarm_limit = 1",
+       "t.toml:26: key 'alarm[0].kind': expected one of plumbness, tilt"},
+      {"id = \"x\"\nkind = \"tilt\"\nlevel = \"L9\"\nalarm_limit = 1",
+       "t.toml:27: key 'alarm[0].level': no [[level]] named 'L9'"},
+      {"id = \"x\"\nkind = \"tilt\"\nlevel = \"L1\"",
+       "t.toml:24: key 'alarm[0].alarm_limit': missing"},
+      {"id = \"x\"\nkind = \"tilt\"\nlevel = \"L1\"\nwarn_limit = 2\nalarm_limit = 1",
+       "key 'alarm[0].warn_limit': 2 is not below alarm_limit 1"},
+      {"id = \"x\"\nkind = \"tilt\"\nlevel = \"L1\"\nalarm_limit = 1\nhysteresis = 1.5",
+       "key 'alarm[0].hysteresis': expected a number in [0.01, 1]"},
+      {"id = \"x\"\nkind = \"tilt\"\nlevel = \"L1\"\nalarm_limit = 1\nsensors = [\"s1\", \"s2\"]",
+       "key 'alarm[0].sensors': applies to kind disagreement only"},
+      {"id = \"x\"\nkind = \"tilt\"\nlevel = \"L1\"\nalarm_limit = 1\nlimit = 2",
+       "t.toml:29: key 'alarm[0].limit': unknown key"},
+      {"id = \"x y\"\nkind = \"silent\"\nsensor = \"s1\"\nalarm_limit = 5",
+       "key 'alarm[0].id': 'x y': expected"},
+      {"id = \"x\"\nkind = \"silent\"\nsensor = \"nope\"\nalarm_limit = 5",
+       "key 'alarm[0].sensor': no [[sensor]] with id 'nope'"},
+      {"id = \"x\"\nkind = \"plumbness\"\nlevel = \"L1\"\npreset = \"tia\"",
+       "key 'alarm[0].preset': expected one of tia-222-plumbness"},
+      {"id = \"x\"\nkind = \"plumbness\"\nlevel = \"L1\"\npreset = "
+       "\"eia-222-d-guyed\"\nalarm_limit = 0.01",
+       "give either preset or alarm_limit"},
+      {"id = \"x\"\nkind = \"disagreement\"\nlevel = \"L1\"\nalarm_limit = 0.1",
+       "level 'L1' has 1 sensors"},
+      {"id = \"x\"\nkind = \"rate\"\nlevel = \"L1\"\nalarm_limit = 0.1\nagainst = \"reference\"",
+       "a rate is a change already"},
   };
   for (const auto& c : cases) {
     const std::string text = kBase + "\n[[alarm]]\n" + c.table + "\n";
     EXPECT_NE(errors_of(text).find(c.expect), std::string::npos) << c.table << "\n->\n"
                                                                  << errors_of(text);
   }
-  const std::string dup = kBase +
-                          "\n[[alarm]]\nid = \"x\"\nkind = \"silent\"\nsensor = \"s1\"\nalarm_limit = 5\n"
-                          "[[alarm]]\nid = \"x\"\nkind = \"silent\"\nsensor = \"s1\"\nalarm_limit = 6\n";
+  const std::string dup =
+      kBase +
+      "\n[[alarm]]\nid = \"x\"\nkind = \"silent\"\nsensor = \"s1\"\nalarm_limit = 5\n"
+      "[[alarm]]\nid = \"x\"\nkind = \"silent\"\nsensor = \"s1\"\nalarm_limit = 6\n";
   EXPECT_NE(errors_of(dup).find("duplicate alarm id 'x' (first at line 24)"), std::string::npos)
       << errors_of(dup);
   const std::string hook = kBase + "\n[alarms]\non_alarm = \"notify.sh\"\non_alarm_queue = 0\n";

@@ -25,15 +25,15 @@ TEST(ConfigBracketOffset, AbsentMeansUnknown) {
 }
 
 TEST(ConfigBracketOffset, BothTiltsAndAnOptionalYawCorrection) {
-  auto r = parse(kBase + "bracket_offset_x_deg = -0.02\nbracket_offset_y_deg = 0.015\n",
-                 "t.toml");
+  auto r = parse(kBase + "bracket_offset_x_deg = -0.02\nbracket_offset_y_deg = 0.015\n", "t.toml");
   ASSERT_TRUE(r) << r.error().message();
   ASSERT_TRUE(r->sensors[0].bracket.has_value());
   EXPECT_DOUBLE_EQ(r->sensors[0].bracket->x_deg, -0.02);
   EXPECT_DOUBLE_EQ(r->sensors[0].bracket->y_deg, 0.015);
   EXPECT_DOUBLE_EQ(r->sensors[0].bracket->yaw_correction_deg, 0.0);
-  auto y = parse(kBase + "bracket_offset_x_deg = 0\nbracket_offset_y_deg = 0\n"
-                         "bracket_yaw_correction_deg = -1.5\n",
+  auto y = parse(kBase +
+                     "bracket_offset_x_deg = 0\nbracket_offset_y_deg = 0\n"
+                     "bracket_yaw_correction_deg = -1.5\n",
                  "t.toml");
   ASSERT_TRUE(y) << y.error().message();
   ASSERT_TRUE(y->sensors[0].bracket.has_value());  // a surveyed zero is known, not unknown

@@ -104,7 +104,9 @@ TEST(Config, UnknownDriverListsTheValidOnes) {
   std::string text = kBase;
   text.replace(text.find("jingyan-tll90s"), 14, "acme-tilt");
   const std::string e = errors_of(text);
-  EXPECT_NE(e.find("t.toml:21: key 'sensor[0].driver': unknown driver 'acme-tilt'"), std::string::npos) << e;
+  EXPECT_NE(e.find("t.toml:21: key 'sensor[0].driver': unknown driver 'acme-tilt'"),
+            std::string::npos)
+      << e;
   EXPECT_NE(e.find("witmotion-wt901c-485"), std::string::npos) << e;
   EXPECT_NE(e.find("bewis-lis344"), std::string::npos) << e;
 }
@@ -167,7 +169,8 @@ TEST(Config, SyntaxErrorsAndMissingFiles) {
   EXPECT_EQ(e.rfind("t.toml:1: TOML syntax error: ", 0), 0u) << e;
   auto r = plumb::config::load_file("/nonexistent/plumbd.toml");
   ASSERT_FALSE(r);
-  EXPECT_EQ(r.error().message(), "/nonexistent/plumbd.toml: cannot open: No such file or directory");
+  EXPECT_EQ(r.error().message(),
+            "/nonexistent/plumbd.toml: cannot open: No such file or directory");
 }
 
 TEST(Config, LoadsTheShippedExampleFile) {
@@ -195,8 +198,9 @@ TEST(Config, SocketConnectionLimits) {
   EXPECT_EQ(d->socket.reserved_admin_clients, 8);
   EXPECT_EQ(d->socket.max_clients_per_uid, 16);
   EXPECT_EQ(d->socket.idle_timeout_s, 600);
-  auto r = parse(kBase + "[socket]\nmax_clients = 10\nreserved_admin_clients = 3\n"
-                         "max_clients_per_uid = 4\nidle_timeout_s = 0\n",
+  auto r = parse(kBase +
+                     "[socket]\nmax_clients = 10\nreserved_admin_clients = 3\n"
+                     "max_clients_per_uid = 4\nidle_timeout_s = 0\n",
                  "t.toml");
   ASSERT_TRUE(r) << r.error().message();
   EXPECT_EQ(r->socket.reserved_admin_clients, 3);

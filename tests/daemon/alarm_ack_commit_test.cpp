@@ -92,8 +92,11 @@ int stored_acks(const Daemon& d, const std::string& id) {
 TEST(AlarmAckCommit, OkReplyMeansStoredAndAStalledDiskGivesStorageTimeout) {
   Daemon d(kAlarms);
   ASSERT_TRUE(d.ready()) << d.log();
-  ASSERT_TRUE(eventually([&] { return state_of(d, "tilt-a") == "alarm" && state_of(d, "tilt-b") == "alarm"; }))
-      << request(d.socket(), "alarms")->dump() << "\n" << d.log();
+  ASSERT_TRUE(eventually([&] {
+    return state_of(d, "tilt-a") == "alarm" && state_of(d, "tilt-b") == "alarm";
+  })) << request(d.socket(), "alarms")->dump()
+      << "\n"
+      << d.log();
 
   // 1. The ok reply comes after the commit: the row and the event are there when it arrives.
   auto a = request(d.socket(), "alarms.ack", {{"id", "tilt-a"}, {"reason", "crew on site"}}, 30s);
@@ -120,7 +123,8 @@ TEST(AlarmAckCommit, OkReplyMeansStoredAndAStalledDiskGivesStorageTimeout) {
   })) << d.log();
   const auto t0 = std::chrono::steady_clock::now();
   auto b = request(d.socket(), "alarms.ack", {{"id", "tilt-b"}, {"reason", "stalled disk"}}, 40s);
-  const double waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double waited_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_TRUE(b) << "no reply";
   ASSERT_FALSE((*b)["ok"].get<bool>()) << b->dump();
   EXPECT_EQ((*b)["error"]["code"], 15) << b->dump();
@@ -138,10 +142,13 @@ TEST(AlarmAckCommit, OkReplyMeansStoredAndAStalledDiskGivesStorageTimeout) {
   ASSERT_EQ(sqlite3_exec(lock, "ROLLBACK", nullptr, nullptr, nullptr), SQLITE_OK);
   sqlite3_close(lock);
   // The writer resumes and stores it, once.
-  EXPECT_TRUE(eventually([&] {
-    const auto r = stored_row(d, "tilt-b");
-    return r && r->acknowledged && r->reason == "stalled disk";
-  }, 60s)) << d.log();
+  EXPECT_TRUE(eventually(
+      [&] {
+        const auto r = stored_row(d, "tilt-b");
+        return r && r->acknowledged && r->reason == "stalled disk";
+      },
+      60s))
+      << d.log();
   EXPECT_TRUE(eventually([&] { return stored_acks(d, "tilt-b") == 1; }));
   EXPECT_EQ(state_of(d, "tilt-b"), "acknowledged");
 }

@@ -2,6 +2,8 @@
 // The on_alarm hook's worker (daemon/src/alarm_hook.hpp, docs/alarms.md "Hook") with real
 // programs: the environment, a non-zero exit, a timeout, a program that is not there, and
 // the bounded queue that drops its oldest run; plus the alarms' protocol parameters.
+#include "../../daemon/src/alarm_hook.hpp"
+
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
@@ -11,7 +13,6 @@
 #include <string>
 #include <vector>
 
-#include "../../daemon/src/alarm_hook.hpp"
 #include "plumb/protocol/protocol.hpp"
 #include "process_util.hpp"
 
@@ -57,10 +58,11 @@ TEST(AlarmHook, RunsWithEnvironmentAndReportsFailures) {
   const std::string out = dir / "env.txt";
   plumb::alarms::HookSettings s;
   s.command = script(dir, "hook.sh",
-                     "env | grep '^PLUMB_ALARM_' | sort >> '" + out + "'\n"
-                     "[ \"$PLUMB_ALARM_KIND\" = fail ] && exit 3\n"
-                     "[ \"$PLUMB_ALARM_KIND\" = hang ] && exec sleep 30\n"
-                     "exit 0\n");
+                     "env | grep '^PLUMB_ALARM_' | sort >> '" + out +
+                         "'\n"
+                         "[ \"$PLUMB_ALARM_KIND\" = fail ] && exit 3\n"
+                         "[ \"$PLUMB_ALARM_KIND\" = hang ] && exec sleep 30\n"
+                         "exit 0\n");
   s.timeout_s = 0.3;
   s.queue = 8;
   Reports reports;
@@ -91,7 +93,8 @@ TEST(AlarmHook, MissingProgramAndFullQueue) {
   plumb::alarms::HookSettings missing;
   missing.command = dir / "not-there";
   {
-    AlarmHook hook(missing, [&](const std::string& id, const std::string& m) { reports.add(id, m); });
+    AlarmHook hook(missing,
+                   [&](const std::string& id, const std::string& m) { reports.add(id, m); });
     hook.push(run_of("m", "tilt"));
     ASSERT_TRUE(hook.idle_within(10'000));
   }
@@ -102,7 +105,8 @@ TEST(AlarmHook, MissingProgramAndFullQueue) {
   Reports q;
   plumb::alarms::HookSettings slow;
   const std::string started = dir / "started";
-  slow.command = script(dir, "slow.sh", "echo $PLUMB_ALARM_ID >> '" + started + "'\nexec sleep 30\n");
+  slow.command =
+      script(dir, "slow.sh", "echo $PLUMB_ALARM_ID >> '" + started + "'\nexec sleep 30\n");
   slow.timeout_s = 0.5;
   slow.queue = 1;
   AlarmHook hook(slow, [&](const std::string& id, const std::string& m) { q.add(id, m); });
@@ -113,8 +117,10 @@ TEST(AlarmHook, MissingProgramAndFullQueue) {
   }
   hook.push(run_of("r2", "tilt"));
   hook.push(run_of("r3", "tilt"));
-  EXPECT_NE(q.all().find("r2: on_alarm queue full (1 runs waiting): the oldest run, for alarm r2, was dropped"),
-            std::string::npos)
+  EXPECT_NE(
+      q.all().find(
+          "r2: on_alarm queue full (1 runs waiting): the oldest run, for alarm r2, was dropped"),
+      std::string::npos)
       << q.all();
   ASSERT_TRUE(hook.idle_within(10'000));
   EXPECT_EQ(read_file(started), "r1\nr3\n");
@@ -130,7 +136,8 @@ TEST(AlarmsProtocol, AckNeedsIdAndReasonAndChangeAccess) {
   ASSERT_TRUE(ok);
   EXPECT_EQ(ok->alarm_id, "tilt-L1");
   EXPECT_EQ(ok->reason, "inspected");
-  for (const json& bad : {json{{"id", "x"}}, json{{"reason", "r"}}, json{{"id", 3}, {"reason", "r"}}}) {
+  for (const json& bad :
+       {json{{"id", "x"}}, json{{"reason", "r"}}, json{{"id", 3}, {"reason", "r"}}}) {
     auto r = parse(bad, "alarms.ack");
     ASSERT_FALSE(r) << bad;
     EXPECT_EQ(r.error().code, p::ErrorCode::invalid_params);

@@ -88,7 +88,8 @@ TEST(AlarmReload, ReAddedAlarmGoesOnFromItsStoredStateANewOneStartsOk) {
   ASSERT_TRUE(d.ready()) << d.log();
   std::string base = plumb::testing::read_file(d.dir() / "plumbd.toml");
   base = base.substr(0, base.find(kTiltA));
-  ASSERT_TRUE(eventually([&] { return alarm(d, "tilt-a").value("state", "") == "alarm"; })) << d.log();
+  ASSERT_TRUE(eventually([&] { return alarm(d, "tilt-a").value("state", "") == "alarm"; }))
+      << d.log();
   ASSERT_TRUE(eventually([&] { return raised(d, "tilt-a") == 1; }));
 
   // Removed: not listed any more; its stored row stays.

@@ -57,7 +57,8 @@ class Rig {
            "[alarms]\non_alarm = \"" + dir_ / "hook.sh" + "\"\non_alarm_timeout_s = 0.5\n" + alarms;
     std::filesystem::create_directories(dir_ / "state");
     std::ofstream(dir_ / "plumbd.toml") << cfg;
-    sim_ = std::make_unique<SimProcess>(dir_, std::string(PLUMB_SOURCE_DIR) + "/sim/scenarios/" + scenario);
+    sim_ = std::make_unique<SimProcess>(
+        dir_, std::string(PLUMB_SOURCE_DIR) + "/sim/scenarios/" + scenario);
     if (sim_->ready()) {
       t0_ = std::chrono::steady_clock::now();  // scenario time 0, at most a poll late
       start();
@@ -164,7 +165,8 @@ TEST(AlarmsE2E, LeanRaisesAfterPersistenceNotSwayClearsWithHysteresisSurvivesKil
   EXPECT_DOUBLE_EQ(a["limit"].get<double>(), 0.08);
   // Raised once, stored (not only queued), with the detail of the contract.
   std::vector<json> raised;
-  ASSERT_TRUE(eventually([&] { return !(raised = rig.events("alarm_raised", "tilt-L1")).empty(); }));
+  ASSERT_TRUE(
+      eventually([&] { return !(raised = rig.events("alarm_raised", "tilt-L1")).empty(); }));
   EXPECT_EQ(raised[0]["state"], "alarm");
   EXPECT_EQ(raised[0]["previous_state"], "ok");
   EXPECT_EQ(raised[0]["kind"], "tilt");
@@ -179,11 +181,13 @@ TEST(AlarmsE2E, LeanRaisesAfterPersistenceNotSwayClearsWithHysteresisSurvivesKil
   EXPECT_NE(list.out.find("tilt-L1"), std::string::npos) << list.out;
   // The hook ran with the alarm in its environment.
   const std::string env_file = rig.dir() / "hook.tilt-L1.alarm.env";
-  ASSERT_TRUE(eventually([&] { return read_file(env_file).find("PLUMB_ALARM_UTC_NS=") != std::string::npos; }));
+  ASSERT_TRUE(eventually(
+      [&] { return read_file(env_file).find("PLUMB_ALARM_UTC_NS=") != std::string::npos; }));
   const std::string env = read_file(env_file);
-  for (const char* want : {"PLUMB_ALARM_ID=tilt-L1", "PLUMB_ALARM_KIND=tilt", "PLUMB_ALARM_STATE=alarm",
-                           "PLUMB_ALARM_PREVIOUS_STATE=ok", "PLUMB_ALARM_LIMIT=0.08",
-                           "PLUMB_ALARM_UNIT=deg", "PLUMB_ALARM_VALUE=0."}) {
+  for (const char* want :
+       {"PLUMB_ALARM_ID=tilt-L1", "PLUMB_ALARM_KIND=tilt", "PLUMB_ALARM_STATE=alarm",
+        "PLUMB_ALARM_PREVIOUS_STATE=ok", "PLUMB_ALARM_LIMIT=0.08", "PLUMB_ALARM_UNIT=deg",
+        "PLUMB_ALARM_VALUE=0."}) {
     EXPECT_NE(env.find(want), std::string::npos) << want << " in\n" << env;
   }
 
@@ -209,7 +213,8 @@ TEST(AlarmsE2E, LeanRaisesAfterPersistenceNotSwayClearsWithHysteresisSurvivesKil
     return now.value("state", "") == "ok";
   })) << rig.log();
   EXPECT_TRUE(seen_in_band);
-  ASSERT_TRUE(eventually([&] { return !(cleared = rig.events("alarm_cleared", "tilt-L1")).empty(); }));
+  ASSERT_TRUE(
+      eventually([&] { return !(cleared = rig.events("alarm_cleared", "tilt-L1")).empty(); }));
   ASSERT_EQ(cleared.size(), 1u);
   EXPECT_LT(cleared[0]["value"].get<double>(), 0.064);
   EXPECT_EQ(cleared[0]["state"], "ok");
@@ -271,7 +276,8 @@ TEST(AlarmsE2E, FaultySensorGivesDisagreementNoStructuralAlarmAckAndHookTimeout)
   EXPECT_EQ(rig.alarm("L1-pair")["state"], "acknowledged");
   // Given to the writer on the loop, committed right after the reply.
   std::vector<json> acks;
-  ASSERT_TRUE(eventually([&] { return !(acks = rig.events("alarm_acknowledged", "L1-pair")).empty(); }));
+  ASSERT_TRUE(
+      eventually([&] { return !(acks = rig.events("alarm_acknowledged", "L1-pair")).empty(); }));
   ASSERT_EQ(acks.size(), 1u);
   EXPECT_EQ(acks[0]["reason"], "sensor b to be replaced");
   EXPECT_EQ(acks[0]["previous_state"], "alarm");
@@ -280,8 +286,9 @@ TEST(AlarmsE2E, FaultySensorGivesDisagreementNoStructuralAlarmAckAndHookTimeout)
   EXPECT_EQ(listed["counts"]["acknowledged"], 1);
   EXPECT_EQ(listed["alarms"].size(), 2u);
   auto status = rig.call("status")["result"]["alarms"];
-  EXPECT_EQ(status, json({{"configured", 2}, {"active", 1}, {"warn", 0}, {"alarm", 0},
-                          {"acknowledged", 1}}));
+  EXPECT_EQ(
+      status,
+      json({{"configured", 2}, {"active", 1}, {"warn", 0}, {"alarm", 0}, {"acknowledged", 1}}));
   EXPECT_EQ(rig.plumbctl("status").status, 0);
   // Without a reason the daemon refuses.
   auto no_reason = rig.call("alarms.ack", {{"id", "L1-pair"}});

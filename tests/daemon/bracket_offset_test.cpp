@@ -11,8 +11,8 @@
 
 namespace {
 
-using plumb::daemon::test::reading;
 using plumb::daemon::Pipeline;
+using plumb::daemon::test::reading;
 
 using plumb::daemon::test::config_text;
 

@@ -86,8 +86,7 @@ TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
     ASSERT_EQ(::write(ctl, "next\n", 5), 5);
     const std::string ev = "\"calibration\":\"observed\",\"gsi\":\"" + dir / "job.gsi" +
                            "\",\"position\":" + std::to_string(k) + ",";
-    ASSERT_TRUE(wait_for_text(dir / "sim.out", ev, 60s))
-        << read_file(dir / "sim.out");
+    ASSERT_TRUE(wait_for_text(dir / "sim.out", ev, 60s)) << read_file(dir / "sim.out");
     auto [ms, mo] = plumbctl(dir, "calib session mark " + session_id + " --json");
     ASSERT_EQ(ms, 0) << mo << read_file(dir / "ctl.err");
     EXPECT_EQ(nlohmann::json::parse(mo)["mark"], k) << mo;
@@ -148,16 +147,15 @@ TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
   const std::string job = read_file(dir / "job.gsi");
   const std::int64_t sid = started["session"].get<std::int64_t>();
   {
-    auto chunk = request(
-        dir / "plumbd.sock", "calib.session.upload",
-        {{"session", sid}, {"offset", 0}, {"data", plumb::base64_encode(job)}});
+    auto chunk = request(dir / "plumbd.sock", "calib.session.upload",
+                         {{"session", sid}, {"offset", 0}, {"data", plumb::base64_encode(job)}});
     ASSERT_TRUE(chunk && chunk->value("ok", false)) << (chunk ? chunk->dump() : "no reply");
     auto add = request(dir / "plumbd.sock", "calib.session.add",
-                                       {{"session", sid},
-                                        {"upload", (*chunk)["result"]["upload"]},
-                                        {"name", "job.gsi"},
-                                        {"length", job.size()},
-                                        {"sha256", plumb::sha256_hex(job)}});
+                       {{"session", sid},
+                        {"upload", (*chunk)["result"]["upload"]},
+                        {"name", "job.gsi"},
+                        {"length", job.size()},
+                        {"sha256", plumb::sha256_hex(job)}});
     ASSERT_TRUE(add) << "no reply";
     ASSERT_FALSE(add->value("ok", true)) << add->dump();
     EXPECT_EQ((*add)["error"]["code"], 16) << add->dump();

@@ -46,9 +46,9 @@ TEST(ClockSync, UnsynchronisedClockShowsInStatusAndEvents) {
   const std::string flag = flag_dir / "unsync";
   std::ofstream(flag) << "1";
   const Daemon d("", {{"LD_PRELOAD", PLUMB_CLOCK_UNSYNC_SHIM},
-                     {"PLUMB_CLOCK_UNSYNC_FILE", flag},
-                     // An ASan build of plumbd accepts a preloaded library ahead of its runtime.
-                     {"ASAN_OPTIONS", "verify_asan_link_order=0"}});
+                      {"PLUMB_CLOCK_UNSYNC_FILE", flag},
+                      // An ASan build of plumbd accepts a preloaded library ahead of its runtime.
+                      {"ASAN_OPTIONS", "verify_asan_link_order=0"}});
   ASSERT_TRUE(d.ready()) << d.log();
 
   json st = call(d, "status");
@@ -59,9 +59,9 @@ TEST(ClockSync, UnsynchronisedClockShowsInStatusAndEvents) {
   EXPECT_NE(text.find("clock UNSYNCHRONISED since"), std::string::npos) << text;
   const auto latest = call(d, "latest");
   ASSERT_TRUE(latest.value("ok", false));
-  EXPECT_NE(latest["result"]["samples"][0]["quality"].get<std::uint32_t>() &
-                plumb::kQualityClockUnsynced,
-            0u);
+  EXPECT_NE(
+      latest["result"]["samples"][0]["quality"].get<std::uint32_t>() & plumb::kQualityClockUnsynced,
+      0u);
   // Stored at the start already (an unsynchronised start is news), once.
   ASSERT_TRUE(eventually([&] { return clock_events(d) == 1; })) << d.log();
 

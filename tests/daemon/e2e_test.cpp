@@ -36,8 +36,7 @@ const std::string kScenario = one_bus_scenario_json(7, R"(
 
 std::string config_text(const TempDir& dir) {
   return tower_toml("e2e", {{"L1", 10.0}, {"L2", 20.0}}) +
-         modbus_bus_toml(dir / "bus/bus0", kBusTimings) +
-         sensor_toml("jy", 1) +
+         modbus_bus_toml(dir / "bus/bus0", kBusTimings) + sensor_toml("jy", 1) +
          sensor_toml("wit", 0x50, 200, "L2", "witmotion-wt901c-485",
                      "x = \"-dev_y\"\ny = \"-dev_x\"\nyaw_deg = 90.0\n") +
          storage_socket_toml(dir / "state/plumb.db", dir / "plumbd.sock", "batch_max_ms = 100\n");

@@ -11,9 +11,9 @@
 #include <sys/wait.h>
 
 #include <atomic>
-#include <csignal>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -77,7 +77,8 @@ height_m = 10.0
 [[bus]]
 name = "bus0"
 protocol = "modbus-rtu"
-device = ")" + dir / "bus/bus0" + R"("
+device = ")" +
+         dir / "bus/bus0" + R"("
 baud = 115200
 response_timeout_ms = 200
 [[sensor]]
@@ -88,10 +89,12 @@ driver = "jingyan-tll90s"
 address = 1
 poll_interval_ms = 200
 [storage]
-path = ")" + dir / "state/plumb.db" + R"("
+path = ")" +
+         dir / "state/plumb.db" + R"("
 durability_window_s = 1
 [socket]
-path = ")" + dir / "plumbd.sock" + R"("
+path = ")" +
+         dir / "plumbd.sock" + R"("
 )";
 }
 

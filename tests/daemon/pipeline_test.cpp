@@ -11,9 +11,9 @@
 
 namespace {
 
-using plumb::daemon::test::reading;
 using plumb::daemon::ActiveCalibration;
 using plumb::daemon::Pipeline;
+using plumb::daemon::test::reading;
 
 const std::string kConfig = plumb::daemon::test::config_text("", "");
 
@@ -112,11 +112,15 @@ TEST(Pipeline, StoredCalibrationConversion) {
   EXPECT_FALSE(plumb::daemon::from_stored(c));
   auto p = Pipeline::create(config(), {});
   ASSERT_TRUE(p);
-  EXPECT_TRUE(p->set_calibration("s1", *plumb::daemon::from_stored(
-                                           {3, "s1", "additive",
-                                            {{"pitch_correction_deg", 0.1, 0.0},
-                                             {"roll_correction_deg", 0.0, 0.0}},
-                                            "", "", 0})));
+  EXPECT_TRUE(p->set_calibration(
+      "s1", *plumb::daemon::from_stored(
+                {3,
+                 "s1",
+                 "additive",
+                 {{"pitch_correction_deg", 0.1, 0.0}, {"roll_correction_deg", 0.0, 0.0}},
+                 "",
+                 "",
+                 0})));
   EXPECT_EQ(p->calibration_id("s1"), 3);
   EXPECT_FALSE(p->set_calibration("nope", ActiveCalibration{}));
 }
@@ -126,8 +130,9 @@ TEST(Pipeline, StoredCalibrationConversion) {
 // a temperature register by option, as a generic register map would.
 TEST(Pipeline, TemperatureCompensationAndTheFlagWithoutTemperature) {
   const std::string text = plumb::daemon::test::config_text(
-      "", "temp_coeff_x_deg_per_c = 0.002\ntemp_coeff_y_deg_per_c = -0.001\ntemp_ref_c = 20\n"
-          "[sensor.options]\ntemperature_register_offset = 4\n");
+      "",
+      "temp_coeff_x_deg_per_c = 0.002\ntemp_coeff_y_deg_per_c = -0.001\ntemp_ref_c = 20\n"
+      "[sensor.options]\ntemperature_register_offset = 4\n");
   auto c = plumb::config::parse(text, "t.toml");
   ASSERT_TRUE(c) << c.error().message();
   auto p = Pipeline::create(*c, {});

@@ -70,8 +70,7 @@ TEST_F(ReloadPaths, NewSocketAndStoragePathsAreApplied) {
   ASSERT_GE(wait_committed(sock2, 10), 10) << log();
   EXPECT_FALSE(std::filesystem::exists(sock1));
   EXPECT_FALSE(request(sock1, "status", {}, 2s).has_value());
-  EXPECT_TRUE(wait_for_text(dir_ / "d.err", "socket: moved from " + sock1 +
-                                                                " to " + sock2, 10s))
+  EXPECT_TRUE(wait_for_text(dir_ / "d.err", "socket: moved from " + sock1 + " to " + sock2, 10s))
       << log();
   EXPECT_NE(log().find("storage: moving from " + db1 + " to " + db2), std::string::npos) << log();
 
@@ -101,12 +100,10 @@ TEST_F(ReloadPaths, ASocketPathThatCannotBeBoundKeepsTheOldSocket) {
 
   write(dir_ / "plumbd.toml", config_text(dir_, bad, db1));
   daemon.signal(SIGHUP);
-  ASSERT_TRUE(wait_for_text(dir_ / "d.err", "socket: cannot move to " + bad, 30s))
-      << log();
+  ASSERT_TRUE(wait_for_text(dir_ / "d.err", "socket: cannot move to " + bad, 30s)) << log();
   EXPECT_NE(log().find("staying on " + sock1), std::string::npos) << log();
   // Still reachable where it was, and still storing.
-  EXPECT_GE(wait_committed(sock1, static_cast<std::uint64_t>(before) + 5),
-            before + 5) << log();
+  EXPECT_GE(wait_committed(sock1, static_cast<std::uint64_t>(before) + 5), before + 5) << log();
   ASSERT_EQ(daemon.stop(30s), 0) << log();
 }
 

@@ -32,7 +32,8 @@ using namespace std::chrono_literals;
 const char* const kIds[] = {"s01", "s02", "s11", "s12"};
 
 std::string config_text(const TempDir& dir) {
-  return tower_toml("storm") + two_bus_sensors_toml(dir / "bus", 2, 1000, "byte_timeout_ms = 20\n") +
+  return tower_toml("storm") +
+         two_bus_sensors_toml(dir / "bus", 2, 1000, "byte_timeout_ms = 20\n") +
          storage_socket_toml(dir / "state/plumb.db", dir / "plumbd.sock");
 }
 

@@ -29,8 +29,9 @@ constexpr int kSensorsPerBus = 3;
 std::string config_text(const TempDir& dir) {
   // Long batches: at the signal, up to 3 s of samples are accepted but not yet committed.
   return tower_toml("flush") +
-         two_bus_sensors_toml(dir / "bus", kSensorsPerBus, 25,
-                              "byte_timeout_ms = 20\ninter_request_pause_ms = 1\nturnaround_ms = 2\n") +
+         two_bus_sensors_toml(
+             dir / "bus", kSensorsPerBus, 25,
+             "byte_timeout_ms = 20\ninter_request_pause_ms = 1\nturnaround_ms = 2\n") +
          storage_socket_toml(dir / "state/plumb.db", dir / "plumbd.sock",
                              "batch_max_samples = 100000\nbatch_max_ms = 3000\n");
 }
@@ -72,9 +73,10 @@ TEST(SigtermFlush, HeavyWritingLosesNoAcknowledgedOrQueuedSample) {
   const auto at = log.find("stopped: ");
   ASSERT_NE(at, std::string::npos) << log;
   unsigned long long final_accepted = 0, final_committed = 0, final_buffered = 0;
-  ASSERT_EQ(std::sscanf(log.c_str() + at, "stopped: %llu samples accepted, %llu committed, %llu buffered",
-                        &final_accepted, &final_committed, &final_buffered),
-            3)
+  ASSERT_EQ(
+      std::sscanf(log.c_str() + at, "stopped: %llu samples accepted, %llu committed, %llu buffered",
+                  &final_accepted, &final_committed, &final_buffered),
+      3)
       << log;
   EXPECT_EQ(final_committed, final_accepted);
   EXPECT_EQ(final_buffered, 0u);

@@ -57,22 +57,23 @@ TEST(SocketProtocol, CalibSolveDocumentBecomesAStorableCalibration) {
 }
 
 TEST(SocketProtocol, ExportedCalibrationDocuments) {
-  const json one = {{"model", "additive"},
-                    {"parameters", json::array({{{"name", "pitch_correction_deg"}, {"value", 0.1}},
-                                                {{"name", "roll_correction_deg"}, {"value", -0.2}}})}};
+  const json one = {
+      {"model", "additive"},
+      {"parameters", json::array({{{"name", "pitch_correction_deg"}, {"value", 0.1}},
+                                  {{"name", "roll_correction_deg"}, {"value", -0.2}}})}};
   auto c = calibration_from_document(one.dump(), "L1", "");
   ASSERT_TRUE(c);
   EXPECT_TRUE(from_stored(*c));
   const json obj = {{"model", "additive"},
                     {"parameters", {{"pitch_correction_deg", 0.1}, {"roll_correction_deg", -0.2}}}};
   EXPECT_TRUE(calibration_from_document(obj.dump(), "L1", ""));
-  json exported = {{"format", "plumb-calibrations"},
-                   {"calibrations", json::array({one, one})}};
+  json exported = {{"format", "plumb-calibrations"}, {"calibrations", json::array({one, one})}};
   exported["calibrations"][0]["sensor"] = "L1";
   exported["calibrations"][1]["sensor"] = "L2";
   EXPECT_TRUE(calibration_from_document(exported.dump(), "L1", ""));
   EXPECT_FALSE(calibration_from_document(exported.dump(), "L3", ""));
-  EXPECT_FALSE(calibration_from_document(R"({"model":"additive","parameters":{"p":"x"}})", "L1", ""));
+  EXPECT_FALSE(
+      calibration_from_document(R"({"model":"additive","parameters":{"p":"x"}})", "L1", ""));
   EXPECT_FALSE(calibration_from_document(R"({"hello":1})", "L1", ""));
   // No "parameters" at all (was a const operator[] on a missing key: undefined behaviour).
   auto none = calibration_from_document(R"({"model":"additive"})", "L1", "");

@@ -275,11 +275,11 @@ TEST_F(SocketWorker, StalledWriterGivesStorageTimeoutAndTheChangeLandsLater) {
   const json doc = {
       {"model", "additive"},
       {"parameters", {{"pitch_correction_deg", 0.0123}, {"roll_correction_deg", -0.0456}}}};
-  auto applied =
-      c.call_request({{"id", 5},
-              {"method", "calib.apply"},
-              {"params", {{"sensor", "L2-jy"}, {"document", doc}, {"reason", "stall test"}}}},
-             30s);
+  auto applied = c.call_request(
+      {{"id", 5},
+       {"method", "calib.apply"},
+       {"params", {{"sensor", "L2-jy"}, {"document", doc}, {"reason", "stall test"}}}},
+      30s);
   ASSERT_TRUE(applied);
   ASSERT_FALSE((*applied)["ok"].get<bool>()) << applied->dump();
   EXPECT_EQ((*applied)["error"]["code"], 15) << applied->dump();
@@ -295,7 +295,8 @@ TEST_F(SocketWorker, StalledWriterGivesStorageTimeoutAndTheChangeLandsLater) {
   json last;
   const auto deadline = std::chrono::steady_clock::now() + 40s;
   while (!landed && std::chrono::steady_clock::now() < deadline) {
-    auto show = c.call_request({{"id", 7}, {"method", "calib.show"}, {"params", {{"sensor", "L2-jy"}}}});
+    auto show =
+        c.call_request({{"id", 7}, {"method", "calib.show"}, {"params", {{"sensor", "L2-jy"}}}});
     if (show && (*show)["ok"].get<bool>()) {
       last = *show;
       const auto& s = (*show)["result"]["sensors"][0];

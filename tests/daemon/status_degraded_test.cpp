@@ -76,12 +76,17 @@ TEST(StatusDegraded, ExitOneWhileASensorIsDegradedThenZero) {
   Ctl text, js;
   json j;
   // Text and JSON in one round, both within the degraded span.
-  ASSERT_TRUE(eventually([&] {
-    text = plumbctl(d, "status");
-    js = plumbctl(d, "status --json");
-    j = json::parse(js.out, nullptr, false);
-    return text.rc == 1 && js.rc == 1 && j.is_object();
-  }, 40s)) << text.rc << " " << text.out << "\n" << js.out << "\n" << d.log();
+  ASSERT_TRUE(eventually(
+      [&] {
+        text = plumbctl(d, "status");
+        js = plumbctl(d, "status --json");
+        j = json::parse(js.out, nullptr, false);
+        return text.rc == 1 && js.rc == 1 && j.is_object();
+      },
+      40s))
+      << text.rc << " " << text.out << "\n"
+      << js.out << "\n"
+      << d.log();
   EXPECT_NE(text.out.find("1 degraded"), std::string::npos) << text.out;
   EXPECT_EQ(j["health"]["degraded"], 1) << j.dump();
   EXPECT_EQ(j["health"]["faulted"], 0) << j.dump();

@@ -228,8 +228,7 @@ TEST_F(StorageRecoveryDaemon, SensorsWithoutARestoredCalibrationAreShownAsLost) 
       std::system((std::string(PLUMBCTL_PATH) + " status --socket " + sock_ + " > " + out + " 2>&1")
                       .c_str()),
       0);
-  EXPECT_NE(read_file(out).find("uncalibrated after recovery: a, b"),
-            std::string::npos)
+  EXPECT_NE(read_file(out).find("uncalibrated after recovery: a, b"), std::string::npos)
       << read_file(out);
   // A calibration applied now clears it for that sensor.
   write(
@@ -263,11 +262,10 @@ TEST_F(StorageRecoveryDaemon, ReadOnlyDatabaseFixedByChmodIsCommittedWithoutARes
     if (::access(setpriv.c_str(), X_OK) != 0)
       GTEST_SKIP() << "setpriv (util-linux) is not installed";
     const uid_t nobody = 65534;
-    std::filesystem::permissions(dir_.path(), std::filesystem::perms::owner_all |
-                                                  std::filesystem::perms::group_read |
-                                                  std::filesystem::perms::group_exec |
-                                                  std::filesystem::perms::others_read |
-                                                  std::filesystem::perms::others_exec);
+    std::filesystem::permissions(
+        dir_.path(), std::filesystem::perms::owner_all | std::filesystem::perms::group_read |
+                         std::filesystem::perms::group_exec | std::filesystem::perms::others_read |
+                         std::filesystem::perms::others_exec);
     ASSERT_EQ(::chown(dir_.path().c_str(), nobody, nobody), 0) << std::strerror(errno);
     ASSERT_EQ(::chown((dir_ / "state").c_str(), nobody, nobody), 0);
     ASSERT_EQ(::chmod((dir_ / "bus/bus0").c_str(), 0666), 0) << std::strerror(errno);

@@ -75,9 +75,10 @@ TEST(Systemd, NotifyProtocolAndWatchdog) {
   TempDir dir;
   NotifySocket notify(dir / "notify.sock");
   std::system(("mkdir -p '" + dir / "bus" + "' '" + dir / "state" + "'").c_str());
-  Child sim({PLUMBSIM_PATH, "--scenario", std::string(PLUMB_SOURCE_DIR) + "/sim/scenarios/tower3.json",
-             "--link-dir", dir / "bus"},
-            {}, dir / "sim.out", dir / "sim.err");
+  Child sim(
+      {PLUMBSIM_PATH, "--scenario", std::string(PLUMB_SOURCE_DIR) + "/sim/scenarios/tower3.json",
+       "--link-dir", dir / "bus"},
+      {}, dir / "sim.out", dir / "sim.err");
   ASSERT_TRUE(plumb::testing::wait_for_text(dir / "sim.out", "\"bus\":\"bus1\"", 10s));
 
   // The embedded default configuration, pointed at this test's directories.
@@ -114,9 +115,8 @@ TEST(Systemd, NotifyProtocolAndWatchdog) {
   const auto reloading = std::find_if(reload.begin(), reload.end(), [](const std::string& m) {
     return m.rfind("RELOADING=1", 0) == 0;
   });
-  const bool ready_seen = std::any_of(reloading, reload.end(), [](const std::string& m) {
-    return m == "READY=1";
-  });
+  const bool ready_seen =
+      std::any_of(reloading, reload.end(), [](const std::string& m) { return m == "READY=1"; });
   if (!ready_seen) {
     EXPECT_EQ(notify.wait_for("READY=1", 10s, &reload), "READY=1");
   }

@@ -49,7 +49,9 @@ bool eventually(F&& f, std::chrono::seconds limit = 20s) {
 
 int line_of(const std::string& text, const std::string& needle) {
   const auto p = text.find(needle);
-  return p == std::string::npos ? -1 : 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(p), '\n'));
+  return p == std::string::npos ? -1
+                                : 1 + static_cast<int>(std::count(
+                                          text.begin(), text.begin() + static_cast<long>(p), '\n'));
 }
 
 std::string replaced(std::string text, const std::string& from, const std::string& to) {
@@ -205,10 +207,13 @@ TEST(Technician, StatusExitCodesFollowTheSensors) {
   Daemon d("", {}, scenario);
   ASSERT_TRUE(d.ready()) << d.log();
   Ctl st;
-  EXPECT_TRUE(eventually([&] {
-    st = plumbctl(d, "status");
-    return st.rc == 2;
-  }, 30s)) << st.out;
+  EXPECT_TRUE(eventually(
+      [&] {
+        st = plumbctl(d, "status");
+        return st.rc == 2;
+      },
+      30s))
+      << st.out;
   EXPECT_NE(st.out.find("1 faulted"), std::string::npos) << st.out;
   EXPECT_EQ(plumbctl(d, "status --json").rc, 2);
 }
@@ -232,7 +237,8 @@ TEST(Technician, MissingSocketGroupIsWarnedAndNamedToOutsiders) {
   }
   // An outsider (nobody) is kept out by the socket's mode: told the configured group, never
   // the socket file's fallback group (root).
-  auto out = plumbctl(d, "status", true, "/usr/bin/setpriv --reuid=65534 --regid=65534 --clear-groups ");
+  auto out =
+      plumbctl(d, "status", true, "/usr/bin/setpriv --reuid=65534 --regid=65534 --clear-groups ");
   EXPECT_EQ(out.rc, 6) << out.err;
   EXPECT_NE(out.err.find("socket.read_group 'plumb-nosuch-13' does not exist"), std::string::npos)
       << out.err;
@@ -276,7 +282,8 @@ TEST(Technician, ProbeSensorMapsAndCorrectsAsTheDaemon) {
   EXPECT_NE(text.out.find("xt_deg"), std::string::npos) << text.out;
   auto unknown = plumbctl(d, "probe --sensor nope --config '" + config + "'", false);
   EXPECT_EQ(unknown.rc, 2);
-  EXPECT_NE(unknown.err.find("no sensor 'nope' (configured: jy)"), std::string::npos) << unknown.err;
+  EXPECT_NE(unknown.err.find("no sensor 'nope' (configured: jy)"), std::string::npos)
+      << unknown.err;
 }
 
 }  // namespace

@@ -136,19 +136,18 @@ TEST_F(TimesCli, LocalPrintsTheOffset) {
 // Every form a time is printed in, and the relative ones, is accepted by --from.
 TEST_F(TimesCli, EveryPrintedFormIsAcceptedAsInput) {
   const std::int64_t t = plumb::utc_ns() - 120 * plumb::kNsPerS;
-  const std::string table = plumb::format_table_utc(t);             // 2026-12-17 21:40:00Z
-  const std::string rfc = plumb::format_rfc3339_utc_ms(t);          // ...T21:40:00.123Z
-  const std::string no_zone = table.substr(0, table.size() - 1);    // UTC without --local
-  const std::string minutes = table.substr(0, 16);                  // 2026-12-17 21:40
-  for (const std::string& from :
-       {table, rfc, no_zone, minutes, std::string("-5m"), std::string("now-300s"),
-        std::string("-1h30m")}) {
+  const std::string table = plumb::format_table_utc(t);           // 2026-12-17 21:40:00Z
+  const std::string rfc = plumb::format_rfc3339_utc_ms(t);        // ...T21:40:00.123Z
+  const std::string no_zone = table.substr(0, table.size() - 1);  // UTC without --local
+  const std::string minutes = table.substr(0, 16);                // 2026-12-17 21:40
+  for (const std::string& from : {table, rfc, no_zone, minutes, std::string("-5m"),
+                                  std::string("now-300s"), std::string("-1h30m")}) {
     const Ctl c = plumbctl(d(), "history jy --from '" + from + "' --points 10");
     EXPECT_EQ(c.code, 0) << from << ": " << c.err;
   }
   // --local: what --local printed, and a zone-less time read as local.
-  const Ctl local = plumbctl(d(), "history jy --local --from '" + minutes + "' --points 10",
-                             "TZ=Asia/Kolkata");
+  const Ctl local =
+      plumbctl(d(), "history jy --local --from '" + minutes + "' --points 10", "TZ=Asia/Kolkata");
   EXPECT_EQ(local.code, 0) << local.err;
   const Ctl bad = plumbctl(d(), "history jy --from '2026-02-30 10:00'");
   EXPECT_EQ(bad.code, 2);
@@ -194,7 +193,8 @@ TEST_F(TimesCli, LatestEventsAndCalibHistoryHaveCsv) {
   EXPECT_NE(ev.out.find(",daemon_start,"), std::string::npos) << ev.out;
   const Ctl ch = plumbctl(d(), "calib history jy --csv");
   ASSERT_EQ(ch.code, 0) << ch.err;
-  EXPECT_EQ(lines_of(ch.out)[0], "record,sensor,calibration_id,utc,utc_ns,by,model,parameters,reason");
+  EXPECT_EQ(lines_of(ch.out)[0],
+            "record,sensor,calibration_id,utc,utc_ns,by,model,parameters,reason");
   EXPECT_EQ(plumbctl(d(), "latest --csv --json").code, 2);  // one output format
 }
 

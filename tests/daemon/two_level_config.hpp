@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// Shared by the pipeline tests: a raw-reading maker and one tower (A_T = 30 deg), two levels; sensor s1 at L1 mapped
-// X = -dev_y, Y = +dev_x and mounted at yaw 90 deg; s2 at L2 straight.
+// Shared by the pipeline tests: a raw-reading maker and one tower (A_T = 30 deg), two levels;
+// sensor s1 at L1 mapped X = -dev_y, Y = +dev_x and mounted at yaw 90 deg; s2 at L2 straight.
 #pragma once
 
 #include <cstdint>
@@ -37,7 +37,8 @@ address = 1
 x = "-dev_y"
 y = "+dev_x"
 yaw_deg = 90.0
-)" + extra1 + R"(
+)" + extra1 +
+         R"(
 [[sensor]]
 id = "s2"
 bus = "b0"
@@ -46,7 +47,6 @@ driver = "jingyan-tll90s"
 address = 2
 )" + extra2;
 }
-
 
 // A raw reading of sensor `id` at monotonic time mono_ns (UTC a fixed epoch later).
 inline plumb::RawReading reading(const char* id, double x, double y, std::int64_t mono_ns) {

@@ -593,8 +593,7 @@ TEST(DriverSimJingYan, CheckedAgainOnReconnectAndAfterAFailure) {
   rig.sim->disconnect_for(300);
   const std::int64_t outage_by = monotonic_ns() + 3 * kNsPerS;
   bool outage = false;
-  while (!outage && monotonic_ns() < outage_by)
-    outage = !rig.bus->poll(0, mono_now() + 1s);
+  while (!outage && monotonic_ns() < outage_by) outage = !rig.bus->poll(0, mono_now() + 1s);
   ASSERT_TRUE(outage) << "the simulated port never went away";
   ASSERT_TRUE(rig.sim->set_jingyan_setup(1, 0, 0));
   const std::int64_t give_up = monotonic_ns() + 3 * kNsPerS;

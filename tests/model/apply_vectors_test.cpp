@@ -139,8 +139,8 @@ TEST(ApplySigns, YawNinetyExampleOfConventions) {
   const auto plan = ApplyPlan::make(s);
   ASSERT_TRUE(plan.has_value());
   const TowerTilt t = plan->apply(0.3, -0.7, std::nullopt);  // X = 0.3, Y = -0.7
-  EXPECT_NEAR(t.yt_deg, 0.3, 1e-12);           // Y_T = X
-  EXPECT_NEAR(t.xt_deg, 0.7, 1e-12);           // X_T = -Y
+  EXPECT_NEAR(t.yt_deg, 0.3, 1e-12);                         // Y_T = X
+  EXPECT_NEAR(t.xt_deg, 0.7, 1e-12);                         // X_T = -Y
 }
 
 // conventions.md §5: a tower leaning towards +x_T has t_T,x > 0 and X_T < 0; lean
@@ -204,7 +204,8 @@ TEST(ApplyErrors, BadSetupAndReadings) {
   ASSERT_TRUE(plan.has_value());
   EXPECT_EQ(plan->apply(std::nan(""), 0.0, std::nullopt).status, ApplyStatus::invalid_input);
   EXPECT_EQ(plan->apply(0.0, INFINITY, std::nullopt).status, ApplyStatus::invalid_input);
-  EXPECT_EQ(plan->apply(60.0, 60.0, std::nullopt).status, ApplyStatus::out_of_range);  // sin^2 sum > 1
+  EXPECT_EQ(plan->apply(60.0, 60.0, std::nullopt).status,
+            ApplyStatus::out_of_range);  // sin^2 sum > 1
   EXPECT_EQ(plan->apply(90.0, 0.0, std::nullopt).status, ApplyStatus::out_of_range);
 }
 

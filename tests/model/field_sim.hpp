@@ -29,7 +29,7 @@ struct SimOptions {
   double distance_m = 10.0;
   double spacing_m = 1.0;
   double station_height_m = -0.4;  // the platform's pivot relative to the instrument (U)
-  double tilt_range_deg = 2.0;  // pitch and roll uniform in [-range, range]
+  double tilt_range_deg = 2.0;     // pitch and roll uniform in [-range, range]
   InstrumentPrecision precision{};
   double sensor_noise_deg = 0.003;  // 1-sigma per reading
   std::size_t readings = 60;        // per position, 1 Hz, ending at the mark

@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 // plumb::plot's axis ranges (figure.hpp): what both back-ends draw their axes with.
+#include "plumb/plot/figure.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
-
-#include "plumb/plot/figure.hpp"
 
 namespace {
 

@@ -8,11 +8,11 @@
 
 #include <zlib.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cstdint>
 #include <cstdlib>
 #include <fstream>
-#include <algorithm>
-#include <cctype>
 #include <set>
 #include <sstream>
 #include <string>
@@ -96,15 +96,22 @@ inline PngInfo inspect_png(const std::string& path) {
       const int c = i >= static_cast<std::size_t>(channels) ? prev[i - channels] : 0;
       int pred = 0;
       switch (filter) {
-        case 1: pred = a; break;
-        case 2: pred = b; break;
-        case 3: pred = (a + b) / 2; break;
+        case 1:
+          pred = a;
+          break;
+        case 2:
+          pred = b;
+          break;
+        case 3:
+          pred = (a + b) / 2;
+          break;
         case 4: {
           const int p = a + b - c, pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
           pred = pa <= pb && pa <= pc ? a : pb <= pc ? b : c;
           break;
         }
-        default: pred = 0;
+        default:
+          pred = 0;
       }
       cur[i] = static_cast<unsigned char>(line[1 + i] + pred);
     }
@@ -148,11 +155,16 @@ inline std::string decode_entities(const std::string& s) {
     if (!e.empty() && e[0] == '#')
       cp = e.size() > 1 && (e[1] == 'x' || e[1] == 'X') ? std::strtoul(e.c_str() + 2, nullptr, 16)
                                                         : std::strtoul(e.c_str() + 1, nullptr, 10);
-    else if (e == "amp") cp = '&';
-    else if (e == "lt") cp = '<';
-    else if (e == "gt") cp = '>';
-    else if (e == "quot") cp = '"';
-    else if (e == "apos") cp = '\'';
+    else if (e == "amp")
+      cp = '&';
+    else if (e == "lt")
+      cp = '<';
+    else if (e == "gt")
+      cp = '>';
+    else if (e == "quot")
+      cp = '"';
+    else if (e == "apos")
+      cp = '\'';
     if (cp < 0x80) {
       out += static_cast<char>(cp);
     } else if (cp < 0x800) {

@@ -5,9 +5,10 @@
 // real plumbctl starts the session, marks each position, stops it, adds the rig's GSI job,
 // then plots the session as PNG, SVG and a text chart. Checked: the PNG's IHDR size and
 // colours, the SVG's title, legend, axis titles and tick labels (the measured tilts of the
-// positions, down to about -3 deg, are on the x axes; the offsets on the y axes), and that the figure says what
-// `calib solve --session` says (recommended model, mounting yaw).
+// positions, down to about -3 deg, are on the x axes; the offsets on the y axes), and that the
+// figure says what `calib solve --session` says (recommended model, mounting yaw).
 #include <fcntl.h>
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -16,7 +17,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-#include <fmt/format.h>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -81,8 +81,8 @@ struct Ctl {
 Ctl plumbctl(const TempDir& dir, const std::string& args) {
   const std::string out = dir / "ctl.out", err = dir / "ctl.err";
   const std::string cmd = "COLUMNS=100 PLUMB_SOCKET='" + dir / "plumbd.sock" + "' '" +
-                          std::string(PLUMBCTL_PATH) + "' " + args + " > '" + out + "' 2> '" +
-                          err + "'";
+                          std::string(PLUMBCTL_PATH) + "' " + args + " > '" + out + "' 2> '" + err +
+                          "'";
   const int st = std::system(cmd.c_str());
   return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, plumb::testing::read_file(out),
           plumb::testing::read_file(err)};
@@ -138,7 +138,8 @@ TEST(PlotCalibSession, RigSessionPlotsAsPngSvgAndText) {
   ASSERT_TRUE(plumb::testing::wait_for_text(dir / "sim.out", "\"calibration\":\"done\"", 10s));
   ::close(ctl);
   ASSERT_EQ(plumbctl(dir, "calib session stop " + id).rc, 0);
-  auto added = plumbctl(dir, "calib session add " + id + " '" + dir / "job.gsi" + "' --group-gap 1.5");
+  auto added =
+      plumbctl(dir, "calib session add " + id + " '" + dir / "job.gsi" + "' --group-gap 1.5");
   ASSERT_EQ(added.rc, 0) << added.out << added.err;
   auto solved = plumbctl(dir, "calib solve --sensor cal1 --session " + id + " --json");
   ASSERT_EQ(solved.rc, 0) << solved.err;
@@ -182,10 +183,10 @@ TEST(PlotCalibSession, RigSessionPlotsAsPngSvgAndText) {
   EXPECT_NE(all.find(fmt::format("mounting yaw {:+.3f}", rep["mounting"]["yaw_deg"].get<double>())),
             std::string::npos)
       << all;
-  for (const char* want : {"difference geodetic - measured", "additive model residual",
-                           "mounting model residual", "measured roll (gamma) [deg]",
-                           "measured pitch (beta) [deg]", "pitch difference / residual [deg]",
-                           "roll difference / residual [deg]"})
+  for (const char* want :
+       {"difference geodetic - measured", "additive model residual", "mounting model residual",
+        "measured roll (gamma) [deg]", "measured pitch (beta) [deg]",
+        "pitch difference / residual [deg]", "roll difference / residual [deg]"})
     EXPECT_NE(all.find(want), std::string::npos) << want << "\n" << all;
   // The rig's measured tilts reach about -3 deg (calib14.json, its first 8 positions): the
   // lowest x tick is -2 or -3 deg. The differences hold the mounting offsets (0.21 pitch,

@@ -44,7 +44,8 @@ struct CtlRun {
 };
 
 // plumbctl with only PATH (and COLUMNS when given) in its environment; stdout, stderr kept.
-CtlRun plumbctl(std::vector<std::string> args, const std::string& dir, const std::string& columns = "") {
+CtlRun plumbctl(std::vector<std::string> args, const std::string& dir,
+                const std::string& columns = "") {
   args.insert(args.begin(), PLUMBCTL_PATH);
   const std::string out = dir + "/ctl.out", err = dir + "/ctl.err";
   const pid_t pid = fork();
@@ -92,8 +93,9 @@ class PlotCli : public ::testing::Test {
     ASSERT_TRUE(daemon_->ready()) << daemon_->log();
     const std::string sock = daemon_->socket();
     // A calibration change, then wait for the fault's recovery and for stored history.
-    const json doc = {{"model", "additive"},
-                      {"parameters", {{"pitch_correction_deg", 0.01}, {"roll_correction_deg", 0.0}}}};
+    const json doc = {
+        {"model", "additive"},
+        {"parameters", {{"pitch_correction_deg", 0.01}, {"roll_correction_deg", 0.0}}}};
     auto applied = request(sock, "calib.apply", {{"sensor", "jy"}, {"document", doc}});
     ASSERT_TRUE(applied && (*applied)["ok"].get<bool>()) << (applied ? applied->dump() : "none");
     ASSERT_TRUE(eventually([&] {
@@ -102,13 +104,15 @@ class PlotCli : public ::testing::Test {
       for (const auto& ev : (*e)["result"]["events"])
         if (ev["detail"].get<std::string>().find("-> ok") != std::string::npos) return true;
       return false;
-    })) << "no recovery event; log: " << daemon_->log();
+    })) << "no recovery event; log: "
+        << daemon_->log();
     ASSERT_TRUE(eventually([&] {
       const std::int64_t now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
                                       std::chrono::system_clock::now().time_since_epoch())
                                       .count();
-      auto h = request(sock, "history", {{"sensor", "jy"}, {"from_utc_ns", now_ns - 180'000'000'000},
-                                         {"points", 300}});
+      auto h =
+          request(sock, "history",
+                  {{"sensor", "jy"}, {"from_utc_ns", now_ns - 180'000'000'000}, {"points", 300}});
       return h && (*h)["ok"].get<bool>() && (*h)["result"]["points"].size() >= 5;
     }));
   }
@@ -132,7 +136,8 @@ TEST_F(PlotCli, HistoryPngAndSvg) {
   EXPECT_GT(p.distinct_colours, 20u);
   EXPECT_GT(p.non_white_fraction, 0.01);
 
-  auto b = plumbctl({"plot", "history", "jy", "--from", "-3m", "-o", svg, "--socket", sock()}, dir());
+  auto b =
+      plumbctl({"plot", "history", "jy", "--from", "-3m", "-o", svg, "--socket", sock()}, dir());
   ASSERT_EQ(b.exit_code, 0) << b.err;
   const auto s = plumb::testing::inspect_svg(svg);
   ASSERT_EQ(s.error, "");
@@ -179,7 +184,8 @@ TEST_F(PlotCli, TowerProfileWithLimitAndSinceReference) {
   const std::string svg = dir() + "/t.svg", png = dir() + "/t.png";
   CtlRun a;
   ASSERT_TRUE(eventually([&] {  // the tower needs a fresh reading of every level
-    a = plumbctl({"plot", "tower", "--limit-ratio", "0.0025", "-o", svg, "--socket", sock()}, dir());
+    a = plumbctl({"plot", "tower", "--limit-ratio", "0.0025", "-o", svg, "--socket", sock()},
+                 dir());
     return a.exit_code == 0;
   })) << a.err;
   const auto s = plumb::testing::inspect_svg(svg);
@@ -203,9 +209,9 @@ TEST_F(PlotCli, TowerProfileWithLimitAndSinceReference) {
 
   auto ref = request(sock(), "tower.set_reference");
   ASSERT_TRUE(ref && (*ref)["ok"].get<bool>()) << (ref ? ref->dump() : "none");
-  auto b = plumbctl({"plot", "tower", "--since", "reference", "--frame", "tower", "-o", png,
-                     "--socket", sock()},
-                    dir());
+  auto b = plumbctl(
+      {"plot", "tower", "--since", "reference", "--frame", "tower", "-o", png, "--socket", sock()},
+      dir());
   ASSERT_EQ(b.exit_code, 0) << b.err;
   const auto p = plumb::testing::inspect_png(png);
   ASSERT_EQ(p.error, "");
@@ -243,9 +249,9 @@ TEST_F(PlotCli, ClearErrors) {
   EXPECT_EQ(ext.exit_code, 2) << ext.err;
   EXPECT_NE(ext.err.find("x.jpg: the file name must end in .png or .svg"), std::string::npos)
       << ext.err;
-  auto size = plumbctl({"plot", "history", "jy", "-o", dir() + "/x.png", "--size", "big",
-                        "--socket", sock()},
-                       dir());
+  auto size = plumbctl(
+      {"plot", "history", "jy", "-o", dir() + "/x.png", "--size", "big", "--socket", sock()},
+      dir());
   EXPECT_EQ(size.exit_code, 2);
   EXPECT_NE(size.err.find("--size"), std::string::npos);
   auto sensor = plumbctl({"plot", "history", "nope", "--socket", sock()}, dir());

@@ -2,6 +2,8 @@
 // PLplot files of a known figure (plplot_backend.hpp): a PNG of the asked size that is not
 // one colour, an SVG of the asked size with polylines and tick labels spanning the data, and
 // clear errors that leave an earlier file alone.
+#include "plumb/plot/plplot_backend.hpp"
+
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
@@ -11,7 +13,6 @@
 #include <string>
 
 #include "image_check.hpp"
-#include "plumb/plot/plplot_backend.hpp"
 #include "temp_dir.hpp"
 
 namespace {
@@ -48,8 +49,8 @@ Figure known_figure() {
   }
   p.series.push_back(s);
   p.bands.push_back(b);
-  p.series.push_back({"limit", {1.8e9, 1.8e9 + 7200}, {9.0, 9.0}, SeriesStyle::dashed,
-                      Colour::red, {}, {}});
+  p.series.push_back(
+      {"limit", {1.8e9, 1.8e9 + 7200}, {9.0, 9.0}, SeriesStyle::dashed, Colour::red, {}, {}});
   p.markers.push_back({1.8e9 + 3600, MarkerKind::calibration, "calib 2"});
   p.markers.push_back({1.8e9 + 5400, MarkerKind::fault, "faulted"});
   f.panels.push_back(p);
@@ -57,8 +58,13 @@ Figure known_figure() {
   q.x = {"east", "mm", AxisScale::linear, {}, {}, true};
   q.y = {"north", "mm", AxisScale::linear, {}, {}, true};
   q.equal_scale = true;
-  q.series.push_back({"path", {0.0, 1.0, 2.5}, {0.0, 2.0, 3.0}, SeriesStyle::line_points,
-                      Colour::purple, Symbol::circle, {"base", "L1", "top"}});
+  q.series.push_back({"path",
+                      {0.0, 1.0, 2.5},
+                      {0.0, 2.0, 3.0},
+                      SeriesStyle::line_points,
+                      Colour::purple,
+                      Symbol::circle,
+                      {"base", "L1", "top"}});
   f.panels.push_back(q);
   f.columns = 2;
   return f;

@@ -39,15 +39,14 @@ TEST(TextChartBand, EdgesDottedUnderTheSeriesWithALegendEntry) {
   p.bands.push_back({"min..max", {0.0, 1.0}, {0.0, 0.0}, {1.0, 1.0}, Colour::blue});
   p.series.push_back({"mean", {0.0, 1.0}, {0.5, 0.5}, SeriesStyle::line, Colour::blue, {}, {}});
   f.panels.push_back(p);
-  const std::string expected = "band\n"
-                               "  y: y [deg], x: x [s]\n"
-                               "1.00 \u2524" + rep("\u2801", 34) + "\n" +
-                               "     \u2502" + rep(" ", 34) + "\n" +
-                               "     \u2502" + rep("\u2809", 34) + "\n" +
-                               "0.00 \u2524" + rep("\u2840", 34) + "\n" +
-                               "     \u2514" + rep("\u2500", 34) + "\n" +
-                               "      0.00" + rep(" ", 26) + "1.00\n" +
-                               "  \u28c9\u28c9 min..max  \u2824\u2824 mean\n";
+  const std::string expected =
+      "band\n"
+      "  y: y [deg], x: x [s]\n"
+      "1.00 \u2524" +
+      rep("\u2801", 34) + "\n" + "     \u2502" + rep(" ", 34) + "\n" + "     \u2502" +
+      rep("\u2809", 34) + "\n" + "0.00 \u2524" + rep("\u2840", 34) + "\n" + "     \u2514" +
+      rep("\u2500", 34) + "\n" + "      0.00" + rep(" ", 26) + "1.00\n" +
+      "  \u28c9\u28c9 min..max  \u2824\u2824 mean\n";
   EXPECT_EQ(render_text(f, 40, 4), expected);
 }
 
@@ -60,15 +59,14 @@ TEST(TextChartBand, NanBreaksAnEdge) {
   Panel p = unit_panel();
   p.bands.push_back({"min..max", {0.0, 0.5, 1.0}, {0.0, nan, 0.0}, {1.0, 1.0, 1.0}, Colour::blue});
   f.panels.push_back(p);
-  const std::string expected = "band\n"
-                               "  y: y [deg], x: x [s]\n"
-                               "1.00 \u2524" + rep("\u2801", 34) + "\n" +
-                               "     \u2502" + rep(" ", 34) + "\n" +
-                               "     \u2502" + rep(" ", 34) + "\n" +
-                               "0.00 \u2524\u2840" + rep(" ", 32) + "\u2880\n" +
-                               "     \u2514" + rep("\u2500", 34) + "\n" +
-                               "      0.00" + rep(" ", 26) + "1.00\n" +
-                               "  \u28c9\u28c9 min..max\n";
+  const std::string expected =
+      "band\n"
+      "  y: y [deg], x: x [s]\n"
+      "1.00 \u2524" +
+      rep("\u2801", 34) + "\n" + "     \u2502" + rep(" ", 34) + "\n" + "     \u2502" +
+      rep(" ", 34) + "\n" + "0.00 \u2524\u2840" + rep(" ", 32) + "\u2880\n" + "     \u2514" +
+      rep("\u2500", 34) + "\n" + "      0.00" + rep(" ", 26) + "1.00\n" +
+      "  \u28c9\u28c9 min..max\n";
   EXPECT_EQ(render_text(f, 40, 4), expected);
 }
 
@@ -86,7 +84,8 @@ TEST(TextChartBand, BandWidensTheRangeToItsEdges) {
   // The range is -1.1..1.1 (5 % of the span each end): labels "1.10" and "-1.10".
   EXPECT_NE(out.find(" 1.10 \u2524"), std::string::npos) << out;
   EXPECT_NE(out.find("-1.10 \u2524"), std::string::npos) << out;
-  EXPECT_EQ(out.find("\u28c9"), std::string::npos) << "an unnamed band has no legend entry\n" << out;
+  EXPECT_EQ(out.find("\u28c9"), std::string::npos) << "an unnamed band has no legend entry\n"
+                                                   << out;
 }
 
 }  // namespace

@@ -1,12 +1,12 @@
 // SPDX-License-Identifier: Apache-2.0
 // The terminal chart (text_chart.hpp) for known data, character for character.
+#include "plumb/plot/text_chart.hpp"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cstdlib>
 #include <string>
-
-#include "plumb/plot/text_chart.hpp"
 
 namespace {
 
@@ -26,20 +26,23 @@ TEST(TextChart, PointsLandInTheirCells) {
   p.title = "pts panel";
   p.x = {"x", "m", AxisScale::linear, 0.0, 1.0, false};
   p.y = {"y", "m", AxisScale::linear, 0.0, 1.0, false};
-  p.series.push_back({"pts", {0.0, 1.0, 0.5}, {0.0, 1.0, 0.5}, SeriesStyle::points,
-                      Colour::blue, Symbol::circle, {}});
+  p.series.push_back({"pts",
+                      {0.0, 1.0, 0.5},
+                      {0.0, 1.0, 0.5},
+                      SeriesStyle::points,
+                      Colour::blue,
+                      Symbol::circle,
+                      {}});
   f.panels.push_back(p);
   // (0, 0): dot (0, 15) = cell (0, 3); (1, 1): dot (67, 0) = cell (33, 0); (0.5, 0.5): dot
   // (round(33.5) = 34, round(7.5) = 8) = cell (17, 2).
-  const std::string expected = "pts panel\n"
-                               "  y: y [m], x: x [m]\n"
-                               "1.00 \u2524" + rep(" ", 33) + "o\n" +
-                               "     \u2502" + rep(" ", 34) + "\n" +
-                               "     \u2502" + rep(" ", 17) + "o" + rep(" ", 16) + "\n" +
-                               "0.00 \u2524o" + rep(" ", 33) + "\n" +
-                               "     \u2514" + rep("\u2500", 34) + "\n" +
-                               "      0.00" + rep(" ", 26) + "1.00\n" +
-                               "  o pts\n";
+  const std::string expected =
+      "pts panel\n"
+      "  y: y [m], x: x [m]\n"
+      "1.00 \u2524" +
+      rep(" ", 33) + "o\n" + "     \u2502" + rep(" ", 34) + "\n" + "     \u2502" + rep(" ", 17) +
+      "o" + rep(" ", 16) + "\n" + "0.00 \u2524o" + rep(" ", 33) + "\n" + "     \u2514" +
+      rep("\u2500", 34) + "\n" + "      0.00" + rep(" ", 26) + "1.00\n" + "  o pts\n";
   EXPECT_EQ(render_text(f, 40, 4), expected);
   // Narrower than 40 columns is drawn at 40.
   EXPECT_EQ(render_text(f, 12, 4), expected);
@@ -52,22 +55,20 @@ TEST(TextChart, BrailleLineMarkersAndTimeAxis) {
   Panel p;
   p.x = {"time", "", AxisScale::time_utc_s, t0, t0 + 3600.0, false};
   p.y = {"level", "deg", AxisScale::linear, 0.0, 1.0, false};
-  p.series.push_back({"level", {t0, t0 + 3600.0}, {0.0, 0.0}, SeriesStyle::line, Colour::blue,
-                      {}, {}});
+  p.series.push_back(
+      {"level", {t0, t0 + 3600.0}, {0.0, 0.0}, SeriesStyle::line, Colour::blue, {}, {}});
   p.markers.push_back({t0 + 1800.0, MarkerKind::fault, "faulted"});
   f.panels.push_back(p);
   // y = 0 is dot row 15 = the bottom dots (0x40, 0x80) of row 3: U+28C0 in every cell. The
   // marker at mid-span is dot column 34 = column 17.
-  const std::string expected = "history\n\n"
-                               "  y: level [deg], x: time\n"
-                               "1.00 \u2524" + rep(" ", 34) + "\n" +
-                               "     \u2502" + rep(" ", 34) + "\n" +
-                               "     \u2502" + rep(" ", 34) + "\n" +
-                               "0.00 \u2524" + rep("\u28c0", 34) + "\n" +
-                               "     \u2514" + rep("\u2500", 34) + "\n" +
-                               "      " + rep(" ", 17) + "F" + rep(" ", 16) + "\n" +
-                               "      2027-01-15 08:00" + rep(" ", 9) + "09:00 UTC\n" +
-                               "  \u2824\u2824 level  F sensor fault\n";
+  const std::string expected =
+      "history\n\n"
+      "  y: level [deg], x: time\n"
+      "1.00 \u2524" +
+      rep(" ", 34) + "\n" + "     \u2502" + rep(" ", 34) + "\n" + "     \u2502" + rep(" ", 34) +
+      "\n" + "0.00 \u2524" + rep("\u28c0", 34) + "\n" + "     \u2514" + rep("\u2500", 34) + "\n" +
+      "      " + rep(" ", 17) + "F" + rep(" ", 16) + "\n" + "      2027-01-15 08:00" + rep(" ", 9) +
+      "09:00 UTC\n" + "  \u2824\u2824 level  F sensor fault\n";
   EXPECT_EQ(render_text(f, 40, 4), expected);
 }
 

@@ -2,12 +2,12 @@
 // Unit tests of the socket protocol's pure functions, as both ends share them: request
 // parsing, validation, error codes, reply framing, the calibration document's parameter
 // names (plumb/protocol/protocol.hpp, docs/protocol.md).
-#include "plumb/protocol/protocol.hpp"
-
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
 #include <string>
+
+#include "plumb/protocol/protocol.hpp"
 
 namespace {
 
@@ -64,22 +64,26 @@ TEST(SocketProtocol, ErrorCodes) {
   EXPECT_EQ(code_of(R"({"method":"bogus"})"), ErrorCode::unknown_method);
   EXPECT_EQ(code_of(R"({"method":"status","v":2})"), ErrorCode::unsupported_version);
   EXPECT_EQ(code_of(R"({"method":"history"})"), ErrorCode::invalid_params);
-  EXPECT_EQ(code_of(R"({"method":"history","params":{"sensor":"a b"}})"), ErrorCode::invalid_params);
+  EXPECT_EQ(code_of(R"({"method":"history","params":{"sensor":"a b"}})"),
+            ErrorCode::invalid_params);
   EXPECT_EQ(code_of(R"({"method":"history","params":{"sensor":"s","points":0}})"),
             ErrorCode::invalid_params);
   EXPECT_EQ(code_of(R"({"method":"history","params":{"sensor":"s","points":1.5}})"),
             ErrorCode::invalid_params);
-  EXPECT_EQ(code_of(R"({"method":"history","params":{"sensor":"s","from_utc_ns":5,"to_utc_ns":5}})"),
-            ErrorCode::invalid_params);
+  EXPECT_EQ(
+      code_of(R"({"method":"history","params":{"sensor":"s","from_utc_ns":5,"to_utc_ns":5}})"),
+      ErrorCode::invalid_params);
   EXPECT_EQ(code_of(R"({"method":"history","params":{"sensor":"s","values":"cooked"}})"),
             ErrorCode::invalid_params);
-  EXPECT_EQ(code_of(R"({"method":"events","params":{"kinds":["nope"]}})"), ErrorCode::invalid_params);
+  EXPECT_EQ(code_of(R"({"method":"events","params":{"kinds":["nope"]}})"),
+            ErrorCode::invalid_params);
   {
     auto ev = parse_request(R"({"method":"events","params":{"kinds":["access_denied"]}})", kNow);
     ASSERT_TRUE(ev) << ev.error().message;
     EXPECT_EQ(ev->kinds, std::vector<std::string>{"access_denied"});
   }
-  EXPECT_EQ(code_of(R"({"method":"calib.apply","params":{"sensor":"s"}})"), ErrorCode::invalid_params);
+  EXPECT_EQ(code_of(R"({"method":"calib.apply","params":{"sensor":"s"}})"),
+            ErrorCode::invalid_params);
   EXPECT_EQ(code_of(R"({"method":"calib.rollback"})"), ErrorCode::invalid_params);
   EXPECT_EQ(code_of(std::string(kMaxRequestBytes + 1, ' ')), ErrorCode::request_too_large);
 }
@@ -121,7 +125,8 @@ TEST(SocketProtocol, HistoryDefaults) {
 // plumbctl builds its request lines with request_line: what plumbd parses back is the method
 // and the parameters sent, with the version plumbd speaks.
 TEST(SocketProtocol, RequestLineRoundTrip) {
-  const std::string line = request_line("1", Method::calib_rollback, R"({"sensor":"L1","to":"none"})");
+  const std::string line =
+      request_line("1", Method::calib_rollback, R"({"sensor":"L1","to":"none"})");
   const auto j = json::parse(line);
   EXPECT_EQ(j["v"], kProtocolVersion);
   EXPECT_EQ(j["method"], "calib.rollback");
@@ -150,19 +155,18 @@ TEST(SocketProtocol, ErrorCodeNumbersReadBack) {
 // A calib solve document becomes the stored parameters the daemon's pipeline reads by the
 // same names (calibration_document.hpp).
 TEST(SocketProtocol, CalibrationDocumentParameterNames) {
-  const json solve = {
-      {"additive",
-       {{"pitch", {{"mean_deg", 0.0978}, {"se_deg", 0.01}}},
-        {"roll", {{"mean_deg", -0.2199}, {"se_deg", 0.02}}}}},
-      {"mounting",
-       {{"yaw_estimable", true},
-        {"yaw_deg", 1.5},
-        {"yaw_se_deg", 0.3},
-        {"offset_x_deg", -0.09},
-        {"offset_y_deg", -0.21},
-        {"offset_pitch_se_deg", 0.01},
-        {"offset_roll_se_deg", 0.02}}},
-      {"recommended", "mounting"}};
+  const json solve = {{"additive",
+                       {{"pitch", {{"mean_deg", 0.0978}, {"se_deg", 0.01}}},
+                        {"roll", {{"mean_deg", -0.2199}, {"se_deg", 0.02}}}}},
+                      {"mounting",
+                       {{"yaw_estimable", true},
+                        {"yaw_deg", 1.5},
+                        {"yaw_se_deg", 0.3},
+                        {"offset_x_deg", -0.09},
+                        {"offset_y_deg", -0.21},
+                        {"offset_pitch_se_deg", 0.01},
+                        {"offset_roll_se_deg", 0.02}}},
+                      {"recommended", "mounting"}};
   auto m = calibration_from_document(solve.dump(), "L1", "");
   ASSERT_TRUE(m) << m.error().message;
   EXPECT_EQ(m->model, kModelMounting);

@@ -28,7 +28,6 @@ WriterOptions options(const std::filesystem::path& db) {
   return o;
 }
 
-
 std::int64_t count_events(const std::filesystem::path& db, EventKind kind) {
   auto r = Reader::open(db);
   if (!r) return -1;

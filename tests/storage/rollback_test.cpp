@@ -63,8 +63,8 @@ TEST(CalibRollbackPlan, ToAVersionOrNoneAndApplyAfterRollback) {
   rows.push_back(act(3, "rollback to 3"));
   EXPECT_EQ(step(rows), 2);
   // An apply after a rollback drops what was rolled back (as an undo stack): 1, 2, [3 undone], 4.
-  std::vector<CalibrationActivation> undo{act(1, "a"), act(2, "b"), act(3, "c"),
-                                          act(2, "rollback"), act(4, "d")};
+  std::vector<CalibrationActivation> undo{act(1, "a"), act(2, "b"), act(3, "c"), act(2, "rollback"),
+                                          act(4, "d")};
   EXPECT_EQ(step(undo), 2);
   undo.push_back(act(2, "rollback"));
   EXPECT_EQ(step(undo), 1);
@@ -144,9 +144,10 @@ TEST(StorageEventKinds, BootHasItsOwnKindAndOldBootRowsReadAsBoot) {
   {
     auto db = Db::open(dir.db().string(), SQLITE_OPEN_READWRITE);
     ASSERT_TRUE(db);
-    ASSERT_TRUE(db->exec("INSERT INTO events(utc_ns, mono_ns, kind, sensor, detail) VALUES "
-                         "(1, 1, 'power_cycle', '', 'boot 1234-old'), "
-                         "(2, 2, 'power_cycle', 's1', 'power_cycle: switched off')"));
+    ASSERT_TRUE(
+        db->exec("INSERT INTO events(utc_ns, mono_ns, kind, sensor, detail) VALUES "
+                 "(1, 1, 'power_cycle', '', 'boot 1234-old'), "
+                 "(2, 2, 'power_cycle', 's1', 'power_cycle: switched off')"));
   }
   auto r = Reader::open(dir.db());
   ASSERT_TRUE(r);

@@ -6,8 +6,8 @@
 
 #include <chrono>
 #include <cmath>
-#include <functional>
 #include <filesystem>
+#include <functional>
 #include <random>
 #include <string>
 

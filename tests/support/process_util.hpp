@@ -32,7 +32,8 @@ class Child {
     pid_ = fork();
     if (pid_ == 0) {
       for (const auto& [k, v] : env) setenv(k.c_str(), v.c_str(), 1);
-      if (!extra_env_pid.empty()) setenv(extra_env_pid.c_str(), std::to_string(getpid()).c_str(), 1);
+      if (!extra_env_pid.empty())
+        setenv(extra_env_pid.c_str(), std::to_string(getpid()).c_str(), 1);
       const int out = open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       const int err = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       dup2(out, 1);

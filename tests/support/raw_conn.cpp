@@ -90,7 +90,8 @@ std::optional<nlohmann::json> Conn::reply(std::chrono::milliseconds timeout) {
 
 std::optional<nlohmann::json> Conn::call(const std::string& method, const nlohmann::json& params,
                                          int id) {
-  return call_request({{"id", id}, {"method", method}, {"params", params}}, std::chrono::seconds(5));
+  return call_request({{"id", id}, {"method", method}, {"params", params}},
+                      std::chrono::seconds(5));
 }
 
 std::optional<nlohmann::json> Conn::call_request(const nlohmann::json& request,

@@ -38,8 +38,8 @@ class Conn {
                                      const nlohmann::json& params = nlohmann::json::object(),
                                      int id = 1);
   // `request` as it stands and its reply.
-  std::optional<nlohmann::json> call_request(const nlohmann::json& request,
-                                             std::chrono::milliseconds timeout = std::chrono::seconds(10));
+  std::optional<nlohmann::json> call_request(
+      const nlohmann::json& request, std::chrono::milliseconds timeout = std::chrono::seconds(10));
 
  private:
   int fd_ = -1;

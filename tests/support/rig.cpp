@@ -26,10 +26,10 @@ SimProcess::SimProcess(const TempDir& dir, const std::string& scenario_path,
                        std::chrono::milliseconds ready_within, const std::string& first_bus)
     : err_path_(dir / "sim.err") {
   std::filesystem::create_directories(dir / "bus");
-  child_ = std::make_unique<Child>(
-      std::vector<std::string>{PLUMBSIM_PATH, "--scenario", scenario_path, "--link-dir",
-                               dir / "bus"},
-      std::map<std::string, std::string>{}, dir / "sim.out", err_path_);
+  child_ =
+      std::make_unique<Child>(std::vector<std::string>{PLUMBSIM_PATH, "--scenario", scenario_path,
+                                                       "--link-dir", dir / "bus"},
+                              std::map<std::string, std::string>{}, dir / "sim.out", err_path_);
   ready_ = wait_for_text(dir / "sim.out", "\"bus\":\"" + first_bus + "\"", ready_within);
 }
 
@@ -100,8 +100,8 @@ std::int64_t wait_committed(const std::string& socket, std::uint64_t at_least,
 
 CliRun run_plumbctl(const std::string& args, const std::string& out_path,
                     const std::string& err_path) {
-  const std::string cmd = std::string("'") + PLUMBCTL_PATH + "' " + args + " >'" + out_path +
-                          "' 2>'" + err_path + "'";
+  const std::string cmd =
+      std::string("'") + PLUMBCTL_PATH + "' " + args + " >'" + out_path + "' 2>'" + err_path + "'";
   const int status = std::system(cmd.c_str());
   CliRun r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

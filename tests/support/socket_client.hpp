@@ -17,10 +17,10 @@ namespace plumb::testing {
 
 // Sends {"method": method, "params": params} and returns the reply object, or nullopt when
 // the daemon cannot be reached or does not answer within the timeout.
-inline std::optional<nlohmann::json> request(const std::string& socket_path,
-                                             const std::string& method,
-                                             const nlohmann::json& params = nlohmann::json::object(),
-                                             std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
+inline std::optional<nlohmann::json> request(
+    const std::string& socket_path, const std::string& method,
+    const nlohmann::json& params = nlohmann::json::object(),
+    std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
   const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd < 0) return std::nullopt;
   sockaddr_un addr{};

@@ -33,24 +33,25 @@ std::string tower_toml(const std::string& id,
 
 std::string modbus_bus_toml(const std::string& device, const std::string& extra,
                             int response_timeout_ms, const std::string& name) {
-  return "[[bus]]\nname = " + quoted(name) + "\nprotocol = \"modbus-rtu\"\ndevice = " +
-         quoted(device) + "\nbaud = 115200\nresponse_timeout_ms = " +
-         std::to_string(response_timeout_ms) + "\n" + extra;
+  return "[[bus]]\nname = " + quoted(name) +
+         "\nprotocol = \"modbus-rtu\"\ndevice = " + quoted(device) +
+         "\nbaud = 115200\nresponse_timeout_ms = " + std::to_string(response_timeout_ms) + "\n" +
+         extra;
 }
 
 std::string sensor_toml(const std::string& id, int address, int poll_interval_ms,
                         const std::string& level, const std::string& driver,
                         const std::string& extra, const std::string& bus) {
-  return "[[sensor]]\nid = " + quoted(id) + "\nbus = " + quoted(bus) + "\nlevel = " +
-         quoted(level) + "\ndriver = " + quoted(driver) + "\naddress = " +
-         std::to_string(address) + "\npoll_interval_ms = " + std::to_string(poll_interval_ms) +
-         "\n" + extra;
+  return "[[sensor]]\nid = " + quoted(id) + "\nbus = " + quoted(bus) +
+         "\nlevel = " + quoted(level) + "\ndriver = " + quoted(driver) +
+         "\naddress = " + std::to_string(address) +
+         "\npoll_interval_ms = " + std::to_string(poll_interval_ms) + "\n" + extra;
 }
 
 std::string storage_socket_toml(const std::string& db_path, const std::string& socket_path,
                                 const std::string& storage_extra) {
-  return "[storage]\npath = " + quoted(db_path) + "\n" + storage_extra + "[socket]\npath = " +
-         quoted(socket_path) + "\n";
+  return "[storage]\npath = " + quoted(db_path) + "\n" + storage_extra +
+         "[socket]\npath = " + quoted(socket_path) + "\n";
 }
 
 std::string one_bus_scenario_json(int seed, const std::string& sensors_json) {

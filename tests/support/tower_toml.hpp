@@ -25,8 +25,8 @@ inline const std::string kBusTimings = "byte_timeout_ms = 50\nturnaround_ms = 5\
 // `extra` (whole lines) ends the table.
 std::string sensor_toml(const std::string& id, int address, int poll_interval_ms = 200,
                         const std::string& level = "L1",
-                        const std::string& driver = "jingyan-tll90s",
-                        const std::string& extra = "", const std::string& bus = "bus0");
+                        const std::string& driver = "jingyan-tll90s", const std::string& extra = "",
+                        const std::string& bus = "bus0");
 
 // [storage] on `db_path` and [socket] on `socket_path`; `storage_extra` (whole lines, e.g.
 // "batch_max_ms = 100\n") ends the storage table.

@@ -2,9 +2,9 @@
 // Reconnection back-off and the backlog rate cap, in virtual time (docs/uplink.md
 // "Reconnecting"): a broker that refuses the credentials for a day is tried a bounded
 // number of times, never in a loop.
-#include <gtest/gtest.h>
-
 #include "plumb/uplink/backoff.hpp"
+
+#include <gtest/gtest.h>
 
 namespace {
 

@@ -59,11 +59,14 @@ class Broker {
     const auto run = [&](const std::string& cmd) {
       return std::system((cmd + " >>'" + dir_ / "setup.log" + "' 2>&1").c_str()) == 0;
     };
-    ok_ = run("cd '" + dir_.path() + "' && openssl req -x509 -newkey rsa:2048 -nodes -days 2 "
+    ok_ = run("cd '" + dir_.path() +
+              "' && openssl req -x509 -newkey rsa:2048 -nodes -days 2 "
               "-subj /CN=plumb-test-ca -keyout ca.key -out ca.pem") &&
-          run("cd '" + dir_.path() + "' && openssl req -newkey rsa:2048 -nodes -subj /CN=localhost "
+          run("cd '" + dir_.path() +
+              "' && openssl req -newkey rsa:2048 -nodes -subj /CN=localhost "
               "-keyout server.key -out server.csr") &&
-          run("cd '" + dir_.path() + "' && printf 'subjectAltName=IP:127.0.0.1,DNS:localhost\\n' > "
+          run("cd '" + dir_.path() +
+              "' && printf 'subjectAltName=IP:127.0.0.1,DNS:localhost\\n' > "
               "san.ext && openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key "
               "-CAcreateserial -days 2 -extfile san.ext -out server.pem") &&
           run("mosquitto_passwd -c -b '" + dir_ / "passwd" + "' plumb gateway-secret") &&
@@ -75,8 +78,10 @@ class Broker {
         << "per_listener_settings false\nallow_anonymous false\npassword_file " << dir_ / "passwd"
         << "\npersistence true\npersistence_location " << dir_ / "persist/"
         << "\nautosave_interval 1\nlog_dest stderr\nlog_type all\nmax_queued_messages 100000\n"
-        << "listener " << port_ << " 127.0.0.1\ncafile " << dir_ / "ca.pem" << "\ncertfile "
-        << dir_ / "server.pem" << "\nkeyfile " << dir_ / "server.key" << "\n";
+        << "listener " << port_ << " 127.0.0.1\ncafile " << dir_ / "ca.pem"
+        << "\ncertfile " << dir_ / "server.pem"
+        << "\nkeyfile " << dir_ / "server.key"
+        << "\n";
     std::ofstream(dir_ / "gateway.pw") << "gateway-secret\n";
     std::ofstream(dir_ / "wrong.pw") << "not-the-password\n";
   }
@@ -112,12 +117,30 @@ class Broker {
   // A persistent session (-c, a fixed id) at QoS 1: messages published while it reconnects
   // after a broker restart are queued for it.
   void start_subscriber(const std::string& filter = "plumb/v1/#") {
-    sub_ = std::make_unique<Child>(
-        std::vector<std::string>{"/usr/bin/stdbuf", "-oL", "/usr/bin/mosquitto_sub", "-h",
-                                 "127.0.0.1", "-p", std::to_string(port_), "--cafile", ca(), "-u",
-                                 "sub", "-P", "sub-secret", "-q", "1", "-c", "-i", "plumb-test-sub",
-                                 "-t", filter, "-F", "%t\t%p"},
-        std::map<std::string, std::string>{}, dir_ / "received.txt", dir_ / "sub.err");
+    sub_ = std::make_unique<Child>(std::vector<std::string>{"/usr/bin/stdbuf",
+                                                            "-oL",
+                                                            "/usr/bin/mosquitto_sub",
+                                                            "-h",
+                                                            "127.0.0.1",
+                                                            "-p",
+                                                            std::to_string(port_),
+                                                            "--cafile",
+                                                            ca(),
+                                                            "-u",
+                                                            "sub",
+                                                            "-P",
+                                                            "sub-secret",
+                                                            "-q",
+                                                            "1",
+                                                            "-c",
+                                                            "-i",
+                                                            "plumb-test-sub",
+                                                            "-t",
+                                                            filter,
+                                                            "-F",
+                                                            "%t\t%p"},
+                                   std::map<std::string, std::string>{}, dir_ / "received.txt",
+                                   dir_ / "sub.err");
   }
   void stop_subscriber() {
     if (!sub_) return;

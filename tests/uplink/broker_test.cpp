@@ -3,16 +3,15 @@
 // an outage loses nothing, a SIGKILL during the backlog loses nothing, wrong credentials back
 // off, alarms are retained (docs/uplink.md "Tests"). Skipped when /usr/sbin/mosquitto is
 // absent.
-#include <gtest/gtest.h>
-
 #include <fmt/format.h>
+#include <gtest/gtest.h>
 
 #include <map>
 #include <set>
 
+#include "broker_fixture.hpp"
 #include "daemon_fixture.hpp"
 #include "plumb/time.hpp"
-#include "broker_fixture.hpp"
 
 namespace {
 
@@ -39,7 +38,8 @@ reconnect_max_s = 2
 batch_max_records = {}
 backlog_rate_msgs_per_s = {}
 )",
-                     b.port(), b.ca(), password_file, batch_max_records, backlog_rate) + extra;
+                     b.port(), b.ca(), password_file, batch_max_records, backlog_rate) +
+         extra;
 }
 
 json status(const Daemon& d) {
@@ -61,7 +61,9 @@ std::map<std::string, std::vector<std::int64_t>> received_samples(const Broker& 
 // The stored samples of the daemon's database (sqlite3 CLI: the file as the writer left it).
 std::vector<std::int64_t> stored_samples(const Daemon& d) {
   const std::string out = d.dir() / "stored.txt";
-  std::system(("sqlite3 '" + d.dir() / "state/plumb.db" + "' 'SELECT utc_ns FROM samples ORDER BY utc_ns' > '" + out + "'").c_str());
+  std::system(("sqlite3 '" + d.dir() / "state/plumb.db" +
+               "' 'SELECT utc_ns FROM samples ORDER BY utc_ns' > '" + out + "'")
+                  .c_str());
   std::vector<std::int64_t> v;
   std::ifstream in(out);
   std::int64_t t = 0;
@@ -100,13 +102,17 @@ TEST_F(UplinkBroker, AnOutageOfTheBrokerLosesNoSampleAndAlarmsAreRetained) {
   // An alarm event as the alarms code stores it (kind text, JSON detail), and one whose
   // detail is not JSON: both on .../event, only the first retained on .../alarm/<id>.
   const std::string db = d.dir() / "state/plumb.db";
-  ASSERT_EQ(std::system(("sqlite3 -cmd '.timeout 5000' '" + db + "' \"INSERT INTO events(utc_ns, mono_ns, kind, sensor, detail) "
-                         "VALUES(1766500000000000000, 1, 'alarm_raised', 'jy', "
-                         "'{\\\"id\\\":\\\"tilt-L1\\\",\\\"kind\\\":\\\"tilt\\\",\\\"state\\\":\\\"raised\\\","
-                         "\\\"previous_state\\\":\\\"clear\\\",\\\"value\\\":0.31,\\\"limit\\\":0.3,\\\"unit\\\":\\\"deg\\\"}'), "
-                         "(1766500000000000001, 2, 'alarm_raised', 'jy', 'not json')\"")
-                            .c_str()),
-            0);
+  ASSERT_EQ(
+      std::system(
+          ("sqlite3 -cmd '.timeout 5000' '" + db +
+           "' \"INSERT INTO events(utc_ns, mono_ns, kind, sensor, detail) "
+           "VALUES(1766500000000000000, 1, 'alarm_raised', 'jy', "
+           "'{\\\"id\\\":\\\"tilt-L1\\\",\\\"kind\\\":\\\"tilt\\\",\\\"state\\\":\\\"raised\\\","
+           "\\\"previous_state\\\":\\\"clear\\\",\\\"value\\\":0.31,\\\"limit\\\":0.3,\\\"unit\\\":"
+           "\\\"deg\\\"}'), "
+           "(1766500000000000001, 2, 'alarm_raised', 'jy', 'not json')\"")
+              .c_str()),
+      0);
   std::this_thread::sleep_for(5s);  // publishing: the span before the outage
   broker_.stop();
   ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["state"] != "connected"; }, 10s));
@@ -166,7 +172,8 @@ TEST_F(UplinkBroker, AnOutageOfTheBrokerLosesNoSampleAndAlarmsAreRetained) {
   const std::string late = broker_.path("late.txt");
   std::system(fmt::format("timeout 5 mosquitto_sub -h 127.0.0.1 -p {} --cafile '{}' -u sub -P "
                           "sub-secret -t 'plumb/v1/limits/alarm/#' -C 1 -W 4 > '{}'",
-                          broker_.port(), broker_.ca(), late).c_str());
+                          broker_.port(), broker_.ca(), late)
+                  .c_str());
   EXPECT_NE(read_file(late).find("tilt-L1"), std::string::npos);
 }
 
@@ -177,15 +184,19 @@ TEST_F(UplinkBroker, SigkillDuringTheBacklogLosesNothing) {
   ASSERT_TRUE(d.ready()) << d.log();
   std::this_thread::sleep_for(6s);  // about 30 samples, 15 backlog messages, 7 s to send
   ASSERT_TRUE(broker_.start());
-  ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["acked"].get<std::int64_t>() >= 6; }, 15s))
+  ASSERT_TRUE(
+      wait_until([&] { return status(d)["uplink"]["acked"].get<std::int64_t>() >= 6; }, 15s))
       << status(d).dump() << d.log();
   const auto before_kill = status(d)["uplink"];
   EXPECT_GT(before_kill["backlog_samples"].get<std::int64_t>(), 4) << "killed during the backlog";
   ASSERT_TRUE(d.kill_and_restart()) << d.log();
-  ASSERT_TRUE(wait_until([&] {
-    const auto s = status(d)["uplink"];
-    return s["state"] == "connected" && s["backlog_samples"].get<std::int64_t>() < 10;
-  }, 30s)) << status(d).dump();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const auto s = status(d)["uplink"];
+        return s["state"] == "connected" && s["backlog_samples"].get<std::int64_t>() < 10;
+      },
+      30s))
+      << status(d).dump();
   std::this_thread::sleep_for(2s);
   // The last durability window and settle window before the stop are committed by the stop
   // itself, after the uplink has gone: they go out at the next start, not counted here.

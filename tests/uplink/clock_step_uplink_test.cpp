@@ -12,8 +12,8 @@
 #include <fstream>
 #include <set>
 
-#include "daemon_fixture.hpp"
 #include "broker_fixture.hpp"
+#include "daemon_fixture.hpp"
 #include "uplink_test_util.hpp"
 
 namespace {
@@ -62,22 +62,26 @@ TEST(UplinkClockStep, SamplesStampedAfterAStepBackAreSent) {
   // Every stored sample up to 2 s before the newest has arrived, those stamped after the
   // step included.
   std::size_t missing = 0, stored_n = 0, after_step = 0;
-  ASSERT_TRUE(wait_until([&] {
-    const auto stored = stored_samples(d);
-    if (stored.empty()) return false;
-    bool in_order = true;
-    const auto got = first_arrivals(broker, &in_order);
-    std::set<std::int64_t> u;
-    if (!got.empty()) u.insert(got.begin()->second.begin(), got.begin()->second.end());
-    const std::int64_t newest = stored.back();
-    missing = stored_n = 0;
-    for (auto t : stored) {
-      if (t >= newest - 2'000'000'000) continue;
-      ++stored_n;
-      missing += u.count(t) == 0;
-    }
-    return missing == 0;
-  }, 30s)) << missing << " of " << stored_n << " stored samples never arrived\n" << d.log();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const auto stored = stored_samples(d);
+        if (stored.empty()) return false;
+        bool in_order = true;
+        const auto got = first_arrivals(broker, &in_order);
+        std::set<std::int64_t> u;
+        if (!got.empty()) u.insert(got.begin()->second.begin(), got.begin()->second.end());
+        const std::int64_t newest = stored.back();
+        missing = stored_n = 0;
+        for (auto t : stored) {
+          if (t >= newest - 2'000'000'000) continue;
+          ++stored_n;
+          missing += u.count(t) == 0;
+        }
+        return missing == 0;
+      },
+      30s))
+      << missing << " of " << stored_n << " stored samples never arrived\n"
+      << d.log();
   // The rows stored after the step: the log's step line names the time the streams were held
   // from; at 200 ms polling the 12 s of overlap hold about 60 samples stamped there twice over.
   const auto stored = stored_samples(d);

@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 // The [uplink] section (docs/uplink.md "Configuration"): absent means off; TLS unless
 // allow_insecure; never a password in the file; every error names its key and line.
+#include "plumb/config/config.hpp"
+
 #include <gtest/gtest.h>
 
 #include <string>
-
-#include "plumb/config/config.hpp"
 
 namespace {
 
@@ -30,8 +30,8 @@ TEST(UplinkConfig, AbsentSectionIsNoUplink) {
 }
 
 TEST(UplinkConfig, DefaultsWithTls) {
-  auto c = config::parse(with_uplink("broker_host = \"mqtt.example.net\"\nca_file = \"/etc/ca.pem\"\n"),
-                         "t.toml");
+  auto c = config::parse(
+      with_uplink("broker_host = \"mqtt.example.net\"\nca_file = \"/etc/ca.pem\"\n"), "t.toml");
   ASSERT_TRUE(c) << c.error().message();
   const auto& u = c->uplink;
   EXPECT_TRUE(u.enabled);
@@ -47,14 +47,16 @@ TEST(UplinkConfig, PlainTcpIsRefusedUnlessAllowed) {
   const auto p = problems(with_uplink("broker_host = \"10.0.0.2\"\n"));
   EXPECT_NE(p.find("uplink.ca_file"), std::string::npos) << p;
   EXPECT_NE(p.find("plain TCP is refused"), std::string::npos) << p;
-  auto c = config::parse(with_uplink("broker_host = \"10.0.0.2\"\nallow_insecure = true\n"), "t.toml");
+  auto c =
+      config::parse(with_uplink("broker_host = \"10.0.0.2\"\nallow_insecure = true\n"), "t.toml");
   ASSERT_TRUE(c);
   EXPECT_EQ(c->uplink.port(), 1883);
 }
 
 TEST(UplinkConfig, APasswordInTheFileIsRefusedWithItsLine) {
-  const std::string text = with_uplink("broker_host = \"h\"\nca_file = \"/ca\"\nusername = \"u\"\n"
-                                       "password = \"secret\"\n");
+  const std::string text = with_uplink(
+      "broker_host = \"h\"\nca_file = \"/ca\"\nusername = \"u\"\n"
+      "password = \"secret\"\n");
   const auto p = problems(text);
   EXPECT_NE(p.find("key 'uplink.password'"), std::string::npos) << p;
   EXPECT_NE(p.find("password_file"), std::string::npos) << p;

@@ -3,13 +3,13 @@
 // that answers CONNECT with CONNACK and PINGREQ with PINGRESP and never sends a PUBACK. The
 // uplink keeps at most its window of messages unacknowledged per connection, gives the
 // connection up after ack_timeout_s, and plumbd's memory stays flat.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
 
 #include <atomic>
-#include <fmt/format.h>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -150,7 +150,8 @@ reconnect_max_s = 1
     if (auto s = request(d.socket(), "status", {}, 2s); s && (*s)["ok"] == true) {
       max_in_flight = std::max<std::int64_t>(max_in_flight, (*s)["result"]["uplink"]["in_flight"]);
     }
-    if (rss_first < 0 && std::chrono::steady_clock::now() > end - 2s) rss_first = status_kb(d.pid(), "VmRSS");
+    if (rss_first < 0 && std::chrono::steady_clock::now() > end - 2s)
+      rss_first = status_kb(d.pid(), "VmRSS");
     std::this_thread::sleep_for(100ms);
     if (std::chrono::steady_clock::now() > end + 20s) break;
   }

@@ -8,8 +8,8 @@
 // backlog oldest first are each in time order, so no three samples arrive in decreasing
 // order (the arrivals are two increasing runs interleaved, docs/uplink.md "Backlog and live
 // data"). A long real-time test (about 65 s): its own executable.
-#include <gtest/gtest.h>
 #include <fmt/format.h>
+#include <gtest/gtest.h>
 
 #include <algorithm>
 #include <fstream>
@@ -17,8 +17,8 @@
 #include <map>
 #include <set>
 
-#include "daemon_fixture.hpp"
 #include "broker_fixture.hpp"
+#include "daemon_fixture.hpp"
 #include "plumb/time.hpp"
 #include "uplink_test_util.hpp"
 
@@ -77,21 +77,24 @@ TEST(UplinkOutageSpan, TwentySecondsPublishingThirtyDownEverySampleArrivesInOrde
   std::size_t missing = 0, stored_in_span = 0, extra = 0;
   bool in_order = true;
   std::vector<std::int64_t> arrivals;
-  ASSERT_TRUE(wait_until([&] {
-    const auto stored = stored_samples(d);
-    const auto got = first_arrivals(broker, &in_order);
-    arrivals = got.empty() ? std::vector<std::int64_t>{} : got.begin()->second;
-    const std::set<std::int64_t> u(arrivals.begin(), arrivals.end());
-    const std::set<std::int64_t> s(stored.begin(), stored.end());
-    missing = stored_in_span = extra = 0;
-    for (auto t : stored) {
-      if (t >= t_check) continue;
-      ++stored_in_span;
-      missing += u.count(t) == 0;
-    }
-    for (auto t : u) extra += s.count(t) == 0;
-    return missing == 0;
-  }, 30s)) << missing << " of " << stored_in_span << " stored samples never arrived";
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const auto stored = stored_samples(d);
+        const auto got = first_arrivals(broker, &in_order);
+        arrivals = got.empty() ? std::vector<std::int64_t>{} : got.begin()->second;
+        const std::set<std::int64_t> u(arrivals.begin(), arrivals.end());
+        const std::set<std::int64_t> s(stored.begin(), stored.end());
+        missing = stored_in_span = extra = 0;
+        for (auto t : stored) {
+          if (t >= t_check) continue;
+          ++stored_in_span;
+          missing += u.count(t) == 0;
+        }
+        for (auto t : u) extra += s.count(t) == 0;
+        return missing == 0;
+      },
+      30s))
+      << missing << " of " << stored_in_span << " stored samples never arrived";
   EXPECT_EQ(extra, 0u) << "samples that were not stored";
   EXPECT_TRUE(in_order) << "a message's samples out of order";
   // 20 s + 30 s + 3 s at 200 ms: about 265 samples.

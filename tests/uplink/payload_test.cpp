@@ -2,13 +2,13 @@
 // Topics and payloads (docs/uplink.md "Topics", "Payloads"): names, units, keys, rounding,
 // rollup statistics, the alarm contract. Writes one example of every payload to
 // uplink_payload_examples.txt for uplink.payload_schema (docs/uplink.schema.json).
+#include "plumb/uplink/payload.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
-
-#include "plumb/uplink/payload.hpp"
 
 namespace {
 

@@ -46,7 +46,8 @@ TEST(UplinkSlowResolver, SocketAnswersWhileTheBrokerNameResolves) {
   while (std::chrono::steady_clock::now() < end) {
     const auto t0 = std::chrono::steady_clock::now();
     auto r = request(d.socket(), "status", {}, 15s);
-    const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double took_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ASSERT_TRUE(r && r->value("ok", false)) << d.log();
     worst_s = std::max(worst_s, took_s);
     ++answered;

@@ -13,8 +13,7 @@
 
 namespace {
 
-using GetaddrinfoFn = int (*)(const char*, const char*, const struct addrinfo*,
-                              struct addrinfo**);
+using GetaddrinfoFn = int (*)(const char*, const char*, const struct addrinfo*, struct addrinfo**);
 
 bool slow_name(const char* node) {
   static const char kSuffix[] = ".slow-dns.test";

@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // StreamTracker: the cursor passes only acknowledged rows, in key order; backlog and live
 // stream after a reconnection; empty batches; gaps (docs/uplink.md "Store-and-forward").
-#include <gtest/gtest.h>
-
 #include "plumb/uplink/stream.hpp"
+
+#include <gtest/gtest.h>
 
 namespace {
 

@@ -16,8 +16,8 @@
 #include <thread>
 #include <vector>
 
-#include "daemon_fixture.hpp"
 #include "broker_fixture.hpp"
+#include "daemon_fixture.hpp"
 
 namespace plumb::testing::uplink {
 
@@ -72,7 +72,8 @@ inline std::vector<std::int64_t> stored_samples(const Daemon& d) {
 }
 
 // sensor -> utc_ns of each sample, in arrival order, the first arrival of each only.
-inline std::map<std::string, std::vector<std::int64_t>> first_arrivals(const Broker& b, bool* in_order) {
+inline std::map<std::string, std::vector<std::int64_t>> first_arrivals(const Broker& b,
+                                                                       bool* in_order) {
   std::map<std::string, std::vector<std::int64_t>> out;
   std::map<std::string, std::set<std::int64_t>> seen;
   *in_order = true;

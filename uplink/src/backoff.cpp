@@ -20,8 +20,8 @@ std::uint64_t mix(std::uint64_t x) noexcept {
 }  // namespace
 
 std::int64_t ReconnectBackoff::nominal_delay_ns(int n, Failure why) const noexcept {
-  const std::int64_t first = why == Failure::auth ? std::max(opt_.initial_ns, opt_.auth_initial_ns)
-                                                  : opt_.initial_ns;
+  const std::int64_t first =
+      why == Failure::auth ? std::max(opt_.initial_ns, opt_.auth_initial_ns) : opt_.initial_ns;
   std::int64_t d = first;
   for (int i = 1; i < n && d < opt_.max_ns; ++i) d *= 2;
   return std::min(d, std::max(opt_.max_ns, first));
@@ -32,7 +32,8 @@ std::int64_t ReconnectBackoff::failed(std::int64_t now_ns, Failure why) {
   ++failures_;
   std::int64_t d = nominal_delay_ns(failures_, why);
   if (opt_.jitter > 0) {
-    const double u = static_cast<double>(mix(opt_.seed * 1'000'003ULL + draws_++) >> 11) * 0x1.0p-53;
+    const double u =
+        static_cast<double>(mix(opt_.seed * 1'000'003ULL + draws_++) >> 11) * 0x1.0p-53;
     d -= static_cast<std::int64_t>(static_cast<double>(d) * opt_.jitter * u);
   }
   next_attempt_ns_ = now_ns + d;

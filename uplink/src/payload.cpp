@@ -25,7 +25,9 @@ struct Running {
     mean += d / static_cast<double>(n);
     m2 += d * (v - mean);
   }
-  [[nodiscard]] double std_dev() const { return n > 1 ? std::sqrt(m2 / static_cast<double>(n - 1)) : 0.0; }
+  [[nodiscard]] double std_dev() const {
+    return n > 1 ? std::sqrt(m2 / static_cast<double>(n - 1)) : 0.0;
+  }
 };
 
 void put(json& j, const char* key, double v) {
@@ -173,7 +175,9 @@ std::string events_payload(std::string_view tower,
                            const std::vector<const storage::KeyedEvent*>& events) {
   json a = json::array();
   for (const auto* e : events) {
-    json r = {{"id", e->id}, {"utc_ns", e->event.time.utc_ns}, {"kind", e->kind},
+    json r = {{"id", e->id},
+              {"utc_ns", e->event.time.utc_ns},
+              {"kind", e->kind},
               {"detail", e->event.detail}};
     if (!e->event.sensor_id.empty()) r["sensor"] = e->event.sensor_id;
     a.push_back(std::move(r));

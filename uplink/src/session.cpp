@@ -56,35 +56,32 @@ Result<std::unique_ptr<MqttSession>> MqttSession::open(const SessionOptions& opt
     if (rc == MOSQ_ERR_SUCCESS) return {};
     return fail(Errc::invalid_argument, fmt::format("{}: {}", what, mosquitto_error_text(rc)));
   };
-  if (auto st = check(mosquitto_int_option(m, MOSQ_OPT_PROTOCOL_VERSION,
-                                           options.protocol == 5 ? MQTT_PROTOCOL_V5
-                                                                 : MQTT_PROTOCOL_V311),
-                      "protocol version");
+  if (auto st =
+          check(mosquitto_int_option(m, MOSQ_OPT_PROTOCOL_VERSION,
+                                     options.protocol == 5 ? MQTT_PROTOCOL_V5 : MQTT_PROTOCOL_V311),
+                "protocol version");
       !st)
     return unexpected(std::move(st).error());
   // The window of messages published and not acknowledged; the uplink never hands over more
   // (so libmosquitto queues nothing beyond it), docs/uplink.md "Memory".
-  if (auto st = check(mosquitto_max_inflight_messages_set(
-                          m, static_cast<unsigned>(options.max_inflight)),
-                      "max in-flight");
+  if (auto st =
+          check(mosquitto_max_inflight_messages_set(m, static_cast<unsigned>(options.max_inflight)),
+                "max in-flight");
       !st)
     return unexpected(std::move(st).error());
   if (!options.username.empty()) {
-    if (auto st = check(mosquitto_username_pw_set(m, options.username.c_str(),
-                                                  options.password.empty()
-                                                      ? nullptr
-                                                      : options.password.c_str()),
+    if (auto st = check(mosquitto_username_pw_set(
+                            m, options.username.c_str(),
+                            options.password.empty() ? nullptr : options.password.c_str()),
                         "username");
         !st)
       return unexpected(std::move(st).error());
   }
   if (!options.ca_file.empty()) {
-    if (auto st = check(mosquitto_tls_set(m, options.ca_file.c_str(), nullptr,
-                                          options.cert_file.empty() ? nullptr
-                                                                    : options.cert_file.c_str(),
-                                          options.key_file.empty() ? nullptr
-                                                                   : options.key_file.c_str(),
-                                          nullptr),
+    if (auto st = check(mosquitto_tls_set(
+                            m, options.ca_file.c_str(), nullptr,
+                            options.cert_file.empty() ? nullptr : options.cert_file.c_str(),
+                            options.key_file.empty() ? nullptr : options.key_file.c_str(), nullptr),
                         "TLS (ca_file, cert_file, key_file)");
         !st)
       return unexpected(std::move(st).error());
@@ -101,10 +98,10 @@ Result<std::unique_ptr<MqttSession>> MqttSession::open(const SessionOptions& opt
       m, [](mosquitto*, void* obj, int rc, int, const mosquitto_property*) {
         if (self(obj)->cb_.on_connect) self(obj)->cb_.on_connect(rc);
       });
-  mosquitto_disconnect_v5_callback_set(m, [](mosquitto*, void* obj, int rc,
-                                             const mosquitto_property*) {
-    if (self(obj)->cb_.on_disconnect) self(obj)->cb_.on_disconnect(rc);
-  });
+  mosquitto_disconnect_v5_callback_set(
+      m, [](mosquitto*, void* obj, int rc, const mosquitto_property*) {
+        if (self(obj)->cb_.on_disconnect) self(obj)->cb_.on_disconnect(rc);
+      });
   mosquitto_publish_v5_callback_set(
       m, [](mosquitto*, void* obj, int mid, int reason, const mosquitto_property*) {
         if (self(obj)->cb_.on_publish) self(obj)->cb_.on_publish(mid, reason);
@@ -123,7 +120,7 @@ Status MqttSession::connect() {
   const int rc = mosquitto_connect_async(m_, opt_.host.c_str(), opt_.port, opt_.keepalive_s);
   if (rc != MOSQ_ERR_SUCCESS) {
     return fail(Errc::io_error, fmt::format("connect to {}:{}: {}", opt_.host, opt_.port,
-                                      mosquitto_error_text(rc)));
+                                            mosquitto_error_text(rc)));
   }
   return {};
 }

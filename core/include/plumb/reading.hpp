@@ -14,13 +14,13 @@ namespace plumb {
 // stored but never used as good data.
 enum QualityFlag : std::uint32_t {
   kQualityOk = 0,
-  kQualityOutOfRange = 1u << 0,   // outside the device's measuring range (bad)
-  kQualityNonFinite = 1u << 1,    // NaN/inf after decoding (bad)
-  kQualityJump = 1u << 2,         // physically impossible step from the previous value (bad)
-  kQualityStuck = 1u << 3,        // identical raw value for too long (suspect)
-  kQualityClockUnsynced = 1u << 4,// UTC time stamp from an unsynchronised clock
-  kQualityAveraged = 1u << 5,     // mean of several device frames (J1939 at 10 ms)
-  kQualityRecovered = 1u << 6,    // first good reading after a fault
+  kQualityOutOfRange = 1u << 0,     // outside the device's measuring range (bad)
+  kQualityNonFinite = 1u << 1,      // NaN/inf after decoding (bad)
+  kQualityJump = 1u << 2,           // physically impossible step from the previous value (bad)
+  kQualityStuck = 1u << 3,          // identical raw value for too long (suspect)
+  kQualityClockUnsynced = 1u << 4,  // UTC time stamp from an unsynchronised clock
+  kQualityAveraged = 1u << 5,       // mean of several device frames (J1939 at 10 ms)
+  kQualityRecovered = 1u << 6,      // first good reading after a fault
   // The sensor has temperature coefficients but the reading carried no temperature: its
   // corrected values are without temperature compensation (docs/conventions.md §6).
   kQualityNoTemperature = 1u << 7,

@@ -32,16 +32,26 @@ enum class Errc : std::uint16_t {
 
 constexpr const char* to_string(Errc e) noexcept {
   switch (e) {
-    case Errc::invalid_argument: return "invalid_argument";
-    case Errc::parse_error: return "parse_error";
-    case Errc::degenerate_geometry: return "degenerate_geometry";
-    case Errc::not_estimable: return "not_estimable";
-    case Errc::out_of_range: return "out_of_range";
-    case Errc::io_error: return "io_error";
-    case Errc::timeout: return "timeout";
-    case Errc::not_found: return "not_found";
-    case Errc::unsupported: return "unsupported";
-    case Errc::internal: return "internal";
+    case Errc::invalid_argument:
+      return "invalid_argument";
+    case Errc::parse_error:
+      return "parse_error";
+    case Errc::degenerate_geometry:
+      return "degenerate_geometry";
+    case Errc::not_estimable:
+      return "not_estimable";
+    case Errc::out_of_range:
+      return "out_of_range";
+    case Errc::io_error:
+      return "io_error";
+    case Errc::timeout:
+      return "timeout";
+    case Errc::not_found:
+      return "not_found";
+    case Errc::unsupported:
+      return "unsupported";
+    case Errc::internal:
+      return "internal";
   }
   return "unknown";
 }
@@ -78,24 +88,39 @@ class [[nodiscard]] Result {
   using value_type = T;
   using error_type = E;
 
-  Result(const T& v) : data_(std::in_place_index<0>, v) {}                // NOLINT
-  Result(T&& v) : data_(std::in_place_index<0>, std::move(v)) {}          // NOLINT
+  Result(const T& v) : data_(std::in_place_index<0>, v) {}        // NOLINT
+  Result(T&& v) : data_(std::in_place_index<0>, std::move(v)) {}  // NOLINT
   template <class G>
   Result(Unexpected<G> u) : data_(std::in_place_index<1>, std::move(u.error)) {}  // NOLINT
 
   [[nodiscard]] bool has_value() const noexcept { return data_.index() == 0; }
   explicit operator bool() const noexcept { return has_value(); }
 
-  T& value() & { check(true); return *std::get_if<0>(&data_); }
-  const T& value() const& { check(true); return *std::get_if<0>(&data_); }
-  T&& value() && { check(true); return std::move(*std::get_if<0>(&data_)); }
+  T& value() & {
+    check(true);
+    return *std::get_if<0>(&data_);
+  }
+  const T& value() const& {
+    check(true);
+    return *std::get_if<0>(&data_);
+  }
+  T&& value() && {
+    check(true);
+    return std::move(*std::get_if<0>(&data_));
+  }
   T& operator*() & { return value(); }
   const T& operator*() const& { return value(); }
   T* operator->() { return &value(); }
   const T* operator->() const { return &value(); }
 
-  const E& error() const& { check(false); return *std::get_if<1>(&data_); }
-  E&& error() && { check(false); return std::move(*std::get_if<1>(&data_)); }
+  const E& error() const& {
+    check(false);
+    return *std::get_if<1>(&data_);
+  }
+  E&& error() && {
+    check(false);
+    return std::move(*std::get_if<1>(&data_));
+  }
 
   template <class U>
   T value_or(U&& fallback) const& {
@@ -122,9 +147,17 @@ class [[nodiscard]] Result<void, E> {
 
   [[nodiscard]] bool has_value() const noexcept { return ok_; }
   explicit operator bool() const noexcept { return ok_; }
-  void value() const { if (!ok_) std::abort(); }
-  const E& error() const& { if (ok_) std::abort(); return error_; }
-  E&& error() && { if (ok_) std::abort(); return std::move(error_); }
+  void value() const {
+    if (!ok_) std::abort();
+  }
+  const E& error() const& {
+    if (ok_) std::abort();
+    return error_;
+  }
+  E&& error() && {
+    if (ok_) std::abort();
+    return std::move(error_);
+  }
 
  private:
   E error_{};

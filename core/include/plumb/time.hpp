@@ -13,9 +13,9 @@
 namespace plumb {
 
 struct Timestamp {
-  std::int64_t utc_ns = 0;   // CLOCK_REALTIME, nanoseconds since 1970-01-01T00:00:00Z
-  std::int64_t mono_ns = 0;  // CLOCK_MONOTONIC, nanoseconds since boot (this boot only)
-  bool utc_unsynced = false; // the kernel reported the wall clock unsynchronised
+  std::int64_t utc_ns = 0;    // CLOCK_REALTIME, nanoseconds since 1970-01-01T00:00:00Z
+  std::int64_t mono_ns = 0;   // CLOCK_MONOTONIC, nanoseconds since boot (this boot only)
+  bool utc_unsynced = false;  // the kernel reported the wall clock unsynchronised
 };
 
 inline std::int64_t clock_ns(clockid_t id) noexcept {

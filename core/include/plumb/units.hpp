@@ -10,7 +10,7 @@ namespace plumb::units {
 inline constexpr double kPi = std::numbers::pi;
 inline constexpr double kDegPerRad = 180.0 / kPi;
 inline constexpr double kRadPerDeg = kPi / 180.0;
-inline constexpr double kDegPerGon = 0.9;            // 400 gon = 360 deg
+inline constexpr double kDegPerGon = 0.9;  // 400 gon = 360 deg
 inline constexpr double kArcsecPerDeg = 3600.0;
 inline constexpr double kMmPerM = 1000.0;
 

@@ -51,7 +51,7 @@ struct TowerValues {
 struct AlarmView {
   const AlarmSpec* spec = nullptr;
   AlarmStatus status;
-  double limit = 0.0;  // the limit that matters now (Evaluator::current_limit)
+  double limit = 0.0;    // the limit that matters now (Evaluator::current_limit)
   bool suspect = false;  // held: a disagreement on a level it depends on
 };
 
@@ -90,8 +90,8 @@ class Engine {
   // latest sample may be to be compared with another's (disagreement).
   std::vector<AlarmEvent> evaluate(std::int64_t mono_ns, std::int64_t utc_ns,
                                    std::int64_t max_sample_age_ns);
-  Result<AlarmEvent> acknowledge(const std::string& id, std::int64_t utc_ns,
-                                 const std::string& who, const std::string& reason);
+  Result<AlarmEvent> acknowledge(const std::string& id, std::int64_t utc_ns, const std::string& who,
+                                 const std::string& reason);
 
   [[nodiscard]] std::vector<AlarmView> list() const;
   [[nodiscard]] Counts counts() const;

@@ -62,23 +62,23 @@ struct AlarmSpec {
   std::optional<double> warn_limit;   // in unit_of(kind); at least one of the two
   std::optional<double> alarm_limit;  // (warn_limit < alarm_limit when both)
   double hysteresis = 0.9;  // a raised severity clears when the value is below hysteresis * limit
-  double persistence_s = 0.0;  // the condition must hold this long to raise (and to clear)
-  double window_s = 60.0;      // smoothing window (moving mean); 0 = the latest value only
+  double persistence_s = 0.0;     // the condition must hold this long to raise (and to clear)
+  double window_s = 60.0;         // smoothing window (moving mean); 0 = the latest value only
   double rate_window_s = 3600.0;  // rate: the change is taken over this span
   Against against = Against::absolute;
   std::string level;       // tilt, rate, disagreement: the level; plumbness: the upper level
   std::string from_level;  // plumbness: the lower level; empty = the tower base
   std::vector<std::string> sensors;  // disagreement: two sensor ids; silent: one
-  std::string preset;      // plumbness: the preset the limit came from (empty: none)
-  int line = 0;            // line of its [[alarm]] header, for messages
-  std::string key;         // "alarm[0]", for messages
+  std::string preset;                // plumbness: the preset the limit came from (empty: none)
+  int line = 0;                      // line of its [[alarm]] header, for messages
+  std::string key;                   // "alarm[0]", for messages
 };
 
 // [alarms]: the notification hook (docs/alarms.md "Hook").
 struct HookSettings {
-  std::string command;        // on_alarm: a program run (no shell) at every alarm event
-  double timeout_s = 10.0;    // on_alarm_timeout_s: killed (SIGKILL) after this long
-  std::int64_t queue = 16;    // on_alarm_queue: runs waiting at most; the oldest is dropped
+  std::string command;      // on_alarm: a program run (no shell) at every alarm event
+  double timeout_s = 10.0;  // on_alarm_timeout_s: killed (SIGKILL) after this long
+  std::int64_t queue = 16;  // on_alarm_queue: runs waiting at most; the oldest is dropped
 };
 
 }  // namespace plumb::alarms

@@ -14,8 +14,8 @@
 #include <string_view>
 #include <vector>
 
-#include "plumb/config/uplink.hpp"
 #include "plumb/alarms/spec.hpp"
+#include "plumb/config/uplink.hpp"
 #include "plumb/drivers/can_bus.hpp"
 #include "plumb/drivers/driver.hpp"
 #include "plumb/result.hpp"
@@ -45,14 +45,14 @@ struct Tower {
 
 struct Level {
   std::string name;
-  double height_m = 0.0;  // above the tower base
-  int line = 0;           // line of its [[level]] header, for messages
-  std::string key;        // "level[0]", for messages
+  double height_m = 0.0;                              // above the tower base
+  int line = 0;                                       // line of its [[level]] header, for messages
+  std::string key;                                    // "level[0]", for messages
   std::map<std::string, int, std::less<>> key_lines;  // line of each key, for messages
 };
 
 struct GpioLines {
-  std::string chip;                 // e.g. "gpiochip0"; empty: no GPIO on this bus
+  std::string chip;                    // e.g. "gpiochip0"; empty: no GPIO on this bus
   std::optional<unsigned> de_re_line;  // RS-485 direction line (offset on the chip)
   std::optional<unsigned> power_line;  // load switch of the bus's sensors
   bool power_active_low = false;
@@ -67,7 +67,7 @@ struct GpioLines {
 
 struct Bus {
   std::string name;
-  std::string protocol;  // "modbus-rtu", "bcd" (serial); "canopen", "j1939" (CAN)
+  std::string protocol;         // "modbus-rtu", "bcd" (serial); "canopen", "j1939" (CAN)
   drivers::BusOptions options;  // serial settings and timeouts (serial protocols)
   // CAN protocols: interface ("can0", or "unix:PATH" for a simulated segment) and the
   // CANopen set-up; a poll waits at most options.response_timeout_ms for its frame.
@@ -106,19 +106,19 @@ struct Sensor {
   AxisSource x{false, false};
   AxisSource y{true, false};
   SensorType type = SensorType::asin;
-  double nominal_yaw_deg = 0.0;   // psi of x_S from x_T, clockwise from above (§5)
+  double nominal_yaw_deg = 0.0;  // psi of x_S from x_T, clockwise from above (§5)
   std::int64_t poll_interval_ms = 1000;
-  double range_deg = 90.0;        // |angle| beyond this is flagged out of range
-  double max_step_deg = 5.0;      // a step larger than this between polls is a jump
+  double range_deg = 90.0;               // |angle| beyond this is flagged out of range
+  double max_step_deg = 5.0;             // a step larger than this between polls is a jump
   std::optional<BracketOffset> bracket;  // absent: outputs say "bracket_offset: unknown"
   std::optional<TemperatureCoefficients> temperature;  // absent: no temperature compensation
   // Noise class of this sensor for field calibration (1-sigma of one reading, deg;
   // docs/calibration.md "Configuration"); absent: [calibration] sensor_noise_deg.
   std::optional<double> calibration_noise_deg;
-  int line = 0;                   // line of its [[sensor]] header, for messages
-  std::string key;                // "sensor[0]", for messages
+  int line = 0;                                       // line of its [[sensor]] header, for messages
+  std::string key;                                    // "sensor[0]", for messages
   std::map<std::string, int, std::less<>> key_lines;  // line of each key, for messages
-  int resolved_address = -1;      // the address actually used (preset default applied)
+  int resolved_address = -1;  // the address actually used (preset default applied)
 };
 
 struct Storage {
@@ -161,7 +161,7 @@ struct Calibration {
 };
 
 struct Logging {
-  std::string level = "info";  // trace, debug, info, warning, error
+  std::string level = "info";           // trace, debug, info, warning, error
   std::int64_t repeat_suppress_s = 60;  // identical messages logged at most once per window
 };
 
@@ -182,7 +182,7 @@ struct Config {
   Socket socket;
   Logging logging;
   Calibration calibration;
-  Uplink uplink;  // [uplink]: disabled when absent (docs/uplink.md)
+  Uplink uplink;                          // [uplink]: disabled when absent (docs/uplink.md)
   std::vector<alarms::AlarmSpec> alarms;  // [[alarm]] (docs/alarms.md; config/src/alarm_config.cpp)
   alarms::HookSettings alarm_hook;        // [alarms]: on_alarm, its timeout and queue
 

@@ -9,7 +9,7 @@
 namespace plumb::config {
 
 struct Uplink {
-  bool enabled = false;       // true when the section is present (enabled = false turns it off)
+  bool enabled = false;          // true when the section is present (enabled = false turns it off)
   std::string name = "default";  // the cursor's name in the database (uplink_cursors)
   std::string broker_host;
   std::int64_t broker_port = 0;  // 0: 8883 with TLS, 1883 without
@@ -25,21 +25,21 @@ struct Uplink {
   std::string key_file;
   bool allow_insecure = false;  // plain TCP (no ca_file) is refused unless true
   std::string topic_prefix = "plumb/v1";
-  bool per_sample = false;  // publish = "samples" (else "rollups", per-minute)
-  bool rollup_std = false;  // rollups also carry the standard deviations (more bytes)
+  bool per_sample = false;                // publish = "samples" (else "rollups", per-minute)
+  bool rollup_std = false;                // rollups also carry the standard deviations (more bytes)
   std::int64_t publish_interval_s = 600;  // live data goes out in batches this often (0: at once)
   std::int64_t tower_period_s = 600;      // one stored tower instant per this period
   std::int64_t batch_max_records = 600;   // records in one message at most
   double backlog_rate_msgs_per_s = 5.0;   // cap of the backlog after an outage
   std::int64_t max_inflight = 16;         // messages published and not acknowledged
   std::int64_t keepalive_s = 120;
-  std::int64_t ack_timeout_s = 60;        // an unacknowledged message this old: reconnect
-  std::int64_t read_interval_ms = 1000;   // how often the database is read for new rows
-  std::int64_t settle_ms = 5000;          // rows this much older than the newest are complete
+  std::int64_t ack_timeout_s = 60;       // an unacknowledged message this old: reconnect
+  std::int64_t read_interval_ms = 1000;  // how often the database is read for new rows
+  std::int64_t settle_ms = 5000;         // rows this much older than the newest are complete
   std::int64_t reconnect_initial_s = 1;
   std::int64_t reconnect_max_s = 300;
-  std::int64_t auth_retry_s = 60;         // first retry after refused credentials
-  int line = 0;                           // line of the [uplink] header, for messages
+  std::int64_t auth_retry_s = 60;  // first retry after refused credentials
+  int line = 0;                    // line of the [uplink] header, for messages
 
   [[nodiscard]] bool tls() const { return !ca_file.empty(); }
   [[nodiscard]] std::int64_t port() const {

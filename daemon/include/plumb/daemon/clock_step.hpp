@@ -15,9 +15,9 @@
 #include <optional>
 #include <string>
 
-#include "plumb/unique_fd.hpp"
 #include "plumb/storage/types.hpp"
 #include "plumb/time.hpp"
+#include "plumb/unique_fd.hpp"
 
 namespace plumb::daemon {
 

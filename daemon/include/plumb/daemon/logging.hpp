@@ -24,14 +24,13 @@ class logger;
 namespace plumb::daemon {
 
 struct LoggingOptions {
-  std::string level = "info";          // trace, debug, info, warning, error
-  std::int64_t repeat_window_s = 60;   // 0: no rate limiting
-  int fd = 2;                          // where lines go (stderr; tests pass a pipe)
+  std::string level = "info";         // trace, debug, info, warning, error
+  std::int64_t repeat_window_s = 60;  // 0: no rate limiting
+  int fd = 2;                         // where lines go (stderr; tests pass a pipe)
 };
 
 // True when fd is the stream JOURNAL_STREAM names (its st_dev:st_ino, decimal).
 bool is_journal_stream(int fd);
-
 
 // Creates the logger and makes it spdlog's default. Safe to call again on reload.
 std::shared_ptr<spdlog::logger> setup_logging(const LoggingOptions& options);

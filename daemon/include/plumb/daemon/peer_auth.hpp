@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // Who is on the other end of a socket connection (SO_PEERCRED, SO_PEERGROUPS) and what the
 // socket protocol lets that peer do: read for root and the read group, change for root, the
-// daemon's own user and the admin group (docs/protocol.md "Authorisation"). Nothing the client says counts.
+// daemon's own user and the admin group (docs/protocol.md "Authorisation"). Nothing the client says
+// counts.
 #pragma once
 
 #include <sys/types.h>
@@ -18,8 +19,8 @@ namespace plumb::daemon {
 struct PeerCredentials {
   pid_t pid = 0;
   uid_t uid = 0;
-  gid_t gid = 0;                 // primary group
-  std::vector<gid_t> groups;     // supplementary groups (SO_PEERGROUPS)
+  gid_t gid = 0;              // primary group
+  std::vector<gid_t> groups;  // supplementary groups (SO_PEERGROUPS)
   [[nodiscard]] bool in_group(gid_t g) const;
   [[nodiscard]] std::string describe() const;  // "uid 1001 (name) pid 42"
 };

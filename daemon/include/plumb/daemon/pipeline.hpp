@@ -53,7 +53,7 @@ struct LevelTilt {
 
 struct TowerSnapshot {
   std::int64_t utc_ns = 0;
-  std::vector<LevelTilt> levels;  // every configured level, bottom up
+  std::vector<LevelTilt> levels;               // every configured level, bottom up
   std::vector<model::Displacement> at_levels;  // displacement at each level's height
   model::Displacement top;
   bool bracket_offset_known = false;

@@ -16,9 +16,9 @@ namespace plumb::daemon {
 
 struct ReloadOutcome {
   std::int64_t utc_ns = 0;
-  bool applied = false;      // the new configuration runs (maybe with a problem, below)
-  std::string config;        // the file (or "<embedded default>")
-  std::string problem;       // applied, but something failed (a bus the drivers reject)
+  bool applied = false;  // the new configuration runs (maybe with a problem, below)
+  std::string config;    // the file (or "<embedded default>")
+  std::string problem;   // applied, but something failed (a bus the drivers reject)
   std::vector<config::ConfigProblem> errors;  // refused: every problem of the file
 };
 

@@ -10,7 +10,6 @@
 #pragma once
 
 #include <atomic>
-#include <functional>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -22,9 +21,9 @@
 #include <vector>
 
 #include "plumb/config/config.hpp"
-#include "plumb/daemon/reload_outcome.hpp"
 #include "plumb/daemon/bus_factory.hpp"
 #include "plumb/daemon/pipeline.hpp"
+#include "plumb/daemon/reload_outcome.hpp"
 #include "plumb/daemon/uplink_status.hpp"
 #include "plumb/poller/bus_poller.hpp"
 #include "plumb/result.hpp"
@@ -73,14 +72,14 @@ struct Health {
 };
 
 struct RuntimeOptions {
-  std::int64_t tower_period_ms = 1000;    // tower values (live view) at most this often
+  std::int64_t tower_period_ms = 1000;  // tower values (live view) at most this often
   // Tower values are stored at most this often (docs/storage.md §3, flash wear): they are
   // derived from the stored samples and can be recomputed; the live view is not affected.
   std::int64_t tower_store_period_ms = 60'000;
   // How long the kernel's clock-sync state (adjtimex) is trusted before it is read again;
   // read only when readings are processed, so it costs no wake-up of its own.
   std::int64_t clock_sync_check_ms = 10'000;
-  std::int64_t stall_limit_ms = 10'000;   // a thread silent this long is not alive
+  std::int64_t stall_limit_ms = 10'000;  // a thread silent this long is not alive
   // Opens the [bus.gpio] lines; empty: libgpiod (tests pass one returning FakeOutputLine).
   GpioLineOpener open_gpio_line;
   // Time and sleep of the pipeline thread, the pollers and the storage writer (its durability

@@ -27,10 +27,10 @@
 #include <vector>
 
 #include "plumb/daemon/peer_auth.hpp"
-#include "plumb/protocol/protocol.hpp"
 #include "plumb/daemon/reload_outcome.hpp"
-#include "plumb/unique_fd.hpp"
+#include "plumb/protocol/protocol.hpp"
 #include "plumb/result.hpp"
+#include "plumb/unique_fd.hpp"
 
 namespace plumb::daemon {
 

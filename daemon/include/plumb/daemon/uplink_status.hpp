@@ -13,11 +13,11 @@ namespace plumb::daemon {
 struct UplinkStatus {
   // disabled, connecting, connected, backoff, auth_failed, stopped
   std::string state = "disabled";
-  std::string broker;  // "host:port (MQTT 5, TLS)"
-  std::int64_t cursor_utc_ns = 0;  // samples stream: acknowledged up to here (0: nothing yet)
+  std::string broker;                // "host:port (MQTT 5, TLS)"
+  std::int64_t cursor_utc_ns = 0;    // samples stream: acknowledged up to here (0: nothing yet)
   std::int64_t backlog_samples = 0;  // stored samples after the cursor (counted, bounded)
-  std::uint64_t sent = 0;   // messages published (this run)
-  std::uint64_t acked = 0;  // of those, acknowledged (PUBACK)
+  std::uint64_t sent = 0;            // messages published (this run)
+  std::uint64_t acked = 0;           // of those, acknowledged (PUBACK)
   std::uint64_t in_flight = 0;
   std::uint64_t connects = 0;  // accepted connections (this run)
   std::string last_error;

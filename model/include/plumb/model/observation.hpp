@@ -13,10 +13,10 @@ enum class AngleUnit { deg, gon, dms };
 
 // One polar observation of a prism, angles already in degrees.
 struct Observation {
-  std::string prism;               // prism id, e.g. "P1"
-  double hz_deg = 0.0;             // horizontal direction (circle reading), clockwise
-  double v_deg = 0.0;              // zenith angle; [180, 360) means face II
-  double s_m = 0.0;                // slope distance
+  std::string prism;                   // prism id, e.g. "P1"
+  double hz_deg = 0.0;                 // horizontal direction (circle reading), clockwise
+  double v_deg = 0.0;                  // zenith angle; [180, 360) means face II
+  double s_m = 0.0;                    // slope distance
   std::optional<std::int64_t> utc_ns;  // time of the observation, when recorded
 };
 

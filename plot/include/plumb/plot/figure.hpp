@@ -76,7 +76,7 @@ struct Panel {
   std::vector<Band> bands;
   std::vector<Series> series;
   std::vector<Marker> markers;
-  bool equal_scale = false;  // one unit is as long on both axes (a plan view)
+  bool equal_scale = false;        // one unit is as long on both axes (a plan view)
   std::vector<std::string> notes;  // lines printed under the panel's title (text) or inside
 };
 

@@ -31,11 +31,11 @@ inline constexpr std::string_view kParamOffsetYDeg = "offset_y_deg";
 // The keys of `plumbctl calib solve --json` that calib.apply reads (the report has more).
 namespace solve_report {
 inline constexpr const char* kRecommended = "recommended";
-inline constexpr const char* kAdditive = "additive";    // {"pitch": AXIS, "roll": AXIS}
+inline constexpr const char* kAdditive = "additive";  // {"pitch": AXIS, "roll": AXIS}
 inline constexpr const char* kPitch = "pitch";
 inline constexpr const char* kRoll = "roll";
-inline constexpr const char* kMeanDeg = "mean_deg";     // of an AXIS: the correction
-inline constexpr const char* kSeDeg = "se_deg";         // of an AXIS: its standard error
+inline constexpr const char* kMeanDeg = "mean_deg";  // of an AXIS: the correction
+inline constexpr const char* kSeDeg = "se_deg";      // of an AXIS: its standard error
 inline constexpr const char* kMounting = "mounting";
 inline constexpr const char* kYawEstimable = "yaw_estimable";
 inline constexpr const char* kYawDeg = "yaw_deg";

@@ -35,23 +35,23 @@ inline constexpr std::size_t kMaxSessionFileBytes = 8 * 1024 * 1024;
 
 // Numbered error codes (docs/protocol.md "Errors"). Numbers are never reused.
 enum class ErrorCode : int {
-  parse_error = 1,         // the line is not JSON
-  invalid_request = 2,     // JSON, but not a request object (method missing, wrong types)
+  parse_error = 1,      // the line is not JSON
+  invalid_request = 2,  // JSON, but not a request object (method missing, wrong types)
   unknown_method = 3,
-  invalid_params = 4,      // a parameter missing, of the wrong type or out of range
-  request_too_large = 5,   // longer than kMaxRequestBytes
-  permission_denied = 6,   // the peer's credentials do not allow the method
-  not_found = 7,           // unknown sensor, no such calibration
-  storage_error = 8,       // the database could not answer
+  invalid_params = 4,        // a parameter missing, of the wrong type or out of range
+  request_too_large = 5,     // longer than kMaxRequestBytes
+  permission_denied = 6,     // the peer's credentials do not allow the method
+  not_found = 7,             // unknown sensor, no such calibration
+  storage_error = 8,         // the database could not answer
   calibration_rejected = 9,  // the calibration document is unusable
-  too_many_clients = 10,   // sent once, then the connection is closed
+  too_many_clients = 10,     // sent once, then the connection is closed
   internal = 11,
   unsupported_version = 12,  // "v" in the request is not a version this daemon speaks
-  unavailable = 13,        // the daemon cannot serve this now (e.g. no tower snapshot yet)
-  busy = 14,               // the queue of requests that read or change storage is full
-  storage_timeout = 15,    // the storage writer did not answer a change in time
-  session_rejected = 16,   // a calibration session step cannot be done (stopped, groups vs marks)
-  upload_mismatch = 17,    // an upload chunk out of order, or length / sha256 not as announced
+  unavailable = 13,          // the daemon cannot serve this now (e.g. no tower snapshot yet)
+  busy = 14,                 // the queue of requests that read or change storage is full
+  storage_timeout = 15,      // the storage writer did not answer a change in time
+  session_rejected = 16,     // a calibration session step cannot be done (stopped, groups vs marks)
+  upload_mismatch = 17,      // an upload chunk out of order, or length / sha256 not as announced
 };
 const char* to_string(ErrorCode code) noexcept;
 // The code of a reply's error.code; nullopt for a number this version does not define.

@@ -39,7 +39,7 @@ struct TiltScenario {
   double thermal_amplitude_deg = 0.0;  // daily cycle along thermal_direction_deg
   double thermal_direction_deg = 0.0;
   double thermal_peak_hour_utc = 14.0;  // hour of day (UTC) of the maximum
-  std::vector<LeanPoint> lean;  // a slow lean and its return, in compressed scenario time
+  std::vector<LeanPoint> lean;          // a slow lean and its return, in compressed scenario time
 };
 
 // The scripted lean at t_s (linear between the points; none: zero).

@@ -14,11 +14,11 @@
 #include <vector>
 
 #include "plumb/result.hpp"
-#include "plumb/unique_fd.hpp"
 #include "plumb/sim/calibration_rig.hpp"
 #include "plumb/sim/devices.hpp"
 #include "plumb/sim/scenario.hpp"
 #include "plumb/sim/sim_can_bus.hpp"
+#include "plumb/unique_fd.hpp"
 
 namespace plumb::sim {
 

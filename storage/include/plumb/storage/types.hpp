@@ -110,7 +110,7 @@ enum class EventKind : std::uint8_t {
   tower_reference,     // a tower's reference epoch was set (docs/conventions.md §5); detail: which
   power_fail,          // the power-fail input was asserted: everything buffered was committed
   power_restored,      // the power-fail input was released again (the cut did not come)
-  uplink_connected,     // the MQTT uplink connected to its broker (docs/uplink.md); detail: broker
+  uplink_connected,    // the MQTT uplink connected to its broker (docs/uplink.md); detail: broker
   uplink_disconnected,  // the uplink lost its broker; detail: why
   uplink_auth_failed,   // the broker refused the uplink's credentials; detail: reason code
   gap,                  // stored data pruned before the uplink sent it; detail: JSON span
@@ -145,8 +145,8 @@ struct StoredEvent {
 // including the key (key_utc_ns, key_sub) was acknowledged by the broker. Enqueued like a
 // sample: it commits with the next batch (the durability window), never on its own.
 struct UplinkCursor {
-  std::string uplink;  // the uplink's name ([uplink] name)
-  std::string stream;  // "samples", "tower", "events"
+  std::string uplink;           // the uplink's name ([uplink] name)
+  std::string stream;           // "samples", "tower", "events"
   std::int64_t key_utc_ns = 0;  // samples, tower: utc_ns; events: the event id
   std::int64_t key_sub = 0;     // samples: sensors.id; tower: level; events: 0
   std::int64_t updated_utc_ns = 0;

@@ -12,9 +12,9 @@
 #include <filesystem>
 #include <functional>
 #include <future>
-#include <optional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <variant>
@@ -278,9 +278,9 @@ class Writer {
   MonoTime oldest_incoming_{};
   bool stop_ = false;
   bool flush_ = false;
-  bool commit_at_once_ = false;           // power failing: every item commits as it arrives
+  bool commit_at_once_ = false;  // power failing: every item commits as it arrives
   MonoTime power_sync_since_{};  // set_commit_at_once(true) not yet durable (clock_)
-  bool flush_rollups_ = false;  // wait_committed(): the pending rollups too
+  bool flush_rollups_ = false;   // wait_committed(): the pending rollups too
   std::function<void(std::uint64_t)> ack_callback_;
   std::string last_error_;
   RecoveryReport recovery_;  // guarded by mu_
@@ -320,8 +320,8 @@ class Writer {
   // budget"): the deficit below the reserve plus the projected growth, in rows; 0 = none.
   std::int64_t volume_prune_rows_ = 0;
   std::int64_t bytes_per_sample_ = 0;  // last measured (used pages / raw rows); 0 = unknown
-  MonoTime next_sample_measure_{};  // count(*) scans the table
-  int last_error_code_ = 0;  // primary SQLite code of the last fault
+  MonoTime next_sample_measure_{};     // count(*) scans the table
+  int last_error_code_ = 0;            // primary SQLite code of the last fault
 };
 
 }  // namespace plumb::storage

@@ -9,8 +9,8 @@
 namespace plumb::uplink {
 
 struct BackoffOptions {
-  std::int64_t initial_ns = 1'000'000'000;      // first retry after a failure
-  std::int64_t max_ns = 300'000'000'000;        // cap of the doubling
+  std::int64_t initial_ns = 1'000'000'000;        // first retry after a failure
+  std::int64_t max_ns = 300'000'000'000;          // cap of the doubling
   std::int64_t auth_initial_ns = 60'000'000'000;  // first retry after refused credentials
   // A connection that lasted this long resets the doubling when it is lost.
   std::int64_t stable_ns = 60'000'000'000;

@@ -53,7 +53,7 @@ std::string mosquitto_error_text(int err);
 class MqttSession {
  public:
   static Result<std::unique_ptr<MqttSession>> open(const SessionOptions& options,
-                                                    SessionCallbacks callbacks);
+                                                   SessionCallbacks callbacks);
   ~MqttSession();
   MqttSession(const MqttSession&) = delete;
   MqttSession& operator=(const MqttSession&) = delete;

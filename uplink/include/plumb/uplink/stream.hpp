@@ -86,8 +86,8 @@ class StreamTracker {
   Key live_next_;
   bool started_ = false;
   bool held_ = false;
-  std::map<Key, Batch> pending_;              // by `from`
-  std::map<std::uint64_t, Key> batch_from_;   // id -> from
+  std::map<Key, Batch> pending_;             // by `from`
+  std::map<std::uint64_t, Key> batch_from_;  // id -> from
   std::uint64_t next_batch_ = 1;
   std::size_t in_flight_ = 0;
 };

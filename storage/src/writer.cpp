@@ -373,7 +373,10 @@ void Writer::enter_fault(const SqlError& error, const char* during) {
   // Disk full: the WAL holds many versions of the same hot pages. A checkpoint copies each
   // page once into the database file and TRUNCATE gives the WAL's space back, which often
   // makes room by itself ("Write-Ahead Logging", checkpointing). Failure is harmless.
-  if (primary == SQLITE_FULL && impl_) (void)impl_->db.exec("PRAGMA wal_checkpoint(TRUNCATE)");
+  if (primary == SQLITE_FULL && impl_) {
+    (void)impl_->db.exec("PRAGMA wal_checkpoint(TRUNCATE)");
+    impl_->wal_hook.last_frames = 0;  // or still there: then counted as the next commit's
+  }
   // A full volume (not a max_page_count bound: budget_wal looks at the volume itself): the
   // batch is rolled back and kept; make room now so that the retry can succeed.
   if (primary == SQLITE_FULL && impl_) {
@@ -393,6 +396,8 @@ void Writer::leave_fault() {
 SqlStatus Writer::commit_batch(std::size_t& taken, bool flush_rollups) {
   taken = 0;
   Impl& db = *impl_;
+  const WalWrite kind = flush_rollups ? WalWrite::batch_with_rollups : WalWrite::batch;
+  wal_make_room(db.db.get(), db.wal_hook, kind);
   Transaction tx(db.db);
   if (auto st = tx.begin_immediate(); !st) return st;
   // Rollups (docs/storage.md §3): in-order samples join the pending rollups after COMMIT,
@@ -465,6 +470,7 @@ SqlStatus Writer::commit_batch(std::size_t& taken, bool flush_rollups) {
   // "Atomic Commit In SQLite" / "Write-Ahead Logging": with synchronous=FULL the COMMIT
   // returns only after the WAL frames of this transaction were fsync'ed.
   if (auto st = tx.commit(); !st) return st;
+  wal_learn(db.wal_hook, kind);
   db.on_commit();
   for (const auto& [sensor, m] : new_marks) db.marks.emplace(sensor, m);
   if (flush_rollups) {
@@ -552,7 +558,11 @@ void Writer::maybe_prune(bool force) {
   bool first = true;
   while (first || left > 0) {
     const std::int64_t rows = std::min(left, step_rows);
-    if (rows > 0) (void)db.db.exec("PRAGMA wal_checkpoint(PASSIVE)");
+    if (rows > 0) {
+      wal_checkpoint_passive(db.db.get(), db.wal_hook);
+    } else {
+      wal_make_room(db.db.get(), db.wal_hook, WalWrite::prune);
+    }
     Transaction tx(db.db);
     if (!tx.begin_immediate()) return;
     // The time-based retention once per call; the volume's rows in steps.
@@ -564,6 +574,7 @@ void Writer::maybe_prune(bool force) {
       return;
     }
     if (!tx.commit()) return;
+    if (rows == 0) wal_learn(db.wal_hook, WalWrite::prune);
     pruned_.fetch_add(static_cast<std::uint64_t>(*n));
     first = false;
     left -= rows;
@@ -572,17 +583,19 @@ void Writer::maybe_prune(bool force) {
   if (volume_rows > 0) {
     volume_prune_rows_ = 0;  // budget_wal measures again after the next pass
     // Moving pages (incremental_vacuum) would only write the WAL again.
-    (void)db.db.exec("PRAGMA wal_checkpoint(PASSIVE)");
+    wal_checkpoint_passive(db.db.get(), db.wal_hook);
     return;
   }
-  // Give free pages back to the file system a few at a time (auto_vacuum=INCREMENTAL). Each
-  // page moved is written to the WAL, so a step stays within a quarter of the WAL budget.
+  // Give free pages back to the file system a few at a time (auto_vacuum=INCREMENTAL). A
+  // page moved writes itself, its parent and the pointer map to the WAL: at most a quarter
+  // of the WAL budget's pages are moved per step, and the WAL makes room for the step first.
   std::int64_t vac_pages = options_.retention.vacuum_pages_per_step;
   if (applied_wal_budget_ > 0) {
     vac_pages = std::clamp<std::int64_t>(applied_wal_budget_ / 4 / 4096, 4, vac_pages);
   }
   const std::string vac = "PRAGMA incremental_vacuum(" + std::to_string(vac_pages) + ")";
-  (void)db.db.exec(vac.c_str());
+  wal_make_room(db.db.get(), db.wal_hook, WalWrite::vacuum);
+  if (db.db.exec(vac.c_str())) wal_learn(db.wal_hook, WalWrite::vacuum);
 }
 
 // WAL budget (docs/storage.md §4, issue 17 item 1). A checkpoint copies the WAL's pages into
@@ -595,25 +608,6 @@ void Writer::maybe_prune(bool force) {
 // budget again); when it would fall below the reserve within the next pass (the buffered
 // samples plus a batch, twice: in the WAL, then in the file), enough of the oldest raw
 // samples are pruned at once to make up the deficit and one more pass.
-namespace {
-
-// sqlite3_wal_hook callback: frames = the WAL's frames after this commit.
-int checkpoint_within_budget(void* arg, sqlite3* db, const char* name, int frames) {
-  auto& h = *static_cast<WalBudgetHook*>(arg);
-  const int grew = frames >= h.last_frames ? frames - h.last_frames : frames;  // or restarted
-  // At most half the budget: one outsized commit (a recorrection) would otherwise make every
-  // later commit checkpoint.
-  h.max_commit_frames = std::min(std::max(h.max_commit_frames, grew), h.budget_frames / 2);
-  h.last_frames = frames;
-  if (h.budget_frames > 0 && frames + h.max_commit_frames > h.budget_frames) {
-    // PASSIVE: never waits for a reader; failure is harmless (tried again next commit).
-    (void)sqlite3_wal_checkpoint_v2(db, name, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
-  }
-  return SQLITE_OK;
-}
-
-}  // namespace
-
 void Writer::budget_wal() {
   constexpr std::int64_t kWalMinBytes = 64 * 1024;
   constexpr std::int64_t kWalMaxBytes = 4 * 1024 * 1024;  // SQLite's default: 1000 4-KiB pages
@@ -642,9 +636,10 @@ void Writer::budget_wal() {
   if (budget != applied_wal_budget_) {
     // In place of wal_autocheckpoint (which checkpoints only after the commit that reached
     // it, so the WAL may exceed it by a whole commit): a hook that checkpoints when the next
-    // commit would exceed the budget ("sqlite3_wal_hook").
-    db.wal_hook.budget_frames = static_cast<int>(std::max<std::int64_t>(8, budget / page));
-    sqlite3_wal_hook(db.db.get(), checkpoint_within_budget, &db.wal_hook);
+    // commit would exceed the budget ("sqlite3_wal_hook"), and a check before each write
+    // that can be larger than a batch (wal_budget.hpp).
+    install_wal_budget_hook(db.db.get(), db.wal_hook,
+                            static_cast<int>(std::max<std::int64_t>(8, budget / page)));
     const std::string sql = "PRAGMA journal_size_limit=" + std::to_string(budget);
     if (db.db.exec(sql.c_str())) {
       applied_wal_budget_ = budget;
@@ -653,7 +648,10 @@ void Writer::budget_wal() {
   }
   // A WAL already past the budget (the budget shrank, or readers held an old snapshot):
   // checkpoint now and give the space back.
-  if (wal_bytes > budget) (void)db.db.exec("PRAGMA wal_checkpoint(TRUNCATE)");
+  if (wal_bytes > budget) {
+    (void)db.db.exec("PRAGMA wal_checkpoint(TRUNCATE)");
+    db.wal_hook.last_frames = 0;
+  }
   const std::int64_t reserve = options_.retention.volume_reserve_bytes < 0
                                    ? volume / 10
                                    : options_.retention.volume_reserve_bytes;
@@ -699,6 +697,7 @@ void Writer::maybe_flush_rollups(bool stopping) {
   if (!stopping && clock_->now() < next_rollup_flush_) return;
   std::unordered_map<std::int64_t, std::int64_t> upto;
   {
+    wal_make_room(db.db.get(), db.wal_hook, WalWrite::rollups);
     Transaction tx(db.db);
     if (!tx.begin_immediate()) return;
     if (auto st = db.flush_rollups(nullptr, nullptr, upto); !st) {
@@ -706,6 +705,7 @@ void Writer::maybe_flush_rollups(bool stopping) {
       return;
     }
     if (!tx.commit()) return;
+    wal_learn(db.wal_hook, WalWrite::rollups);
   }
   db.on_commit();
   db.rollups_flushed(upto);

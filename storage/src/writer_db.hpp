@@ -13,6 +13,7 @@
 #include "plumb/storage/sqlite.hpp"
 #include "plumb/storage/types.hpp"
 #include "plumb/storage/writer.hpp"
+#include "wal_budget.hpp"
 
 namespace plumb::storage {
 
@@ -22,15 +23,6 @@ Sample quantized(const Sample& s);
 // Key of one rollup bucket: (sensor key, period_s, bucket start in s).
 using BucketKey = std::tuple<std::int64_t, std::int64_t, std::int64_t>;
 using BucketMap = std::map<BucketKey, BucketAcc>;
-
-// The WAL budget's checkpoint (docs/storage.md §4 "WAL budget"): after each commit, if the
-// next commit as large as the largest one seen would take the WAL past the budget, the WAL
-// is checkpointed now, so that it restarts before it grows past the budget.
-struct WalBudgetHook {
-  int budget_frames = 0;      // 0 = not set yet
-  int last_frames = 0;        // frames in the WAL after the previous commit
-  int max_commit_frames = 0;  // the largest commit seen, in frames
-};
 
 struct Writer::Impl {
   Db db;

@@ -22,8 +22,11 @@ namespace fs = std::filesystem;
 
 using plumb::testing::CliRun;
 
+// One folder per test: ctest runs the tests of this file in parallel processes, which
+// shared stdout.txt when the folder was common (a reply cut into another's: CI flake).
 fs::path temp_dir() {
-  const fs::path d = fs::path(PLUMB_BINARY_DIR) / "tests" / "cli" / "calib_cli_tmp";
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const fs::path d = fs::path(PLUMB_BINARY_DIR) / "tests" / "cli" / "calib_cli_tmp" / info->name();
   fs::create_directories(d);
   return d;
 }

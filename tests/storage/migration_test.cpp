@@ -2,6 +2,9 @@
 // Forward migration from the committed fixture databases of earlier schema versions.
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <memory>
+
 #include "plumb/storage/reader.hpp"
 #include "plumb/storage/schema.hpp"
 #include "plumb/storage/writer.hpp"
@@ -86,9 +89,14 @@ TEST(StorageMigration, NewerDatabaseIsRefusedAndLeftAlone) {
   o.db_path = dir.db();
   o.retry_interval = 20ms;
   o.retention.raw_keep_s = 0;
+  auto retries = std::make_shared<std::atomic<int>>(0);
+  o.on_retry_wait = [retries](auto) { retries->fetch_add(1); };
   auto w = Writer::start(o);
   const auto seq = w->enqueue(Sample{"x", {kT0, 1, false}, 1.0, 2.0, {}, {}, 0});
-  EXPECT_FALSE(w->wait_committed(seq, 300ms));
+  // Waits for the refusal itself, not for a fixed time: three retries (from 20 ms, backing
+  // off), none of which may commit the sample.
+  ASSERT_TRUE(test::wait_for([&] { return retries->load() >= 3; }, 10s)) << w->stats().last_error;
+  EXPECT_LT(w->committed_seq(), seq);
   EXPECT_EQ(w->stats().state, WriterState::faulted);
   EXPECT_NE(w->stats().last_error.find("newer"), std::string::npos) << w->stats().last_error;
   w.reset();

@@ -27,9 +27,10 @@ struct CutResult {
   std::string integrity;
 };
 
-// One power cycle: write for a random time, cut, stop the writer, power on, check.
+// One power cycle: write for a random time, cut, stop the writer, power on, check. With
+// after_first_ack the random time starts at the writer's first acknowledged commit.
 CutResult cut_once(const std::filesystem::path& db, int run, std::mt19937& rng,
-                   bool synchronous_full) {
+                   bool synchronous_full, bool after_first_ack = false) {
   WriterOptions o;
   o.db_path = db;
   o.vfs = test::kPowercutVfs;
@@ -50,6 +51,12 @@ CutResult cut_once(const std::filesystem::path& db, int run, std::mt19937& rng,
       if (i % 20 == 0) std::this_thread::sleep_for(100us);
     }
   });
+  if (after_first_ack) {
+    const auto until = std::chrono::steady_clock::now() + 60s;
+    while (w->committed_seq() == 0 && std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(1ms);
+    }
+  }
   // Half the cuts land inside the I/O path (after a random number of writes and syncs:
   // mid-commit, between a commit's write and its sync, mid-checkpoint), half at a random
   // moment from outside.
@@ -114,17 +121,21 @@ TEST(StoragePowerCut, EveryAcknowledgedSampleSurvivesACut) {
 }
 
 // Control: with synchronous=OFF SQLite never syncs, so the same cut loses acknowledged
-// commits. This shows the shim models what synchronous=FULL protects against.
+// commits. This shows the shim models what synchronous=FULL protects against. Seed 8 draws
+// three cuts 38, 19 and 116 ms after the start; each cut's time starts at the writer's first
+// acknowledged commit, or a slow start (qemu-user, docs/cross.md §4) leaves nothing to lose.
 TEST(StoragePowerCut, ControlWithoutSyncLosesAcknowledgedSamples) {
   test::register_powercut_vfs();
   test::ScratchDir dir;
   std::mt19937 rng(8);
   std::int64_t lost = 0;
+  std::string acked;
   for (int run = 0; run < 3; ++run) {
-    const CutResult r = cut_once(dir.db(), run, rng, false);
+    const CutResult r = cut_once(dir.db(), run, rng, false, true);
     lost += static_cast<std::int64_t>(r.acked) - r.present;
+    acked += " " + std::to_string(r.acked);
   }
-  EXPECT_GT(lost, 0);
+  EXPECT_GT(lost, 0) << "acknowledged before each cut:" << acked;
 }
 
 }  // namespace

@@ -21,19 +21,8 @@ const std::string kTwoLevels = kBase + R"(
 [[level]]
 name = "L2"
 height_m = 45.0
-[[sensor]]
-id = "s2"
-bus = "b0"
-level = "L2"
-driver = "jingyan-tll90s"
-address = 2
-[[sensor]]
-id = "s3"
-bus = "b0"
-level = "L2"
-driver = "jingyan-tll90s"
-address = 3
-)";
+)" + plumb::testing::sensor_table_toml("s2", "b0", "L2", 2) +
+                               plumb::testing::sensor_table_toml("s3", "b0", "L2", 3);
 
 TEST(AlarmConfig, ExampleAlarmsParseWhenUncommented) {
   std::ifstream in(std::string(PLUMB_SOURCE_DIR) + "/config/plumbd.example.toml");

@@ -12,6 +12,7 @@
 namespace {
 
 using plumb::config::parse;
+using plumb::config::test::base_with;
 using plumb::config::test::errors_of;
 using plumb::config::test::kBase;
 
@@ -24,8 +25,7 @@ std::size_t count_of(const std::string& text, const std::string& needle) {
 TEST(ConfigCheck, ReportsSingleKeyAndCrossCheckErrorsInOneRun) {
   // A mistyped baud rate (a key error) and a sensor at an undefined level (a cross-check):
   // before issue 13 the cross-checks ran only when every key was right.
-  std::string text = kBase;
-  text.replace(text.find("baud = 9600"), 11, "baud = \"9600\"");
+  std::string text = base_with("baud = 9600", "baud = \"9600\"");
   text.replace(text.find("level = \"L1\""), 12, "level = \"L7\"");
   auto r = parse(text, "t.toml");
   ASSERT_FALSE(r);
@@ -47,8 +47,7 @@ TEST(ConfigCheck, ReportsSingleKeyAndCrossCheckErrorsInOneRun) {
 
 TEST(ConfigCheck, MissingKeysDoNotCascadeIntoCrossCheckErrors) {
   // A sensor without a bus or level is one error each, not also "bus '' is not defined".
-  std::string text = kBase;
-  text.erase(text.find("bus = \"b0\"\n"), 11);
+  const std::string text = base_with("bus = \"b0\"\n", "");
   const std::string e = errors_of(text);
   EXPECT_EQ(e, "t.toml:17: key 'sensor[0].bus': missing; expected a string") << e;
 }
@@ -63,8 +62,7 @@ TEST(ConfigCheck, UnknownKeysSuggestTheNearestKnownOne) {
   EXPECT_EQ(errors_of(kBase + "colour = \"red\"\n"),
             "t.toml:23: key 'sensor[0].colour': unknown key");
   // A misspelt word of a fixed set too.
-  std::string text = kBase;
-  text.replace(text.find("\"modbus-rtu\""), 12, "\"modbus-rt\"");
+  const std::string text = base_with("\"modbus-rtu\"", "\"modbus-rt\"");
   EXPECT_EQ(errors_of(text),
             "t.toml:13: key 'bus[0].protocol': expected one of modbus-rtu, bcd, canopen, j1939, "
             "got 'modbus-rt'; did you mean 'modbus-rtu'?");
@@ -72,8 +70,7 @@ TEST(ConfigCheck, UnknownKeysSuggestTheNearestKnownOne) {
 
 TEST(ConfigCheck, DriverRefusalsPointAtTheWrongKey) {
   // address = 300 is the address's error, at its line (was reported as 'options').
-  std::string text = kBase;
-  text.replace(text.find("address = 1"), 11, "address = 300");
+  const std::string text = base_with("address = 1", "address = 300");
   EXPECT_EQ(errors_of(text),
             "t.toml:22: key 'sensor[0].address': sensor s1: Modbus address 300 outside 1..247");
   // An option's error names the option, at its line.
@@ -87,8 +84,7 @@ TEST(ConfigCheck, TypeNamesTakeTheirArticle) {
   const std::string e = errors_of(kBase + "poll_interval_ms = [1]\nrange_deg = true\n");
   EXPECT_NE(e.find("got an array"), std::string::npos) << e;
   EXPECT_NE(e.find("got a boolean"), std::string::npos) << e;
-  std::string text = kBase;
-  text.replace(text.find("id = \"t1\""), 9, "id = 7");
+  const std::string text = base_with("id = \"t1\"", "id = 7");
   EXPECT_NE(errors_of(text).find("key 'tower.id': expected a string, got an integer"),
             std::string::npos)
       << errors_of(text);
@@ -110,8 +106,7 @@ TEST(ConfigCheck, EachErrorIsReportedOnceOnItsOwnLine) {
 }
 
 TEST(ConfigCheck, MissingSerialDeviceIsAWarningNotAnError) {
-  std::string text = kBase;
-  text.replace(text.find("/dev/ttyUSB0"), 12, "/nonexistent/ttyUSB9");
+  std::string text = base_with("/dev/ttyUSB0", "/nonexistent/ttyUSB9");
   auto r = parse(text, "t.toml");
   ASSERT_TRUE(r) << r.error().message();
   const auto w = plumb::config::device_warnings(*r);

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "plumb/config/config.hpp"
+#include "tower_toml.hpp"
 
 namespace plumb::config::test {
 
@@ -25,13 +26,14 @@ protocol = "modbus-rtu"
 device = "/dev/ttyUSB0"
 baud = 9600
 
-[[sensor]]
-id = "s1"
-bus = "b0"
-level = "L1"
-driver = "jingyan-tll90s"
-address = 1
-)";
+)" + plumb::testing::sensor_table_toml("s1", "b0", "L1", 1);
+
+// kBase with its first `from` replaced by `to` (std::out_of_range when kBase has no `from`).
+inline std::string base_with(const std::string& from, const std::string& to) {
+  std::string text = kBase;
+  text.replace(text.find(from), from.size(), to);
+  return text;
+}
 
 inline std::string errors_of(const std::string& text) {
   auto r = parse(text, "t.toml");

@@ -14,6 +14,7 @@ namespace {
 
 using plumb::config::parse;
 
+using plumb::config::test::base_with;
 using plumb::config::test::errors_of;
 using plumb::config::test::kBase;
 
@@ -48,8 +49,7 @@ TEST(Config, EnvironmentExpansion) {
   EXPECT_EQ(r->buses[1].options.serial.device, "/tmp/sim/bus1");
   unsetenv("PLUMB_BUS_DIR");
 
-  std::string text = kBase;
-  text.replace(text.find("/dev/ttyUSB0"), 12, "${PLUMB_SURELY_UNSET_VAR}/x");
+  const std::string text = base_with("/dev/ttyUSB0", "${PLUMB_SURELY_UNSET_VAR}/x");
   EXPECT_EQ(errors_of(text),
             "t.toml:14: key 'bus[0].device': environment variable PLUMB_SURELY_UNSET_VAR is "
             "not set (write ${PLUMB_SURELY_UNSET_VAR:-default})");
@@ -86,23 +86,20 @@ TEST(Config, WrongTypesAndRanges) {
             "'dev_z'");
   EXPECT_EQ(errors_of(kBase + "x = \"-dev_y\"\n"),
             "t.toml:23: key 'sensor[0].y': x and y map the same device axis");
-  std::string text = kBase;
-  text.replace(text.find("\"modbus-rtu\""), 12, "\"rs232\"");
+  const std::string text = base_with("\"modbus-rtu\"", "\"rs232\"");
   EXPECT_EQ(errors_of(text),
             "t.toml:13: key 'bus[0].protocol': expected one of modbus-rtu, bcd, canopen, "
             "j1939, got 'rs232'");
 }
 
 TEST(Config, MissingRequiredKeys) {
-  std::string text = kBase;
-  text.erase(text.find("height_m = 50\n"), 14);
+  const std::string text = base_with("height_m = 50\n", "");
   EXPECT_EQ(errors_of(text),
             "t.toml:2: key 'tower.height_m': missing; expected a number in [0, 2000]");
 }
 
 TEST(Config, UnknownDriverListsTheValidOnes) {
-  std::string text = kBase;
-  text.replace(text.find("jingyan-tll90s"), 14, "acme-tilt");
+  const std::string text = base_with("jingyan-tll90s", "acme-tilt");
   const std::string e = errors_of(text);
   EXPECT_NE(e.find("t.toml:21: key 'sensor[0].driver': unknown driver 'acme-tilt'"),
             std::string::npos)
@@ -121,8 +118,7 @@ TEST(Config, BadDriverOptionIsReportedAtTheSensor) {
 
 TEST(Config, CrossChecks) {
   // A sensor on an undefined bus.
-  std::string text = kBase;
-  text.replace(text.find("bus = \"b0\""), 10, "bus = \"b9\"");
+  const std::string text = base_with("bus = \"b0\"", "bus = \"b9\"");
   EXPECT_EQ(errors_of(text),
             "t.toml:19: key 'sensor[0].bus': sensor 's1' is on bus 'b9', which is not defined");
 

@@ -8,59 +8,36 @@
 #include <sqlite3.h>
 
 #include <chrono>
-#include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
-#include <thread>
 
+#include "alarm_queries.hpp"
 #include "daemon_fixture.hpp"
 #include "plumb/storage/reader.hpp"
+#include "wait.hpp"
 
 namespace {
 
 using json = nlohmann::json;
-using plumb::testing::Daemon;
-using plumb::testing::request;
+using namespace plumb::testing;  // the support library (tests/support)
 using namespace std::chrono_literals;
 
 // jy leans hypot(0.05, -0.03) = 0.058 deg (the fixture's scenario): both alarms are raised
 // once their 2 s window (longer than the tower snapshot's period, so it never runs empty)
 // and their 1 s persistence have passed.
-const char* kAlarms = R"(
-[[alarm]]
-id = "tilt-a"
-kind = "tilt"
-level = "L1"
-alarm_limit = 0.02
-window_s = 2.0
-persistence_s = 1.0
+const std::string kAlarms = "\n" + alarm_toml("tilt-a", "tilt", "L1", 0.02, 2.0, 1.0) + "\n" +
+                            alarm_toml("tilt-b", "tilt", "L1", 0.03, 2.0, 1.0);
 
-[[alarm]]
-id = "tilt-b"
-kind = "tilt"
-level = "L1"
-alarm_limit = 0.03
-window_s = 2.0
-persistence_s = 1.0
-)";
-
+// Polls every 100 ms for at most `limit`.
 template <class F>
 bool eventually(F&& f, std::chrono::seconds limit = 30s) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < end) {
-    if (f()) return true;
-    std::this_thread::sleep_for(100ms);
-  }
-  return f();
+  return plumb::testing::eventually(f, limit, 100ms);
 }
 
 std::string state_of(const Daemon& d, const std::string& id) {
-  auto r = request(d.socket(), "alarms");
-  if (!r || !r->value("ok", false)) return "";
-  for (const auto& a : (*r)["result"]["alarms"])
-    if (a["id"] == id) return a["state"].get<std::string>();
-  return "";
+  const auto a = listed_alarm(d.socket(), id);
+  return a ? (*a)["state"].get<std::string>() : "";
 }
 
 // The stored row of alarm `id` (nullopt: none or the database cannot be read).
@@ -76,17 +53,8 @@ std::optional<plumb::storage::AlarmStateRow> stored_row(const Daemon& d, const s
 
 // The stored alarm_acknowledged events about `id`.
 int stored_acks(const Daemon& d, const std::string& id) {
-  auto rd = plumb::storage::Reader::open(d.dir() / "state/plumb.db");
-  if (!rd) return -1;
-  auto evs = rd->events(0, std::numeric_limits<std::int64_t>::max(), 10000);
-  if (!evs) return -1;
-  int n = 0;
-  for (const auto& e : *evs) {
-    if (e.event.kind != plumb::storage::EventKind::alarm_acknowledged) continue;
-    const json j = json::parse(e.event.detail, nullptr, false);
-    if (j.is_object() && j.value("id", "") == id) ++n;
-  }
-  return n;
+  return stored_alarm_events(d.dir() / "state/plumb.db",
+                             plumb::storage::EventKind::alarm_acknowledged, id);
 }
 
 TEST(AlarmAckCommit, OkReplyMeansStoredAndAStalledDiskGivesStorageTimeout) {

@@ -8,72 +8,39 @@
 
 #include <chrono>
 #include <fstream>
-#include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
-#include <thread>
 
+#include "alarm_queries.hpp"
 #include "daemon_fixture.hpp"
 #include "plumb/storage/reader.hpp"
+#include "wait.hpp"
 
 namespace {
 
 using json = nlohmann::json;
-using plumb::testing::Daemon;
-using plumb::testing::request;
+using namespace plumb::testing;  // the support library (tests/support)
 using namespace std::chrono_literals;
 
 // jy leans hypot(0.05, -0.03) = 0.058 deg (the fixture's scenario).
-const char* kTiltA = R"(
-[[alarm]]
-id = "tilt-a"
-kind = "tilt"
-level = "L1"
-alarm_limit = 0.02
-window_s = 2.0
-persistence_s = 1.0
-)";
-const char* kTiltNew = R"(
-[[alarm]]
-id = "tilt-new"
-kind = "tilt"
-level = "L1"
-alarm_limit = 0.03
-window_s = 2.0
-persistence_s = 1.0
-)";
+const std::string kTiltA = "\n" + alarm_toml("tilt-a", "tilt", "L1", 0.02, 2.0, 1.0);
+const std::string kTiltNew = "\n" + alarm_toml("tilt-new", "tilt", "L1", 0.03, 2.0, 1.0);
 
+// Polls every 50 ms for at most `limit`.
 template <class F>
 bool eventually(F&& f, std::chrono::seconds limit = 30s) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < end) {
-    if (f()) return true;
-    std::this_thread::sleep_for(50ms);
-  }
-  return f();
+  return plumb::testing::eventually(f, limit, 50ms);
 }
 
+// The `alarms` entry of `id`, null when not listed.
 json alarm(const Daemon& d, const std::string& id) {
-  auto r = request(d.socket(), "alarms");
-  if (!r || !r->value("ok", false)) return json();
-  for (const auto& a : (*r)["result"]["alarms"])
-    if (a["id"] == id) return a;
-  return json();
+  return listed_alarm(d.socket(), id).value_or(json());
 }
 
 // Stored alarm_raised events about `id`.
 int raised(const Daemon& d, const std::string& id) {
-  auto rd = plumb::storage::Reader::open(d.dir() / "state/plumb.db");
-  if (!rd) return -1;
-  auto evs = rd->events(0, std::numeric_limits<std::int64_t>::max(), 10000);
-  if (!evs) return -1;
-  int n = 0;
-  for (const auto& e : *evs) {
-    if (e.event.kind != plumb::storage::EventKind::alarm_raised) continue;
-    const json j = json::parse(e.event.detail, nullptr, false);
-    if (j.is_object() && j.value("id", "") == id) ++n;
-  }
-  return n;
+  return stored_alarm_events(d.dir() / "state/plumb.db", plumb::storage::EventKind::alarm_raised,
+                             id);
 }
 
 // Replaces the alarm tables of the configuration (after its [socket] table) and reloads.
@@ -96,7 +63,7 @@ TEST(AlarmReload, ReAddedAlarmGoesOnFromItsStoredStateANewOneStartsOk) {
   reload_with(d, base, "");
   EXPECT_TRUE(alarm(d, "tilt-a").is_null());
   // Added back, with a new one: tilt-a is raised at once (its stored state), tilt-new is ok.
-  reload_with(d, base, std::string(kTiltA) + kTiltNew);
+  reload_with(d, base, kTiltA + kTiltNew);
   EXPECT_EQ(alarm(d, "tilt-a").value("state", ""), "alarm") << alarm(d, "tilt-a").dump();
   EXPECT_EQ(alarm(d, "tilt-new").value("state", ""), "ok") << alarm(d, "tilt-new").dump();
   // tilt-new is raised after its window and persistence, once; by then tilt-a has been

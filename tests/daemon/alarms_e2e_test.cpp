@@ -5,7 +5,6 @@
 // seconds where a tower takes weeks.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -100,16 +99,9 @@ class Rig {
     }
     return out;
   }
-  struct Ctl {
-    int status = -1;
-    std::string out, err;
-  };
-  Ctl plumbctl(const std::string& args) const {
-    const std::string out = dir_ / "ctl.out", err = dir_ / "ctl.err";
-    const std::string cmd = "'" + std::string(PLUMBCTL_PATH) + "' " + args + " --socket '" +
-                            socket() + "' > '" + out + "' 2> '" + err + "'";
-    const int st = std::system(cmd.c_str());
-    return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, read_file(out), read_file(err)};
+  // plumbctl `args` on the rig's socket.
+  CliRun plumbctl(const std::string& args) const {
+    return run_plumbctl(args + " --socket '" + socket() + "'", dir_ / "ctl.out", dir_ / "ctl.err");
   }
 
  private:
@@ -124,16 +116,8 @@ class Rig {
 // below 0.8 x 0.08 = 0.064 deg. The scenario: sway of 0.1 deg (peaks beyond the limit) about
 // zero for 8 s, a lean to 0.12 deg (reaching 0.08 at 8.67 s), held to 14 s, back to
 // 0.072 deg (under the limit, over the hysteresis) until 19 s, then to zero.
-constexpr const char* kTiltAlarm = R"(
-[[alarm]]
-id = "tilt-L1"
-kind = "tilt"
-level = "L1"
-alarm_limit = 0.08
-hysteresis = 0.8
-window_s = 1.0
-persistence_s = 1.5
-)";
+const std::string kTiltAlarm =
+    alarm_toml("tilt-L1", "tilt", "L1", 0.08, 1.0, 1.5, "hysteresis = 0.8\n");
 
 TEST(AlarmsE2E, LeanRaisesAfterPersistenceNotSwayClearsWithHysteresisSurvivesKill) {
   Rig rig("alarms-lean-sway.json", {{"jy", 1}}, kTiltAlarm);
@@ -174,10 +158,10 @@ TEST(AlarmsE2E, LeanRaisesAfterPersistenceNotSwayClearsWithHysteresisSurvivesKil
   EXPECT_GE(raised[0]["value"].get<double>(), 0.08);
   // plumbctl: status exits 2 with an unacknowledged alarm; alarms lists it.
   auto st = rig.plumbctl("status");
-  EXPECT_EQ(st.status, 2) << st.out << st.err;
+  EXPECT_EQ(st.exit_code, 2) << st.out << st.err;
   EXPECT_NE(st.out.find("1 active (1 alarm"), std::string::npos) << st.out;
   auto list = rig.plumbctl("alarms");
-  EXPECT_EQ(list.status, 0);
+  EXPECT_EQ(list.exit_code, 0);
   EXPECT_NE(list.out.find("tilt-L1"), std::string::npos) << list.out;
   // The hook ran with the alarm in its environment.
   const std::string env_file = rig.dir() / "hook.tilt-L1.alarm.env";
@@ -219,27 +203,13 @@ TEST(AlarmsE2E, LeanRaisesAfterPersistenceNotSwayClearsWithHysteresisSurvivesKil
   EXPECT_LT(cleared[0]["value"].get<double>(), 0.064);
   EXPECT_EQ(cleared[0]["state"], "ok");
   EXPECT_EQ(rig.events("alarm_raised", "tilt-L1").size(), 1u);  // across the restart
-  EXPECT_EQ(rig.plumbctl("status").status, 0);
+  EXPECT_EQ(rig.plumbctl("status").exit_code, 0);
 }
 
 // Sensor b reads 0.2 deg more than a (an offset fault). The level's mean (0.1 deg) is over
 // the tilt alarm's 0.05 deg: only the disagreement is raised, the tilt alarm is held.
-constexpr const char* kDisagreement = R"(
-[[alarm]]
-id = "tilt-L1"
-kind = "tilt"
-level = "L1"
-alarm_limit = 0.05
-window_s = 1.0
-persistence_s = 1.0
-[[alarm]]
-id = "L1-pair"
-kind = "disagreement"
-level = "L1"
-alarm_limit = 0.05
-window_s = 1.0
-persistence_s = 1.0
-)";
+const std::string kDisagreement = alarm_toml("tilt-L1", "tilt", "L1", 0.05, 1.0, 1.0) +
+                                  alarm_toml("L1-pair", "disagreement", "L1", 0.05, 1.0, 1.0);
 
 TEST(AlarmsE2E, FaultySensorGivesDisagreementNoStructuralAlarmAckAndHookTimeout) {
   Rig rig("alarms-disagreement.json", {{"a", 1}, {"b", 2}}, kDisagreement);
@@ -266,13 +236,13 @@ TEST(AlarmsE2E, FaultySensorGivesDisagreementNoStructuralAlarmAckAndHookTimeout)
   EXPECT_TRUE(rig.events("alarm_raised", "tilt-L1").empty());
 
   // status: exit 2 while the disagreement is an unacknowledged alarm; ack (root is admin).
-  EXPECT_EQ(rig.plumbctl("status --json").status, 2);
+  EXPECT_EQ(rig.plumbctl("status --json").exit_code, 2);
   auto bad = rig.plumbctl("alarms ack tilt-L1 --reason 'nothing to ack'");
-  EXPECT_EQ(bad.status, 2) << bad.err;
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
   EXPECT_NE(bad.err.find("not active"), std::string::npos) << bad.err;
-  EXPECT_EQ(rig.plumbctl("alarms ack nope --reason x").status, 2);
+  EXPECT_EQ(rig.plumbctl("alarms ack nope --reason x").exit_code, 2);
   auto ack = rig.plumbctl("alarms ack L1-pair --reason 'sensor b to be replaced'");
-  ASSERT_EQ(ack.status, 0) << ack.err;
+  ASSERT_EQ(ack.exit_code, 0) << ack.err;
   EXPECT_EQ(rig.alarm("L1-pair")["state"], "acknowledged");
   // Given to the writer on the loop, committed right after the reply.
   std::vector<json> acks;
@@ -289,7 +259,7 @@ TEST(AlarmsE2E, FaultySensorGivesDisagreementNoStructuralAlarmAckAndHookTimeout)
   EXPECT_EQ(
       status,
       json({{"configured", 2}, {"active", 1}, {"warn", 0}, {"alarm", 0}, {"acknowledged", 1}}));
-  EXPECT_EQ(rig.plumbctl("status").status, 0);
+  EXPECT_EQ(rig.plumbctl("status").exit_code, 0);
   // Without a reason the daemon refuses.
   auto no_reason = rig.call("alarms.ack", {{"id", "L1-pair"}});
   EXPECT_EQ(no_reason["error"]["code"], 4) << no_reason.dump();

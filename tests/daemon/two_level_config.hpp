@@ -7,6 +7,7 @@
 #include <string>
 
 #include "plumb/reading.hpp"
+#include "tower_toml.hpp"
 
 namespace plumb::daemon::test {
 
@@ -28,24 +29,9 @@ height_m = 40.0
 name = "b0"
 protocol = "modbus-rtu"
 device = "/dev/null"
-[[sensor]]
-id = "s1"
-bus = "b0"
-level = "L1"
-driver = "jingyan-tll90s"
-address = 1
-x = "-dev_y"
-y = "+dev_x"
-yaw_deg = 90.0
-)" + extra1 +
-         R"(
-[[sensor]]
-id = "s2"
-bus = "b0"
-level = "L2"
-driver = "jingyan-tll90s"
-address = 2
-)" + extra2;
+)" + plumb::testing::sensor_table_toml("s1", "b0", "L1", 1) +
+         "x = \"-dev_y\"\ny = \"+dev_x\"\nyaw_deg = 90.0\n" + extra1 + "\n" +
+         plumb::testing::sensor_table_toml("s2", "b0", "L2", 2) + extra2;
 }
 
 // A raw reading of sensor `id` at monotonic time mono_ns (UTC a fixed epoch later).

@@ -42,16 +42,30 @@ std::string modbus_bus_toml(const std::string& device, const std::string& extra,
 std::string sensor_toml(const std::string& id, int address, int poll_interval_ms,
                         const std::string& level, const std::string& driver,
                         const std::string& extra, const std::string& bus) {
+  return sensor_table_toml(id, bus, level, address, driver) +
+         "poll_interval_ms = " + std::to_string(poll_interval_ms) + "\n" + extra;
+}
+
+std::string sensor_table_toml(const std::string& id, const std::string& bus,
+                              const std::string& level, int address, const std::string& driver) {
   return "[[sensor]]\nid = " + quoted(id) + "\nbus = " + quoted(bus) +
          "\nlevel = " + quoted(level) + "\ndriver = " + quoted(driver) +
-         "\naddress = " + std::to_string(address) +
-         "\npoll_interval_ms = " + std::to_string(poll_interval_ms) + "\n" + extra;
+         "\naddress = " + std::to_string(address) + "\n";
 }
 
 std::string storage_socket_toml(const std::string& db_path, const std::string& socket_path,
                                 const std::string& storage_extra) {
   return "[storage]\npath = " + quoted(db_path) + "\n" + storage_extra +
          "[socket]\npath = " + quoted(socket_path) + "\n";
+}
+
+std::string alarm_toml(const std::string& id, const std::string& kind, const std::string& level,
+                       double alarm_limit, double window_s, double persistence_s,
+                       const std::string& extra) {
+  return "[[alarm]]\nid = " + quoted(id) + "\nkind = " + quoted(kind) +
+         "\nlevel = " + quoted(level) + "\nalarm_limit = " + toml_float(alarm_limit) +
+         "\nwindow_s = " + toml_float(window_s) + "\npersistence_s = " + toml_float(persistence_s) +
+         "\n" + extra;
 }
 
 std::string one_bus_scenario_json(int seed, const std::string& sensors_json) {

@@ -21,6 +21,12 @@ std::string modbus_bus_toml(const std::string& device, const std::string& extra 
 // The byte and turnaround times most modbus tests give their bus.
 inline const std::string kBusTimings = "byte_timeout_ms = 50\nturnaround_ms = 5\n";
 
+// [[sensor]] `id` on `bus` at `level`, a `driver` at `address`: only the keys without a
+// default (docs/config.md); the table's other keys may follow.
+std::string sensor_table_toml(const std::string& id, const std::string& bus,
+                              const std::string& level, int address,
+                              const std::string& driver = "jingyan-tll90s");
+
 // [[sensor]] `id` on `bus` at `level`, a `driver` at `address` polled every `poll_interval_ms`;
 // `extra` (whole lines) ends the table.
 std::string sensor_toml(const std::string& id, int address, int poll_interval_ms = 200,
@@ -32,6 +38,12 @@ std::string sensor_toml(const std::string& id, int address, int poll_interval_ms
 // "batch_max_ms = 100\n") ends the storage table.
 std::string storage_socket_toml(const std::string& db_path, const std::string& socket_path,
                                 const std::string& storage_extra = "");
+
+// [[alarm]] `id` of `kind` (tilt, disagreement, ...) on `level` with `alarm_limit`,
+// `window_s` and `persistence_s` (docs/alarms.md); `extra` (whole lines) ends the table.
+std::string alarm_toml(const std::string& id, const std::string& kind, const std::string& level,
+                       double alarm_limit, double window_s, double persistence_s,
+                       const std::string& extra = "");
 
 // A plumbsim scenario (sim/README.md): bus0 at 115200 baud (turnaround 2 ms) with the sensor
 // objects `sensors_json` (comma-separated JSON objects).

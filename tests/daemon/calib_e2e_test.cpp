@@ -9,9 +9,7 @@
 // (stored history re-corrected, calibration ids of old samples changed, reprocess-status
 // done; rollups are not checked here: the run is shorter than a whole minute); and fresh samples
 // corrected to the true tilt. Nothing is skipped.
-#include <fcntl.h>
 #include <gtest/gtest.h>
-#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -23,6 +21,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "calib_rig.hpp"
 #include "plumb/digest.hpp"
 #include "plumb/model/gsi.hpp"
 #include "plumb/storage/reader.hpp"
@@ -37,40 +36,14 @@ namespace {
 using namespace plumb::testing;  // the support library (tests/support)
 using namespace std::chrono_literals;
 
-std::string config_text(const TempDir& dir) {
-  return tower_toml("rig") + modbus_bus_toml(dir / "bus/bus0", kBusTimings) +
-         sensor_toml("cal1", 1, 100) +
-         storage_socket_toml(dir / "state/plumb.db", dir / "plumbd.sock", "batch_max_ms = 100\n") +
-         "[calibration]\nsettled_window_s = 1.2\nsensor_noise_deg = 0.008\n";
-}
-
 TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
   TempDir dir;
   // The shipped 14-position rig, made faster: the platform holds each position until `next`.
-  nlohmann::json sc = nlohmann::json::parse(
-      read_file(std::string(PLUMB_SOURCE_DIR) + "/sim/scenarios/calib14.json"));
-  sc["buses"][0]["baud"] = 115200;
-  // move_s + settle_s >= 2.5 s: consecutive positions are at least 2 s apart in the job's
-  // whole-second block times (WI 560), pointings of one position at most 1 s apart, so
-  // `--group-gap 1.5` groups by file times (the default 120 s gap must refuse the file).
-  sc["calibration"]["move_s"] = 1.5;
-  sc["calibration"]["settle_s"] = 1.0;
-  sc["calibration"]["pointing_s"] = 0.15;
-  std::ofstream(dir / "scenario.json") << sc.dump(2);
-  std::ofstream(dir / "plumbd.toml") << config_text(dir);
-  std::system(("mkdir -p '" + dir / "state" + "' '" + dir / "bus" + "'").c_str());
-  ASSERT_EQ(::mkfifo((dir / "ctl").c_str(), 0600), 0);
-
-  // plumbsim's stdin is the fifo; the test holds it open read-write so it never sees EOF.
-  Child sim({"/bin/sh", "-c",
-             "exec '" + std::string(PLUMBSIM_PATH) + "' --scenario '" + dir / "scenario.json" +
-                 "' --link-dir '" + dir / "bus" + "' --calib-gsi '" + dir / "job.gsi" +
-                 "' --calib-truth '" + dir / "truth.json" + "' < '" + dir / "ctl" + "'"},
-            {}, dir / "sim.out", dir / "sim.err");
-  const int ctl = ::open((dir / "ctl").c_str(), O_RDWR);
-  ASSERT_GE(ctl, 0);
-  ASSERT_TRUE(wait_for_text(dir / "sim.out", "\"bus\":\"bus0\"", 20s))
-      << read_file(dir / "sim.err");
+  std::ofstream(dir / "scenario.json")
+      << fast_calib_scenario(std::string(PLUMB_SOURCE_DIR) + "/sim/scenarios/calib14.json").dump(2);
+  std::ofstream(dir / "plumbd.toml") << calib_rig_config_toml(dir);
+  CalibRigSim sim(dir);
+  ASSERT_TRUE(sim.ready()) << sim.err();
   DaemonProcess daemon(dir, dir / "plumbd.toml");
   (void)wait_committed(dir / "plumbd.sock", 3, 60s);
 
@@ -83,10 +56,8 @@ TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
 
   const int n = 14;
   for (int k = 1; k <= n; ++k) {
-    ASSERT_EQ(::write(ctl, "next\n", 5), 5);
-    const std::string ev = "\"calibration\":\"observed\",\"gsi\":\"" + dir / "job.gsi" +
-                           "\",\"position\":" + std::to_string(k) + ",";
-    ASSERT_TRUE(wait_for_text(dir / "sim.out", ev, 60s)) << read_file(dir / "sim.out");
+    ASSERT_TRUE(sim.next());
+    ASSERT_TRUE(sim.wait_observed(k, 60s)) << sim.out();
     auto [ms, mo] = plumbctl(dir, "calib session mark " + session_id + " --json");
     ASSERT_EQ(ms, 0) << mo << read_file(dir / "ctl.err");
     EXPECT_EQ(nlohmann::json::parse(mo)["mark"], k) << mo;
@@ -388,7 +359,7 @@ TEST(CalibEndToEnd, RigSessionSolveApplyRecoversTheMounting) {
   const double ltol = 3 * (se_off + lt * se_yaw_rad) + 0.003;
   EXPECT_NEAR(xt / static_cast<double>(fresh.size()), last["x_deg"].get<double>(), ltol);
   EXPECT_NEAR(yt / static_cast<double>(fresh.size()), last["y_deg"].get<double>(), ltol);
-  ::close(ctl);
+  sim.close_control();
 }
 
 }  // namespace

@@ -13,7 +13,6 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -21,14 +20,13 @@
 #include <thread>
 #include <vector>
 
+#include "bulk_history.hpp"
 #include "daemon_fixture.hpp"
-#include "plumb/storage/bulk.hpp"
 #include "plumb/time.hpp"
 #include "plumb/time_text.hpp"
 
 namespace {
 
-using plumb::testing::Child;
 using plumb::testing::TempDir;
 using namespace std::chrono_literals;
 
@@ -47,13 +45,9 @@ constexpr std::int64_t kHourNs = 3600 * kSecondNs;
 // rows would be over 70 MB (about 50 MB of JSON plus the rows themselves).
 constexpr long kRssGrowthBoundKb = 32 * 1024;
 
-// Sample i of the history, on the storage's 1e-6 deg grid so that it is stored exactly.
-double raw_x(std::int64_t i) {
-  return std::round((0.05 + 0.01 * std::sin(static_cast<double>(i) / 600.0)) * 1e6) / 1e6;
-}
-double raw_y(std::int64_t i) {
-  return std::round((-0.03 + 0.02 * std::cos(static_cast<double>(i) / 900.0)) * 1e6) / 1e6;
-}
+// The raw history of jy (tests/support/bulk_history.hpp).
+double raw_x(std::int64_t i) { return plumb::testing::history_x_deg(i); }
+double raw_y(std::int64_t i) { return plumb::testing::history_y_deg(i); }
 
 std::vector<std::string> split(const std::string& line) {
   std::vector<std::string> f;
@@ -67,35 +61,10 @@ std::vector<std::string> split(const std::string& line) {
 }
 
 std::string config_text(const TempDir& dir) {
-  return R"([tower]
-id = "export"
-x_azimuth_deg = 0.0
-height_m = 30.0
-[[level]]
-name = "L1"
-height_m = 10.0
-[[bus]]
-name = "bus0"
-protocol = "modbus-rtu"
-device = ")" +
-         dir / "bus/bus0" + R"("
-baud = 115200
-response_timeout_ms = 200
-[[sensor]]
-id = "jy"
-bus = "bus0"
-level = "L1"
-driver = "jingyan-tll90s"
-address = 1
-poll_interval_ms = 200
-[storage]
-path = ")" +
-         dir / "state/plumb.db" + R"("
-durability_window_s = 1
-[socket]
-path = ")" +
-         dir / "plumbd.sock" + R"("
-)";
+  using namespace plumb::testing;
+  return tower_toml("export") + modbus_bus_toml(dir / "bus/bus0") + sensor_toml("jy", 1) +
+         storage_socket_toml(dir / "state/plumb.db", dir / "plumbd.sock",
+                             "durability_window_s = 1\n");
 }
 
 TEST(ExportBulk, MoreThan100kRowsEachExactlyOnceInOrderWithBoundedRss) {
@@ -106,44 +75,17 @@ TEST(ExportBulk, MoreThan100kRowsEachExactlyOnceInOrderWithBoundedRss) {
   const std::int64_t end_ns = (plumb::utc_ns() / kHourNs - 2) * kHourNs;
   const std::int64_t start_ns = end_ns - kRows * kSecondNs;
   const auto load_begin = std::chrono::steady_clock::now();
-  {
-    auto bulk = plumb::storage::BulkLoader::open(dir / "state/plumb.db", "bulk-boot", 200'000);
-    ASSERT_TRUE(bulk) << bulk.error().message;
-    plumb::storage::Sample s;
-    s.sensor_id = "jy";
-    s.temperature_c = 20.0;
-    for (std::int64_t i = 0; i < kRows; ++i) {
-      s.time.utc_ns = start_ns + i * kSecondNs;
-      s.time.mono_ns = kSecondNs + i * kSecondNs;
-      s.x_deg = raw_x(i);
-      s.y_deg = raw_y(i);
-      s.corrected =
-          plumb::storage::CorrectedTilt{s.x_deg, s.y_deg, std::hypot(s.x_deg, s.y_deg), 0.0, 0};
-      auto st = (*bulk)->add(s);
-      ASSERT_TRUE(st) << st.error().message;
-    }
-    auto st = (*bulk)->finish();
-    ASSERT_TRUE(st) << st.error().message;
-  }
+  ASSERT_EQ(plumb::testing::load_history(dir / "state/plumb.db", "jy", start_ns, kRows), "");
   const double load_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - load_begin).count();
 
   std::ofstream(dir / "scenario.json") << plumb::testing::kScenario;
   std::ofstream(dir / "plumbd.toml") << config_text(dir);
-  Child sim({PLUMBSIM_PATH, "--scenario", dir / "scenario.json", "--link-dir", dir / "bus"}, {},
-            dir / "sim.out", dir / "sim.err");
-  ASSERT_TRUE(plumb::testing::wait_for_text(dir / "sim.out", "\"bus\":\"bus0\"", 20s))
-      << plumb::testing::read_file(dir / "sim.err");
-  Child daemon({PLUMBD_PATH, "--config", dir / "plumbd.toml"}, {}, dir / "d.out", dir / "d.err");
+  plumb::testing::SimProcess sim(dir, dir / "scenario.json");
+  ASSERT_TRUE(sim.ready()) << sim.err();
+  plumb::testing::DaemonProcess daemon(dir, dir / "plumbd.toml");
   const std::string sock = dir / "plumbd.sock";
-  bool up = false;
-  for (const auto until = std::chrono::steady_clock::now() + 60s;
-       !up && std::chrono::steady_clock::now() < until;) {
-    auto r = plumb::testing::request(sock, "latest", {}, 2s);
-    up = r && r->value("ok", false) && !(*r)["result"]["samples"].empty();
-    if (!up) std::this_thread::sleep_for(100ms);
-  }
-  ASSERT_TRUE(up) << plumb::testing::read_file(dir / "d.err");
+  ASSERT_TRUE(plumb::testing::wait_latest(sock, 60s)) << plumb::testing::read_file(dir / "d.err");
 
   // plumbd's RSS sampled every 20 ms while plumbctl exports; status asked meanwhile.
   const pid_t pid = daemon.pid();
@@ -204,8 +146,7 @@ TEST(ExportBulk, MoreThan100kRowsEachExactlyOnceInOrderWithBoundedRss) {
   if (kCheckRss) {
     EXPECT_LT(growth_kb, kRssGrowthBoundKb);
   }
-  daemon.signal(SIGTERM);
-  EXPECT_EQ(daemon.wait(20s), 0) << plumb::testing::read_file(dir / "d.err");
+  EXPECT_EQ(daemon.stop(20s), 0) << plumb::testing::read_file(dir / "d.err");
 }
 
 }  // namespace

@@ -28,7 +28,7 @@
 #include <sstream>
 #include <thread>
 
-#include "plumb/storage/bulk.hpp"
+#include "bulk_history.hpp"
 #include "plumb/storage/reader.hpp"
 #include "plumb/time.hpp"
 #include "process_util.hpp"
@@ -66,13 +66,9 @@ std::string config_text(const TempDir& dir) {
          storage_socket_toml(dir / "state/plumb.db", dir / "plumbd.sock", "batch_max_ms = 200\n");
 }
 
-// The raw history: sample i of jy1, on the storage's 1e-6 deg grid so that it is stored exactly.
-double raw_x(std::int64_t i) {
-  return std::round((0.05 + 0.01 * std::sin(static_cast<double>(i) / 600.0)) * 1e6) / 1e6;
-}
-double raw_y(std::int64_t i) {
-  return std::round((-0.03 + 0.02 * std::cos(static_cast<double>(i) / 900.0)) * 1e6) / 1e6;
-}
+// The raw history of jy1 (tests/support/bulk_history.hpp).
+double raw_x(std::int64_t i) { return history_x_deg(i); }
+double raw_y(std::int64_t i) { return history_y_deg(i); }
 
 // The mounting model with psi = 0 for an asin sensor with the default axes and no bracket
 // (docs/conventions.md §6): sin(X_P) = sin(X) + sin(offset_x), likewise Y.
@@ -132,26 +128,7 @@ TEST(ReprocessEndToEnd, HistoryRecorrectedRollupsRebuiltPollingNeverStalls) {
   const std::int64_t end_ns = (plumb::utc_ns() / kHourNs - 2) * kHourNs;
   const std::int64_t start_ns = end_ns - kHistory * kSecondNs;
   const auto load_begin = std::chrono::steady_clock::now();
-  {
-    auto bulk = plumb::storage::BulkLoader::open(db, "bulk-boot", 200'000);
-    ASSERT_TRUE(bulk) << bulk.error().message;
-    plumb::storage::Sample s;
-    s.sensor_id = "jy1";
-    s.temperature_c = 20.0;
-    for (std::int64_t i = 0; i < kHistory; ++i) {
-      s.time.utc_ns = start_ns + i * kSecondNs;
-      s.time.mono_ns = 1'000'000'000 + i * kSecondNs;
-      s.x_deg = raw_x(i);
-      s.y_deg = raw_y(i);
-      // As stored before any calibration: the nominal correction (calibration 0).
-      s.corrected =
-          plumb::storage::CorrectedTilt{s.x_deg, s.y_deg, std::hypot(s.x_deg, s.y_deg), 0.0, 0};
-      auto st = (*bulk)->add(s);
-      ASSERT_TRUE(st) << st.error().message;
-    }
-    auto st = (*bulk)->finish();
-    ASSERT_TRUE(st) << st.error().message;
-  }
+  ASSERT_EQ(load_history(db, "jy1", start_ns, kHistory), "");
   const double load_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - load_begin).count();
 

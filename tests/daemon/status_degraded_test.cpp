@@ -7,7 +7,6 @@
 // bus_poller.hpp), then recovers. The faulted case (exit 2) is
 // Technician.StatusExitCodesFollowTheSensors.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <chrono>
 #include <nlohmann/json.hpp>
@@ -15,6 +14,7 @@
 #include <thread>
 
 #include "daemon_fixture.hpp"
+#include "wait.hpp"
 
 namespace {
 
@@ -37,43 +37,24 @@ const char* kScenario = R"({
 })";
 
 // Appended to the fixture's configuration after its [socket] table.
-const char* kSecondSensor = R"(
-[[sensor]]
-id = "jy2"
-bus = "bus0"
-level = "L1"
-driver = "jingyan-tll90s"
-address = 2
-poll_interval_ms = 3000
-)";
+const std::string kSecondSensor = "\n" + plumb::testing::sensor_toml("jy2", 2, 3000);
 
-struct Ctl {
-  int rc = -1;
-  std::string out;
-};
-
-Ctl plumbctl(const Daemon& d, const std::string& args) {
-  const std::string out = d.dir() / "ctl.out";
-  const std::string cmd = "'" + std::string(PLUMBCTL_PATH) + "' " + args + " --socket '" +
-                          d.socket() + "' > '" + out + "' 2> '" + d.dir() / "ctl.err" + "'";
-  const int st = std::system(cmd.c_str());
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, plumb::testing::read_file(out)};
+// plumbctl `args` on the fixture's socket.
+plumb::testing::CliRun plumbctl(const Daemon& d, const std::string& args) {
+  return plumb::testing::run_plumbctl(args + " --socket '" + d.socket() + "'", d.dir() / "ctl.out",
+                                      d.dir() / "ctl.err");
 }
 
+// Polls every 50 ms for at most `limit`.
 template <class F>
 bool eventually(F&& f, std::chrono::seconds limit) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < end) {
-    if (f()) return true;
-    std::this_thread::sleep_for(50ms);
-  }
-  return f();
+  return plumb::testing::eventually(f, limit, 50ms);
 }
 
 TEST(StatusDegraded, ExitOneWhileASensorIsDegradedThenZero) {
   Daemon d(kSecondSensor, {}, kScenario);
   ASSERT_TRUE(d.ready()) << d.log();
-  Ctl text, js;
+  plumb::testing::CliRun text, js;
   json j;
   // Text and JSON in one round, both within the degraded span.
   ASSERT_TRUE(eventually(
@@ -81,10 +62,10 @@ TEST(StatusDegraded, ExitOneWhileASensorIsDegradedThenZero) {
         text = plumbctl(d, "status");
         js = plumbctl(d, "status --json");
         j = json::parse(js.out, nullptr, false);
-        return text.rc == 1 && js.rc == 1 && j.is_object();
+        return text.exit_code == 1 && js.exit_code == 1 && j.is_object();
       },
       40s))
-      << text.rc << " " << text.out << "\n"
+      << text.exit_code << " " << text.out << "\n"
       << js.out << "\n"
       << d.log();
   EXPECT_NE(text.out.find("1 degraded"), std::string::npos) << text.out;
@@ -92,7 +73,7 @@ TEST(StatusDegraded, ExitOneWhileASensorIsDegradedThenZero) {
   EXPECT_EQ(j["health"]["faulted"], 0) << j.dump();
   EXPECT_EQ(j["health"]["ok"], 1) << j.dump();
   // The outage ends: jy2 recovers and status exits 0 again, without ever being faulted.
-  ASSERT_TRUE(eventually([&] { return plumbctl(d, "status").rc == 0; }, 30s)) << d.log();
+  ASSERT_TRUE(eventually([&] { return plumbctl(d, "status").exit_code == 0; }, 30s)) << d.log();
   auto ev = plumb::testing::request(d.socket(), "events",
                                     {{"sensor", "jy2"}, {"kinds", {"sensor_state"}}});
   ASSERT_TRUE(ev && (*ev)["ok"].get<bool>()) << (ev ? ev->dump() : "no reply");

@@ -7,11 +7,8 @@
 // colours, the SVG's title, legend, axis titles and tick labels (the measured tilts of the
 // positions, down to about -3 deg, are on the x axes; the offsets on the y axes), and that the
 // figure says what `calib solve --session` says (recommended model, mounting yaw).
-#include <fcntl.h>
 #include <fmt/format.h>
 #include <gtest/gtest.h>
-#include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -22,134 +19,61 @@
 #include <string>
 #include <thread>
 
+#include "calib_rig.hpp"
 #include "image_check.hpp"
 #include "process_util.hpp"
+#include "rig.hpp"
 #include "socket_client.hpp"
 
 namespace {
 
-using plumb::testing::Child;
 using plumb::testing::TempDir;
 using namespace std::chrono_literals;
 using json = nlohmann::json;
 
 constexpr int kPositions = 8;
 
-std::string config_text(const TempDir& dir) {
-  return R"([tower]
-id = "rig"
-x_azimuth_deg = 0.0
-height_m = 30.0
-[[level]]
-name = "L1"
-height_m = 10.0
-[[bus]]
-name = "bus0"
-protocol = "modbus-rtu"
-device = ")" +
-         dir / "bus/bus0" + R"("
-baud = 115200
-response_timeout_ms = 200
-byte_timeout_ms = 50
-turnaround_ms = 5
-[[sensor]]
-id = "cal1"
-bus = "bus0"
-level = "L1"
-driver = "jingyan-tll90s"
-address = 1
-poll_interval_ms = 100
-[storage]
-path = ")" +
-         dir / "state/plumb.db" + R"("
-batch_max_ms = 100
-[socket]
-path = ")" +
-         dir / "plumbd.sock" + R"("
-[calibration]
-settled_window_s = 1.2
-sensor_noise_deg = 0.008
-)";
-}
-
-struct Ctl {
-  int rc = -1;
-  std::string out;
-  std::string err;
-};
-
-Ctl plumbctl(const TempDir& dir, const std::string& args) {
-  const std::string out = dir / "ctl.out", err = dir / "ctl.err";
-  const std::string cmd = "COLUMNS=100 PLUMB_SOCKET='" + dir / "plumbd.sock" + "' '" +
-                          std::string(PLUMBCTL_PATH) + "' " + args + " > '" + out + "' 2> '" + err +
-                          "'";
-  const int st = std::system(cmd.c_str());
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, plumb::testing::read_file(out),
-          plumb::testing::read_file(err)};
+// plumbctl `args` on dir/plumbd.sock, 100 columns wide.
+plumb::testing::CliRun ctl(const TempDir& dir, const std::string& args) {
+  return plumb::testing::run_plumbctl(args, dir / "ctl.out", dir / "ctl.err",
+                                      "COLUMNS=100 PLUMB_SOCKET='" + dir / "plumbd.sock" + "' ");
 }
 
 TEST(PlotCalibSession, RigSessionPlotsAsPngSvgAndText) {
   TempDir dir;
-  json sc = json::parse(plumb::testing::read_file(PLUMB_CALIB14_JSON));
-  sc["buses"][0]["baud"] = 115200;
-  // As calib_e2e_test.cpp: positions at least 2 s apart in the job's whole-second block
-  // times, pointings of one position at most 1 s apart, so `--group-gap 1.5` groups them.
-  sc["calibration"]["move_s"] = 1.5;
-  sc["calibration"]["settle_s"] = 1.0;
-  sc["calibration"]["pointing_s"] = 0.15;
-  auto& positions = sc["calibration"]["positions"];
-  positions.erase(positions.begin() + kPositions, positions.end());
-  std::ofstream(dir / "scenario.json") << sc.dump(2);
-  std::ofstream(dir / "plumbd.toml") << config_text(dir);
-  std::system(("mkdir -p '" + dir / "state" + "' '" + dir / "bus" + "'").c_str());
-  ASSERT_EQ(::mkfifo((dir / "ctl").c_str(), 0600), 0);
-  Child sim({"/bin/sh", "-c",
-             "exec '" + std::string(PLUMBSIM_PATH) + "' --scenario '" + dir / "scenario.json" +
-                 "' --link-dir '" + dir / "bus" + "' --calib-gsi '" + dir / "job.gsi" +
-                 "' --calib-truth '" + dir / "truth.json" + "' < '" + dir / "ctl" + "'"},
-            {}, dir / "sim.out", dir / "sim.err");
-  const int ctl = ::open((dir / "ctl").c_str(), O_RDWR);  // held open: plumbsim never sees EOF
-  ASSERT_GE(ctl, 0);
-  ASSERT_TRUE(plumb::testing::wait_for_text(dir / "sim.out", "\"bus\":\"bus0\"", 20s))
-      << plumb::testing::read_file(dir / "sim.err");
-  Child daemon({PLUMBD_PATH, "--config", dir / "plumbd.toml"}, {}, dir / "d.out", dir / "d.err");
-  bool up = false;
-  const auto until = std::chrono::steady_clock::now() + 60s;
-  while (!up && std::chrono::steady_clock::now() < until) {
-    auto r = plumb::testing::request(dir / "plumbd.sock", "status", {}, 2s);
-    up = r && r->value("ok", false) &&
-         (*r)["result"]["health"]["samples_committed"].get<std::uint64_t>() >= 3;
-    if (!up) std::this_thread::sleep_for(100ms);
-  }
-  ASSERT_TRUE(up) << plumb::testing::read_file(dir / "d.err");
+  // As calib_e2e_test.cpp, the rig made fast, its first kPositions positions.
+  std::ofstream(dir / "scenario.json")
+      << plumb::testing::fast_calib_scenario(PLUMB_CALIB14_JSON, kPositions).dump(2);
+  std::ofstream(dir / "plumbd.toml") << plumb::testing::calib_rig_config_toml(dir);
+  plumb::testing::CalibRigSim sim(dir);
+  ASSERT_TRUE(sim.ready()) << sim.err();
+  plumb::testing::DaemonProcess daemon(dir, dir / "plumbd.toml");
+  ASSERT_GE(plumb::testing::wait_committed(dir / "plumbd.sock", 3, 60s), 3)
+      << plumb::testing::read_file(dir / "d.err");
 
-  auto started = plumbctl(dir, "calib session start cal1 --label plot --json");
-  ASSERT_EQ(started.rc, 0) << started.err;
+  auto started = ctl(dir, "calib session start cal1 --label plot --json");
+  ASSERT_EQ(started.exit_code, 0) << started.err;
   const std::string id = std::to_string(json::parse(started.out)["session"].get<std::int64_t>());
   for (int k = 1; k <= kPositions; ++k) {
-    ASSERT_EQ(::write(ctl, "next\n", 5), 5);
-    const std::string ev = "\"calibration\":\"observed\",\"gsi\":\"" + dir / "job.gsi" +
-                           "\",\"position\":" + std::to_string(k) + ",";
-    ASSERT_TRUE(plumb::testing::wait_for_text(dir / "sim.out", ev, 60s))
-        << plumb::testing::read_file(dir / "sim.out");
-    auto m = plumbctl(dir, "calib session mark " + id + " --json");
-    ASSERT_EQ(m.rc, 0) << m.err;
+    ASSERT_TRUE(sim.next());
+    ASSERT_TRUE(sim.wait_observed(k, 60s)) << sim.out();
+    auto m = ctl(dir, "calib session mark " + id + " --json");
+    ASSERT_EQ(m.exit_code, 0) << m.err;
   }
   ASSERT_TRUE(plumb::testing::wait_for_text(dir / "sim.out", "\"calibration\":\"done\"", 10s));
-  ::close(ctl);
-  ASSERT_EQ(plumbctl(dir, "calib session stop " + id).rc, 0);
-  auto added =
-      plumbctl(dir, "calib session add " + id + " '" + dir / "job.gsi" + "' --group-gap 1.5");
-  ASSERT_EQ(added.rc, 0) << added.out << added.err;
-  auto solved = plumbctl(dir, "calib solve --sensor cal1 --session " + id + " --json");
-  ASSERT_EQ(solved.rc, 0) << solved.err;
+  sim.close_control();
+  ASSERT_EQ(ctl(dir, "calib session stop " + id).exit_code, 0);
+  auto added = ctl(dir, "calib session add " + id + " '" + dir / "job.gsi" + "' --group-gap 1.5");
+  ASSERT_EQ(added.exit_code, 0) << added.out << added.err;
+  auto solved = ctl(dir, "calib solve --sensor cal1 --session " + id + " --json");
+  ASSERT_EQ(solved.exit_code, 0) << solved.err;
   const json rep = json::parse(solved.out);
   ASSERT_TRUE(rep["mounting"]["yaw_estimable"].get<bool>()) << solved.out;
 
   // PNG of the asked size, drawn (many colours: three series, grid, legend, text).
   const std::string png = dir / "calib.png", svg = dir / "calib.svg";
-  auto p = plumbctl(dir, "plot calib --session " + id + " -o '" + png + "' --size 1200x500");
-  ASSERT_EQ(p.rc, 0) << p.err;
+  auto p = ctl(dir, "plot calib --session " + id + " -o '" + png + "' --size 1200x500");
+  ASSERT_EQ(p.exit_code, 0) << p.err;
   EXPECT_EQ(p.out, png + ": PNG 1200x500 px\n");
   const auto pi = plumb::testing::inspect_png(png);
   ASSERT_EQ(pi.error, "");
@@ -159,8 +83,8 @@ TEST(PlotCalibSession, RigSessionPlotsAsPngSvgAndText) {
   EXPECT_GT(pi.non_white_fraction, 0.01);
 
   // SVG: what the figure says, and the measured tilts on its axes.
-  auto s = plumbctl(dir, "plot calib --session " + id + " -o '" + svg + "'");
-  ASSERT_EQ(s.rc, 0) << s.err;
+  auto s = ctl(dir, "plot calib --session " + id + " -o '" + svg + "'");
+  ASSERT_EQ(s.exit_code, 0) << s.err;
   const auto si = plumb::testing::inspect_svg(svg);
   ASSERT_EQ(si.error, "");
   EXPECT_EQ(si.view_box, "0 0 1000 700");
@@ -197,14 +121,14 @@ TEST(PlotCalibSession, RigSessionPlotsAsPngSvgAndText) {
   EXPECT_LT(highest_decimal_tick, 1.0) << all;
 
   // Text chart on a 100-column terminal, with every position's symbol in the legend.
-  auto t = plumbctl(dir, "plot calib --session " + id);
-  ASSERT_EQ(t.rc, 0) << t.err;
+  auto t = ctl(dir, "plot calib --session " + id);
+  ASSERT_EQ(t.exit_code, 0) << t.err;
   EXPECT_NE(t.out.find("o difference geodetic - measured"), std::string::npos) << t.out;
   EXPECT_NE(t.out.find("session " + id + " of cal1"), std::string::npos) << t.out;
 
   // A session that does not exist: the daemon's not_found, plumbctl exit 2.
-  auto missing = plumbctl(dir, "plot calib --session 999 -o '" + dir / "x.png" + "'");
-  EXPECT_EQ(missing.rc, 2) << missing.err;
+  auto missing = ctl(dir, "plot calib --session 999 -o '" + dir / "x.png" + "'");
+  EXPECT_EQ(missing.exit_code, 2) << missing.err;
 }
 
 }  // namespace

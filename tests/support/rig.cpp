@@ -99,9 +99,9 @@ std::int64_t wait_committed(const std::string& socket, std::uint64_t at_least,
 }
 
 CliRun run_plumbctl(const std::string& args, const std::string& out_path,
-                    const std::string& err_path) {
+                    const std::string& err_path, const std::string& env_words) {
   const std::string cmd =
-      std::string("'") + PLUMBCTL_PATH + "' " + args + " >'" + out_path + "' 2>'" + err_path + "'";
+      env_words + "'" + PLUMBCTL_PATH + "' " + args + " >'" + out_path + "' 2>'" + err_path + "'";
   const int status = std::system(cmd.c_str());
   CliRun r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

@@ -78,9 +78,9 @@ struct CliRun {
 };
 
 // plumbctl `args` (shell words, quoted by the caller), stdout to `out_path` and stderr to
-// `err_path`, both read back.
+// `err_path`, both read back; `env_words` (shell words, e.g. "COLUMNS=100 ") before it.
 CliRun run_plumbctl(const std::string& args, const std::string& out_path,
-                    const std::string& err_path);
+                    const std::string& err_path, const std::string& env_words = "");
 
 // plumbctl `args` (shell words) with PLUMB_SOCKET=dir/plumbd.sock, stdout to dir/ctl.out and
 // stderr to dir/ctl.err: (exit status, stdout).

@@ -12,6 +12,7 @@
 #include "broker_fixture.hpp"
 #include "daemon_fixture.hpp"
 #include "plumb/time.hpp"
+#include "uplink_test_util.hpp"
 
 namespace {
 
@@ -19,80 +20,8 @@ using namespace plumb::testing;
 using namespace std::chrono_literals;
 using nlohmann::json;
 
-std::string uplink_section(const Broker& b, const std::string& password_file,
-                           const std::string& extra = "", int batch_max_records = 50,
-                           double backlog_rate = 20) {
-  return fmt::format(R"(
-[uplink]
-broker_host = "127.0.0.1"
-broker_port = {}
-ca_file = "{}"
-username = "plumb"
-password_file = "{}"
-publish = "samples"
-publish_interval_s = 0
-read_interval_ms = 100
-settle_ms = 300
-reconnect_initial_s = 1
-reconnect_max_s = 2
-batch_max_records = {}
-backlog_rate_msgs_per_s = {}
-)",
-                     b.port(), b.ca(), password_file, batch_max_records, backlog_rate) +
-         extra;
-}
-
-json status(const Daemon& d) {
-  auto r = request(d.socket(), "status", {}, 5s);
-  return r && r->value("ok", false) ? (*r)["result"] : json();
-}
-
-// sensor -> utc_ns of every sample received on .../samples (with duplicates).
-std::map<std::string, std::vector<std::int64_t>> received_samples(const Broker& b) {
-  std::map<std::string, std::vector<std::int64_t>> out;
-  for (const auto& [topic, j] : b.received()) {
-    if (topic.size() < 8 || topic.substr(topic.size() - 8) != "/samples" || !j.contains("samples"))
-      continue;
-    for (const auto& s : j["samples"]) out[j["sensor"]].push_back(s["utc_ns"].get<std::int64_t>());
-  }
-  return out;
-}
-
-// The stored samples of the daemon's database (sqlite3 CLI: the file as the writer left it).
-std::vector<std::int64_t> stored_samples(const Daemon& d) {
-  const std::string out = d.dir() / "stored.txt";
-  std::system(("sqlite3 '" + d.dir() / "state/plumb.db" +
-               "' 'SELECT utc_ns FROM samples ORDER BY utc_ns' > '" + out + "'")
-                  .c_str());
-  std::vector<std::int64_t> v;
-  std::ifstream in(out);
-  std::int64_t t = 0;
-  while (in >> t) v.push_back(t);
-  return v;
-}
-
-bool wait_until(const std::function<bool()>& f, std::chrono::seconds limit) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < end) {
-    if (f()) return true;
-    std::this_thread::sleep_for(100ms);
-  }
-  return f();
-}
-
-class UplinkBroker : public ::testing::Test {
- protected:
-  void SetUp() override {
-    if (!have_mosquitto()) GTEST_SKIP() << kMosquitto << " is absent (Debian package mosquitto)";
-    ASSERT_TRUE(broker_.ok()) << read_file(broker_.path("setup.log"));
-    ASSERT_TRUE(broker_.start()) << broker_.log();
-    broker_.start_subscriber();
-    // Subscribed (a persistent session exists) before any test stops the broker.
-    ASSERT_TRUE(wait_for_text(broker_.path("broker.err"), "Sending SUBACK to plumb-test-sub", 10s))
-        << broker_.log();
-  }
-  Broker broker_;
-};
+using namespace plumb::testing::uplink;  // uplink_test_util.hpp
+using UplinkBroker = BrokerTest;
 
 TEST_F(UplinkBroker, AnOutageOfTheBrokerLosesNoSampleAndAlarmsAreRetained) {
   Daemon d(uplink_section(broker_, broker_.path("gateway.pw")));

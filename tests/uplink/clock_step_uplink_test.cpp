@@ -20,11 +20,7 @@ namespace {
 
 using namespace plumb::testing;
 using namespace std::chrono_literals;
-using plumb::testing::uplink::first_arrivals;
-using plumb::testing::uplink::status;
-using plumb::testing::uplink::stored_samples;
-using plumb::testing::uplink::uplink_section;
-using plumb::testing::uplink::wait_until;
+using namespace plumb::testing::uplink;  // uplink_test_util.hpp
 
 constexpr long kStepBackS = 12;
 
@@ -34,21 +30,17 @@ void set_shift(const std::string& path, long seconds) {
   std::rename(tmp.c_str(), path.c_str());
 }
 
-TEST(UplinkClockStep, SamplesStampedAfterAStepBackAreSent) {
-  if (!have_mosquitto()) GTEST_SKIP() << kMosquitto << " is absent (Debian package mosquitto)";
-  Broker broker;
-  ASSERT_TRUE(broker.ok()) << read_file(broker.path("setup.log"));
-  ASSERT_TRUE(broker.start()) << broker.log();
-  broker.start_subscriber();
-  ASSERT_TRUE(wait_for_text(broker.path("broker.err"), "Sending SUBACK to plumb-test-sub", 10s))
-      << broker.log();
+// The broker and its subscriber are started by the fixture.
+using UplinkClockStep = BrokerTest;
+
+TEST_F(UplinkClockStep, SamplesStampedAfterAStepBackAreSent) {
   TempDir shift_dir;
   const std::string shift = shift_dir / "shift";
   set_shift(shift, 0);
-  Daemon d(uplink_section(broker), {{"LD_PRELOAD", PLUMB_CLOCK_SHIFT_SHIM},
-                                    {"PLUMB_CLOCK_SHIFT_FILE", shift},
-                                    // The shim comes before ASan's runtime in the preload list.
-                                    {"ASAN_OPTIONS", "verify_asan_link_order=0"}});
+  Daemon d(uplink_section(broker_), {{"LD_PRELOAD", PLUMB_CLOCK_SHIFT_SHIM},
+                                     {"PLUMB_CLOCK_SHIFT_FILE", shift},
+                                     // The shim comes before ASan's runtime in the preload list.
+                                     {"ASAN_OPTIONS", "verify_asan_link_order=0"}});
   ASSERT_TRUE(d.ready()) << d.log();
   ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["state"] == "connected"; }, 20s))
       << status(d).dump() << d.log();
@@ -67,7 +59,7 @@ TEST(UplinkClockStep, SamplesStampedAfterAStepBackAreSent) {
         const auto stored = stored_samples(d);
         if (stored.empty()) return false;
         bool in_order = true;
-        const auto got = first_arrivals(broker, &in_order);
+        const auto got = first_arrivals(broker_, &in_order);
         std::set<std::int64_t> u;
         if (!got.empty()) u.insert(got.begin()->second.begin(), got.begin()->second.end());
         const std::int64_t newest = stored.back();

@@ -27,11 +27,7 @@ namespace {
 using namespace plumb::testing;
 using namespace std::chrono_literals;
 using nlohmann::json;
-using plumb::testing::uplink::first_arrivals;
-using plumb::testing::uplink::status;
-using plumb::testing::uplink::stored_samples;
-using plumb::testing::uplink::uplink_section;
-using plumb::testing::uplink::wait_until;
+using namespace plumb::testing::uplink;  // uplink_test_util.hpp
 
 constexpr auto kPublishSpan = 20s;  // the spans
 constexpr auto kOutageSpan = 30s;
@@ -47,27 +43,22 @@ constexpr auto kOutageSpan = 30s;
   return best;
 }
 
-TEST(UplinkOutageSpan, TwentySecondsPublishingThirtyDownEverySampleArrivesInOrder) {
-  if (!have_mosquitto()) GTEST_SKIP() << kMosquitto << " is absent (Debian package mosquitto)";
-  Broker broker;
-  ASSERT_TRUE(broker.ok()) << read_file(broker.path("setup.log"));
-  ASSERT_TRUE(broker.start()) << broker.log();
-  broker.start_subscriber();
-  ASSERT_TRUE(wait_for_text(broker.path("broker.err"), "Sending SUBACK to plumb-test-sub", 10s))
-      << broker.log();
+// The broker and its subscriber are started by the fixture.
+using UplinkOutageSpan = BrokerTest;
 
-  Daemon d(uplink_section(broker));
+TEST_F(UplinkOutageSpan, TwentySecondsPublishingThirtyDownEverySampleArrivesInOrder) {
+  Daemon d(uplink_section(broker_));
   ASSERT_TRUE(d.ready()) << d.log();
   ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["state"] == "connected"; }, 20s))
       << status(d).dump() << d.log();
   const std::int64_t span_start = plumb::utc_ns();
   std::this_thread::sleep_for(kPublishSpan);  // the span itself: publishing
-  broker.stop();
+  broker_.stop();
   ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["state"] != "connected"; }, 10s));
   std::this_thread::sleep_for(kOutageSpan);  // the span itself: the broker away
   const std::string during = status(d)["uplink"].value("state", std::string());
   EXPECT_TRUE(during == "backoff" || during == "connecting") << during;
-  ASSERT_TRUE(broker.start());
+  ASSERT_TRUE(broker_.start());
   ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["state"] == "connected"; }, 15s))
       << status(d).dump();
   // Everything stored up to 2 s after the reconnection (past the 300 ms settle and the 1 s
@@ -80,7 +71,7 @@ TEST(UplinkOutageSpan, TwentySecondsPublishingThirtyDownEverySampleArrivesInOrde
   ASSERT_TRUE(wait_until(
       [&] {
         const auto stored = stored_samples(d);
-        const auto got = first_arrivals(broker, &in_order);
+        const auto got = first_arrivals(broker_, &in_order);
         arrivals = got.empty() ? std::vector<std::int64_t>{} : got.begin()->second;
         const std::set<std::int64_t> u(arrivals.begin(), arrivals.end());
         const std::set<std::int64_t> s(stored.begin(), stored.end());

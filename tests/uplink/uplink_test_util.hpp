@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
-// Helpers of the uplink tests against the real mosquitto that this session added
-// (outage_span_test.cpp, clock_step_uplink_test.cpp): the [uplink] section, status, the stored
-// and the received samples.
+// Helpers of the uplink tests against the real mosquitto (broker_test.cpp,
+// outage_span_test.cpp, clock_step_uplink_test.cpp): the fixture that starts the broker and
+// its subscriber, the [uplink] section, status, the stored and the received samples.
 #pragma once
 
 #include <fmt/format.h>
+#include <gtest/gtest.h>
 
 #include <chrono>
 #include <fstream>
@@ -18,13 +19,18 @@
 
 #include "broker_fixture.hpp"
 #include "daemon_fixture.hpp"
+#include "wait.hpp"
 
 namespace plumb::testing::uplink {
 
 using namespace std::chrono_literals;
 using nlohmann::json;
 
-inline std::string uplink_section(const Broker& b) {
+// The [uplink] section for broker `b`, logging in as "plumb" with `password_file`; `extra`
+// (whole lines) ends it.
+inline std::string uplink_section(const Broker& b, const std::string& password_file,
+                                  const std::string& extra = "", int batch_max_records = 50,
+                                  double backlog_rate = 20) {
   return fmt::format(R"(
 [uplink]
 broker_host = "127.0.0.1"
@@ -38,10 +44,16 @@ read_interval_ms = 100
 settle_ms = 300
 reconnect_initial_s = 1
 reconnect_max_s = 2
-batch_max_records = 50
-backlog_rate_msgs_per_s = 20
+batch_max_records = {}
+backlog_rate_msgs_per_s = {}
 )",
-                     b.port(), b.ca(), b.path("gateway.pw"));
+                     b.port(), b.ca(), password_file, batch_max_records, backlog_rate) +
+         extra;
+}
+
+// The [uplink] section with the right password (the broker's gateway.pw) and the defaults.
+inline std::string uplink_section(const Broker& b) {
+  return uplink_section(b, b.path("gateway.pw"));
 }
 
 inline json status(const Daemon& d) {
@@ -49,13 +61,20 @@ inline json status(const Daemon& d) {
   return r && r->value("ok", false) ? (*r)["result"] : json();
 }
 
+// Polls every 100 ms for at most `limit`.
 inline bool wait_until(const std::function<bool()>& f, std::chrono::seconds limit) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < end) {
-    if (f()) return true;
-    std::this_thread::sleep_for(100ms);
+  return eventually(f, limit, 100ms);
+}
+
+// sensor -> utc_ns of every sample received on .../samples (with duplicates).
+inline std::map<std::string, std::vector<std::int64_t>> received_samples(const Broker& b) {
+  std::map<std::string, std::vector<std::int64_t>> out;
+  for (const auto& [topic, j] : b.received()) {
+    if (topic.size() < 8 || topic.substr(topic.size() - 8) != "/samples" || !j.contains("samples"))
+      continue;
+    for (const auto& s : j["samples"]) out[j["sensor"]].push_back(s["utc_ns"].get<std::int64_t>());
   }
-  return f();
+  return out;
 }
 
 // The stored samples' times (sqlite3 CLI: the file as the writer left it).
@@ -91,5 +110,21 @@ inline std::map<std::string, std::vector<std::int64_t>> first_arrivals(const Bro
   }
   return out;
 }
+
+// The real mosquitto, started with its subscriber subscribed (a persistent session exists)
+// before the test; the test is skipped where mosquitto is not installed.
+class BrokerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!have_mosquitto()) GTEST_SKIP() << kMosquitto << " is absent (Debian package mosquitto)";
+    ASSERT_TRUE(broker_.ok()) << read_file(broker_.path("setup.log"));
+    ASSERT_TRUE(broker_.start()) << broker_.log();
+    broker_.start_subscriber();
+    // Subscribed (a persistent session exists) before any test stops the broker.
+    ASSERT_TRUE(wait_for_text(broker_.path("broker.err"), "Sending SUBACK to plumb-test-sub", 10s))
+        << broker_.log();
+  }
+  Broker broker_;
+};
 
 }  // namespace plumb::testing::uplink

@@ -20,21 +20,26 @@ struct Dir : plumb::testing::TempDir {
   Dir() : TempDir("plumb-hint") {}
 };
 
+// The hint for d/plumbd.sock with the access note `note_json` beside it.
+std::string hint_with_note(const Dir& d, const std::string& note_json) {
+  const std::string sock = d / "plumbd.sock";
+  std::ofstream(sock + ".access") << note_json;
+  return plumbctl::permission_hint(sock);
+}
+
 TEST(PermissionHint, NamesTheConfiguredGroup) {
   Dir d;
-  const std::string sock = d / "plumbd.sock";
-  std::ofstream(sock + ".access")
-      << R"({"read_group":"plumb","read_group_exists":true,"admin_group":"plumb-admin","admin_group_exists":true})";
-  const auto h = plumbctl::permission_hint(sock);
+  const auto h = hint_with_note(
+      d,
+      R"({"read_group":"plumb","read_group_exists":true,"admin_group":"plumb-admin","admin_group_exists":true})");
   EXPECT_NE(h.find("join the group 'plumb' (sudo usermod -aG plumb $USER"), std::string::npos) << h;
 }
 
 TEST(PermissionHint, SaysWhenTheConfiguredGroupDoesNotExist) {
   Dir d;
-  const std::string sock = d / "plumbd.sock";
-  std::ofstream(sock + ".access")
-      << R"({"read_group":"plumb","read_group_exists":false,"admin_group":"plumb-admin","admin_group_exists":false})";
-  const auto h = plumbctl::permission_hint(sock);
+  const auto h = hint_with_note(
+      d,
+      R"({"read_group":"plumb","read_group_exists":false,"admin_group":"plumb-admin","admin_group_exists":false})");
   EXPECT_NE(h.find("socket.read_group 'plumb' does not exist on this machine"), std::string::npos)
       << h;
   EXPECT_NE(h.find("groupadd plumb"), std::string::npos) << h;

@@ -20,6 +20,14 @@ const BcdPreset& preset(std::string_view name) {
   return bcd_presets()[0];
 }
 
+// `frame` with byte `at` set to `value` and its checksum recomputed, so that only that byte
+// is wrong.
+Bytes resealed(Bytes frame, std::size_t at, std::uint8_t value) {
+  frame[at] = value;
+  frame.back() = bcd::checksum(std::span(frame).subspan(1, frame.size() - 2));
+  return frame;
+}
+
 bcd::ReplyLayout layout_of(std::string_view name) {
   return *bcd::parse_layout(preset(name).layout);
 }
@@ -93,20 +101,11 @@ TEST(BcdReply, BadCases) {
   hdr[0] = 0x77;  // a Bewis header on a RION bus
   EXPECT_EQ(code(hdr), DriverErrc::framing);
   // BCD digit > 9, with a recomputed checksum so only the digit is wrong.
-  Bytes digit = good;
-  digit[5] = 0x0A;
-  digit.back() = bcd::checksum(std::span(digit).subspan(1, digit.size() - 2));
-  EXPECT_EQ(code(digit), DriverErrc::framing);
+  EXPECT_EQ(code(resealed(good, 5, 0x0A)), DriverErrc::framing);
   // Sign nibble 2: framing.
-  Bytes sign = good;
-  sign[4] = 0x20;
-  sign.back() = bcd::checksum(std::span(sign).subspan(1, sign.size() - 2));
-  EXPECT_EQ(code(sign), DriverErrc::framing);
+  EXPECT_EQ(code(resealed(good, 4, 0x20)), DriverErrc::framing);
   // Reply command that is not 0x84.
-  Bytes cmd = good;
-  cmd[3] = 0x81;
-  cmd.back() = bcd::checksum(std::span(cmd).subspan(1, cmd.size() - 2));
-  EXPECT_EQ(code(cmd), DriverErrc::framing);
+  EXPECT_EQ(code(resealed(good, 3, 0x81)), DriverErrc::framing);
   // LEN that does not match the frame.
   Bytes len = good;
   len[1] = 0x0C;

@@ -56,6 +56,16 @@ sim::SensorSpec sensor_spec(const std::string& preset, int address) {
   return s;
 }
 
+// The options of a bus on `device` with the tests' response and byte timeouts.
+drivers::BusOptions bus_options(const std::string& protocol, const std::string& device) {
+  drivers::BusOptions o;
+  o.protocol = protocol;
+  o.serial.device = device;
+  o.response_timeout_ms = kResponseTimeoutMs;
+  o.byte_timeout_ms = kByteTimeoutMs;
+  return o;
+}
+
 Rig make_rig(const std::vector<sim::SensorSpec>& sensors, const std::string& protocol,
              std::map<std::string, std::string> options = {}) {
   sim::BusSpec spec;
@@ -66,12 +76,7 @@ Rig make_rig(const std::vector<sim::SensorSpec>& sensors, const std::string& pro
   EXPECT_TRUE(s) << (s ? "" : s.error().message);
   Rig rig{std::move(dir), std::move(s).value(), nullptr};
   rig.sim->start();
-  drivers::BusOptions o;
-  o.protocol = protocol;
-  o.serial.device = rig.sim->path();
-  o.response_timeout_ms = kResponseTimeoutMs;
-  o.byte_timeout_ms = kByteTimeoutMs;
-  rig.bus = drivers::make_bus(o).value();
+  rig.bus = drivers::make_bus(bus_options(protocol, rig.sim->path())).value();
   for (const auto& sp : sensors) {
     drivers::SensorOptions so{sp.id, sp.preset, sp.address, options};
     if (sp.preset == "modbus-generic" && options.empty()) so.options = {{"scale", "0.01"}};
@@ -445,12 +450,7 @@ TEST(DriverSimScript, BusLevelScriptedDisconnect) {
   LinkDir dir;
   auto sb = sim::SimBus::create(spec, 5, dir / "bus").value();
   sb->start();
-  drivers::BusOptions o;
-  o.protocol = "bcd";
-  o.serial.device = sb->path();
-  o.response_timeout_ms = kResponseTimeoutMs;
-  o.byte_timeout_ms = kByteTimeoutMs;
-  auto bus = drivers::make_bus(o).value();
+  auto bus = drivers::make_bus(bus_options("bcd", sb->path())).value();
   ASSERT_TRUE(bus->add_sensor({"b", "bewis-bwm826", 0, {}}));
   int good = 0, bad = 0, good_after_bad = 0;
   const std::int64_t end = monotonic_ns() + 1200 * kNsPerMs;
@@ -618,12 +618,7 @@ TEST(DriverSimJingYan, ThePollerFaultsTheSensorAtOnceWithTheMessage) {
   LinkDir dir;
   auto sb = sim::SimBus::create(spec, 9, dir / "bus").value();
   sb->start();
-  drivers::BusOptions o;
-  o.protocol = "modbus-rtu";
-  o.serial.device = sb->path();
-  o.response_timeout_ms = kResponseTimeoutMs;
-  o.byte_timeout_ms = kByteTimeoutMs;
-  auto bus = drivers::make_bus(o).value();
+  auto bus = drivers::make_bus(bus_options("modbus-rtu", sb->path())).value();
   ASSERT_TRUE(bus->add_sensor({"jy", "jingyan-tll90s", 1, {}}));
   poller::PollerOptions po;
   po.faulted_after = 5;

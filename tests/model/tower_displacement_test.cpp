@@ -2,6 +2,7 @@
 // Tower top displacement: trapezoid against hand-computed cases (tower.hpp, docs/geodesy.md).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -11,6 +12,22 @@
 
 namespace plumb::model {
 namespace {
+
+// The hand-computed displacements (m) of a profile, each to 1e-15 m: (dx_t, dy_t) at each
+// level, and (dx_t, dy_t, dn, de) at the top.
+void expect_displacements(const TowerProfile& p,
+                          const std::vector<std::array<double, 2>>& at_levels_dx_dy_m,
+                          const std::array<double, 4>& top_dx_dy_dn_de_m) {
+  ASSERT_EQ(p.at_levels.size(), at_levels_dx_dy_m.size());
+  for (std::size_t k = 0; k < at_levels_dx_dy_m.size(); ++k) {
+    EXPECT_NEAR(p.at_levels[k].dx_t_m, at_levels_dx_dy_m[k][0], 1e-15) << "level " << k;
+    EXPECT_NEAR(p.at_levels[k].dy_t_m, at_levels_dx_dy_m[k][1], 1e-15) << "level " << k;
+  }
+  EXPECT_NEAR(p.top.dx_t_m, top_dx_dy_dn_de_m[0], 1e-15);
+  EXPECT_NEAR(p.top.dy_t_m, top_dx_dy_dn_de_m[1], 1e-15);
+  EXPECT_NEAR(p.top.dn_m, top_dx_dy_dn_de_m[2], 1e-15);
+  EXPECT_NEAR(p.top.de_m, top_dx_dy_dn_de_m[3], 1e-15);
+}
 
 // docs/geodesy.md / conventions.md §5: "0.01 deg of tilt over 50 m is 8.7 mm":
 // 50 m * tan(0.01 deg) = 50 * 1.745329e-4 = 8.7266e-3 m. Here through the whole chain: a
@@ -44,16 +61,8 @@ TEST(TowerDisplacement, TrapezoidHandComputedRotatingFoundation) {
   const auto p = tower_profile(levels, 60.0, 90.0, BaseSegment::rotating);
   ASSERT_TRUE(p.has_value()) << p.error().message;
   ASSERT_EQ(p->at_levels.size(), 3u);
-  EXPECT_NEAR(p->at_levels[0].dx_t_m, 1.0e-3, 1e-15);
-  EXPECT_NEAR(p->at_levels[0].dy_t_m, -2.0e-3, 1e-15);
-  EXPECT_NEAR(p->at_levels[1].dx_t_m, 5.0e-3, 1e-15);
-  EXPECT_NEAR(p->at_levels[1].dy_t_m, -4.0e-3, 1e-15);
-  EXPECT_NEAR(p->at_levels[2].dx_t_m, 8.75e-3, 1e-15);
-  EXPECT_NEAR(p->at_levels[2].dy_t_m, -3.25e-3, 1e-15);
-  EXPECT_NEAR(p->top.dx_t_m, 11.75e-3, 1e-15);
-  EXPECT_NEAR(p->top.dy_t_m, -1.75e-3, 1e-15);
-  EXPECT_NEAR(p->top.dn_m, 1.75e-3, 1e-15);
-  EXPECT_NEAR(p->top.de_m, 11.75e-3, 1e-15);
+  expect_displacements(*p, {{1.0e-3, -2.0e-3}, {5.0e-3, -4.0e-3}, {8.75e-3, -3.25e-3}},
+                       {11.75e-3, -1.75e-3, 1.75e-3, 11.75e-3});
 }
 
 // The same levels over a fixed base (the default): zero slope at height 0, so the base
@@ -68,16 +77,8 @@ TEST(TowerDisplacement, TrapezoidHandComputedFixedBase) {
   const auto p = tower_profile(levels, 60.0, 90.0, BaseSegment::fixed);
   ASSERT_TRUE(p.has_value()) << p.error().message;
   ASSERT_EQ(p->at_levels.size(), 3u);
-  EXPECT_NEAR(p->at_levels[0].dx_t_m, 0.5e-3, 1e-15);
-  EXPECT_NEAR(p->at_levels[0].dy_t_m, -1.0e-3, 1e-15);
-  EXPECT_NEAR(p->at_levels[1].dx_t_m, 4.5e-3, 1e-15);
-  EXPECT_NEAR(p->at_levels[1].dy_t_m, -3.0e-3, 1e-15);
-  EXPECT_NEAR(p->at_levels[2].dx_t_m, 8.25e-3, 1e-15);
-  EXPECT_NEAR(p->at_levels[2].dy_t_m, -2.25e-3, 1e-15);
-  EXPECT_NEAR(p->top.dx_t_m, 11.25e-3, 1e-15);
-  EXPECT_NEAR(p->top.dy_t_m, -0.75e-3, 1e-15);
-  EXPECT_NEAR(p->top.dn_m, 0.75e-3, 1e-15);
-  EXPECT_NEAR(p->top.de_m, 11.25e-3, 1e-15);
+  expect_displacements(*p, {{0.5e-3, -1.0e-3}, {4.5e-3, -3.0e-3}, {8.25e-3, -2.25e-3}},
+                       {11.25e-3, -0.75e-3, 0.75e-3, 11.25e-3});
   EXPECT_STREQ(to_string(BaseSegment::fixed), "fixed");
   EXPECT_STREQ(to_string(BaseSegment::rotating), "rotating");
 }

@@ -9,16 +9,14 @@
 #include <string>
 
 #include "plumb/plot/text_chart.hpp"
+#include "text_chart_expect.hpp"
 
 namespace {
 
 using namespace plumb::plot;
 
-std::string rep(const std::string& s, int n) {
-  std::string out;
-  for (int i = 0; i < n; ++i) out += s;
-  return out;
-}
+using plumb::plot::test::rep;
+using plumb::plot::test::unit_chart_40x4;
 
 Panel unit_panel() {
   Panel p;
@@ -40,13 +38,9 @@ TEST(TextChartBand, EdgesDottedUnderTheSeriesWithALegendEntry) {
   p.series.push_back({"mean", {0.0, 1.0}, {0.5, 0.5}, SeriesStyle::line, Colour::blue, {}, {}});
   f.panels.push_back(p);
   const std::string expected =
-      "band\n"
-      "  y: y [deg], x: x [s]\n"
-      "1.00 \u2524" +
-      rep("\u2801", 34) + "\n" + "     \u2502" + rep(" ", 34) + "\n" + "     \u2502" +
-      rep("\u2809", 34) + "\n" + "0.00 \u2524" + rep("\u2840", 34) + "\n" + "     \u2514" +
-      rep("\u2500", 34) + "\n" + "      0.00" + rep(" ", 26) + "1.00\n" +
-      "  \u28c9\u28c9 min..max  \u2824\u2824 mean\n";
+      unit_chart_40x4("band\n  y: y [deg], x: x [s]\n",
+                      {rep("\u2801", 34), rep(" ", 34), rep("\u2809", 34), rep("\u2840", 34)},
+                      "  \u28c9\u28c9 min..max  \u2824\u2824 mean\n");
   EXPECT_EQ(render_text(f, 40, 4), expected);
 }
 
@@ -59,14 +53,10 @@ TEST(TextChartBand, NanBreaksAnEdge) {
   Panel p = unit_panel();
   p.bands.push_back({"min..max", {0.0, 0.5, 1.0}, {0.0, nan, 0.0}, {1.0, 1.0, 1.0}, Colour::blue});
   f.panels.push_back(p);
-  const std::string expected =
-      "band\n"
-      "  y: y [deg], x: x [s]\n"
-      "1.00 \u2524" +
-      rep("\u2801", 34) + "\n" + "     \u2502" + rep(" ", 34) + "\n" + "     \u2502" +
-      rep(" ", 34) + "\n" + "0.00 \u2524\u2840" + rep(" ", 32) + "\u2880\n" + "     \u2514" +
-      rep("\u2500", 34) + "\n" + "      0.00" + rep(" ", 26) + "1.00\n" +
-      "  \u28c9\u28c9 min..max\n";
+  const std::string expected = unit_chart_40x4(
+      "band\n  y: y [deg], x: x [s]\n",
+      {rep("\u2801", 34), rep(" ", 34), rep(" ", 34), "\u2840" + rep(" ", 32) + "\u2880"},
+      "  \u28c9\u28c9 min..max\n");
   EXPECT_EQ(render_text(f, 40, 4), expected);
 }
 

@@ -8,15 +8,14 @@
 #include <cstdlib>
 #include <string>
 
+#include "text_chart_expect.hpp"
+
 namespace {
 
 using namespace plumb::plot;
 
-std::string rep(const std::string& s, int n) {
-  std::string out;
-  for (int i = 0; i < n; ++i) out += s;
-  return out;
-}
+using plumb::plot::test::rep;
+using plumb::plot::test::unit_chart_40x4;
 
 // 40 columns: labels "1.00"/"0.00" (4) + a space = margin 5, the axis, 34 plot columns
 // = 68 x 16 braille dots for 4 rows.
@@ -36,13 +35,10 @@ TEST(TextChart, PointsLandInTheirCells) {
   f.panels.push_back(p);
   // (0, 0): dot (0, 15) = cell (0, 3); (1, 1): dot (67, 0) = cell (33, 0); (0.5, 0.5): dot
   // (round(33.5) = 34, round(7.5) = 8) = cell (17, 2).
-  const std::string expected =
-      "pts panel\n"
-      "  y: y [m], x: x [m]\n"
-      "1.00 \u2524" +
-      rep(" ", 33) + "o\n" + "     \u2502" + rep(" ", 34) + "\n" + "     \u2502" + rep(" ", 17) +
-      "o" + rep(" ", 16) + "\n" + "0.00 \u2524o" + rep(" ", 33) + "\n" + "     \u2514" +
-      rep("\u2500", 34) + "\n" + "      0.00" + rep(" ", 26) + "1.00\n" + "  o pts\n";
+  const std::string expected = unit_chart_40x4(
+      "pts panel\n  y: y [m], x: x [m]\n",
+      {rep(" ", 33) + "o", rep(" ", 34), rep(" ", 17) + "o" + rep(" ", 16), "o" + rep(" ", 33)},
+      "  o pts\n");
   EXPECT_EQ(render_text(f, 40, 4), expected);
   // Narrower than 40 columns is drawn at 40.
   EXPECT_EQ(render_text(f, 12, 4), expected);

@@ -13,98 +13,21 @@
 #include <fstream>
 #include <sstream>
 
+#include "plumb/csv_records.hpp"
+
 namespace plumbctl {
-namespace {
-
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
-  return s;
-}
-
-std::string lower(std::string_view s) {
-  std::string out(s);
-  std::transform(out.begin(), out.end(), out.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return out;
-}
-
-// Splits one line into cells; returns an error message (empty if fine).
-std::string split_line(std::string_view line, CsvRow& row) {
-  std::size_t i = 0;
-  const std::size_t n = line.size();
-  while (true) {
-    // Skip leading blanks of the cell.
-    while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
-    const std::size_t start_col = i + 1;
-    std::string cell;
-    if (i < n && line[i] == '"') {
-      ++i;
-      bool closed = false;
-      while (i < n) {
-        if (line[i] == '"') {
-          if (i + 1 < n && line[i + 1] == '"') {
-            cell.push_back('"');
-            i += 2;
-          } else {
-            ++i;
-            closed = true;
-            break;
-          }
-        } else {
-          cell.push_back(line[i++]);
-        }
-      }
-      if (!closed) return fmt::format("{}: unterminated quoted cell", start_col);
-      while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
-      if (i < n && line[i] != ',') return fmt::format("{}: text after a quoted cell", i + 1);
-    } else {
-      const std::size_t end = line.find(',', i);
-      const std::size_t stop = end == std::string_view::npos ? n : end;
-      cell = std::string(trim(line.substr(i, stop - i)));
-      i = stop;
-    }
-    row.cells.push_back(std::move(cell));
-    row.columns.push_back(start_col);
-    if (i >= n) break;
-    ++i;  // the comma
-  }
-  return {};
-}
-
-}  // namespace
 
 plumb::Result<CsvTable> parse_csv(std::string_view text, std::string_view name) {
   CsvTable table;
   table.path = std::string(name);
-  if (text.size() >= 3 && text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
-
-  std::size_t line_no = 0;
-  std::size_t pos = 0;
   bool have_header = false;
-  while (pos <= text.size()) {
-    if (pos == text.size()) break;
-    std::size_t eol = text.find_first_of("\r\n", pos);
-    std::string_view line =
-        text.substr(pos, eol == std::string_view::npos ? text.size() - pos : eol - pos);
-    ++line_no;
-    if (eol == std::string_view::npos) {
-      pos = text.size();
-    } else {
-      pos = eol + 1;
-      if (text[eol] == '\r' && pos < text.size() && text[pos] == '\n') ++pos;  // CRLF
-    }
-    const std::string_view content = trim(line);
-    if (content.empty() || content.front() == '#') continue;
-
-    CsvRow row;
-    row.line = line_no;
-    if (std::string err = split_line(line, row); !err.empty()) {
-      return plumb::fail(plumb::Errc::parse_error,
-                         fmt::format("{}:{}:{}", table.path, line_no, err));
-    }
+  plumb::CsvRecords records(text);
+  plumb::CsvRecord record;
+  while (records.next(record)) {
+    CsvRow row{record.line, std::move(record.cells), std::move(record.columns)};
+    const std::size_t line_no = row.line;
     if (!have_header) {
-      for (const auto& c : row.cells) table.header.push_back(lower(c));
+      for (const auto& c : row.cells) table.header.push_back(plumb::ascii_lower(c));
       table.header_line = line_no;
       have_header = true;
       for (std::size_t k = 0; k < table.header.size(); ++k) {
@@ -117,6 +40,10 @@ plumb::Result<CsvTable> parse_csv(std::string_view text, std::string_view name) 
       continue;
     }
     table.rows.push_back(std::move(row));
+  }
+  if (const auto& err = records.error()) {
+    return plumb::fail(plumb::Errc::parse_error, fmt::format("{}:{}:{}: {}", table.path, err->line,
+                                                             err->column, err->message));
   }
   if (!have_header) {
     return plumb::fail(plumb::Errc::parse_error,
@@ -140,7 +67,7 @@ plumb::Result<CsvTable> read_csv_file(const std::string& path) {
 }
 
 std::optional<std::size_t> find_column(const CsvTable& table, std::string_view name) {
-  const std::string want = lower(name);
+  const std::string want = plumb::ascii_lower(name);
   for (std::size_t k = 0; k < table.header.size(); ++k) {
     if (table.header[k] == want) return k;
   }

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <string>
 
+#include "plumb/csv_records.hpp"
 #include "plumb/model/field_session.hpp"
 #include "plumb/model/geometry.hpp"
 #include "plumb/model/gsi.hpp"
@@ -17,62 +18,10 @@
 namespace plumb::model {
 namespace {
 
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
-  return s;
-}
-
-std::string lower(std::string_view s) {
-  std::string out(s);
-  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return out;
-}
-
 struct Row {
   std::size_t line = 0;
   std::vector<std::string> cells;
 };
-
-// One CSV line into cells (double quotes, "" inside; blanks trimmed). Empty string = ok.
-std::string split_line(std::string_view line, std::vector<std::string>* cells) {
-  std::size_t i = 0;
-  const std::size_t n = line.size();
-  while (true) {
-    while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
-    std::string cell;
-    if (i < n && line[i] == '"') {
-      ++i;
-      bool closed = false;
-      while (i < n) {
-        if (line[i] == '"') {
-          if (i + 1 < n && line[i + 1] == '"') {
-            cell.push_back('"');
-            i += 2;
-          } else {
-            ++i;
-            closed = true;
-            break;
-          }
-        } else {
-          cell.push_back(line[i++]);
-        }
-      }
-      if (!closed) return "unterminated quoted cell";
-      while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
-      if (i < n && line[i] != ',') return "text after a quoted cell";
-    } else {
-      const std::size_t end = line.find(',', i);
-      const std::size_t stop = end == std::string_view::npos ? n : end;
-      cell = std::string(trim(line.substr(i, stop - i)));
-      i = stop;
-    }
-    cells->push_back(std::move(cell));
-    if (i >= n) break;
-    ++i;
-  }
-  return {};
-}
 
 bool parse_double(const std::string& s, double* v) {
   const char* first = s.data();
@@ -93,7 +42,7 @@ std::optional<std::int64_t> parse_iso_utc_ns(std::string_view s) {
 
 bool ends_with_gsi(std::string_view name) {
   if (name.size() < 4) return false;
-  const std::string ext = lower(name.substr(name.size() - 4));
+  const std::string ext = ascii_lower(name.substr(name.size() - 4));
   return ext == ".gsi";
 }
 
@@ -104,7 +53,7 @@ bool looks_like_gsi(std::string_view bytes) {
   while (i < bytes.size()) {
     std::size_t eol = bytes.find_first_of("\r\n", i);
     if (eol == std::string_view::npos) eol = bytes.size();
-    std::string_view l = trim(bytes.substr(i, eol - i));
+    std::string_view l = trim_blanks(bytes.substr(i, eol - i));
     i = eol + 1;
     if (l.empty() || l.front() == '!' || l.front() == '#' || l.front() == '\x03') continue;
     if (l.front() == '*') l.remove_prefix(1);
@@ -169,40 +118,28 @@ std::optional<ObservationFormat> observation_format_from_string(std::string_view
 
 Result<ObservationFile> parse_observation_csv(std::string_view text, std::string_view name_v) {
   const std::string name(name_v);
-  if (text.size() >= 3 && text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
   std::vector<std::string> header;
   std::size_t header_line = 0;
   std::vector<Row> rows;
-  std::size_t line_no = 0, pos = 0;
-  while (pos < text.size()) {
-    const std::size_t eol = text.find_first_of("\r\n", pos);
-    const std::string_view line =
-        text.substr(pos, eol == std::string_view::npos ? text.size() - pos : eol - pos);
-    ++line_no;
-    if (eol == std::string_view::npos) {
-      pos = text.size();
-    } else {
-      pos = eol + 1;
-      if (text[eol] == '\r' && pos < text.size() && text[pos] == '\n') ++pos;
-    }
-    const std::string_view content = trim(line);
-    if (content.empty() || content.front() == '#') continue;
-    Row row;
-    row.line = line_no;
-    if (std::string err = split_line(line, &row.cells); !err.empty())
-      return fail(Errc::parse_error, name + ":" + std::to_string(line_no) + ": " + err);
+  CsvRecords records(text);
+  CsvRecord record;
+  while (records.next(record)) {
+    Row row{record.line, std::move(record.cells)};
+    const std::size_t line_no = row.line;
     if (header.empty()) {
       for (const auto& c : row.cells) {
         if (c.empty())
           return fail(Errc::parse_error,
                       name + ":" + std::to_string(line_no) + ": empty column name in the header");
-        header.push_back(lower(c));
+        header.push_back(ascii_lower(c));
       }
       header_line = line_no;
       continue;
     }
     rows.push_back(std::move(row));
   }
+  if (const auto& err = records.error())
+    return fail(Errc::parse_error, name + ":" + std::to_string(err->line) + ": " + err->message);
   if (header.empty()) return fail(Errc::parse_error, name + ": no header line (the file is empty)");
   auto col = [&](std::string_view n) -> std::optional<std::size_t> {
     for (std::size_t k = 0; k < header.size(); ++k)

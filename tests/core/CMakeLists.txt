@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
-# Tests of the header-only plumb::core vocabulary.
+# Tests of plumb::core: the vocabulary, times as text and the CSV record splitter.
 plumb_add_gtest(plumb_core_tests SOURCES result_test.cpp units_test.cpp time_text_test.cpp
+                csv_records_test.cpp
                 LIBS plumb::core)
 
 # Result<T> must compile with clang 14 (no <expected>): a syntax-only check of its test.

@@ -388,6 +388,10 @@ TEST(ObservationCsv, ColumnsTimesAndWarnings) {
   EXPECT_FALSE(
       parse_observation_csv("prism,hz,v,s,utc_ns\nP1,1,90,10,-9223372036854775807\n", "n.csv")
           .has_value());
+  // A syntax error of a row names the file and line (plumb/csv_records.hpp splits the rows).
+  auto quote = parse_observation_csv("prism,hz_deg,v_deg,s_m\n\"P1,1,90,10\n", "q.csv");
+  ASSERT_FALSE(quote.has_value());
+  EXPECT_EQ(quote.error().message, "q.csv:2: unterminated quoted cell");
   auto nohz = parse_observation_csv("prism,v_deg,s_m\n", "c.csv");
   ASSERT_FALSE(nohz.has_value());
   EXPECT_NE(nohz.error().message.find("c.csv:1:"), std::string::npos);

@@ -58,23 +58,24 @@ DriverResult<int> read_event_fd(int fd, AssertEdge edge, std::string_view name, 
   return total;
 }
 
-class FdEdgeInput final : public EdgeInput {
+// What both edge inputs share: the event fd, made non-blocking (a spurious wake-up of the
+// event loop reads nothing), its records, the name and the state at the start. Who owns the
+// fd is the subclass's.
+class EventFdEdgeInput : public EdgeInput {
  public:
-  FdEdgeInput(int fd, AssertEdge edge, std::string name, bool initially)
-      : fd_(fd), edge_(edge), name_(std::move(name)), initially_(initially) {
-    // Never block the event loop: a spurious wake-up reads nothing.
-    const int fl = fcntl(fd_, F_GETFL);
-    if (fl >= 0) (void)fcntl(fd_, F_SETFL, fl | O_NONBLOCK);
-  }
-  ~FdEdgeInput() override {
-    if (fd_ >= 0) close(fd_);
-  }
   std::string_view name() const noexcept override { return name_; }
   int fd() const noexcept override { return fd_; }
   DriverResult<int> read_edges(bool& asserted) noexcept override {
     return read_event_fd(fd_, edge_, name_, asserted);
   }
   bool initially_asserted() const noexcept override { return initially_; }
+
+ protected:
+  EventFdEdgeInput(int fd, AssertEdge edge, std::string name, bool initially)
+      : fd_(fd), edge_(edge), name_(std::move(name)), initially_(initially) {
+    const int fl = fcntl(fd_, F_GETFL);
+    if (fl >= 0) (void)fcntl(fd_, F_SETFL, fl | O_NONBLOCK);
+  }
 
  private:
   int fd_;
@@ -83,37 +84,36 @@ class FdEdgeInput final : public EdgeInput {
   bool initially_;
 };
 
+// An event fd handed over by the caller: owned, closed on destruction.
+class FdEdgeInput final : public EventFdEdgeInput {
+ public:
+  FdEdgeInput(int fd, AssertEdge edge, std::string name, bool initially)
+      : EventFdEdgeInput(fd, edge, std::move(name), initially) {}
+  ~FdEdgeInput() override {
+    if (fd() >= 0) close(fd());
+  }
+  FdEdgeInput(const FdEdgeInput&) = delete;
+  FdEdgeInput& operator=(const FdEdgeInput&) = delete;
+};
+
 using detail::Chip;
 
-class GpiodEdgeInput final : public EdgeInput {
+// A libgpiod line's event request: its fd is owned by the request.
+class GpiodEdgeInput final : public EventFdEdgeInput {
  public:
   GpiodEdgeInput(Chip chip, gpiod_line* line, AssertEdge edge, std::string name, bool initially)
-      : chip_(std::move(chip)),
-        line_(line),
-        edge_(edge),
-        name_(std::move(name)),
-        initially_(initially),
-        fd_(gpiod_line_event_get_fd(line)) {
-    const int fl = fcntl(fd_, F_GETFL);
-    if (fl >= 0) (void)fcntl(fd_, F_SETFL, fl | O_NONBLOCK);
-  }
+      : EventFdEdgeInput(gpiod_line_event_get_fd(line), edge, std::move(name), initially),
+        chip_(std::move(chip)),
+        line_(line) {}
   ~GpiodEdgeInput() override {
     if (line_ != nullptr) gpiod_line_release(line_);  // closes the event fd; before the chip
   }
-  std::string_view name() const noexcept override { return name_; }
-  int fd() const noexcept override { return fd_; }
-  DriverResult<int> read_edges(bool& asserted) noexcept override {
-    return read_event_fd(fd_, edge_, name_, asserted);
-  }
-  bool initially_asserted() const noexcept override { return initially_; }
+  GpiodEdgeInput(const GpiodEdgeInput&) = delete;
+  GpiodEdgeInput& operator=(const GpiodEdgeInput&) = delete;
 
  private:
   Chip chip_;
   gpiod_line* line_;  // owned by the chip; released in the destructor
-  AssertEdge edge_;
-  std::string name_;
-  bool initially_;
-  int fd_;  // owned by the line request
 };
 
 }  // namespace

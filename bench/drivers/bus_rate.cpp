@@ -40,24 +40,17 @@ struct Figure {
   long errors = 0;
 };
 
-Figure run_plumb(const std::string& dev, int baud, double seconds) {
-  plumb::drivers::BusOptions o;
-  o.protocol = "modbus-rtu";
-  o.serial = {dev, baud, 'N', 8, 1};
-  o.response_timeout_ms = 500;
-  o.byte_timeout_ms = 100;
-  auto bus = plumb::drivers::make_bus(o).value();
-  (void)bus->add_sensor({"s", "witmotion-wt901c-485", kAddress, {}}).value();
-  if (!bus->open()) std::abort();
-  (void)bus->poll(0, mono_now() + std::chrono::seconds(1));  // warm-up
+// Calls `read_once` (true: a reading) back to back for `seconds` of wall time: readings per
+// second, and this thread's CPU time per good reading.
+template <class F>
+Figure measure(double seconds, F&& read_once) {
   Figure f;
   long ok = 0;
   const std::int64_t c0 = thread_cpu_ns();
   const std::int64_t t0 = monotonic_ns();
   const std::int64_t end = t0 + static_cast<std::int64_t>(seconds * 1e9);
   while (monotonic_ns() < end) {
-    auto r = bus->poll(0, mono_now() + std::chrono::seconds(1));
-    if (r)
+    if (read_once())
       ++ok;
     else
       ++f.errors;
@@ -69,27 +62,27 @@ Figure run_plumb(const std::string& dev, int baud, double seconds) {
   return f;
 }
 
+Figure run_plumb(const std::string& dev, int baud, double seconds) {
+  plumb::drivers::BusOptions o;
+  o.protocol = "modbus-rtu";
+  o.serial = {dev, baud, 'N', 8, 1};
+  o.response_timeout_ms = 500;
+  o.byte_timeout_ms = 100;
+  auto bus = plumb::drivers::make_bus(o).value();
+  (void)bus->add_sensor({"s", "witmotion-wt901c-485", kAddress, {}}).value();
+  if (!bus->open()) std::abort();
+  (void)bus->poll(0, mono_now() + std::chrono::seconds(1));  // warm-up
+  return measure(seconds, [&] { return bool(bus->poll(0, mono_now() + std::chrono::seconds(1))); });
+}
+
 Figure run_minimal(const std::string& dev, int baud, double seconds) {
   modbus_t* ctx = modbus_new_rtu(dev.c_str(), baud, 'N', 8, 1);
   if (ctx == nullptr || modbus_connect(ctx) != 0) std::abort();
   modbus_set_slave(ctx, kAddress);
   std::uint16_t regs[kCount];
   (void)modbus_read_registers(ctx, kStart, kCount, regs);
-  Figure f;
-  long ok = 0;
-  const std::int64_t c0 = thread_cpu_ns();
-  const std::int64_t t0 = monotonic_ns();
-  const std::int64_t end = t0 + static_cast<std::int64_t>(seconds * 1e9);
-  while (monotonic_ns() < end) {
-    if (modbus_read_registers(ctx, kStart, kCount, regs) == kCount)
-      ++ok;
-    else
-      ++f.errors;
-  }
-  const double el = static_cast<double>(monotonic_ns() - t0) * 1e-9;
-  f.per_s = static_cast<double>(ok) / el;
-  f.cpu_us_per_reading =
-      static_cast<double>(thread_cpu_ns() - c0) * 1e-3 / static_cast<double>(std::max(ok, 1L));
+  const Figure f =
+      measure(seconds, [&] { return modbus_read_registers(ctx, kStart, kCount, regs) == kCount; });
   modbus_close(ctx);
   modbus_free(ctx);
   return f;

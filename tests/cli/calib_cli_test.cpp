@@ -15,6 +15,7 @@
 #include "plumb/model/calibration.hpp"
 #include "plumb/model/field_session.hpp"
 #include "rig.hpp"
+#include "temp_dir.hpp"
 
 namespace {
 
@@ -22,10 +23,11 @@ namespace fs = std::filesystem;
 
 using plumb::testing::CliRun;
 
+// This process's scratch directory (ctest runs each test in a process of its own, two at a
+// time: a directory shared between them let one test read the other's output).
 fs::path temp_dir() {
-  const fs::path d = fs::path(PLUMB_BINARY_DIR) / "tests" / "cli" / "calib_cli_tmp";
-  fs::create_directories(d);
-  return d;
+  static const plumb::testing::TempDir dir("plumb-calib-cli");
+  return dir.path();
 }
 
 std::string slurp(const fs::path& p) {

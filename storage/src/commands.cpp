@@ -3,7 +3,6 @@
 #include <functional>
 #include <future>
 #include <memory>
-#include <utility>
 
 #include "plumb/storage/rollback.hpp"
 #include "plumb/storage/writer.hpp"
@@ -33,12 +32,6 @@ ValueAnswer<T> with_value(std::shared_ptr<T> out) {
     }
   };
   return a;
-}
-
-// The id a command sets on the writer thread (0 until then) and the future that answers it.
-std::pair<std::shared_ptr<std::int64_t>, ValueAnswer<std::int64_t>> id_answer() {
-  auto id = std::make_shared<std::int64_t>(0);
-  return {id, with_value(id)};
 }
 
 std::string calibration_event_detail(const std::string& what, std::int64_t id,
@@ -135,7 +128,8 @@ const char* to_string(HistorySource s) noexcept {
 
 std::future<SqlResult<std::int64_t>> Writer::add_calibration(Calibration c, bool activate,
                                                              std::string reason) {
-  auto [id, answer] = id_answer();
+  auto id = std::make_shared<std::int64_t>(0);
+  auto answer = with_value(id);
   (void)submit(
       [c = std::move(c), activate, reason = std::move(reason), id](Impl& db) -> SqlStatus {
         auto r = db.add_calibration(c);
@@ -174,7 +168,8 @@ std::future<SqlStatus> Writer::activate_calibration(const std::string& sensor_id
 std::future<SqlResult<std::int64_t>> Writer::rollback_calibration(const std::string& sensor_id,
                                                                   const std::string& who,
                                                                   std::optional<std::int64_t> to) {
-  auto [id, answer] = id_answer();
+  auto id = std::make_shared<std::int64_t>(0);
+  auto answer = with_value(id);
   (void)submit(
       [=](Impl& db) -> SqlStatus {
         auto key = db.sensor_key(sensor_id);
@@ -219,7 +214,8 @@ std::future<SqlResult<std::int64_t>> Writer::rollback_calibration(const std::str
 std::future<SqlResult<std::int64_t>> Writer::open_session(const std::string& sensor_id,
                                                           const std::string& label,
                                                           std::int64_t start_utc_ns) {
-  auto [id, answer] = id_answer();
+  auto id = std::make_shared<std::int64_t>(0);
+  auto answer = with_value(id);
   (void)submit(
       [=](Impl& db) -> SqlStatus {
         auto key = db.sensor_key(sensor_id);
@@ -317,7 +313,8 @@ std::future<SqlResult<std::int64_t>> Writer::mark_session(std::int64_t session_i
 }
 
 std::future<SqlResult<std::int64_t>> Writer::add_session_file(SessionFile file) {
-  auto [id, answer] = id_answer();
+  auto id = std::make_shared<std::int64_t>(0);
+  auto answer = with_value(id);
   (void)submit(
       [file = std::move(file), id](Impl& db) -> SqlStatus {
         auto st = db.db.prepare(
@@ -372,7 +369,8 @@ SqlStatus write_job(Writer::Impl& db, const ReprocessJob& j, std::int64_t* id) {
 }  // namespace
 
 std::future<SqlResult<std::int64_t>> Writer::save_reprocess_job(ReprocessJob job) {
-  auto [id, answer] = id_answer();
+  auto id = std::make_shared<std::int64_t>(0);
+  auto answer = with_value(id);
   (void)submit(
       [job = std::move(job), id](Impl& db) -> SqlStatus { return write_job(db, job, id.get()); },
       false, std::move(answer.then));

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <filesystem>
 #include <iostream>
 #include <random>
 #include <thread>
@@ -78,6 +79,12 @@ CutResult cut_once(const std::filesystem::path& db, int run, std::mt19937& rng,
   w.reset();  // the writer is faulted (all I/O fails); stopping it loses only unacknowledged data
   test::powercut_restore();
 
+  // A cut before the first commit may come before the file exists at all (a loaded machine
+  // starts the writer late): nothing was acknowledged, so nothing is lost.
+  if (!std::filesystem::exists(db)) {
+    r.integrity = r.acked == 0 ? "ok" : "database file missing after the cut";
+    return r;
+  }
   auto conn = Db::open(db.string(), SQLITE_OPEN_READWRITE);  // the plain unix VFS
   if (!conn) {
     r.integrity = conn.error().message;

@@ -16,10 +16,10 @@ constexpr int kExitUnavailable = 5;  // commands.hpp: a device (bus) unavailable
 
 // A member of o, or null when absent (operator[] of a const json must not miss).
 const nlohmann::ordered_json& field(const nlohmann::ordered_json& o, const char* key) {
-  static const nlohmann::ordered_json null_json;
-  if (!o.is_object()) return null_json;
+  static const nlohmann::ordered_json kNullJson;
+  if (!o.is_object()) return kNullJson;
   const auto it = o.find(key);
-  return it == o.end() ? null_json : *it;
+  return it == o.end() ? kNullJson : *it;
 }
 
 std::string text_of(const nlohmann::ordered_json& o, const char* key) {

@@ -43,23 +43,23 @@ const Entry* find_entry(std::string_view name, Transport transport) {
 }  // namespace
 
 std::span<const ProtocolInfo> protocols() noexcept {
-  static const auto infos = [] {
+  static const auto kInfos = [] {
     std::array<ProtocolInfo, std::size(kTable)> a{};
     std::transform(std::begin(kTable), std::end(kTable), a.begin(),
                    [](const Entry& e) { return e.info; });
     return a;
   }();
-  return infos;
+  return kInfos;
 }
 
 std::span<const std::string_view> all_protocol_names() noexcept {
-  static const auto names = [] {
+  static const auto kNames = [] {
     std::array<std::string_view, std::size(kTable)> a{};
     std::transform(std::begin(kTable), std::end(kTable), a.begin(),
                    [](const Entry& e) { return e.info.name; });
     return a;
   }();
-  return names;
+  return kNames;
 }
 
 const ProtocolInfo* find_protocol(std::string_view name) noexcept {

@@ -1,9 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
 # plumb::sim (the simulated tower over pseudo-terminals) and the plumbsim program.
 find_package(Threads REQUIRED)
-add_library(plumb_sim STATIC src/scenario.cpp src/devices.cpp src/sim_bus.cpp src/scenario_json.cpp
-            src/sim_can_bus.cpp src/calibration_rig.cpp src/gsi_writer.cpp
-            src/rig_truth.cpp)
+add_library(plumb_sim STATIC src/scenario.cpp src/devices.cpp src/sim_bus.cpp src/sim_bus_answer.cpp
+            src/sim_tower.cpp src/scenario_json.cpp src/sim_can_bus.cpp src/calibration_rig.cpp
+            src/gsi_writer.cpp src/rig_truth.cpp)
 add_library(plumb::sim ALIAS plumb_sim)
 target_include_directories(plumb_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # plumb::drivers for the CAN segment only (CanChannel, CanSensorSim, which encodes its frames

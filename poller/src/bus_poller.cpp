@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// BusPoller: the per-bus schedule, failure state machine, power cycling and output queues.
+// BusPoller: the per-bus schedule, the failure state machine and the output queues (power
+// cycling: power_cycle.cpp; the output group: output_group.cpp).
 #include "plumb/poller/bus_poller.hpp"
 
 #include <fmt/format.h>
@@ -12,38 +13,11 @@
 #include <map>
 #include <mutex>
 
+#include "bus_poller_internal.hpp"
 #include "plumb/drivers/paced_bus.hpp"
 #include "plumb/time.hpp"
 
 namespace plumb::poller {
-
-const char* to_string(SensorState s) noexcept {
-  switch (s) {
-    case SensorState::ok:
-      return "ok";
-    case SensorState::degraded:
-      return "degraded";
-    case SensorState::faulted:
-      return "faulted";
-  }
-  return "unknown";
-}
-
-const char* to_string(EventKind k) noexcept {
-  switch (k) {
-    case EventKind::state_change:
-      return "state_change";
-    case EventKind::power_cycle:
-      return "power_cycle";
-    case EventKind::queue_overflow:
-      return "queue_overflow";
-    case EventKind::rebaseline:
-      return "rebaseline";
-    case EventKind::deadline_overrun:
-      return "deadline_overrun";
-  }
-  return "unknown";
-}
 
 namespace {
 using namespace std::chrono_literals;
@@ -51,8 +25,6 @@ using namespace std::chrono_literals;
 constexpr MonoTime kNever = MonoTime::max();
 // A driver returning this much after its deadline has overrun it (scheduling noise below).
 constexpr Nanos kOverrunSlack = 2ms;
-// A power line that refused a change is tried again after this.
-constexpr Millis kPowerRetry = 1000ms;
 
 // The longest pause a bus may keep (config: inter_request_pause_ms <= 10,000).
 constexpr Nanos kMaxPause = 10'000ms;
@@ -68,27 +40,6 @@ MonoTime bus_ready_at(const drivers::Bus& bus, MonoTime now) noexcept {
   return ready - now > kMaxPause ? MonoTime{} : ready;
 }
 }  // namespace
-
-struct BusPoller::Sensor {
-  SensorPlan plan;
-  ReadingValidator validator;
-  SensorStatus st;
-  Nanos interval{0};
-  Nanos backoff{0};
-  int retries_left = 0;
-  bool retry_pending = false;
-  int failures_since_cycle = 0;
-  bool carried_schedule = false;  // next_due came from the previous poller (reload)
-};
-
-struct BusPoller::Switch {
-  enum class Phase : std::uint8_t { idle, off, settling };
-  PowerSwitchPlan plan;
-  Phase phase = Phase::idle;
-  MonoTime phase_end{};
-  std::optional<MonoTime> last_cycle;
-  bool refusal_reported = false;
-};
 
 Result<std::unique_ptr<BusPoller>> BusPoller::create(std::unique_ptr<drivers::Bus> bus,
                                                      PollerOptions options,
@@ -194,78 +145,12 @@ void BusPoller::carry_over(const std::vector<SensorCarry>& previous) {
   }
 }
 
-namespace {
-
-// Pollers that tell one consumer about their output (the daemon's pipeline: every bus of a
-// gateway shares its Wakeup) tell it once per round rather than once per bus: a poller that
-// ends its burst while another poller of the group is still inside one leaves the notice to
-// that one, so with the buses' schedules aligned (they start together) the consumer wakes
-// once per cycle instead of once per bus (issue 12 "Wake-ups"). Output never waits for
-// longer than kMaxOutputWait for a busy neighbour: any member announces it then, at its
-// next transaction. A group of one poller is told at the end of each of its bursts.
-constexpr Nanos kMaxOutputWait = 1000ms;
-
-struct OutputGroup {
-  int members = 0;
-  int busy = 0;              // members inside a burst (awake)
-  bool pending = false;      // output queued and not announced yet
-  MonoTime pending_since{};  // when the oldest of it was queued
-};
-std::mutex g_output_mu;
-std::map<const Wakeup*, OutputGroup> g_output_groups;
-
-void output_join(Wakeup* w) {
-  std::lock_guard lock(g_output_mu);
-  auto& g = g_output_groups[w];
-  ++g.members;
-  ++g.busy;
-}
-
-void output_leave(Wakeup* w) {
-  {
-    std::lock_guard lock(g_output_mu);
-    // (The last member erases the group: its iterator is not touched after that.)
-    if (auto it = g_output_groups.find(w); it != g_output_groups.end()) {
-      if (--it->second.members == 0) {
-        g_output_groups.erase(it);
-      } else {
-        --it->second.busy;
-        it->second.pending = false;
-      }
-    }
-  }
-  w->notify();  // a stopping poller's last output, and the consumer may be stopping too
-}
-
-// Adds this poller's new output (if any) to the group's and says whether to notify now:
-// at the end of a burst when no other member is inside one, or when output has waited for
-// kMaxOutputWait. burst_end: the poller goes to sleep until a sensor is due.
-bool output_note(Wakeup* w, bool new_output, bool burst_end, MonoTime now) {
-  std::lock_guard lock(g_output_mu);
-  auto& g = g_output_groups[w];
-  if (burst_end) --g.busy;
-  if (new_output && !g.pending) {
-    g.pending = true;
-    g.pending_since = now;
-  }
-  if (!g.pending || (g.busy > 0 && now - g.pending_since < kMaxOutputWait)) return false;
-  g.pending = false;
-  return true;
-}
-
-void output_awake(Wakeup* w) {
-  std::lock_guard lock(g_output_mu);
-  ++g_output_groups[w].busy;
-}
-
-}  // namespace
-
 void BusPoller::run_thread() {
   // Named for top -H and the wake-up figures of bench/gateway (at most 15 characters).
   const std::string name = ("bus:" + opt_.name).substr(0, 15);
   pthread_setname_np(pthread_self(), name.c_str());
   Wakeup* const out = opt_.output_ready;
-  if (out != nullptr) output_join(out);
+  if (out != nullptr) detail::output_join(out);
   while (!stop_) {
     const MonoTime next = run_once(clock_->now());
     const MonoTime now = clock_->now();
@@ -275,14 +160,14 @@ void BusPoller::run_thread() {
       const std::uint64_t pushed = readings_.pushed() + events_.pushed();
       const bool new_output = pushed != output_notified_;
       output_notified_ = pushed;
-      if (output_note(out, new_output, burst_end, now)) out->notify();
+      if (detail::output_note(out, new_output, burst_end, now)) out->notify();
     }
     if (next <= now) continue;
     if (stop_) break;
     clock_->wait_until(std::min<MonoTime>(next, now + 3600s), wake_);
-    if (out != nullptr && burst_end) output_awake(out);
+    if (out != nullptr && burst_end) detail::output_awake(out);
   }
-  if (out != nullptr) output_leave(out);
+  if (out != nullptr) detail::output_leave(out);
 }
 
 MonoTime BusPoller::earliest_due(std::size_t except) const {
@@ -347,39 +232,6 @@ MonoTime BusPoller::run_once(MonoTime now) {
     }
   }
   return next;
-}
-
-bool BusPoller::run_power(MonoTime now) {
-  for (auto& w : switches_) {
-    if (w.phase == Switch::Phase::idle || now < w.phase_end) continue;
-    const std::string name(w.plan.line->name());
-    if (w.phase == Switch::Phase::off) {
-      if (auto r = w.plan.line->set(true); !r) {
-        w.phase_end = now + kPowerRetry;
-        emit(EventKind::power_cycle, name, SensorState::ok, SensorState::ok,
-             fmt::format("power on failed: {}; retrying in {} ms", r.error().message,
-                         kPowerRetry.count()));
-        return true;
-      }
-      w.phase = Switch::Phase::settling;
-      w.phase_end = clock_->now() + Millis(w.plan.settle_ms);
-      emit(EventKind::power_cycle, name, SensorState::ok, SensorState::ok,
-           fmt::format("power on; settling {} ms", w.plan.settle_ms));
-      return true;
-    }
-    w.phase = Switch::Phase::idle;
-    const auto index = static_cast<std::size_t>(&w - switches_.data());
-    for (auto& s : sensors_) {
-      if (s.plan.power_switch != index) continue;
-      s.st.next_due = now;
-      s.backoff = Nanos(0);
-      s.validator.reset();
-    }
-    emit(EventKind::power_cycle, name, SensorState::ok, SensorState::ok,
-         "settled; polling its sensors again");
-    return true;
-  }
-  return false;
 }
 
 void BusPoller::attempt(std::size_t index, MonoTime now, bool retry) {
@@ -502,46 +354,6 @@ void BusPoller::set_state(Sensor& s, SensorState to, const std::string& reason) 
     spdlog::warn("{}: {}: {} -> {}: {}", opt_.name, s.st.id, to_string(from), to_string(to),
                  reason);
   emit(EventKind::state_change, s.st.id, from, to, reason);
-}
-
-void BusPoller::maybe_power_cycle(Sensor& s, MonoTime now) {
-  if (!s.plan.power_switch) return;
-  Switch& w = switches_[*s.plan.power_switch];
-  if (w.phase != Switch::Phase::idle || s.failures_since_cycle < w.plan.cycle_after_failures)
-    return;
-  const std::string name(w.plan.line->name());
-  if (w.last_cycle && now - *w.last_cycle < Millis(w.plan.min_interval_ms)) {
-    if (!w.refusal_reported)
-      emit(EventKind::power_cycle, name, s.st.state, s.st.state,
-           fmt::format("cycle for {} refused: last one {} ms ago, limit one per {} ms", s.st.id,
-                       std::chrono::duration_cast<Millis>(now - *w.last_cycle).count(),
-                       w.plan.min_interval_ms));
-    w.refusal_reported = true;
-    return;
-  }
-  w.last_cycle = now;
-  w.refusal_reported = false;
-  const int failures = s.failures_since_cycle;
-  const auto index = *s.plan.power_switch;
-  for (auto& other : sensors_) {
-    if (other.plan.power_switch != index) continue;
-    other.failures_since_cycle = 0;
-    other.retry_pending = false;
-  }
-  if (auto r = w.plan.line->set(false); !r) {
-    emit(EventKind::power_cycle, name, s.st.state, s.st.state,
-         fmt::format("power off for {} failed: {}", s.st.id, r.error().message));
-    return;
-  }
-  ++s.st.power_cycles;
-  w.phase = Switch::Phase::off;
-  // Timed from the change itself, so the line is off for at least off_ms.
-  w.phase_end = clock_->now() + Millis(w.plan.off_ms);
-  spdlog::warn("{}: power-cycling {} for {} after {} consecutive failures", opt_.name, name,
-               s.st.id, failures);
-  emit(EventKind::power_cycle, name, s.st.state, s.st.state,
-       fmt::format("power off for {} after {} consecutive failures; on in {} ms", s.st.id, failures,
-                   w.plan.off_ms));
 }
 
 void BusPoller::push_reading(RawReading r) {

@@ -1,0 +1,75 @@
+// SPDX-License-Identifier: Apache-2.0
+// Internal to the field calibration methods: the reply helpers shared by the session side
+// (calib_session.cpp) and the model side (calib_solve.cpp: add, solve, apply with sessions).
+#pragma once
+
+#include <fmt/format.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <future>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "calib_session.hpp"
+#include "plumb/model/field_session.hpp"
+#include "plumb/storage/reader.hpp"
+
+namespace plumb::daemon::calib_detail {
+
+using json = nlohmann::json;
+using protocol::ErrorCode;
+
+inline std::string dump(const json& j) {
+  return j.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+inline json iso(std::int64_t utc_ns) { return storage::format_utc_ns(utc_ns); }
+
+inline std::string err(const protocol::Request& r, ErrorCode code, std::string_view message) {
+  return protocol::error_reply(r.id_json, code, message);
+}
+inline std::string ok(const protocol::Request& r, const json& result) {
+  return protocol::ok_reply(r.id_json, dump(result));
+}
+
+// Waits for a writer answer in 50 ms slices (a stopping daemon does not wait it out).
+template <class T>
+bool wait_writer(std::future<T>& f, const SlowRequest& q, const std::atomic<bool>& stopping) {
+  if (!f.valid()) return false;
+  const auto deadline = std::chrono::steady_clock::now() + q.storage_wait;
+  while (f.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready) {
+    if (stopping.load() || std::chrono::steady_clock::now() >= deadline) return false;
+  }
+  return true;
+}
+
+inline std::string timeout(const SlowRequest& q) {
+  return err(q.request, ErrorCode::storage_timeout,
+             fmt::format("storage did not answer within {:g} s (disk stalled?); the change is "
+                         "made when it does (check calib session show)",
+                         std::chrono::duration<double>(q.storage_wait).count()));
+}
+
+// A refused solve step: the error code and message of the reply.
+struct Refusal {
+  ErrorCode code = ErrorCode::internal;
+  std::string message;
+};
+
+// Writer refusals of session steps are session_rejected; anything else is a storage error.
+std::string writer_error(const protocol::Request& r, const storage::SqlError& e);
+// A session file as JSON (`length`: its content's bytes).
+json file_json(const storage::SessionFile& f, std::size_t length);
+json gates_json(const std::vector<model::GateFailure>& gates);
+
+// The model side (calib_solve.cpp).
+std::string session_add(SlowRequest& q, storage::Reader* rd, Runtime& runtime,
+                        const std::atomic<bool>& stopping);
+std::string solve(const SlowRequest& q, storage::Reader* rd);
+std::string apply_sessions(SlowRequest& q, storage::Reader* rd, Runtime& runtime,
+                           const std::atomic<bool>& stopping);
+
+}  // namespace plumb::daemon::calib_detail

@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
-// plumbd's Unix socket server: accept, non-blocking reads and writes, limits, watch streams
-// (socket_server.hpp).
+// plumbd's Unix socket server: start, the service loop, answers and watch streams
+// (socket_server.hpp; accepting: socket_accept.cpp; a client's reads and writes:
+// socket_client_io.cpp).
 #include "plumb/daemon/socket_server.hpp"
 
 #include <fcntl.h>
 #include <fmt/format.h>
-#include <malloc.h>
 #include <spdlog/spdlog.h>
 #include <sys/epoll.h>
 #include <sys/socket.h>
@@ -28,52 +28,11 @@
 #include "request_worker.hpp"
 #include "sample_json.hpp"
 #include "socket_access_note.hpp"
+#include "socket_client.hpp"
 
 namespace plumb::daemon {
-namespace {
 
-constexpr std::size_t kReadChunkBytes = 16 * 1024;
-constexpr std::size_t kReadPerServiceBytes = 256 * 1024;  // fairness between clients
-constexpr int kDenialEventsPerMinute = 20;                // more are logged, not stored
-// A client's buffer of this capacity or more is released when it empties (not kept for
-// the next reply), and freeing one asks the allocator to give memory back (malloc_trim):
-// a client that queued megabytes must not leave the daemon's RSS high after it leaves.
-constexpr std::size_t kKeepBufferBytes = 64 * 1024;
-constexpr std::int64_t kTrimPeriodNs = 1'000'000'000;  // at most one malloc_trim a second
-constexpr std::int64_t kIdleCheckPeriodNs = 1'000'000'000;
-
-// Releases a buffer's memory when it is large (std::string keeps its capacity on clear).
-void release_if_large(std::string& s, bool& trim_wanted) {
-  if (s.capacity() < kKeepBufferBytes) return;
-  std::string().swap(s);
-  trim_wanted = true;
-}
-
-}  // namespace
-
-struct SocketServer::Client {
-  UniqueFd fd;
-  PeerCredentials peer;
-  PeerAccess access = PeerAccess::none;
-  std::string in;
-  std::string out;
-  std::size_t out_offset = 0;
-  bool discarding = false;  // skipping the rest of an oversize line
-  bool watching = false;
-  std::string watch_id = "null";
-  std::string watch_sensor;
-  std::uint64_t watch_dropped = 0;
-  std::int64_t last_io_mono_ns = 0;  // last byte read or written, or worker answer taken
-  bool close_after_flush = false;
-  // The peer shut its sending side (`nc -U`, socat, a here-document): what it sent is still
-  // answered, then the connection is closed; a watcher keeps its stream until it leaves.
-  bool read_closed = false;
-  std::uint32_t events = 0;  // current epoll interest
-  std::uint64_t serial = 0;  // tells a reused fd from this client for worker answers
-  bool in_flight = false;    // a request of this client is with a worker
-  std::shared_ptr<std::atomic<bool>> gone = std::make_shared<std::atomic<bool>>(false);
-  [[nodiscard]] std::size_t pending() const { return out.size() - out_offset; }
-};
+using namespace socket_detail;
 
 SocketServer::SocketServer(Runtime& runtime, SocketServerOptions options)
     : runtime_(runtime), opt_(std::move(options)) {}
@@ -254,179 +213,6 @@ void SocketServer::service() {
   give_memory_back();
 }
 
-void SocketServer::queue(Client& c, std::string_view text) {
-  c.out += text;
-  queued_bytes_ += text.size();
-}
-
-void SocketServer::resume_blocked_clients() {
-  blocked_by_total_ = false;
-  std::vector<int> keys;
-  keys.reserve(clients_.size());
-  for (const auto& [fd, c] : clients_) keys.push_back(fd);
-  for (int k : keys) {
-    if (blocked_by_total_) return;  // the total filled up again: the rest wait their turn
-    if (auto it = clients_.find(k); it != clients_.end()) process_lines(*it->second);
-  }
-}
-
-void SocketServer::close_idle_clients(std::int64_t now_mono_ns) {
-  const std::int64_t limit_ns = opt_.idle_timeout_ms * kNsPerMs;
-  std::vector<int> idle;
-  for (const auto& [fd, c] : clients_) {
-    if (c->watching || c->in_flight) continue;
-    if (now_mono_ns - c->last_io_mono_ns > limit_ns) idle.push_back(fd);
-  }
-  for (int k : idle) {
-    if (auto it = clients_.find(k); it != clients_.end()) {
-      spdlog::info("socket: client {} idle for {} s ({} reply bytes unread); closed",
-                   it->second->peer.describe(), opt_.idle_timeout_ms / 1000, it->second->pending());
-      close_client(k);
-    }
-  }
-}
-
-void SocketServer::give_memory_back() {
-  if (!trim_wanted_) return;
-  const std::int64_t t = monotonic_ns();
-  if (t - last_trim_mono_ns_ < kTrimPeriodNs) return;
-  trim_wanted_ = false;
-  last_trim_mono_ns_ = t;
-  ::malloc_trim(0);
-}
-
-std::string SocketServer::refusal_for(const PeerCredentials& peer, PeerAccess access) const {
-  const std::size_t n = clients_.size();
-  if (n >= opt_.max_clients) {
-    return fmt::format("{} clients connected already; try again later", opt_.max_clients);
-  }
-  const bool privileged = peer.uid == 0 || access == PeerAccess::change;
-  const std::size_t reserved = std::min(opt_.reserved_admin_clients, opt_.max_clients);
-  if (!privileged && n >= opt_.max_clients - reserved) {
-    return fmt::format(
-        "{} clients connected already (the other {} are kept for root and '{}'); "
-        "try again later",
-        n, reserved, opt_.admin_group);
-  }
-  if (peer.uid != 0) {
-    const auto same = static_cast<std::size_t>(
-        std::count_if(clients_.begin(), clients_.end(),
-                      [&](const auto& kv) { return kv.second->peer.uid == peer.uid; }));
-    if (same >= opt_.max_clients_per_uid) {
-      return fmt::format(
-          "uid {} has {} connections already (socket.max_clients_per_uid); "
-          "close one first",
-          peer.uid, same);
-    }
-  }
-  return {};
-}
-
-void SocketServer::accept_clients() {
-  for (;;) {
-    UniqueFd fd(::accept4(listen_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC));
-    if (!fd.valid()) {
-      if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
-        spdlog::warn("socket accept: {}", std::strerror(errno));
-      }
-      return;
-    }
-    auto peer = peer_credentials(fd.get());
-    if (!peer) {
-      spdlog::warn("socket: {}; connection refused", peer.error().message);
-      continue;
-    }
-    const PeerAccess access = access_for(*peer, groups_);
-    if (const std::string why = refusal_for(*peer, access); !why.empty()) {
-      spdlog::warn("socket: client {} refused: {}", peer->describe(), why);
-      const std::string line =
-          protocol::error_reply("null", protocol::ErrorCode::too_many_clients, why);
-      (void)!::send(fd.get(), line.data(), line.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
-      continue;  // fd closes here
-    }
-    auto c = std::make_unique<Client>();
-    c->peer = std::move(*peer);
-    c->access = access;
-    c->last_io_mono_ns = monotonic_ns();
-    c->fd = std::move(fd);
-    const int key = c->fd.get();
-    epoll_event ev{};
-    ev.events = EPOLLIN;
-    ev.data.fd = key;
-    if (::epoll_ctl(epoll_.get(), EPOLL_CTL_ADD, key, &ev) != 0) {
-      spdlog::warn("socket epoll_ctl: {}", std::strerror(errno));
-      continue;
-    }
-    c->events = EPOLLIN;
-    c->serial = ++next_serial_;
-    spdlog::debug("socket: client {} connected", c->peer.describe());
-    clients_.emplace(key, std::move(c));
-  }
-}
-
-// Reads a chunk at a time and answers what it holds before reading more: a client whose
-// replies are queued (or whose request is with a worker) is not read from, so the input
-// held for it stays at about one chunk plus one partial request (issue 17: a client that
-// pipelines without reading cost megabytes).
-void SocketServer::on_readable(Client& c) {
-  const int key = c.fd.get();
-  const std::uint64_t serial = c.serial;
-  std::size_t total = 0;
-  char buf[kReadChunkBytes];
-  while (total < kReadPerServiceBytes) {
-    const ssize_t r = ::recv(key, buf, sizeof buf, MSG_DONTWAIT);
-    if (r == 0) {
-      c.read_closed = true;
-      // A last request without its newline still counts: the peer can send no more.
-      if (!c.in.empty() && c.in.back() != '\n' && !c.discarding) c.in += '\n';
-      break;
-    }
-    if (r < 0) {
-      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) break;
-      close_client(key);
-      return;
-    }
-    total += static_cast<std::size_t>(r);
-    c.last_io_mono_ns = monotonic_ns();
-    c.in.append(buf, static_cast<std::size_t>(r));
-    // Oversize without a newline: refuse now and skip to the next newline, so the buffer
-    // never holds more than one request's worth.
-    if (c.in.find('\n') == std::string::npos && c.in.size() > protocol::kMaxRequestBytes) {
-      if (!c.discarding) {
-        queue(c, protocol::error_reply(
-                     "null", protocol::ErrorCode::request_too_large,
-                     fmt::format("request longer than {} bytes", protocol::kMaxRequestBytes)));
-        c.discarding = true;
-      }
-      c.in.clear();
-    }
-    if (c.in.find('\n') == std::string::npos) continue;  // no whole request yet
-    process_lines(c);
-    const auto it = clients_.find(key);
-    if (it == clients_.end() || it->second->serial != serial) return;  // closed meanwhile
-    if (c.in.find('\n') != std::string::npos) return;  // requests wait: read no more now
-  }
-  process_lines(c);
-}
-
-void SocketServer::process_lines(Client& c) {
-  // Answer, send, and answer more while the client takes its replies as fast as they come:
-  // a client is not read from while it has whole requests waiting, so they must not be
-  // left waiting with nothing queued (no EPOLLOUT would come to resume them).
-  const int key = c.fd.get();
-  const std::uint64_t serial = c.serial;
-  for (;;) {
-    answer_lines(c);
-    const auto it = clients_.find(key);
-    if (it == clients_.end() || it->second->serial != serial) return;  // closed by flush
-    if (c.in_flight || c.pending() >= opt_.client_reply_hold_bytes ||
-        (queued_bytes_ >= opt_.max_queued_bytes_total && c.pending() > 0) ||
-        c.in.find('\n') == std::string::npos) {
-      return;
-    }
-  }
-}
-
 void SocketServer::answer_lines(Client& c) {
   std::size_t start = 0;
   while (!c.in_flight && c.pending() < opt_.client_reply_hold_bytes) {
@@ -503,75 +289,6 @@ void SocketServer::answer_lines(Client& c) {
   flush(c);
 }
 
-void SocketServer::flush(Client& c) {
-  const int key = c.fd.get();
-  while (c.pending() > 0) {
-    const ssize_t w =
-        ::send(key, c.out.data() + c.out_offset, c.pending(), MSG_NOSIGNAL | MSG_DONTWAIT);
-    if (w < 0) {
-      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) break;
-      close_client(key);
-      return;
-    }
-    c.out_offset += static_cast<std::size_t>(w);
-    queued_bytes_ -= static_cast<std::size_t>(w);
-    c.last_io_mono_ns = monotonic_ns();
-  }
-  if (c.pending() == 0) {
-    c.out.clear();
-    c.out_offset = 0;
-    release_if_large(c.out, trim_wanted_);
-    if (c.close_after_flush) {
-      close_client(key);
-      return;
-    }
-  } else if (c.out_offset > kKeepBufferBytes) {
-    c.out.erase(0, c.out_offset);
-    c.out_offset = 0;
-  }
-  if (c.pending() > opt_.max_output_bytes) {
-    spdlog::warn("socket: client {} does not read its replies ({} bytes queued); disconnected",
-                 c.peer.describe(), c.pending());
-    close_client(key);
-    return;
-  }
-  update_interest(c);
-}
-
-void SocketServer::update_interest(Client& c) {
-  std::uint32_t want = 0;
-  // Back-pressure: a client with replies queued beyond the hold, or with requests not yet
-  // answered (a worker has one of its requests, or the total is full), is not read from
-  // until they are; the kernel's socket buffer then stops the sender.
-  if (!c.read_closed && c.pending() < opt_.client_reply_hold_bytes && !c.in_flight &&
-      c.in.find('\n') == std::string::npos) {
-    want |= EPOLLIN;
-  }
-  if (c.pending() > 0) want |= EPOLLOUT;
-  if (want == c.events) return;
-  epoll_event ev{};
-  ev.events = want;
-  ev.data.fd = c.fd.get();
-  if (::epoll_ctl(epoll_.get(), EPOLL_CTL_MOD, c.fd.get(), &ev) == 0) c.events = want;
-}
-
-void SocketServer::close_client(int fd) {
-  const auto it = clients_.find(fd);
-  if (it == clients_.end()) return;
-  ::epoll_ctl(epoll_.get(), EPOLL_CTL_DEL, fd, nullptr);
-  it->second->gone->store(true);  // a queued read of this client is skipped
-  queued_bytes_ -= it->second->pending();
-  if (it->second->out.capacity() >= kKeepBufferBytes ||
-      it->second->in.capacity() >= kKeepBufferBytes) {
-    trim_wanted_ = true;
-  }
-  if (it->second->watch_dropped > 0) {
-    spdlog::info("socket: watcher {} left; {} readings were dropped while it lagged",
-                 it->second->peer.describe(), it->second->watch_dropped);
-  }
-  clients_.erase(it);  // closes the fd
-}
-
 void SocketServer::feed_watchers() {
   std::vector<Client*> watchers;
   for (auto& [fd, c] : clients_) {
@@ -618,21 +335,6 @@ void SocketServer::take_worker_answers() {
     c.last_io_mono_ns = monotonic_ns();
     process_lines(c);  // its requests that waited, then flush
   }
-}
-
-void SocketServer::note_denied(const PeerCredentials& peer, const std::string& method) {
-  spdlog::warn("socket: {} refused to {}", method, peer.describe());
-  const std::int64_t t = monotonic_ns();
-  if (t - denial_window_mono_ns_ > 60 * kNsPerS) {
-    denial_window_mono_ns_ = t;
-    denials_in_window_ = 0;
-  }
-  if (++denials_in_window_ > kDenialEventsPerMinute) return;
-  storage::Event e;
-  e.time = now();
-  e.kind = storage::EventKind::access_denied;
-  e.detail = fmt::format("access denied: {} refused to {}", method, peer.describe());
-  runtime_.writer().enqueue(std::move(e));
 }
 
 }  // namespace plumb::daemon

@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
-// plumbd's runtime: pollers, pipeline thread, storage writer, health, reload (runtime.hpp).
+// plumbd's runtime: starting and stopping the pollers, the pipeline thread and the storage
+// writer (runtime.hpp; reload: runtime_reload.cpp; calibrations: runtime_calibrations.cpp;
+// health and views: runtime_health.cpp).
 #include "plumb/daemon/runtime.hpp"
 
 #include <fmt/format.h>
@@ -17,9 +19,10 @@
 #include "plumb/daemon/clock.hpp"
 #include "plumb/storage/reader.hpp"
 #include "plumb/time.hpp"
+#include "runtime_internal.hpp"
 
 namespace plumb::daemon {
-namespace {
+namespace runtime_detail {
 
 storage::Event make_event(storage::EventKind kind, std::string sensor, std::string detail) {
   storage::Event e;
@@ -53,28 +56,6 @@ std::string sensor_config_json(const config::Sensor& s) {
   return j.dump();
 }
 
-}  // namespace
-
-std::string Health::summary() const {
-  std::string s = fmt::format("{} sensors: {} ok, {} degraded, {} faulted; {} samples stored",
-                              sensors, ok, degraded, faulted, samples_committed);
-  if (samples_dropped > 0) s += fmt::format(", {} dropped", samples_dropped);
-  s += fmt::format("; storage {}", storage_state);
-  if (!storage_error.empty()) s += fmt::format(" ({})", storage_error);
-  if (!uncalibrated_after_recovery.empty()) {
-    s += fmt::format("; {} sensors UNCALIBRATED AFTER RECOVERY of a corrupt database ({})",
-                     uncalibrated_after_recovery.size(),
-                     fmt::join(uncalibrated_after_recovery, ", "));
-  }
-  if (!scheduler_alive) s += "; SCHEDULER STALLED";
-  if (!writer_alive) s += "; WRITER STALLED";
-  if (clock_unsynchronised) s += "; clock unsynchronised";
-  return s;
-}
-
-namespace {
-// write_bytes of /proc/self/io (proc(5)): bytes this process caused to be sent to the
-// storage layer (page-cache pages it dirtied), all threads; 0 when unreadable.
 std::uint64_t proc_write_bytes() {
   std::ifstream f("/proc/self/io");
   std::string key;
@@ -84,7 +65,10 @@ std::uint64_t proc_write_bytes() {
   }
   return 0;
 }
-}  // namespace
+
+}  // namespace runtime_detail
+
+using namespace runtime_detail;
 
 Result<std::unique_ptr<Runtime>> Runtime::start(config::Config cfg, RuntimeOptions options) {
   std::unique_ptr<Runtime> rt(new Runtime(std::move(cfg), std::move(options)));
@@ -167,117 +151,6 @@ Status Runtime::start_writer() {
         cfg_.storage.path, st.last_error);
   }
   return {};
-}
-
-std::function<void(storage::Sample&)> Runtime::on_storage_open(
-    const std::vector<storage::Calibration>& active) {
-  std::map<std::string, ActiveCalibration> cals;
-  for (const auto& c : active) {
-    if (auto a = from_stored(c)) {
-      cals.emplace(c.sensor_id, *a);
-    } else {
-      spdlog::error("sensor {}: {}; the sensor runs uncalibrated", c.sensor_id, a.error().message);
-    }
-  }
-  std::lock_guard lock(mu_);
-  stored_calibrations_ = cals;
-  stored_calibrations_known_ = true;
-  if (!pipeline_) {  // start() creates the pipeline with these
-    for (const auto& [id, a] : cals) spdlog::info("sensor {}: calibration {}", id, a.id);
-    return {};
-  }
-  for (const auto& id : pipeline_->sensor_ids()) {  // not cfg_: reload replaces it unlocked
-    const auto it = cals.find(id);
-    const ActiveCalibration want = it != cals.end() ? it->second : ActiveCalibration{};
-    const std::int64_t before = pipeline_->calibration_id(id);
-    if (before == want.id) continue;
-    if (auto st = pipeline_->set_calibration(id, want); !st) {
-      spdlog::error("sensor {}: calibration {} from storage rejected: {}", id, want.id,
-                    st.error().message);
-      continue;
-    }
-    spdlog::warn("sensor {}: calibration {} from storage, now that it is open (pipeline had {})",
-                 id, want.id, before);
-  }
-  // Samples processed before this point may lack the calibration they should have had.
-  return [this](storage::Sample& sample) {
-    std::lock_guard l(mu_);
-    if (pipeline_) (void)pipeline_->recorrect(sample);
-  };
-}
-
-std::map<std::string, ActiveCalibration> Runtime::current_calibrations() {
-  {
-    std::lock_guard lock(mu_);
-    if (stored_calibrations_known_) return stored_calibrations_;
-  }
-  auto loaded = load_calibrations();
-  return loaded ? *loaded : std::map<std::string, ActiveCalibration>{};
-}
-
-std::optional<std::map<std::string, ActiveCalibration>> Runtime::load_calibrations() {
-  std::map<std::string, ActiveCalibration> out;
-  auto reader = storage::Reader::open(cfg_.storage.path);
-  if (!reader) {
-    spdlog::warn(
-        "cannot read calibrations from {} ({}): sensors start uncalibrated and get "
-        "their calibrations when storage opens",
-        cfg_.storage.path, reader.error().message);
-    return std::nullopt;
-  }
-  for (const auto& s : cfg_.sensors) {
-    auto id = reader->active_calibration(s.id);
-    if (!id) {
-      spdlog::warn(
-          "cannot read calibrations from {} ({}): sensors start uncalibrated and get "
-          "their calibrations when storage opens",
-          cfg_.storage.path, id.error().message);
-      return std::nullopt;
-    }
-    if (*id == 0) continue;
-    auto all = reader->calibrations(s.id);
-    if (!all) continue;
-    const auto it = std::find_if(all->begin(), all->end(),
-                                 [&](const storage::Calibration& c) { return c.id == *id; });
-    if (it == all->end()) continue;
-    if (auto a = from_stored(*it)) {
-      out.emplace(s.id, *a);
-      spdlog::info("sensor {}: calibration {} ({})", s.id, it->id, it->model);
-    } else {
-      spdlog::error("sensor {}: {}; the sensor runs uncalibrated", s.id, a.error().message);
-    }
-  }
-  return out;
-}
-
-// A sensor keeps its schedule across a reload when nothing it is polled with changed: its own
-// section (sensor_config_json: driver, address, interval, options, ...) and its bus's
-// protocol, port, baud rate, CAN interface and transaction deadline.
-std::string schedule_fingerprint(const config::Config& cfg, const config::Sensor& s) {
-  std::string f = sensor_config_json(s);
-  for (const auto& b : cfg.buses) {
-    if (b.name != s.bus) continue;
-    f += fmt::format("|{}|{}|{}|{}|{}", b.protocol, b.options.serial.device, b.options.serial.baud,
-                     b.can.interface, transaction_deadline_ms(cfg, b));
-  }
-  return f;
-}
-
-std::vector<poller::SensorCarry> Runtime::carry_for(const config::Config& next) const {
-  std::vector<poller::SensorCarry> out;
-  for (const auto& p : pollers_) {
-    for (const auto& st : p->status()) {
-      const auto old_it = std::find_if(cfg_.sensors.begin(), cfg_.sensors.end(),
-                                       [&](const config::Sensor& c) { return c.id == st.id; });
-      const auto new_it = std::find_if(next.sensors.begin(), next.sensors.end(),
-                                       [&](const config::Sensor& c) { return c.id == st.id; });
-      if (new_it == next.sensors.end()) continue;
-      const bool same = old_it != cfg_.sensors.end() &&
-                        schedule_fingerprint(cfg_, *old_it) == schedule_fingerprint(next, *new_it);
-      out.push_back({st, same});
-    }
-  }
-  return out;
 }
 
 Status Runtime::start_pollers(const std::vector<poller::SensorCarry>& carry) {
@@ -444,84 +317,6 @@ void Runtime::drain_once() {
   }
 }
 
-Status Runtime::reload(config::Config cfg) {
-  spdlog::info("reloading configuration from {}", cfg.source);
-  stop_.store(true);
-  output_ready_.notify();
-  if (thread_.joinable()) thread_.join();
-  stop_pollers();
-  drain_once();  // readings queued by the old pollers go to storage, not away
-  // Each sensor's counters, and its schedule unless its settings change, go to the new
-  // pollers: a reload (or a storm of them) never makes every sensor due at once.
-  const auto carry = carry_for(cfg);
-  pollers_.clear();
-  poller_bus_.clear();
-  Status result;
-  const std::string old_storage = cfg_.storage.path;
-  const bool new_storage = cfg.storage.path != old_storage;
-  cfg_ = std::move(cfg);
-  if (new_storage) {
-    // A changed storage.path is applied: everything queued is committed to the old database
-    // first (the writer's last commit), then the new one is opened; its calibrations apply.
-    writer_->enqueue(make_event(storage::EventKind::storage_note, "",
-                                fmt::format("storage moves to {} (reload)", cfg_.storage.path)));
-    std::lock_guard writer_lock(writer_mu_);
-    writer_->stop();
-    const auto st = writer_->stats();
-    spdlog::warn("storage: moving from {} to {}: {} samples committed to the old database{}",
-                 old_storage, cfg_.storage.path, st.committed,
-                 st.accepted > st.committed
-                     ? fmt::format(", {} could not be written there", st.accepted - st.committed)
-                     : std::string());
-    if (auto s = start_writer(); !s) return s;
-    writer_->enqueue(make_event(storage::EventKind::storage_note, "",
-                                fmt::format("storage moved here from {} (reload)", old_storage)));
-  }
-  {
-    auto calibrations = current_calibrations();
-    std::lock_guard lock(mu_);
-    if (stored_calibrations_known_) calibrations = stored_calibrations_;
-    if (new_storage && pipeline_) {
-      for (const auto& s : cfg_.sensors) {
-        const std::int64_t before = pipeline_->calibration_id(s.id);
-        if (before != 0 && calibrations.count(s.id) == 0) {
-          spdlog::warn(
-              "sensor {}: calibration {} is in the old database {}, not in {}; the "
-              "sensor now runs uncalibrated (plumbctl calib apply)",
-              s.id, before, old_storage, cfg_.storage.path);
-        }
-      }
-    }
-    auto pipeline = Pipeline::create(cfg_, calibrations);
-    if (pipeline) {
-      pipeline_.emplace(std::move(*pipeline));
-      // A sensor's latest sample stays (its counters are the pollers', carried over); one no
-      // longer configured goes.
-      std::erase_if(views_, [&](const auto& v) {
-        return std::none_of(cfg_.sensors.begin(), cfg_.sensors.end(),
-                            [&](const config::Sensor& c) { return c.id == v.first; });
-      });
-      tower_.reset();
-    } else {
-      // Validation makes this unlikely, but never leave the daemon without its pipeline
-      // thread (the watchdog would stop and systemd restart it into the same state): keep
-      // the previous pipeline and go on polling.
-      spdlog::error("reload: {}; the previous pipeline stays in use", pipeline.error().message);
-      result = fail(pipeline.error().code, pipeline.error().message);
-    }
-  }
-  writer_->enqueue(
-      make_event(storage::EventKind::reload, "", fmt::format("config {}", cfg_.source)));
-  if (alarms_) alarms_->reconfigure(cfg_, to_mono_ns(clock_->now()));
-  auto started = start_pollers(carry);
-  record_sensor_infos();
-  stop_.store(false);
-  pipeline_tick_ = clock_->now();
-  thread_ = std::thread([this] { pipeline_loop(); });
-  if (!result) return result;
-  return started;
-}
-
 void Runtime::stop() {
   if (!writer_) return;
   stop_.store(true);
@@ -556,128 +351,6 @@ bool Runtime::with_writer(const std::function<void(storage::Writer&)>& fn) {
   if (!writer_) return false;
   fn(*writer_);
   return true;
-}
-
-std::vector<SensorView> Runtime::sensors() const {
-  std::vector<SensorView> out;
-  const auto recovery = writer_ ? writer_->recovery() : storage::RecoveryReport{};
-  // After a corrupt database was replaced: a sensor without a calibration now whose
-  // calibration could not come back (no usable export, or its entries failed).
-  const auto lost = [&](const SensorView& v) {
-    if (recovery.moved_aside.empty() || v.calibration_id != 0) return false;
-    return recovery.restored_from.empty() ||
-           std::find(recovery.unrestored_sensors.begin(), recovery.unrestored_sensors.end(),
-                     v.id) != recovery.unrestored_sensors.end();
-  };
-  std::lock_guard lock(mu_);
-  for (std::size_t i = 0; i < pollers_.size(); ++i) {
-    for (const auto& st : pollers_[i]->status()) {
-      SensorView v;
-      v.id = st.id;
-      v.bus = poller_bus_[i];
-      v.state = poller::to_string(st.state);
-      v.last_error = st.last_error;
-      v.readings = st.readings;
-      v.failures = st.failures;
-      if (auto it = views_.find(st.id); it != views_.end()) v.latest = it->second.latest;
-      if (pipeline_) v.calibration_id = pipeline_->calibration_id(st.id);
-      for (const auto& c : cfg_.sensors) {
-        if (c.id == st.id) v.level = c.level;
-      }
-      v.uncalibrated_after_recovery = lost(v);
-      out.push_back(std::move(v));
-    }
-  }
-  for (const auto& c : cfg_.sensors) {  // sensors of a bus that failed to start (reload)
-    if (std::none_of(out.begin(), out.end(), [&](const SensorView& v) { return v.id == c.id; })) {
-      SensorView v{c.id, c.bus, c.level, "unsupported", "bus not polled", 0, std::nullopt, 0, 0};
-      if (pipeline_) v.calibration_id = pipeline_->calibration_id(c.id);
-      v.uncalibrated_after_recovery = lost(v);
-      out.push_back(std::move(v));
-    }
-  }
-  return out;
-}
-
-Status Runtime::set_calibration(const std::string& sensor_id,
-                                const ActiveCalibration& calibration) {
-  std::lock_guard lock(mu_);
-  if (!pipeline_) return fail(Errc::internal, "no pipeline");
-  auto st = pipeline_->set_calibration(sensor_id, calibration);
-  if (st && stored_calibrations_known_) {
-    if (calibration.id == 0)
-      stored_calibrations_.erase(sensor_id);
-    else
-      stored_calibrations_[sensor_id] = calibration;
-  }
-  return st;
-}
-
-std::optional<TowerSnapshot> Runtime::tower() const {
-  std::lock_guard lock(mu_);
-  return tower_;
-}
-
-Health Runtime::health() const {
-  Health h;
-  const MonoTime t = clock_->now();
-  const Nanos limit = Millis(opt_.stall_limit_ms);
-  for (const auto& v : sensors()) {
-    if (v.uncalibrated_after_recovery) h.uncalibrated_after_recovery.push_back(v.id);
-    ++h.sensors;
-    if (v.state == "ok")
-      ++h.ok;
-    else if (v.state == "degraded")
-      ++h.degraded;
-    else
-      ++h.faulted;
-  }
-  h.scheduler_alive = pipeline_idle_.load() || t - pipeline_tick_.load() < limit;
-  {
-    std::lock_guard lock(mu_);
-    h.clock_unsynchronised = unsynced_;
-    h.clock_unsynchronised_since_utc_ns = unsynced_since_utc_ns_;
-  }
-  {
-    std::lock_guard lock(mu_);
-    for (const auto& p : pollers_) {
-      for (const auto& st : p->status()) {
-        // A sensor long past its due time means the bus thread is not scheduling.
-        if (st.next_due != MonoTime{} && t - st.next_due > limit) h.scheduler_alive = false;
-      }
-    }
-  }
-  if (writer_) {
-    const auto st = writer_->stats();
-    h.samples_accepted = st.accepted;
-    h.samples_committed = st.committed;
-    h.samples_dropped = st.overflowed + samples_dropped_.load();
-    switch (st.state) {
-      case storage::WriterState::starting:
-        h.storage_state = "starting";
-        break;
-      case storage::WriterState::healthy:
-        h.storage_state = "healthy";
-        break;
-      case storage::WriterState::faulted:
-        h.storage_state = "faulted";
-        break;
-      case storage::WriterState::stopped:
-        h.storage_state = "stopped";
-        break;
-    }
-    if (st.state == storage::WriterState::faulted) h.storage_error = st.last_error;
-    h.writer_alive = st.state != storage::WriterState::stopped;
-    if (auto rec = writer_->recovery(); !rec.moved_aside.empty()) h.recovery = std::move(rec);
-  }
-  const std::uint64_t wb = proc_write_bytes();
-  h.write_bytes = wb >= start_write_bytes_ ? wb - start_write_bytes_ : 0;
-  const double up_s = static_cast<double>((t - start_).count()) * 1e-9;
-  if (up_s >= 1.0) h.write_bytes_per_day = static_cast<double>(h.write_bytes) * 86400.0 / up_s;
-  if (cfg_.storage.card_endurance_tbw > 0 && h.write_bytes_per_day > 0) {
-    h.card_life_years = cfg_.storage.card_endurance_tbw * 1e12 / (h.write_bytes_per_day * 365.25);
-  }
-  return h;
 }
 
 }  // namespace plumb::daemon

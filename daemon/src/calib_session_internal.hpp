@@ -17,23 +17,11 @@
 #include "calib_session.hpp"
 #include "plumb/model/field_session.hpp"
 #include "plumb/storage/reader.hpp"
+#include "reply_json.hpp"
 
 namespace plumb::daemon::calib_detail {
 
-using json = nlohmann::json;
-using protocol::ErrorCode;
-
-inline std::string dump(const json& j) {
-  return j.dump(-1, ' ', false, json::error_handler_t::replace);
-}
-inline json iso(std::int64_t utc_ns) { return storage::format_utc_ns(utc_ns); }
-
-inline std::string err(const protocol::Request& r, ErrorCode code, std::string_view message) {
-  return protocol::error_reply(r.id_json, code, message);
-}
-inline std::string ok(const protocol::Request& r, const json& result) {
-  return protocol::ok_reply(r.id_json, dump(result));
-}
+using namespace reply;
 
 // Waits for a writer answer in 50 ms slices (a stopping daemon does not wait it out).
 template <class T>

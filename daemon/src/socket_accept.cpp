@@ -77,7 +77,7 @@ void SocketServer::accept_clients() {
     auto c = std::make_unique<Client>();
     c->peer = std::move(*peer);
     c->access = access;
-    c->last_io_mono_ns = monotonic_ns();
+    c->last_io = mono_now();
     c->fd = std::move(fd);
     const int key = c->fd.get();
     epoll_event ev{};
@@ -96,9 +96,9 @@ void SocketServer::accept_clients() {
 
 void SocketServer::note_denied(const PeerCredentials& peer, const std::string& method) {
   spdlog::warn("socket: {} refused to {}", method, peer.describe());
-  const std::int64_t t = monotonic_ns();
-  if (t - denial_window_mono_ns_ > 60 * kNsPerS) {
-    denial_window_mono_ns_ = t;
+  const MonoTime t = mono_now();
+  if (t - denial_window_ > std::chrono::minutes(1)) {
+    denial_window_ = t;
     denials_in_window_ = 0;
   }
   if (++denials_in_window_ > kDenialEventsPerMinute) return;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -22,8 +23,8 @@ inline constexpr int kDenialEventsPerMinute = 20;                // more are log
 // the next reply), and freeing one asks the allocator to give memory back (malloc_trim):
 // a client that queued megabytes must not leave the daemon's RSS high after it leaves.
 inline constexpr std::size_t kKeepBufferBytes = 64 * 1024;
-inline constexpr std::int64_t kTrimPeriodNs = 1'000'000'000;  // at most one malloc_trim a second
-inline constexpr std::int64_t kIdleCheckPeriodNs = 1'000'000'000;
+inline constexpr Nanos kTrimPeriod = std::chrono::seconds(1);  // at most one malloc_trim a second
+inline constexpr Nanos kIdleCheckPeriod = std::chrono::seconds(1);
 
 // Releases a buffer's memory when it is large (std::string keeps its capacity on clear).
 inline void release_if_large(std::string& s, bool& trim_wanted) {
@@ -46,7 +47,7 @@ struct SocketServer::Client {
   std::string watch_id = "null";
   std::string watch_sensor;
   std::uint64_t watch_dropped = 0;
-  std::int64_t last_io_mono_ns = 0;  // last byte read or written, or worker answer taken
+  MonoTime last_io{};  // last byte read or written, or worker answer taken
   bool close_after_flush = false;
   // The peer shut its sending side (`nc -U`, socat, a here-document): what it sent is still
   // answered, then the connection is closed; a watcher keeps its stream until it leaves.

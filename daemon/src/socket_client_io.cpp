@@ -40,17 +40,18 @@ void SocketServer::resume_blocked_clients() {
   }
 }
 
-void SocketServer::close_idle_clients(std::int64_t now_mono_ns) {
-  const std::int64_t limit_ns = opt_.idle_timeout_ms * kNsPerMs;
+void SocketServer::close_idle_clients(MonoTime now) {
   std::vector<int> idle;
   for (const auto& [fd, c] : clients_) {
     if (c->watching || c->in_flight) continue;
-    if (now_mono_ns - c->last_io_mono_ns > limit_ns) idle.push_back(fd);
+    if (now - c->last_io > opt_.idle_timeout) idle.push_back(fd);
   }
   for (int k : idle) {
     if (auto it = clients_.find(k); it != clients_.end()) {
       spdlog::info("socket: client {} idle for {} s ({} reply bytes unread); closed",
-                   it->second->peer.describe(), opt_.idle_timeout_ms / 1000, it->second->pending());
+                   it->second->peer.describe(),
+                   std::chrono::duration_cast<std::chrono::seconds>(opt_.idle_timeout).count(),
+                   it->second->pending());
       close_client(k);
     }
   }
@@ -58,10 +59,10 @@ void SocketServer::close_idle_clients(std::int64_t now_mono_ns) {
 
 void SocketServer::give_memory_back() {
   if (!trim_wanted_) return;
-  const std::int64_t t = monotonic_ns();
-  if (t - last_trim_mono_ns_ < kTrimPeriodNs) return;
+  const MonoTime t = mono_now();
+  if (t - last_trim_ < kTrimPeriod) return;
   trim_wanted_ = false;
-  last_trim_mono_ns_ = t;
+  last_trim_ = t;
   ::malloc_trim(0);
 }
 
@@ -88,7 +89,7 @@ void SocketServer::on_readable(Client& c) {
       return;
     }
     total += static_cast<std::size_t>(r);
-    c.last_io_mono_ns = monotonic_ns();
+    c.last_io = mono_now();
     c.in.append(buf, static_cast<std::size_t>(r));
     // Oversize without a newline: refuse now and skip to the next newline, so the buffer
     // never holds more than one request's worth.
@@ -140,7 +141,7 @@ void SocketServer::flush(Client& c) {
     }
     c.out_offset += static_cast<std::size_t>(w);
     queued_bytes_ -= static_cast<std::size_t>(w);
-    c.last_io_mono_ns = monotonic_ns();
+    c.last_io = mono_now();
   }
   if (c.pending() == 0) {
     c.out.clear();

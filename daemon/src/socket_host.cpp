@@ -19,7 +19,7 @@ SocketServerOptions socket_options(const config::Config& cfg, const std::string&
   so.max_clients = static_cast<std::size_t>(cfg.socket.max_clients);
   so.reserved_admin_clients = static_cast<std::size_t>(cfg.socket.reserved_admin_clients);
   so.max_clients_per_uid = static_cast<std::size_t>(cfg.socket.max_clients_per_uid);
-  so.idle_timeout_ms = cfg.socket.idle_timeout_s * plumb::kNsPerS / plumb::kNsPerMs;
+  so.idle_timeout = std::chrono::seconds(cfg.socket.idle_timeout_s);
   return so;
 }
 
@@ -43,7 +43,7 @@ void SocketHost::follow_reload() {
         next.max_clients != so.max_clients ||
         next.reserved_admin_clients != so.reserved_admin_clients ||
         next.max_clients_per_uid != so.max_clients_per_uid ||
-        next.idle_timeout_ms != so.idle_timeout_ms) {
+        next.idle_timeout != so.idle_timeout) {
       spdlog::warn(
           "socket {}: mode, read group and connection limit changes apply when the "
           "socket path changes or at restart",

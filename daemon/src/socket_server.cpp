@@ -19,6 +19,7 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <variant>
 
 #include "plumb/daemon/runtime.hpp"
@@ -148,7 +149,7 @@ void SocketServer::reload_done(const ReloadOutcome& outcome) {
     Client& c = *it->second;
     queue(c, protocol::ok_reply(w.id_json, result));
     c.in_flight = false;
-    c.last_io_mono_ns = monotonic_ns();
+    c.last_io = mono_now();
     process_lines(c);  // its requests that waited, then flush
   }
 }
@@ -156,14 +157,15 @@ void SocketServer::reload_done(const ReloadOutcome& outcome) {
 int SocketServer::timeout_ms() const noexcept {
   const bool watchers = std::any_of(clients_.begin(), clients_.end(),
                                     [](const auto& kv) { return kv.second->watching; });
-  std::int64_t next = -1;  // monotonic ns of the next timed task, -1: none
-  auto at = [&next](std::int64_t t) { next = next < 0 ? t : std::min(next, t); };
-  if (watchers) at(next_watch_mono_ns_);
-  if (opt_.idle_timeout_ms > 0 && !clients_.empty()) at(next_idle_check_mono_ns_);
-  if (trim_wanted_) at(last_trim_mono_ns_ + kTrimPeriodNs);
-  if (next < 0) return -1;
-  const std::int64_t left = next - monotonic_ns();
-  return left <= 0 ? 0 : static_cast<int>(left / kNsPerMs + 1);
+  std::optional<MonoTime> next;  // the next timed task, if any
+  auto at = [&next](MonoTime t) { next = next ? std::min(*next, t) : t; };
+  if (watchers) at(next_watch_);
+  if (opt_.idle_timeout > Millis(0) && !clients_.empty()) at(next_idle_check_);
+  if (trim_wanted_) at(last_trim_ + kTrimPeriod);
+  if (!next) return -1;
+  const Nanos left = *next - mono_now();
+  return left <= Nanos(0) ? 0
+                          : static_cast<int>(std::chrono::duration_cast<Millis>(left).count() + 1);
 }
 
 bool SocketServer::take_reload_request() noexcept {
@@ -200,15 +202,15 @@ void SocketServer::service() {
     }
     if (events[i].events & EPOLLIN) on_readable(c);
   }
-  if (monotonic_ns() >= next_watch_mono_ns_) {
+  if (mono_now() >= next_watch_) {
     feed_watchers();
-    next_watch_mono_ns_ = monotonic_ns() + opt_.watch_period_ms * kNsPerMs;
+    next_watch_ = mono_now() + opt_.watch_period;
   }
   if (blocked_by_total_ && queued_bytes_ < opt_.max_queued_bytes_total) resume_blocked_clients();
-  const std::int64_t t = monotonic_ns();
-  if (opt_.idle_timeout_ms > 0 && t >= next_idle_check_mono_ns_) {
+  const MonoTime t = mono_now();
+  if (opt_.idle_timeout > Millis(0) && t >= next_idle_check_) {
     close_idle_clients(t);
-    next_idle_check_mono_ns_ = t + std::min(kIdleCheckPeriodNs, opt_.idle_timeout_ms * kNsPerMs);
+    next_idle_check_ = t + std::min<Nanos>(kIdleCheckPeriod, opt_.idle_timeout);
   }
   give_memory_back();
 }
@@ -332,7 +334,7 @@ void SocketServer::take_worker_answers() {
     Client& c = *it->second;
     queue(c, done.reply);
     c.in_flight = false;
-    c.last_io_mono_ns = monotonic_ns();
+    c.last_io = mono_now();
     process_lines(c);  // its requests that waited, then flush
   }
 }

@@ -50,7 +50,7 @@ struct SocketServerOptions {
   std::size_t max_clients_per_uid = 16;
   // A connection with no request, reply or watch traffic for this long is closed (0: never).
   // A watcher and a client waiting for a worker answer are not idle.
-  std::int64_t idle_timeout_ms = 600'000;
+  Millis idle_timeout{600'000};
   std::size_t max_output_bytes = 16 * 1024 * 1024;  // queued replies beyond: disconnected
   // Replies queued for all clients together: beyond, only a client with nothing queued gets
   // its next request answered (one at a time), the others wait until some drain; watch lines
@@ -59,7 +59,7 @@ struct SocketServerOptions {
   // Per client: while more than this is queued, its requests are neither answered nor read.
   std::size_t client_reply_hold_bytes = 64 * 1024;
   std::size_t watch_backlog_bytes = 256 * 1024;  // a watch line beyond this is dropped
-  std::int64_t watch_period_ms = 100;            // how often watchers are fed
+  Millis watch_period{100};                      // how often watchers are fed
   std::size_t worker_queue = 16;  // per worker lane (read, change); beyond: error busy
   std::chrono::milliseconds storage_wait{10'000};  // calib.apply/rollback: writer's answer
   // Tests: runs on a worker thread before each request it answers (e.g. to hold one).
@@ -113,7 +113,7 @@ class SocketServer {
   std::string refusal_for(const PeerCredentials& peer, PeerAccess access) const;
   // Output accounting: every queued byte goes through these (queued_bytes_).
   void queue(Client& c, std::string_view text);
-  void close_idle_clients(std::int64_t now_mono_ns);
+  void close_idle_clients(MonoTime now);
   void resume_blocked_clients();
   void give_memory_back();
 
@@ -134,16 +134,16 @@ class SocketServer {
   };
   std::vector<ReloadWaiter> reload_waiters_;  // `reload` requests not answered yet
   std::vector<std::string> access_warnings_;
-  std::int64_t next_watch_mono_ns_ = 0;
+  MonoTime next_watch_{};
   // sensor -> monotonic time of the last reading sent: readings are told apart by the
   // monotonic clock, so a wall clock stepped back does not silence watch (issue 17).
   std::map<std::string, std::int64_t> watch_last_mono_ns_;
   std::size_t queued_bytes_ = 0;
   bool blocked_by_total_ = false;  // some client waits for the total to drain
   bool trim_wanted_ = false;       // a large buffer was freed: malloc_trim at the next service
-  std::int64_t last_trim_mono_ns_ = 0;
-  std::int64_t next_idle_check_mono_ns_ = 0;
-  std::int64_t denial_window_mono_ns_ = 0;
+  MonoTime last_trim_{};
+  MonoTime next_idle_check_{};
+  MonoTime denial_window_{};
   int denials_in_window_ = 0;
 };
 

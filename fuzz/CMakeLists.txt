@@ -38,9 +38,11 @@ target_compile_options(fuzz_protocol PRIVATE -fsanitize=fuzzer,address,undefined
 target_link_options(fuzz_protocol PRIVATE -fsanitize=fuzzer,address,undefined)
 
 # The observation-file parsers plumbd runs on technicians' job files sent over the socket
-# (issue 11): model/src/gsi.cpp and model/src/observation_file.cpp, instrumented, with the one
-# helper they call (angle_to_deg in model/src/geometry.cpp); no Eigen, not all of plumb::model.
-set(PLUMB_FUZZ_OBS_SOURCES gsi.cpp observation_file.cpp geometry.cpp)
+# (issue 11): model/src/gsi*.cpp (blocks, words, block times) and model/src/observation_file.cpp,
+# instrumented, with the one helper they call (angle_to_deg in model/src/geometry.cpp); no
+# Eigen, not all of plumb::model.
+set(PLUMB_FUZZ_OBS_SOURCES gsi.cpp gsi_words.cpp gsi_block_time.cpp observation_file.cpp
+    geometry.cpp)
 list(TRANSFORM PLUMB_FUZZ_OBS_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/model/src/)
 foreach(t gsi observation_csv)
   add_executable(fuzz_${t} ${t}_fuzz.cpp ${PLUMB_FUZZ_OBS_SOURCES})

@@ -17,7 +17,7 @@ using namespace plumb::daemon;
 using namespace plumb::protocol;
 using json = nlohmann::json;
 
-// The shape of `plumbctl calib solve --json` (calib_cmd.cpp's report_json).
+// The shape of `plumbctl calib solve --json` (cli/calib/solve_report.cpp's report_json).
 json solve_doc(bool yaw_estimable) {
   return {{"file", "t.csv"},
           {"sessions", 10},

@@ -141,7 +141,9 @@ int run_calib(const CalibPlotArgs& a) {
 void register_plot_calib(CLI::App* plot, int* exit_code) {
   auto ca = std::make_shared<CalibPlotArgs>();
   CLI::App* calib = plot->add_subcommand(
-      "calib", "per-position differences and both models' residuals against measured tilt");
+      "calib",
+      "per-position differences and both models' residuals against measured tilt\n"
+      "  e.g. plumbctl plot calib --session 4 -o calib4.png");
   calib->add_option("--session", ca->session, "a calibration session on plumbd")
       ->check(CLI::PositiveNumber);
   calib->add_option("--file", ca->file, "the sessions CSV that calib solve FILE reads (offline)");

@@ -25,6 +25,7 @@
 #include "commands.hpp"
 #include "daemon_call.hpp"
 #include "daemon_client.hpp"
+#include "history_gaps.hpp"
 #include "plot_output.hpp"
 #include "plumb/plot/plplot_backend.hpp"
 #include "plumb/plot/text_chart.hpp"
@@ -40,8 +41,6 @@ using plumb::protocol::Method;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kMmPerM = 1000.0;
-// A gap of more than this many buckets in a history breaks its line (the sensor was silent).
-constexpr double kGapBuckets = 2.5;
 
 // o[key], or null when o is not an object or has no such key (never inserts).
 const json& at(const json& o, const std::string& key) {
@@ -104,10 +103,13 @@ pp::Panel history_panel(const json& r, const HistoryArgs& a, const std::string& 
   pp::Series mean{"bucket mean", {}, {}, pp::SeriesStyle::line, pp::Colour::blue, {}, {}};
   pp::Band band{"bucket min..max", {}, {}, {}, pp::Colour::blue};
   const double step_s = static_cast<double>(r.value("step_ns", std::int64_t{0})) / 1e9;
+  std::vector<double> times_s;
+  for (const auto& q : at(r, "points")) times_s.push_back(seconds(at(q, "utc_ns")));
+  const double gap_s = history_gap_limit_s(times_s, step_s);
   double last_t = kNaN;
   for (const auto& q : at(r, "points")) {
     const double t = seconds(at(q, "utc_ns"));
-    if (step_s > 0 && t - last_t > kGapBuckets * step_s) {
+    if (gap_s > 0 && t - last_t > gap_s) {
       for (auto* v : {&mean.x, &mean.y, &band.x, &band.lo, &band.hi}) v->push_back(kNaN);
     }
     last_t = t;
@@ -143,7 +145,7 @@ int run_history(const HistoryPlotArgs& h) {
   }
   const auto markers = event_markers(ev["events"]);
   pp::Figure f;
-  f.title = fmt::format("plumb history of {}: {} to {} UTC ({} points, {:g} s buckets from {})",
+  f.title = fmt::format("plumb history of {}: {} to {} UTC ({} points, {:.3g} s buckets from {})",
                         a.sensor, pp::format_utc_minutes(seconds(json(from)), false),
                         pp::format_utc_minutes(seconds(json(to)), false), r["points"].size(),
                         static_cast<double>(r.value("step_ns", std::int64_t{0})) / 1e9,
@@ -308,8 +310,10 @@ int emit_figure(pp::Figure figure, const PlotOutput& out) {
 }
 
 void register_plot(CLI::App& app, int* exit_code) {
-  CLI::App* plot = app.add_subcommand(
-      "plot", "figures from plumbd's data: -o FILE.png|FILE.svg, or a text chart");
+  CLI::App* plot =
+      app.add_subcommand("plot",
+                         "figures from plumbd's data: -o FILE.png|FILE.svg, or a text chart\n"
+                         "  e.g. plumbctl plot history L1-wit --from -6h -o l1.png");
   plot->require_subcommand(1);
   plot->footer(
       "docs/plots.md says what each figure shows. Exit codes: 0 ok, 2 usage, 3 file "
@@ -317,8 +321,10 @@ void register_plot(CLI::App& app, int* exit_code) {
       "device missing, 6 permission denied, 70 internal.");
 
   auto ha = std::make_shared<HistoryPlotArgs>();
-  CLI::App* hist = plot->add_subcommand(
-      "history", "a sensor's tilt against time: bucket means, min/max band, events");
+  CLI::App* hist =
+      plot->add_subcommand("history",
+                           "a sensor's tilt against time: bucket means, min/max band, events\n"
+                           "  e.g. plumbctl plot history L1-wit --from -6h -o l1.png");
   hist->add_option("SENSOR", ha->span.sensor, "sensor id")->required();
   hist->add_option("--from", ha->span.from, "start (forms as for history; default -1d)");
   hist->add_option("--to", ha->span.to, "end (default now)");
@@ -326,11 +332,19 @@ void register_plot(CLI::App& app, int* exit_code) {
       ->check(CLI::Range(1, 100000));
   hist->add_flag("--raw", ha->span.raw, "raw device axes x/y instead of corrected x_T/y_T");
   add_plot_output_options(hist, ha->out, true);
+  hist->footer(
+      "Each panel: the bucket means as a line, broken where the sensor was silent; the "
+      "buckets' min..max as a band (in a file a shaded area; in the text chart its two "
+      "edges, dotted, under the line, legend \u28c9\u28c9); calibration changes, sensor faults and "
+      "recoveries as markers (C, F, R in the text chart).\n" +
+      hist->get_footer());
   hist->callback([ha, exit_code] { *exit_code = run_history(*ha); });
 
   auto ta = std::make_shared<TowerPlotArgs>();
-  CLI::App* tower = plot->add_subcommand(
-      "tower", "the tower's profile: displacement against height, and the plan view");
+  CLI::App* tower =
+      plot->add_subcommand("tower",
+                           "the tower's profile: displacement against height, and the plan view\n"
+                           "  e.g. plumbctl plot tower --limit-ratio 0.0025 -o tower.svg");
   tower->add_option("--since", ta->since,
                     "the change since TIME (forms as for history) or since the stored reference");
   tower->add_option("--frame", ta->frame, "ne (north/east, default) or tower (x_T/y_T)")

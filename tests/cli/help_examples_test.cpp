@@ -49,13 +49,25 @@ TEST(PlumbctlHelp, EveryCommandHasAnExample) {
                                              "calib reprocess-status",
                                              "geodesy attitude",
                                              "geodesy observations",
-                                             "geodesy plan"};
+                                             "geodesy plan",
+                                             "plot",
+                                             "plot history",
+                                             "plot tower",
+                                             "plot calib"};
   for (const auto& c : commands) {
     const std::string h = help_of(c);
     EXPECT_NE(h.find("e.g. plumbctl " + c.substr(0, c.find(' '))), std::string::npos)
         << "plumbctl " << c << " --help:\n"
         << h;
   }
+}
+
+// plot history's help says how the text chart draws the min/max band (docs/plots.md).
+TEST(PlumbctlHelp, PlotHistorySaysHowTheBandIsDrawn) {
+  const std::string h = help_of("plot history");
+  EXPECT_NE(h.find("min..max as a band"), std::string::npos) << h;
+  EXPECT_NE(h.find("dotted, under the line, legend \u28c9\u28c9"), std::string::npos) << h;
+  EXPECT_NE(h.find("Exit codes: 0 ok"), std::string::npos) << "the plot group's footer\n" << h;
 }
 
 TEST(PlumbctlHelp, TimeOptionsListTheAcceptedForms) {

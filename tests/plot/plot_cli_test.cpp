@@ -180,6 +180,32 @@ TEST_F(PlotCli, HistoryTextChartAsWideAsColumns) {
   EXPECT_NE(r.out.find("y: x_T [deg], x: time"), std::string::npos) << r.out;
 }
 
+// A span of a few minutes at the default 1000 buckets: buckets of a few tens of ms, shorter
+// than the sensor's 200 ms poll interval, so each stored sample is a bucket of its own. The
+// mean is still drawn as a line through them (cli/history_gaps.hpp; it was broken at every
+// point, which left the file's panels empty), broken only at the 3 s silence of the fault.
+TEST_F(PlotCli, HistoryOfAShortSpanJoinsItsSamples) {
+  ASSERT_TRUE(eventually([&] {
+    const std::int64_t now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                    std::chrono::system_clock::now().time_since_epoch())
+                                    .count();
+    auto h =
+        request(sock(), "history",
+                {{"sensor", "jy"}, {"from_utc_ns", now_ns - 180'000'000'000}, {"points", 1000}});
+    return h && (*h)["ok"].get<bool>() && (*h)["result"]["points"].size() >= 40 &&
+           (*h)["result"]["step_ns"].get<std::int64_t>() < 200'000'000;
+  }));
+  const std::string svg = dir() + "/short.svg";
+  auto a =
+      plumbctl({"plot", "history", "jy", "--from", "-3m", "-o", svg, "--socket", sock()}, dir());
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  const auto s = plumb::testing::inspect_svg(svg);
+  ASSERT_EQ(s.error, "");
+  // Of the 40 or more samples at most about 15 came before the fault: a line after it joins
+  // 20 or more (the axes' and legend's lines have at most 6 points).
+  EXPECT_GE(s.max_points, 20) << plumb::testing::slurp(svg).substr(0, 4000);
+}
+
 TEST_F(PlotCli, TowerProfileWithLimitAndSinceReference) {
   const std::string svg = dir() + "/t.svg", png = dir() + "/t.png";
   CtlRun a;

@@ -2,10 +2,11 @@
 # Tests of plumbd: wiring units, the pipeline, and the real binaries end to end.
 file(GLOB PLUMB_DAEMON_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 list(REMOVE_ITEM PLUMB_DAEMON_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/calib_e2e_test.cpp)
-# Operator-facing behaviour of the real plumbd (status exit 1, a 150,000-row export, alarms.ack
+# Operator-facing behaviour of the real plumbd (status exits 0/1/2, a 150,007-row export, alarms.ack
 # waiting for its commit, alarms added by a reload): an executable of their own, so that they
 # run beside the others.
 set(PLUMB_DAEMON_OPS_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/status_degraded_test.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/status_exit_e2e_test.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/export_bulk_test.cpp ${CMAKE_CURRENT_SOURCE_DIR}/alarm_ack_commit_test.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/alarm_reload_test.cpp)
 list(REMOVE_ITEM PLUMB_DAEMON_TEST_SOURCES ${PLUMB_DAEMON_OPS_TEST_SOURCES})

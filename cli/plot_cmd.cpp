@@ -334,8 +334,8 @@ void register_plot(CLI::App& app, int* exit_code) {
   add_plot_output_options(hist, ha->out, true);
   hist->footer(
       "Each panel: the bucket means as a line, broken where the sensor was silent; the "
-      "buckets' min..max as a band (in a file a shaded area; in the text chart its two "
-      "edges, dotted, under the line, legend \u28c9\u28c9); calibration changes, sensor faults and "
+      "buckets' min..max as a band behind it (in a file a shaded area; in the text chart the "
+      "cells it covers shaded \u2591, legend \u2591\u2591); calibration changes, sensor faults and "
       "recoveries as markers (C, F, R in the text chart).\n" +
       hist->get_footer());
   hist->callback([ha, exit_code] { *exit_code = run_history(*ha); });

@@ -10,9 +10,11 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
-#include <ctime>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "plumb/time_text.hpp"
 
 namespace plumb::plot {
 namespace {
@@ -54,22 +56,13 @@ int decimals_for(double span) {
   return std::clamp(static_cast<int>(std::ceil(-std::log10(span))) + 2, 0, 6);
 }
 
-// UTC as [YYYY-MM-DD ]HH:MM[:SS] (literal formats: -Wformat-nonliteral).
+// UTC as [YYYY-MM-DD ]HH:MM[:SS], cut from plumb's one table formatter (plumb/time_text.hpp:
+// "2026-12-17 21:40:00Z"), t_s rounded down to its second.
 std::string utc(double t_s, bool date, bool seconds) {
-  const auto t = static_cast<std::time_t>(std::floor(t_s));
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[40];
-  if (date && seconds) {
-    std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S", &tm);
-  } else if (date) {
-    std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M", &tm);
-  } else if (seconds) {
-    std::strftime(buf, sizeof buf, "%H:%M:%S", &tm);
-  } else {
-    std::strftime(buf, sizeof buf, "%H:%M", &tm);
-  }
-  return buf;
+  const std::string full = plumb::format_table_utc(static_cast<std::int64_t>(std::floor(t_s)) *
+                                                   static_cast<std::int64_t>(1'000'000'000));
+  const std::size_t len = seconds ? 8 : 5;  // "HH:MM:SS" or "HH:MM" after "YYYY-MM-DD "
+  return date ? full.substr(0, 11 + len) : full.substr(11, len);
 }
 
 std::string value_label(const Axis& a, double v, const Range& r, bool right_end) {
@@ -82,18 +75,22 @@ std::string value_label(const Axis& a, double v, const Range& r, bool right_end)
   return fmt::format("{:.{}f}", v, decimals_for(r.max - r.min));
 }
 
-// How a polyline is dotted: every dot, two on two off (dashed series: limits, references),
-// one on one off (the edges of a band).
-enum class Pattern : std::uint8_t { solid, dashed, dotted };
+// How a polyline is dotted: every dot, or two on two off (dashed series: limits, references).
+enum class Pattern : std::uint8_t { solid, dashed };
 
-// A grid of cells, each either braille dots or one symbol character.
+// The light shade (U+2591) of a cell inside a band with nothing drawn on it.
+constexpr const char* kShade = "\u2591";
+
+// A grid of cells, each braille dots, one symbol character, a band's shade or blank (in that
+// order of precedence: the series are drawn over the bands).
 class Canvas {
  public:
   Canvas(int cols, int rows)
       : cols_(cols),
         rows_(rows),
         bits_(static_cast<std::size_t>(cols * rows), 0u),
-        symbol_(static_cast<std::size_t>(cols * rows), '\0') {}
+        symbol_(static_cast<std::size_t>(cols * rows), '\0'),
+        shaded_(static_cast<std::size_t>(cols * rows), false) {}
   [[nodiscard]] int dot_cols() const { return cols_ * 2; }
   [[nodiscard]] int dot_rows() const { return rows_ * 4; }
   void dot(int dx, int dy) {
@@ -106,9 +103,7 @@ class Canvas {
     const int sx = x0 < x1 ? 1 : -1, sy = y0 < y1 ? 1 : -1;
     int err = dx + dy, step = 0;
     for (;;) {
-      const bool on = pattern == Pattern::solid    ? true
-                      : pattern == Pattern::dashed ? step % 4 < 2
-                                                   : step % 2 == 0;
+      const bool on = pattern == Pattern::solid || step % 4 < 2;
       if (on) dot(x0, y0);
       ++step;
       if (x0 == x1 && y0 == y1) break;
@@ -123,6 +118,15 @@ class Canvas {
       }
     }
   }
+  // Shades the cells of dot column dx from dot row `top` down to `bottom` (either may lie
+  // beyond the grid: the part inside is shaded).
+  void shade(int dx, int top, int bottom) {
+    if (top > bottom) std::swap(top, bottom);
+    if (dx < 0 || dx >= dot_cols() || bottom < 0 || top >= dot_rows()) return;
+    top = std::max(top, 0);
+    bottom = std::min(bottom, dot_rows() - 1);
+    for (int r = top / 4; r <= bottom / 4; ++r) shaded_[index(dx / 2, r)] = true;
+  }
   void symbol(int dx, int dy, char c) {
     if (dx < 0 || dy < 0 || dx >= dot_cols() || dy >= dot_rows()) return;
     symbol_[index(dx / 2, dy / 4)] = c;
@@ -135,6 +139,8 @@ class Canvas {
         s += symbol_[i];
       } else if (bits_[i] != 0) {
         s += braille(bits_[i]);
+      } else if (shaded_[i]) {
+        s += kShade;
       } else {
         s += ' ';
       }
@@ -150,6 +156,7 @@ class Canvas {
   int cols_, rows_;
   std::vector<unsigned> bits_;
   std::vector<char> symbol_;
+  std::vector<bool> shaded_;
 };
 
 // Position of v in [0, n - 1] dots along a range (rounded); `flip` for y (top row 0).
@@ -184,8 +191,39 @@ void polyline(Canvas& cv, const std::vector<double>& x, const std::vector<double
   }
 }
 
-// A band's legend glyph: the dots of a cell's top and bottom rows, an upper and a lower edge.
-std::string band_glyph() { return braille(0xC9) + braille(0xC9); }  // ⣉⣉
+// A band: in every dot column between two consecutive finite points (x, lo, hi), the cells
+// from the interpolated hi down to the interpolated lo are shaded; a non-finite value breaks
+// it, and a point with no finite neighbour shades its own column.
+void band_fill(Canvas& cv, const Band& b, const Range& xr, const Range& yr) {
+  const std::size_t n = std::min({b.x.size(), b.lo.size(), b.hi.size()});
+  auto row_of = [&](double v) { return to_dot(v, yr, cv.dot_rows(), true); };
+  bool have_prev = false;
+  int px = 0;
+  double plo = 0.0, phi = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(b.x[i]) || !std::isfinite(b.lo[i]) || !std::isfinite(b.hi[i])) {
+      have_prev = false;
+      continue;
+    }
+    const int dx = to_dot(b.x[i], xr, cv.dot_cols(), false);
+    if (!have_prev || dx == px) {
+      cv.shade(dx, row_of(b.hi[i]), row_of(b.lo[i]));
+    } else {
+      const int step = dx > px ? 1 : -1;
+      for (int d = px; d != dx + step; d += step) {
+        const double f = static_cast<double>(d - px) / static_cast<double>(dx - px);
+        cv.shade(d, row_of(phi + f * (b.hi[i] - phi)), row_of(plo + f * (b.lo[i] - plo)));
+      }
+    }
+    px = dx;
+    plo = b.lo[i];
+    phi = b.hi[i];
+    have_prev = true;
+  }
+}
+
+// A band's legend glyph: two shaded cells.
+std::string band_glyph() { return std::string(kShade) + kShade; }  // ░░
 
 std::string legend_glyph(const Series& s) {
   if (s.style == SeriesStyle::points) return std::string(1, symbol_char(s.symbol));
@@ -238,12 +276,8 @@ void render_panel(const Panel& p, int width, int rows, std::string& out) {
     cols = std::min(cols, 2 * rows);
   }
   Canvas cv(cols, rows);
-  // Bands first (under the series): the lower and the upper edge of each, dotted (docs/plots.md
-  // "Text charts").
-  for (const auto& b : p.bands) {
-    polyline(cv, b.x, b.lo, xr, yr, Pattern::dotted);
-    polyline(cv, b.x, b.hi, xr, yr, Pattern::dotted);
-  }
+  // Bands shade their cells; the series are drawn over them (docs/plots.md "On a terminal").
+  for (const auto& b : p.bands) band_fill(cv, b, xr, yr);
   for (const auto& s : p.series) {
     const std::size_t n = std::min(s.x.size(), s.y.size());
     const bool lines = s.style != SeriesStyle::points;

@@ -66,7 +66,7 @@ TEST(PlumbctlHelp, EveryCommandHasAnExample) {
 TEST(PlumbctlHelp, PlotHistorySaysHowTheBandIsDrawn) {
   const std::string h = help_of("plot history");
   EXPECT_NE(h.find("min..max as a band"), std::string::npos) << h;
-  EXPECT_NE(h.find("dotted, under the line, legend \u28c9\u28c9"), std::string::npos) << h;
+  EXPECT_NE(h.find("cells it covers shaded \u2591, legend \u2591\u2591"), std::string::npos) << h;
   EXPECT_NE(h.find("Exit codes: 0 ok"), std::string::npos) << "the plot group's footer\n" << h;
 }
 

@@ -178,6 +178,10 @@ TEST_F(PlotCli, HistoryTextChartAsWideAsColumns) {
   EXPECT_NE(markers.find('F'), std::string::npos) << r.out;
   EXPECT_NE(markers.find('R'), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("y: x_T [deg], x: time"), std::string::npos) << r.out;
+  // The bucket min..max band, shaded behind the mean (docs/plots.md "On a terminal").
+  EXPECT_NE(r.out.find("  \u2591\u2591 bucket min..max  \u2824\u2824 bucket mean"),
+            std::string::npos)
+      << r.out;
 }
 
 // A span of a few minutes at the default 1000 buckets: buckets of a few tens of ms, shorter

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// Issue 13: the terminal chart draws a panel's bands (the rollups' min..max) as their two
-// edges, dotted, under the series, with a legend entry (text_chart.hpp, docs/plots.md "On a
+// Issue 13: the terminal chart draws a panel's bands (the rollups' min..max) as shaded cells
+// (U+2591) behind the series, with a legend entry (text_chart.hpp, docs/plots.md "On a
 // terminal"), character for character.
 #include <gtest/gtest.h>
 
@@ -18,6 +18,8 @@ using namespace plumb::plot;
 using plumb::plot::test::rep;
 using plumb::plot::test::unit_chart_40x4;
 
+const std::string kShade = "\u2591";
+
 Panel unit_panel() {
   Panel p;
   p.title = "band";
@@ -27,11 +29,10 @@ Panel unit_panel() {
 }
 
 // 40 columns: margin 5 ("1.00" and a space), the axis, 34 columns = 68 x 16 dots in 4 rows.
-// The band 0..1 over the whole span: its max on dot row 0, its min on dot row 15, each a dot
-// in every other dot column (0, 2, .., 66), the left column of every cell: bit 0x01 (top row
-// of a cell) = U+2801, bit 0x40 (bottom row) = U+2840. The mean at 0.5 is dot row
-// round(7.5) = 8, the top dots of text row 2 in both columns: 0x01 | 0x08 = U+2809.
-TEST(TextChartBand, EdgesDottedUnderTheSeriesWithALegendEntry) {
+// The band 0..1 over the whole span covers every cell. The mean at 0.5 is dot row
+// round(7.5) = 8, the top dots of text row 2 in both columns of each cell: 0x01 | 0x08 =
+// U+2809, drawn over the shade; every other cell is shaded.
+TEST(TextChartBand, ShadedBehindTheSeriesWithALegendEntry) {
   Figure f;
   Panel p = unit_panel();
   p.bands.push_back({"min..max", {0.0, 1.0}, {0.0, 0.0}, {1.0, 1.0}, Colour::blue});
@@ -39,29 +40,51 @@ TEST(TextChartBand, EdgesDottedUnderTheSeriesWithALegendEntry) {
   f.panels.push_back(p);
   const std::string expected =
       unit_chart_40x4("band\n  y: y [deg], x: x [s]\n",
-                      {rep("\u2801", 34), rep(" ", 34), rep("\u2809", 34), rep("\u2840", 34)},
-                      "  \u28c9\u28c9 min..max  \u2824\u2824 mean\n");
+                      {rep(kShade, 34), rep(kShade, 34), rep("\u2809", 34), rep(kShade, 34)},
+                      "  " + kShade + kShade + " min..max  \u2824\u2824 mean\n");
   EXPECT_EQ(render_text(f, 40, 4), expected);
 }
 
-// A NaN breaks an edge as it breaks a line: the min's two ends are lone dots, (0, 15) in the
-// first cell (0x40) and (67, 15) in the last (its right column: 0x80); the max, unbroken,
-// is dotted across (0.5 is dot column 34, even, so the dots stay on the even columns).
-TEST(TextChartBand, NanBreaksAnEdge) {
+// A band narrower than the chart shades only the rows it reaches: 0.25..0.75 is dot rows
+// round(0.25 x 15) = 4 (text row 1) to round(0.75 x 15) = 11 (text row 2). Between two points
+// it is interpolated dot column by dot column: from 0.25..0.75 at x = 0 to 0..1 at x = 1.
+TEST(TextChartBand, ShadesOnlyTheRowsItReachesInterpolatedBetweenPoints) {
+  Figure f;
+  Panel p = unit_panel();
+  p.bands.push_back({"", {0.0, 1.0}, {0.25, 0.25}, {0.75, 0.75}, Colour::blue});
+  f.panels.push_back(p);
+  EXPECT_EQ(render_text(f, 40, 4),
+            unit_chart_40x4("band\n  y: y [deg], x: x [s]\n",
+                            {rep(" ", 34), rep(kShade, 34), rep(kShade, 34), rep(" ", 34)}, ""));
+  f.panels[0].bands[0] = {"", {0.0, 1.0}, {0.25, 0.0}, {0.75, 1.0}, Colour::blue};
+  const std::string out = render_text(f, 40, 4);
+  std::string top = out.substr(out.find("1.00 \u2524") + std::string("1.00 \u2524").size());
+  top = top.substr(0, top.find('\n'));
+  std::string bottom = out.substr(out.find("0.00 \u2524") + std::string("0.00 \u2524").size());
+  bottom = bottom.substr(0, bottom.find('\n'));
+  // hi(x) = 0.75 + 0.25 x reaches dot row 3 (y >= 0.7667) from x = 0.0667 (dot column 4.5);
+  // lo(x) = 0.25 - 0.25 x reaches dot row 12 (y <= 0.2333) from the same x.
+  EXPECT_EQ(top, rep(" ", 2) + rep(kShade, 32)) << out;
+  EXPECT_EQ(bottom, rep(" ", 2) + rep(kShade, 32)) << out;
+}
+
+// A NaN breaks a band as it breaks a line: its two ends have no finite neighbour and shade
+// their own columns only, dot column 0 (cell 0) and 67 (cell 33).
+TEST(TextChartBand, NanBreaksABand) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   Figure f;
   Panel p = unit_panel();
   p.bands.push_back({"min..max", {0.0, 0.5, 1.0}, {0.0, nan, 0.0}, {1.0, 1.0, 1.0}, Colour::blue});
   f.panels.push_back(p);
-  const std::string expected = unit_chart_40x4(
-      "band\n  y: y [deg], x: x [s]\n",
-      {rep("\u2801", 34), rep(" ", 34), rep(" ", 34), "\u2840" + rep(" ", 32) + "\u2880"},
-      "  \u28c9\u28c9 min..max\n");
+  const std::string edge = kShade + rep(" ", 32) + kShade;
+  const std::string expected =
+      unit_chart_40x4("band\n  y: y [deg], x: x [s]\n", {edge, edge, edge, edge},
+                      "  " + kShade + kShade + " min..max\n");
   EXPECT_EQ(render_text(f, 40, 4), expected);
 }
 
-// Without fixed ends the band's min and max set the y range (axis_range), so the edges are
-// the chart's top and bottom rows.
+// Without fixed ends the band's min and max set the y range (axis_range), so the band
+// reaches the chart's top and bottom rows.
 TEST(TextChartBand, BandWidensTheRangeToItsEdges) {
   Figure f;
   Panel p;
@@ -72,10 +95,11 @@ TEST(TextChartBand, BandWidensTheRangeToItsEdges) {
   f.panels.push_back(p);
   const std::string out = render_text(f, 40, 4);
   // The range is -1.1..1.1 (5 % of the span each end): labels "1.10" and "-1.10".
-  EXPECT_NE(out.find(" 1.10 \u2524"), std::string::npos) << out;
-  EXPECT_NE(out.find("-1.10 \u2524"), std::string::npos) << out;
-  EXPECT_EQ(out.find("\u28c9"), std::string::npos) << "an unnamed band has no legend entry\n"
-                                                   << out;
+  EXPECT_NE(out.find(" 1.10 \u2524" + kShade), std::string::npos) << out;
+  EXPECT_NE(out.find("-1.10 \u2524" + kShade), std::string::npos) << out;
+  EXPECT_EQ(out.find("  " + kShade + kShade + " "), std::string::npos)
+      << "an unnamed band has no legend entry\n"
+      << out;
 }
 
 }  // namespace

@@ -7,9 +7,9 @@
 // series and an ASCII symbol per point for point series (o x + # *, figure.hpp Symbol), the
 // y range's ends written at the left, an axis line, a row with the letter of each marker
 // (C calibration, F fault, R recovery) under its time, the x range's ends, and a legend.
-// A band (the rollups' min..max) is drawn as its lower and upper edge, dotted (one braille
-// dot in two), under the series, with "⣉⣉ name" in the legend. The ranges are axis_range()'s,
-// the same as a PNG/SVG of the figure shows.
+// A band (the rollups' min..max) shades the cells it covers with U+2591 (light shade) behind
+// the series, which are drawn over it, with "░░ name" in the legend. The ranges are
+// axis_range()'s, the same as a PNG/SVG of the figure shows.
 #pragma once
 
 #include <string>

@@ -125,6 +125,14 @@ TEST(PlotCalibSession, RigSessionPlotsAsPngSvgAndText) {
   ASSERT_EQ(t.exit_code, 0) << t.err;
   EXPECT_NE(t.out.find("o difference geodetic - measured"), std::string::npos) << t.out;
   EXPECT_NE(t.out.find("session " + id + " of cal1"), std::string::npos) << t.out;
+  // The first panel's x range (measured roll) under its axis: its left end is the lowest
+  // measured tilt less 5 % of the span, about -3 deg as on the SVG's axes.
+  const auto axis = t.out.find("\u2514");
+  ASSERT_NE(axis, std::string::npos) << t.out;
+  const auto ends = t.out.find('\n', axis) + 1;
+  const double x_left = std::strtod(t.out.c_str() + ends, nullptr);
+  EXPECT_LE(x_left, -2.0) << t.out;
+  EXPECT_GT(x_left, -5.0) << t.out;
 
   // A session that does not exist: the daemon's not_found, plumbctl exit 2.
   auto missing = ctl(dir, "plot calib --session 999 -o '" + dir / "x.png" + "'");

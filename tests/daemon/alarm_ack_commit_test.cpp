@@ -4,6 +4,8 @@
 // polling plumbsim. An ok reply means the row and the event are in the database when it
 // arrives; with the database's write lock held elsewhere (a stalled disk) the reply is
 // storage_timeout, the alarm is acknowledged in memory, and the row lands once the lock goes.
+// And an ok reply survives a SIGKILL of plumbd right after it: restarted, the alarm is still
+// acknowledged, by the same peer with the same reason.
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
@@ -119,6 +121,24 @@ TEST(AlarmAckCommit, OkReplyMeansStoredAndAStalledDiskGivesStorageTimeout) {
       << d.log();
   EXPECT_TRUE(eventually([&] { return stored_acks(d, "tilt-b") == 1; }));
   EXPECT_EQ(state_of(d, "tilt-b"), "acknowledged");
+}
+
+TEST(AlarmAckCommit, AnOkReplySurvivesASigkillRightAfterIt) {
+  Daemon d(kAlarms);
+  ASSERT_TRUE(d.ready()) << d.log();
+  ASSERT_TRUE(eventually([&] { return state_of(d, "tilt-a") == "alarm"; }))
+      << request(d.socket(), "alarms")->dump() << "\n"
+      << d.log();
+  auto a = request(d.socket(), "alarms.ack", {{"id", "tilt-a"}, {"reason", "kill test"}}, 30s);
+  ASSERT_TRUE(a && (*a)["ok"].get<bool>()) << (a ? a->dump() : "no reply");
+  // No orderly stop, no writer flush: only what was committed before the reply is there.
+  ASSERT_TRUE(d.kill_and_restart()) << d.log();
+  const auto listed = listed_alarm(d.socket(), "tilt-a");
+  ASSERT_TRUE(listed) << request(d.socket(), "alarms")->dump();
+  EXPECT_EQ((*listed)["state"], "acknowledged") << listed->dump();
+  EXPECT_EQ((*listed)["reason"], "kill test") << listed->dump();
+  EXPECT_EQ((*listed)["acknowledged_by"], (*a)["result"]["acknowledged_by"]) << listed->dump();
+  EXPECT_EQ(stored_acks(d, "tilt-a"), 1);
 }
 
 }  // namespace

@@ -51,6 +51,7 @@ void UplinkService::load_cursors() {
                    (*c)->key_sub);
     }
   }
+  hold_if_clock_behind_store(*r);
 }
 
 std::optional<Key> UplinkService::samples_head(storage::Reader& r) {

@@ -73,6 +73,10 @@ class UplinkService {
 
   // uplink_clock.cpp: a step of the wall clock back (docs/uplink.md "Clock steps")
   void check_clock_step();
+  // At start: the wall clock behind the newest stored row (a step back while plumbd was not
+  // running) holds the samples and tower streams as a step seen now would.
+  void hold_if_clock_behind_store(storage::Reader& r);
+  [[nodiscard]] std::int64_t step_margin_ns() const;
 
   // uplink_pump.cpp: streams
   void load_cursors();

@@ -60,6 +60,13 @@ class Daemon {
     start_daemon();
     return ready_;
   }
+  // Starts plumbd again after stop() (the test changes something in between); true when it
+  // is ready.
+  bool start() {
+    if (daemon_) return false;
+    start_daemon();
+    return ready_;
+  }
   // SIGKILL of plumbd (no orderly stop) and a start on the same configuration and database;
   // true when it is ready again.
   bool kill_and_restart() {

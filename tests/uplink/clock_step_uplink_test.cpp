@@ -4,7 +4,9 @@
 // (tests/daemon/clock_shift_shim.cpp) while it publishes to the real mosquitto: the rows it
 // stores after the step sort before keys it had already read. The streams are held at a
 // cursor before the step, and once the clock has passed what was read they are sent again
-// from there: every stored sample arrives (some twice: duplicates by key).
+// from there: every stored sample arrives (some twice: duplicates by key). And the same step
+// taken while plumbd is stopped: started again with its clock behind the stored cursor, the
+// samples it stamps before that cursor arrive too.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -14,6 +16,7 @@
 
 #include "broker_fixture.hpp"
 #include "daemon_fixture.hpp"
+#include "plumb/time.hpp"
 #include "uplink_test_util.hpp"
 
 namespace {
@@ -28,6 +31,37 @@ void set_shift(const std::string& path, long seconds) {
   const std::string tmp = path + ".tmp";
   std::ofstream(tmp) << seconds << "\n";
   std::rename(tmp.c_str(), path.c_str());
+}
+
+// The stored cursor of the samples stream (sqlite3 CLI), 0 when there is none.
+std::int64_t stored_samples_cursor(const Daemon& d) {
+  const std::string out = d.dir() / "cursor.txt";
+  std::system(("sqlite3 -cmd '.timeout 5000' '" + d.dir() / "state/plumb.db" +
+               "' \"SELECT key_utc_ns FROM uplink_cursors WHERE stream = 'samples'\" > '" + out +
+               "'")
+                  .c_str());
+  std::ifstream in(out);
+  std::int64_t c = 0;
+  in >> c;
+  return c;
+}
+
+// Every stored sample up to 2 s before the newest has arrived (after deduplication).
+bool all_stored_arrived(const Daemon& d, const Broker& b, std::size_t* missing,
+                        std::size_t* checked) {
+  const auto stored = stored_samples(d);
+  if (stored.empty()) return false;
+  bool in_order = true;
+  const auto got = first_arrivals(b, &in_order);
+  std::set<std::int64_t> u;
+  if (!got.empty()) u.insert(got.begin()->second.begin(), got.begin()->second.end());
+  *missing = *checked = 0;
+  for (auto t : stored) {
+    if (t >= stored.back() - 2'000'000'000) continue;
+    ++*checked;
+    *missing += u.count(t) == 0;
+  }
+  return *missing == 0;
 }
 
 // The broker and its subscriber are started by the fixture.
@@ -84,6 +118,51 @@ TEST_F(UplinkClockStep, SamplesStampedAfterAStepBackAreSent) {
   std::fprintf(stderr, "uplink clock step: %zu stored samples checked, %zu seconds stamped twice\n",
                stored_n, after_step);
   EXPECT_GT(after_step, 5u) << "the step did not make rows stamped in already-read time";
+  ASSERT_EQ(d.stop(), 0);
+}
+
+TEST_F(UplinkClockStep, SamplesStampedBehindTheCursorAfterAStepWhileStoppedAreSent) {
+  TempDir shift_dir;
+  const std::string shift = shift_dir / "shift";
+  set_shift(shift, 0);
+  Daemon d(uplink_section(broker_), {{"LD_PRELOAD", PLUMB_CLOCK_SHIFT_SHIM},
+                                     {"PLUMB_CLOCK_SHIFT_FILE", shift},
+                                     {"ASAN_OPTIONS", "verify_asan_link_order=0"}});
+  ASSERT_TRUE(d.ready()) << d.log();
+  ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["state"] == "connected"; }, 20s))
+      << status(d).dump() << d.log();
+  // Publishing until the acknowledged cursor covers more than the step: then the rows of the
+  // restarted daemon's first seconds are stamped behind it.
+  const std::int64_t first = plumb::utc_ns();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        return status(d)["uplink"].value("cursor_utc_ns", std::int64_t{0}) >
+               first + (kStepBackS / 2 + 2) * 1'000'000'000;
+      },
+      30s))
+      << status(d).dump();
+  ASSERT_EQ(d.stop(), 0);  // an orderly stop stores the cursor
+  const std::int64_t cursor = stored_samples_cursor(d);
+  const auto before = stored_samples(d);
+  ASSERT_FALSE(before.empty());
+  ASSERT_GT(cursor, before.front());
+  // The step back, while plumbd is not running: at its start the clock is behind the cursor.
+  set_shift(shift, -kStepBackS);
+  ASSERT_TRUE(d.start()) << d.log();
+  ASSERT_TRUE(wait_for_text(d.dir() / "d.err", "is behind the newest stored row", 10s)) << d.log();
+  ASSERT_TRUE(wait_for_text(d.dir() / "d.err", "the clock is past the step", 40s)) << d.log();
+  std::size_t missing = 0, checked = 0;
+  ASSERT_TRUE(wait_until([&] { return all_stored_arrived(d, broker_, &missing, &checked); }, 30s))
+      << missing << " of " << checked << " stored samples never arrived\n"
+      << d.log();
+  // The rows the restarted plumbd stamped behind the stored cursor: stored, and so (above)
+  // arrived. At 200 ms polling, 12 s back from about 1 s after the stop: some 50.
+  const std::set<std::int64_t> old(before.begin(), before.end());
+  std::size_t behind = 0;
+  for (auto t : stored_samples(d)) behind += old.count(t) == 0 && t <= cursor;
+  EXPECT_GT(behind, 10u) << "the restart did not stamp rows behind the cursor";
+  std::fprintf(stderr, "uplink step while stopped: %zu samples stamped behind the cursor\n",
+               behind);
   ASSERT_EQ(d.stop(), 0);
 }
 

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // The uplink against the real Debian mosquitto (TLS from a CA made here, a password file):
-// an outage loses nothing, a SIGKILL during the backlog loses nothing, wrong credentials back
-// off, alarms are retained (docs/uplink.md "Tests"). Skipped when /usr/sbin/mosquitto is
-// absent.
+// a SIGKILL during the backlog loses nothing (and the broker sends the last will), wrong
+// credentials back off (docs/uplink.md "Tests"; the outage and the retained alarms are
+// outage_span_test.cpp's). Skipped when /usr/sbin/mosquitto is absent.
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
@@ -22,89 +22,6 @@ using nlohmann::json;
 
 using namespace plumb::testing::uplink;  // uplink_test_util.hpp
 using UplinkBroker = BrokerTest;
-
-TEST_F(UplinkBroker, AnOutageOfTheBrokerLosesNoSampleAndAlarmsAreRetained) {
-  Daemon d(uplink_section(broker_, broker_.path("gateway.pw")));
-  ASSERT_TRUE(d.ready()) << d.log();
-  ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["state"] == "connected"; }, 20s))
-      << status(d).dump() << d.log();
-  // An alarm event as the alarms code stores it (kind text, JSON detail), and one whose
-  // detail is not JSON: both on .../event, only the first retained on .../alarm/<id>.
-  const std::string db = d.dir() / "state/plumb.db";
-  ASSERT_EQ(
-      std::system(
-          ("sqlite3 -cmd '.timeout 5000' '" + db +
-           "' \"INSERT INTO events(utc_ns, mono_ns, kind, sensor, detail) "
-           "VALUES(1766500000000000000, 1, 'alarm_raised', 'jy', "
-           "'{\\\"id\\\":\\\"tilt-L1\\\",\\\"kind\\\":\\\"tilt\\\",\\\"state\\\":\\\"raised\\\","
-           "\\\"previous_state\\\":\\\"clear\\\",\\\"value\\\":0.31,\\\"limit\\\":0.3,\\\"unit\\\":"
-           "\\\"deg\\\"}'), "
-           "(1766500000000000001, 2, 'alarm_raised', 'jy', 'not json')\"")
-              .c_str()),
-      0);
-  std::this_thread::sleep_for(5s);  // publishing: the span before the outage
-  broker_.stop();
-  ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["state"] != "connected"; }, 10s));
-  std::this_thread::sleep_for(8s);  // the outage: samples go on being stored
-  const auto during = status(d)["uplink"];
-  EXPECT_TRUE(during["state"] == "backoff" || during["state"] == "connecting") << during.dump();
-  EXPECT_GT(during["next_attempt_utc_ns"].get<std::int64_t>(), 0);
-  ASSERT_TRUE(broker_.start());
-  ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["state"] == "connected"; }, 15s))
-      << status(d).dump();
-  std::this_thread::sleep_for(4s);  // the live span after the outage
-  // Everything stored up to 2 s ago (beyond the settle window and the 1 s durability window)
-  // has arrived: before, during and after the outage, no gap.
-  const std::int64_t t_check = plumb::utc_ns() - 2'000'000'000;
-  std::size_t missing = 0, stored_before = 0;
-  const auto count_missing = [&] {
-    const auto stored = stored_samples(d);
-    const auto got = received_samples(broker_);
-    std::set<std::int64_t> u;
-    if (!got.empty()) u.insert(got.begin()->second.begin(), got.begin()->second.end());
-    missing = 0;
-    stored_before = 0;
-    for (auto t : stored) {
-      if (t >= t_check) continue;
-      ++stored_before;
-      missing += u.count(t) == 0;
-    }
-    return missing == 0;
-  };
-  EXPECT_TRUE(wait_until(count_missing, 20s)) << missing << " of " << stored_before << " missing";
-  EXPECT_GT(stored_before, 60u) << "5 s + 8 s + 4 s at 200 ms";
-  ASSERT_EQ(d.stop(), 0);
-  // Messages: each in order; the JSON Schema of docs/uplink.schema.json holds for all.
-  bool alarm = false, plain_event = false, alarm_topic_for_non_json = false, online = false;
-  for (const auto& [topic, j] : broker_.received()) {
-    if (j.contains("samples")) {
-      for (std::size_t i = 1; i < j["samples"].size(); ++i)
-        EXPECT_LT(j["samples"][i - 1]["utc_ns"], j["samples"][i]["utc_ns"]);
-    }
-    if (topic == "plumb/v1/limits/alarm/tilt-L1") alarm = j["state"] == "raised";
-    if (topic.find("/alarm/") != std::string::npos && topic != "plumb/v1/limits/alarm/tilt-L1")
-      alarm_topic_for_non_json = true;
-    if (topic == "plumb/v1/limits/event") {
-      for (const auto& e : j["events"]) plain_event |= e["detail"] == "not json";
-    }
-    if (topic == "plumb/v1/limits/status") online |= j["state"] == "online";
-  }
-  EXPECT_TRUE(alarm);
-  EXPECT_TRUE(plain_event);
-  EXPECT_FALSE(alarm_topic_for_non_json);
-  EXPECT_TRUE(online);
-  const std::string cmd = std::string("python3 '") + PLUMB_SOURCE_DIR +
-                          "/tests/uplink/validate_payloads.py' '" + PLUMB_SOURCE_DIR +
-                          "/docs/uplink.schema.json' '" + broker_.received_path() + "' --min 20";
-  EXPECT_EQ(std::system(cmd.c_str()), 0);
-  // The retained alarm is there for a client that subscribes later.
-  const std::string late = broker_.path("late.txt");
-  std::system(fmt::format("timeout 5 mosquitto_sub -h 127.0.0.1 -p {} --cafile '{}' -u sub -P "
-                          "sub-secret -t 'plumb/v1/limits/alarm/#' -C 1 -W 4 > '{}'",
-                          broker_.port(), broker_.ca(), late)
-                  .c_str());
-  EXPECT_NE(read_file(late).find("tilt-L1"), std::string::npos);
-}
 
 TEST_F(UplinkBroker, SigkillDuringTheBacklogLosesNothing) {
   broker_.stop();  // a backlog builds while the broker is away
@@ -147,6 +64,18 @@ TEST_F(UplinkBroker, SigkillDuringTheBacklogLosesNothing) {
   // 3 s of sending at most, and the window of 4 messages.
   EXPECT_LE(duplicates, static_cast<std::size_t>(3 * 10 + 4 * 2)) << duplicates;
   RecordProperty("duplicates", static_cast<int>(duplicates));
+  // The last will: the broker published "offline" for the killed gateway (retained), and the
+  // restarted one "online" after it.
+  bool will = false, online_after = false;
+  for (const auto& [topic, j] : broker_.received()) {
+    if (topic != "plumb/v1/limits/status") continue;
+    if (j["state"] == "offline" && j.value("reason", std::string()) == "connection lost")
+      will = true;
+    else if (will && j["state"] == "online")
+      online_after = true;
+  }
+  EXPECT_TRUE(will) << "no last will after the SIGKILL";
+  EXPECT_TRUE(online_after);
 }
 
 TEST_F(UplinkBroker, WrongCredentialsGiveAClearStatusAnEventAndABackOff) {

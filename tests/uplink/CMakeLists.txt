@@ -10,8 +10,9 @@ add_test(NAME uplink.payload_schema
 set_tests_properties(uplink.payload_schema PROPERTIES DEPENDS
                      "UplinkPayload.ExamplesForTheSchemaCheck" WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 
-plumb_add_gtest(plumb_uplink_broker_tests SOURCES broker_test.cpp fake_broker_test.cpp
-                LIBS plumb::core nlohmann_json::nlohmann_json fmt::fmt plumb::test_support)
+plumb_add_gtest(plumb_uplink_broker_tests SOURCES broker_test.cpp fake_broker_test.cpp protocol_rate_test.cpp
+                gap_event_test.cpp client_cert_test.cpp
+                LIBS plumb::core plumb::storage nlohmann_json::nlohmann_json fmt::fmt plumb::test_support)
 target_compile_definitions(plumb_uplink_broker_tests PRIVATE PLUMBD_PATH="$<TARGET_FILE:plumbd>"
                            PLUMBSIM_PATH="$<TARGET_FILE:plumbsim>"
                            PLUMBCTL_PATH="$<TARGET_FILE:plumbctl>")

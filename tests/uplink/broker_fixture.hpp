@@ -52,8 +52,10 @@ inline bool port_open(int port) {
 
 class Broker {
  public:
-  // Users "plumb" (password "gateway-secret") and "sub" (password "sub-secret").
-  Broker() : port_(free_port()) {
+  // Users "plumb" (password "gateway-secret") and "sub" (password "sub-secret"); a client
+  // certificate from the same CA (client.pem, client.key) for the second listener.
+  Broker() : port_(free_port()), cert_port_(free_port()) {
+    while (cert_port_ == port_) cert_port_ = free_port();
     // mosquitto started as root drops to user mosquitto, which must read these files.
     ::chmod(dir_.path().c_str(), 0755);
     const auto run = [&](const std::string& cmd) {
@@ -69,6 +71,10 @@ class Broker {
               "' && printf 'subjectAltName=IP:127.0.0.1,DNS:localhost\\n' > "
               "san.ext && openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key "
               "-CAcreateserial -days 2 -extfile san.ext -out server.pem") &&
+          run("cd '" + dir_.path() +
+              "' && openssl req -newkey rsa:2048 -nodes -subj /CN=plumb-gateway "
+              "-keyout client.key -out client.csr && openssl x509 -req -in client.csr -CA "
+              "ca.pem -CAkey ca.key -CAcreateserial -days 2 -out client.pem") &&
           run("mosquitto_passwd -c -b '" + dir_ / "passwd" + "' plumb gateway-secret") &&
           run("mosquitto_passwd -b '" + dir_ / "passwd" + "' sub sub-secret") &&
           run("chmod 0644 '" + dir_ / "passwd" + "' '" + dir_ / "server.key" + "'");
@@ -80,8 +86,13 @@ class Broker {
         << "\nautosave_interval 1\nlog_dest stderr\nlog_type all\nmax_queued_messages 100000\n"
         << "listener " << port_ << " 127.0.0.1\ncafile " << dir_ / "ca.pem"
         << "\ncertfile " << dir_ / "server.pem"
+        << "\nkeyfile "
+        << dir_ / "server.key"
+        // A second listener that takes only clients with a certificate from the CA.
+        << "\nlistener " << cert_port_ << " 127.0.0.1\ncafile " << dir_ / "ca.pem"
+        << "\ncertfile " << dir_ / "server.pem"
         << "\nkeyfile " << dir_ / "server.key"
-        << "\n";
+        << "\nrequire_certificate true\n";
     std::ofstream(dir_ / "gateway.pw") << "gateway-secret\n";
     std::ofstream(dir_ / "wrong.pw") << "not-the-password\n";
   }
@@ -91,6 +102,8 @@ class Broker {
   }
   [[nodiscard]] bool ok() const { return ok_; }
   [[nodiscard]] int port() const { return port_; }
+  // The listener that requires a client certificate (client.pem and client.key in path()).
+  [[nodiscard]] int cert_port() const { return cert_port_; }
   [[nodiscard]] std::string ca() const { return dir_ / "ca.pem"; }
   [[nodiscard]] std::string path(const std::string& name) const { return dir_ / name; }
   [[nodiscard]] std::string log() const { return read_file(dir_ / "broker.err"); }
@@ -103,7 +116,7 @@ class Broker {
         dir_ / ("broker.err" + std::string(starts_ > 1 ? "." + std::to_string(starts_) : "")));
     const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
     while (std::chrono::steady_clock::now() < end) {
-      if (port_open(port_)) return true;
+      if (port_open(port_) && port_open(cert_port_)) return true;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     return false;
@@ -166,6 +179,7 @@ class Broker {
  private:
   TempDir dir_;
   int port_;
+  int cert_port_;
   bool ok_ = false;
   int starts_ = 0;
   std::unique_ptr<Child> broker_;

@@ -39,7 +39,7 @@ TEST(UplinkConfig, DefaultsWithTls) {
   EXPECT_EQ(u.port(), 8883);
   EXPECT_EQ(u.protocol, 5);
   EXPECT_FALSE(u.per_sample);
-  EXPECT_EQ(u.publish_interval_s, 600);
+  EXPECT_EQ(u.publish_interval_s, 1800);
   EXPECT_EQ(u.client_id, "plumb-" + c->tower.id);
 }
 

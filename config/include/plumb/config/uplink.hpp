@@ -25,13 +25,15 @@ struct Uplink {
   std::string key_file;
   bool allow_insecure = false;  // plain TCP (no ca_file) is refused unless true
   std::string topic_prefix = "plumb/v1";
-  bool per_sample = false;                // publish = "samples" (else "rollups", per-minute)
-  bool rollup_std = false;                // rollups also carry the standard deviations (more bytes)
-  std::int64_t publish_interval_s = 600;  // live data goes out in batches this often (0: at once)
-  std::int64_t tower_period_s = 600;      // one stored tower instant per this period
-  std::int64_t batch_max_records = 600;   // records in one message at most
-  double backlog_rate_msgs_per_s = 5.0;   // cap of the backlog after an outage
-  std::int64_t max_inflight = 16;         // messages published and not acknowledged
+  bool per_sample = false;  // publish = "samples" (else "rollups", per-minute)
+  bool rollup_std = false;  // rollups also carry the standard deviations (more bytes)
+  // Live data goes out in batches this often (0: at once); 30 min keeps 8 sensors at the
+  // defaults well under 50 MB a month on the wire (docs/uplink.md §8).
+  std::int64_t publish_interval_s = 1800;
+  std::int64_t tower_period_s = 600;     // one stored tower instant per this period
+  std::int64_t batch_max_records = 600;  // records in one message at most
+  double backlog_rate_msgs_per_s = 5.0;  // cap of the backlog after an outage
+  std::int64_t max_inflight = 16;        // messages published and not acknowledged
   std::int64_t keepalive_s = 120;
   std::int64_t ack_timeout_s = 60;       // an unacknowledged message this old: reconnect
   std::int64_t read_interval_ms = 1000;  // how often the database is read for new rows

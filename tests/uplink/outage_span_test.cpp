@@ -149,9 +149,12 @@ TEST_F(UplinkOutageSpan, TwentySecondsPublishingThirtyDownEverySampleArrivesInOr
   };
   ASSERT_TRUE(wait_until(
       [&] {
+        // Arrivals first: a sample is published only once committed, so every arrival read
+        // here is in the store read after it (read the other way round, a sample committed
+        // and published between the two reads looked like one that was never stored).
+        const auto got = first_arrivals(broker_, &in_order);
         const auto stored = stored_samples(d);
         if (stored.empty() || stored.back() < t_check) return false;  // not yet stored that far
-        const auto got = first_arrivals(broker_, &in_order);
         arrivals = got.empty() ? std::vector<std::int64_t>{} : got.begin()->second;
         const std::set<std::int64_t> u(arrivals.begin(), arrivals.end());
         const std::set<std::int64_t> s(stored.begin(), stored.end());

@@ -3,8 +3,8 @@
 // and the reprocess jobs (reader.hpp; docs/storage.md).
 #include <fmt/format.h>
 
-#include "plumb/storage/reader.hpp"
 #include "plumb/storage/codec.hpp"
+#include "plumb/storage/reader.hpp"
 #include "plumb/storage/schema.hpp"
 
 namespace plumb::storage {

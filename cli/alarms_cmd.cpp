@@ -97,12 +97,17 @@ void print_alarm_counts(const nlohmann::ordered_json& status) {
 void register_alarms(CLI::App& app, int* exit_code) {
   auto a = std::make_shared<AlarmArgs>();
   auto* cmd = app.add_subcommand(
-      "alarms", "the active alarms with their value and limit (--all: every configured one)");
+      "alarms",
+      "the active alarms with their value and limit (--all: every configured one)\n"
+      "  e.g. plumbctl alarms --all");
   cmd->add_flag("--all", a->all, "every configured alarm, active or not");
   cmd->add_option("--socket", a->socket,
                   "plumbd's socket (default $PLUMB_SOCKET or /run/plumb/plumbd.sock)");
   cmd->add_flag("--json", a->json, "JSON output for scripts (every configured alarm)");
-  auto* ack = cmd->add_subcommand("ack", "acknowledge an active alarm (admin)");
+  auto* ack = cmd->add_subcommand(
+      "ack",
+      "acknowledge an active alarm (admin)\n"
+      "  e.g. plumbctl alarms ack plumb-L3 --reason \"crane on site, engineer informed\"");
   ack->add_option("ID", a->id, "the alarm's id")->required();
   ack->add_option("--reason", a->reason, "why it is acknowledged (stored with it)")->required();
   ack->add_option("--socket", a->socket,

@@ -53,7 +53,9 @@ TEST(PlumbctlHelp, EveryCommandHasAnExample) {
                                              "plot",
                                              "plot history",
                                              "plot tower",
-                                             "plot calib"};
+                                             "plot calib",
+                                             "alarms",
+                                             "alarms ack"};
   for (const auto& c : commands) {
     const std::string h = help_of(c);
     EXPECT_NE(h.find("e.g. plumbctl " + c.substr(0, c.find(' '))), std::string::npos)

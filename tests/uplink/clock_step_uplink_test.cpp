@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <set>
 
 #include "broker_fixture.hpp"
@@ -31,6 +32,23 @@ void set_shift(const std::string& path, long seconds) {
   const std::string tmp = path + ".tmp";
   std::ofstream(tmp) << seconds << "\n";
   std::rename(tmp.c_str(), path.c_str());
+}
+
+// plumbd's environment for the clock-shift shim, which shifts its wall clock by the seconds
+// in `shift_file` (starting at 0).
+std::map<std::string, std::string> clock_shift_env(const std::string& shift_file) {
+  set_shift(shift_file, 0);
+  return {{"LD_PRELOAD", PLUMB_CLOCK_SHIFT_SHIM},
+          {"PLUMB_CLOCK_SHIFT_FILE", shift_file},
+          // The shim comes before ASan's runtime in the preload list.
+          {"ASAN_OPTIONS", "verify_asan_link_order=0"}};
+}
+
+// Waits until plumbd's uplink is connected to the broker.
+::testing::AssertionResult uplink_connected(const Daemon& d) {
+  if (wait_until([&] { return status(d)["uplink"]["state"] == "connected"; }, 20s))
+    return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << status(d).dump() << d.log();
 }
 
 // The stored cursor of the samples stream (sqlite3 CLI), 0 when there is none.
@@ -70,14 +88,9 @@ using UplinkClockStep = BrokerTest;
 TEST_F(UplinkClockStep, SamplesStampedAfterAStepBackAreSent) {
   TempDir shift_dir;
   const std::string shift = shift_dir / "shift";
-  set_shift(shift, 0);
-  Daemon d(uplink_section(broker_), {{"LD_PRELOAD", PLUMB_CLOCK_SHIFT_SHIM},
-                                     {"PLUMB_CLOCK_SHIFT_FILE", shift},
-                                     // The shim comes before ASan's runtime in the preload list.
-                                     {"ASAN_OPTIONS", "verify_asan_link_order=0"}});
+  Daemon d(uplink_section(broker_), clock_shift_env(shift));
   ASSERT_TRUE(d.ready()) << d.log();
-  ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["state"] == "connected"; }, 20s))
-      << status(d).dump() << d.log();
+  ASSERT_TRUE(uplink_connected(d));
   // The span before the step: 8 s of publishing, so that the rows read before it cover the
   // 12 s the clock goes back by for the most part.
   std::this_thread::sleep_for(8s);
@@ -124,13 +137,9 @@ TEST_F(UplinkClockStep, SamplesStampedAfterAStepBackAreSent) {
 TEST_F(UplinkClockStep, SamplesStampedBehindTheCursorAfterAStepWhileStoppedAreSent) {
   TempDir shift_dir;
   const std::string shift = shift_dir / "shift";
-  set_shift(shift, 0);
-  Daemon d(uplink_section(broker_), {{"LD_PRELOAD", PLUMB_CLOCK_SHIFT_SHIM},
-                                     {"PLUMB_CLOCK_SHIFT_FILE", shift},
-                                     {"ASAN_OPTIONS", "verify_asan_link_order=0"}});
+  Daemon d(uplink_section(broker_), clock_shift_env(shift));
   ASSERT_TRUE(d.ready()) << d.log();
-  ASSERT_TRUE(wait_until([&] { return status(d)["uplink"]["state"] == "connected"; }, 20s))
-      << status(d).dump() << d.log();
+  ASSERT_TRUE(uplink_connected(d));
   // Publishing until the acknowledged cursor covers more than the step: then the rows of the
   // restarted daemon's first seconds are stamped behind it.
   const std::int64_t first = plumb::utc_ns();

@@ -11,13 +11,12 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <sstream>
 
 #include "plumb/time.hpp"
 #include "plumb/version.hpp"
+#include "uplink_settings.hpp"
 
 namespace plumb::daemon {
 namespace {
@@ -25,38 +24,6 @@ namespace {
 // A connection that is neither accepted nor refused this long (a black-holed address, a TLS
 // handshake that stalls) is given up and retried (docs/uplink.md "Reconnecting").
 constexpr std::int64_t kConnectTimeoutNs = 30 * kNsPerS;
-
-uplink::BackoffOptions backoff_options(const config::Uplink& u) {
-  uplink::BackoffOptions b;
-  b.initial_ns = u.reconnect_initial_s * kNsPerS;
-  b.max_ns = u.reconnect_max_s * kNsPerS;
-  b.auth_initial_ns = u.auth_retry_s * kNsPerS;
-  b.seed = static_cast<std::uint64_t>(getpid());
-  return b;
-}
-
-// The password from its file (or systemd credential): the first line, without its newline.
-Result<std::string> read_password(const config::Uplink& u) {
-  std::string path = u.password_file;
-  if (!u.password_credential.empty()) {
-    const char* dir = std::getenv("CREDENTIALS_DIRECTORY");
-    if (dir == nullptr || *dir == '\0') {
-      return fail(Errc::not_found,
-                  fmt::format("uplink.password_credential {}: $CREDENTIALS_DIRECTORY is not set "
-                              "(systemd LoadCredential=, see docs/uplink.md)",
-                              u.password_credential));
-    }
-    path = fmt::format("{}/{}", dir, u.password_credential);
-  }
-  if (path.empty()) return std::string();
-  std::ifstream in(path);
-  if (!in)
-    return fail(Errc::io_error, fmt::format("password file {}: {}", path, std::strerror(errno)));
-  std::string line;
-  std::getline(in, line);
-  if (!line.empty() && line.back() == '\r') line.pop_back();
-  return line;
-}
 
 }  // namespace
 

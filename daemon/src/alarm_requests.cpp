@@ -11,6 +11,8 @@
 #include "alarm_monitor.hpp"
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/storage/types.hpp"
+#include "reply_json.hpp"
+#include "writer_wait.hpp"
 
 namespace plumb::daemon {
 namespace {
@@ -75,7 +77,7 @@ std::string alarms_reply(const protocol::Request& r, Runtime& runtime) {
     counts = m->counts();
   }
   json result = {{"alarms", a}, {"counts", counts_json(counts)}};
-  return protocol::ok_reply(r.id_json, result.dump(-1, ' ', false, json::error_handler_t::replace));
+  return reply::ok(r, result);
 }
 
 std::optional<std::string> prepare_alarm_ack(SlowRequest& q, Runtime& runtime) {
@@ -92,7 +94,7 @@ std::optional<std::string> prepare_alarm_ack(SlowRequest& q, Runtime& runtime) {
   }
   spdlog::warn("alarm {} acknowledged by {}: {}", r.alarm_id, q.peer, r.reason);
   q.stored_status = std::move(acked->stored);
-  q.alarm_row = row_json(acked->row).dump(-1, ' ', false, json::error_handler_t::replace);
+  q.alarm_row = reply::dump(row_json(acked->row));
   return std::nullopt;
 }
 
@@ -102,17 +104,13 @@ std::optional<std::string> answer_alarm_ack(SlowRequest& q, const std::atomic<bo
   auto& f = q.stored_status;
   if (!f.valid())
     return protocol::error_reply(r.id_json, protocol::ErrorCode::internal, "no storage command");
-  // In slices, so that a stopping daemon does not wait out the whole storage_wait.
-  const auto deadline = std::chrono::steady_clock::now() + q.storage_wait;
-  while (f.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready) {
-    if (stopping.load() || std::chrono::steady_clock::now() >= deadline) {
-      return protocol::error_reply(
-          r.id_json, protocol::ErrorCode::storage_timeout,
-          fmt::format("alarm '{}' is acknowledged, but storage did not store it within {:g} s "
-                      "(disk stalled?); it is stored when storage answers (check plumbctl "
-                      "events --kind alarm_acknowledged)",
-                      r.alarm_id, std::chrono::duration<double>(q.storage_wait).count()));
-    }
+  if (!wait_writer(f, q, stopping)) {
+    return protocol::error_reply(
+        r.id_json, protocol::ErrorCode::storage_timeout,
+        fmt::format("alarm '{}' is acknowledged, but storage did not store it within {:g} s "
+                    "(disk stalled?); it is stored when storage answers (check plumbctl "
+                    "events --kind alarm_acknowledged)",
+                    r.alarm_id, std::chrono::duration<double>(q.storage_wait).count()));
   }
   if (auto st = f.get(); !st) {
     return protocol::error_reply(

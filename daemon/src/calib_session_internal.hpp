@@ -18,21 +18,11 @@
 #include "plumb/model/field_session.hpp"
 #include "plumb/storage/reader.hpp"
 #include "reply_json.hpp"
+#include "writer_wait.hpp"
 
 namespace plumb::daemon::calib_detail {
 
 using namespace reply;
-
-// Waits for a writer answer in 50 ms slices (a stopping daemon does not wait it out).
-template <class T>
-bool wait_writer(std::future<T>& f, const SlowRequest& q, const std::atomic<bool>& stopping) {
-  if (!f.valid()) return false;
-  const auto deadline = std::chrono::steady_clock::now() + q.storage_wait;
-  while (f.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready) {
-    if (stopping.load() || std::chrono::steady_clock::now() >= deadline) return false;
-  }
-  return true;
-}
 
 inline std::string timeout(const SlowRequest& q) {
   return err(q.request, ErrorCode::storage_timeout,

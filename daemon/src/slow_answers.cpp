@@ -19,6 +19,7 @@
 #include "request_handler.hpp"
 #include "sample_json.hpp"
 #include "tower_reference.hpp"
+#include "writer_wait.hpp"
 
 namespace plumb::daemon {
 
@@ -307,23 +308,19 @@ SlowAnswer answer_slow(SlowRequest& q, storage::Reader* reader, Runtime& runtime
     case Method::calib_apply:
     case Method::calib_rollback: {
       if (!q.stored.valid()) return {err(r, ErrorCode::internal, "no storage command")};
-      // In slices, so that a stopping daemon does not wait out the whole storage_wait.
-      const auto deadline = std::chrono::steady_clock::now() + q.storage_wait;
-      while (q.stored.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready) {
-        if (stopping.load() || std::chrono::steady_clock::now() >= deadline) {
-          const double s = std::chrono::duration<double>(q.storage_wait).count();
-          return {err(r, ErrorCode::storage_timeout,
-                      r.method == Method::calib_apply
-                          ? fmt::format("storage did not take the calibration within {:g} s (disk "
-                                        "stalled?); it is applied when storage answers (check "
-                                        "calib show)",
-                                        s)
-                          : fmt::format("storage did not answer the rollback within {:g} s (disk "
-                                        "stalled?); it takes effect when storage answers (check "
-                                        "calib show)",
-                                        s)),
-                  true};
-        }
+      if (!wait_writer(q.stored, q, stopping)) {
+        const double s = std::chrono::duration<double>(q.storage_wait).count();
+        return {err(r, ErrorCode::storage_timeout,
+                    r.method == Method::calib_apply
+                        ? fmt::format("storage did not take the calibration within {:g} s (disk "
+                                      "stalled?); it is applied when storage answers (check "
+                                      "calib show)",
+                                      s)
+                        : fmt::format("storage did not answer the rollback within {:g} s (disk "
+                                      "stalled?); it takes effect when storage answers (check "
+                                      "calib show)",
+                                      s)),
+                true};
       }
       if (before_finish) before_finish();
       if (r.method == Method::calib_apply) {

@@ -14,6 +14,8 @@
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/model/tower.hpp"
 #include "plumb/time.hpp"
+#include "reply_json.hpp"
+#include "writer_wait.hpp"
 
 namespace plumb::daemon {
 namespace {
@@ -22,14 +24,9 @@ using json = nlohmann::json;
 using protocol::ErrorCode;
 using protocol::Method;
 
-json iso(std::int64_t utc_ns) { return storage::format_utc_ns(utc_ns); }
-
-std::string err(const protocol::Request& r, ErrorCode code, std::string_view message) {
-  return protocol::error_reply(r.id_json, code, message);
-}
-std::string ok(const protocol::Request& r, const json& result) {
-  return protocol::ok_reply(r.id_json, result.dump(-1, ' ', false, json::error_handler_t::replace));
-}
+using reply::err;
+using reply::iso;
+using reply::ok;
 
 json displacement_json(const model::Displacement& d) {
   return {{"dx_t_m", d.dx_t_m}, {"dy_t_m", d.dy_t_m}, {"dn_m", d.dn_m}, {"de_m", d.de_m}};
@@ -188,14 +185,11 @@ std::string set_reference(SlowRequest& q, const std::atomic<bool>& stopping) {
   const auto& r = q.request;
   auto& f = q.stored_reference;
   if (!f.valid()) return err(r, ErrorCode::internal, "no storage command");
-  const auto deadline = std::chrono::steady_clock::now() + q.storage_wait;
-  while (f.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready) {
-    if (stopping.load() || std::chrono::steady_clock::now() >= deadline) {
-      return err(r, ErrorCode::storage_timeout,
-                 fmt::format("storage did not answer within {:g} s (disk stalled?); the reference "
-                             "is set when it does (check plumbctl events --kind tower_reference)",
-                             std::chrono::duration<double>(q.storage_wait).count()));
-    }
+  if (!wait_writer(f, q, stopping)) {
+    return err(r, ErrorCode::storage_timeout,
+               fmt::format("storage did not answer within {:g} s (disk stalled?); the reference "
+                           "is set when it does (check plumbctl events --kind tower_reference)",
+                           std::chrono::duration<double>(q.storage_wait).count()));
   }
   auto ref = f.get();
   if (!ref) {

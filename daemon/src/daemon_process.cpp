@@ -54,12 +54,13 @@ int block_signals() {
 // One running plumbd: the Runtime and everything its main loop serves.
 class Process {
  public:
-  Process(const ProcessOptions& options, Notifier& notifier, Runtime& runtime, int sfd)
+  Process(const ProcessOptions& options, Notifier& notifier, Runtime& runtime, int sfd,
+          std::int64_t started_utc_ns)
       : options_(options),
         notifier_(notifier),
         runtime_(runtime),
         sfd_(sfd),
-        socket_(runtime, options.socket_path) {}
+        socket_(runtime, options.socket_path, started_utc_ns) {}
   Process(const Process&) = delete;
   Process& operator=(const Process&) = delete;
 
@@ -279,6 +280,9 @@ void log_config_errors(const config::ConfigError& e) {
 }
 
 int run_daemon(const ProcessOptions& options) {
+  // The daemon's start, as status reports it: before the first poll, so that no stored
+  // sample of this run is older than the start the daemon reports.
+  const std::int64_t started_utc_ns = plumb::utc_ns();
   auto cfg = load_config(options.config_path);
   if (!cfg) {
     log_config_errors(cfg.error());
@@ -305,7 +309,7 @@ int run_daemon(const ProcessOptions& options) {
     notifier.status(fmt::format("cannot start: {}", rt.error().message));
     return kExitRuntime;
   }
-  Process process(options, notifier, **rt, sfd);
+  Process process(options, notifier, **rt, sfd, started_utc_ns);
   if (!process.start()) return kExitRuntime;
   process.run();
   process.stop();

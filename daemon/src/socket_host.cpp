@@ -23,11 +23,14 @@ SocketServerOptions socket_options(const config::Config& cfg, const std::string&
   return so;
 }
 
-SocketHost::SocketHost(Runtime& runtime, std::string path_override)
-    : runtime_(runtime), path_override_(std::move(path_override)) {}
+SocketHost::SocketHost(Runtime& runtime, std::string path_override, std::int64_t started_utc_ns)
+    : runtime_(runtime),
+      path_override_(std::move(path_override)),
+      started_utc_ns_(started_utc_ns) {}
 
 void SocketHost::start() {
   options_ = socket_options(runtime_.config(), path_override_);
+  options_.started_utc_ns = started_utc_ns_;
   if (auto started = SocketServer::start(runtime_, options_)) {
     server_ = std::move(*started);
   } else {
@@ -36,7 +39,8 @@ void SocketHost::start() {
 }
 
 void SocketHost::follow_reload() {
-  const auto next = socket_options(runtime_.config(), path_override_);
+  auto next = socket_options(runtime_.config(), path_override_);
+  next.started_utc_ns = started_utc_ns_;
   const SocketServerOptions& so = options_;
   if (next.path == so.path && server_) {
     if (next.mode != so.mode || next.read_group != so.read_group ||

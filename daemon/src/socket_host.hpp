@@ -4,6 +4,7 @@
 // and moved when a reload changes socket.path. Internal to plumb::daemon.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -18,7 +19,8 @@ SocketServerOptions socket_options(const config::Config& cfg, const std::string&
 
 class SocketHost {
  public:
-  SocketHost(Runtime& runtime, std::string path_override);
+  // started_utc_ns: when the daemon started, for every server this host makes.
+  SocketHost(Runtime& runtime, std::string path_override, std::int64_t started_utc_ns);
   // Starts the server; on failure polling and logging go on without the socket (plumbctl
   // says the daemon is unreachable).
   void start();
@@ -34,6 +36,7 @@ class SocketHost {
  private:
   Runtime& runtime_;
   std::string path_override_;
+  std::int64_t started_utc_ns_;
   SocketServerOptions options_;
   std::unique_ptr<SocketServer> server_;
 };

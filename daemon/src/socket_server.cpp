@@ -103,7 +103,8 @@ Result<std::unique_ptr<SocketServer>> SocketServer::start(Runtime& runtime,
   if (::epoll_ctl(s->epoll_.get(), EPOLL_CTL_ADD, s->listen_.get(), &ev) != 0) {
     return fail(Errc::io_error, fmt::format("epoll_ctl: {}", std::strerror(errno)));
   }
-  s->handler_ = std::make_unique<RequestHandler>(runtime, utc_ns(), s->opt_.storage_wait);
+  const std::int64_t started = s->opt_.started_utc_ns != 0 ? s->opt_.started_utc_ns : utc_ns();
+  s->handler_ = std::make_unique<RequestHandler>(runtime, started, s->opt_.storage_wait);
   s->handler_->set_access_warnings(s->access_warnings_);
   auto worker = RequestWorker::start(runtime, s->opt_.worker_queue, s->opt_.worker_hook);
   if (!worker) return unexpected(std::move(worker).error());

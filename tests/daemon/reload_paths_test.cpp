@@ -63,6 +63,8 @@ TEST_F(ReloadPaths, NewSocketAndStoragePathsAreApplied) {
   DaemonProcess daemon(dir_, dir_ / "plumbd.toml");
   const std::int64_t before = wait_committed(sock1, 10);
   ASSERT_GE(before, 10) << log();
+  const auto status1 = request(sock1, "status");
+  ASSERT_TRUE(status1);
 
   write(dir_ / "plumbd.toml", config_text(dir_, sock2, db2));
   daemon.signal(SIGHUP);
@@ -73,6 +75,12 @@ TEST_F(ReloadPaths, NewSocketAndStoragePathsAreApplied) {
   EXPECT_TRUE(wait_for_text(dir_ / "d.err", "socket: moved from " + sock1 + " to " + sock2, 10s))
       << log();
   EXPECT_NE(log().find("storage: moving from " + db1 + " to " + db2), std::string::npos) << log();
+  // The new socket's server reports the daemon's start, not its own.
+  const auto status2 = request(sock2, "status");
+  ASSERT_TRUE(status2);
+  EXPECT_EQ((*status2)["result"]["daemon"]["started_utc_ns"],
+            (*status1)["result"]["daemon"]["started_utc_ns"]);
+  EXPECT_EQ((*status2)["result"]["daemon"]["pid"], (*status1)["result"]["daemon"]["pid"]);
 
   ASSERT_EQ(daemon.stop(30s), 0) << log();
   // The old database kept what was acknowledged before the reload; the new one got the rest.

@@ -2,6 +2,7 @@
 // Recovery (issue 17): calibrations restored from the export after a corrupt database is
 // moved aside, versioned exports that never shrink, the on_open hook that lets the owner
 // correct samples buffered while the calibrations were unknown, and the retry back-off.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <pwd.h>
 #include <sys/stat.h>
@@ -9,6 +10,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <condition_variable>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -367,6 +369,15 @@ TEST(StorageRecovery, WriterRetriesWithBoundedExponentialBackoff) {
 // retry (reopening its connection) and commit what it buffered, without a restart. As root,
 // the writer thread runs as nobody (root ignores file modes); credentials are per thread at
 // the system-call level, and the writer thread inherits them from the thread that starts it.
+//
+// Which way SQLite's per-process wal-index (-shm) node goes depends on who opens it first:
+// the first connection that finds a -shm it cannot write maps it read-only, and every later
+// connection of the process joins that node until the last one closes. A -shm the first
+// connection creates is writable. The writer's failed connections come and go between
+// retries, so the test parks the writer in its retry wait (it holds no connection there)
+// and makes sure that the reader is the first, on a 0444 -shm: the case the reproduction
+// found, made deterministic. (Left to chance, CI once saw the writer recover while the
+// reader was open, 41 ms into the fault.)
 TEST(StorageRecovery, ReadOnlyFileFixedByChmodIsPickedUpOnceReadersOfTheFaultAreClosed) {
   test::ScratchDir dir;
   const bool as_root = ::geteuid() == 0;
@@ -374,23 +385,44 @@ TEST(StorageRecovery, ReadOnlyFileFixedByChmodIsPickedUpOnceReadersOfTheFaultAre
     GTEST_SKIP() << "no user nobody to run the writer as (root ignores file modes)";
   }
   const passwd* nobody = as_root ? ::getpwnam("nobody") : nullptr;
+  const auto become_nobody = [&] {
+    return !as_root ||
+           (::syscall(SYS_setresgid, nobody->pw_gid, nobody->pw_gid, nobody->pw_gid) == 0 &&
+            ::syscall(SYS_setresuid, nobody->pw_uid, nobody->pw_uid, nobody->pw_uid) == 0);
+  };
+  // The writer's retry wait, holdable: while `hold` is set the writer parks in it.
+  struct Gate {
+    std::mutex m;
+    std::condition_variable cv;
+    bool hold = false;
+    bool parked = false;
+    int retries = 0;
+  };
+  auto gate = std::make_shared<Gate>();
+  const auto retries = [&] {
+    std::lock_guard lk(gate->m);
+    return gate->retries;
+  };
   std::unique_ptr<Writer> w;
-  auto retries_ = std::make_shared<std::atomic<int>>(0);
-  auto with_count = options(dir.db());
-  with_count.on_retry_wait = [retries_](std::chrono::milliseconds) { ++*retries_; };
+  auto with_gate = options(dir.db());
+  with_gate.on_retry_wait = [gate](std::chrono::milliseconds) {
+    std::unique_lock lk(gate->m);
+    ++gate->retries;
+    gate->parked = true;
+    gate->cv.notify_all();
+    gate->cv.wait(lk, [&] { return !gate->hold; });
+    gate->parked = false;
+  };
   bool dropped = true;
   std::thread starter([&] {
-    if (as_root) {
-      dropped = ::syscall(SYS_setresgid, nobody->pw_gid, nobody->pw_gid, nobody->pw_gid) == 0 &&
-                ::syscall(SYS_setresuid, nobody->pw_uid, nobody->pw_uid, nobody->pw_uid) == 0;
-      if (!dropped) return;
-    }
+    dropped = become_nobody();
+    if (!dropped) return;
     {
       auto first = Writer::start(options(dir.db()));
       ASSERT_TRUE(first->wait_committed(first->enqueue(make_sample("s1", 0)), 10s));
     }
     ASSERT_EQ(::chmod(dir.db().c_str(), 0444), 0);
-    w = Writer::start(with_count);
+    w = Writer::start(with_gate);
   });
   starter.join();
   if (!dropped) GTEST_SKIP() << "cannot switch a thread to user nobody";
@@ -398,13 +430,25 @@ TEST(StorageRecovery, ReadOnlyFileFixedByChmodIsPickedUpOnceReadersOfTheFaultAre
   for (int i = 1; i <= 130; ++i) ASSERT_NE(w->enqueue(make_sample("s1", i)), 0u);
   ASSERT_TRUE(wait_for([&] { return w->stats().state == WriterState::faulted; }, 10s));
   EXPECT_NE(w->stats().last_error.find("readonly"), std::string::npos) << w->stats().last_error;
-  // A reader of the same process and user, held open, as the socket's workers hold theirs.
+  {
+    std::unique_lock lk(gate->m);
+    gate->hold = true;
+    ASSERT_TRUE(gate->cv.wait_for(lk, 10s, [&] { return gate->parked; }));
+  }
+  // The writer holds no connection now. A -shm that SQLite left behind is 0444 already; one
+  // it removed is made so, as the reproduction's was.
+  auto shm = dir.db();
+  shm += "-shm";
   std::optional<Reader> reader;
   std::thread opener([&] {
-    if (as_root) {
-      (void)::syscall(SYS_setresgid, nobody->pw_gid, nobody->pw_gid, nobody->pw_gid);
-      (void)::syscall(SYS_setresuid, nobody->pw_uid, nobody->pw_uid, nobody->pw_uid);
+    if (!become_nobody()) return;
+    if (!std::filesystem::exists(shm)) {
+      const int fd = ::open(shm.c_str(), O_CREAT | O_EXCL | O_WRONLY | O_CLOEXEC, 0444);
+      if (fd < 0) return;
+      ::close(fd);
     }
+    if (::chmod(shm.c_str(), 0444) != 0) return;
+    // A reader of the same process and user, held open, as the socket's workers hold theirs.
     if (auto r = Reader::open(dir.db())) {
       if (r->latest("s1")) reader.emplace(std::move(*r));
     }
@@ -419,11 +463,15 @@ TEST(StorageRecovery, ReadOnlyFileFixedByChmodIsPickedUpOnceReadersOfTheFaultAre
       ASSERT_EQ(::chmod(p.c_str(), 0644), 0) << p;
     }
   }
-  // What the reproduction found: while a connection of the same process that was opened
-  // during the fault stays open, SQLite's per-process wal-index (-shm) node stays read-only,
-  // and every reopen of the writer joins it: still faulted after 5 more retries.
-  const auto retries = retries_->load();
-  ASSERT_TRUE(wait_for([&] { return retries_->load() >= retries + 5; }, 20s));
+  const auto before = retries();
+  {
+    std::lock_guard lk(gate->m);
+    gate->hold = false;
+  }
+  gate->cv.notify_all();
+  // While that reader stays open, the process's -shm node stays read-only, and every reopen
+  // of the writer joins it: still faulted after 5 more retries.
+  ASSERT_TRUE(wait_for([&] { return retries() >= before + 5; }, 20s));
   EXPECT_EQ(w->stats().state, WriterState::faulted);
   EXPECT_EQ(w->committed_seq(), 0u);
   // plumbd's socket workers therefore close a reader after each request while the -shm is

@@ -62,6 +62,9 @@ struct SocketServerOptions {
   Millis watch_period{100};                      // how often watchers are fed
   std::size_t worker_queue = 16;  // per worker lane (read, change); beyond: error busy
   std::chrono::milliseconds storage_wait{10'000};  // calib.apply/rollback: writer's answer
+  // When the daemon started (status's daemon.started_utc_ns): before its first poll, and
+  // kept when a reload moves the socket. 0: when this server starts.
+  std::int64_t started_utc_ns = 0;
   // Tests: runs on a worker thread before each request it answers (e.g. to hold one).
   std::function<void(const protocol::Request&)> worker_hook;
 };

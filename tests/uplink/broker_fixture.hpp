@@ -106,6 +106,34 @@ class Broker {
   [[nodiscard]] int cert_port() const { return cert_port_; }
   [[nodiscard]] std::string ca() const { return dir_ / "ca.pem"; }
   [[nodiscard]] std::string path(const std::string& name) const { return dir_ / name; }
+  // mosquitto_sub on the plain listener as user "sub" at QoS 1, line-buffered (stdbuf), with
+  // client id `id`, topic filter `filter` and output format `format` (its -F); `persistent`
+  // adds -c (the broker keeps the session and queues for it while it is away).
+  [[nodiscard]] std::vector<std::string> subscriber_argv(const std::string& id,
+                                                         const std::string& filter,
+                                                         const std::string& format,
+                                                         bool persistent = false) const {
+    std::vector<std::string> argv{"/usr/bin/stdbuf",
+                                  "-oL",
+                                  "/usr/bin/mosquitto_sub",
+                                  "-h",
+                                  "127.0.0.1",
+                                  "-p",
+                                  std::to_string(port_),
+                                  "--cafile",
+                                  ca(),
+                                  "-u",
+                                  "sub",
+                                  "-P",
+                                  "sub-secret",
+                                  "-q",
+                                  "1"};
+    if (persistent) argv.emplace_back("-c");
+    for (const std::string& w :
+         {std::string("-i"), id, std::string("-t"), filter, std::string("-F"), format})
+      argv.push_back(w);
+    return argv;
+  }
   [[nodiscard]] std::string log() const { return read_file(dir_ / "broker.err"); }
 
   bool start() {
@@ -130,28 +158,7 @@ class Broker {
   // A persistent session (-c, a fixed id) at QoS 1: messages published while it reconnects
   // after a broker restart are queued for it.
   void start_subscriber(const std::string& filter = "plumb/v1/#") {
-    sub_ = std::make_unique<Child>(std::vector<std::string>{"/usr/bin/stdbuf",
-                                                            "-oL",
-                                                            "/usr/bin/mosquitto_sub",
-                                                            "-h",
-                                                            "127.0.0.1",
-                                                            "-p",
-                                                            std::to_string(port_),
-                                                            "--cafile",
-                                                            ca(),
-                                                            "-u",
-                                                            "sub",
-                                                            "-P",
-                                                            "sub-secret",
-                                                            "-q",
-                                                            "1",
-                                                            "-c",
-                                                            "-i",
-                                                            "plumb-test-sub",
-                                                            "-t",
-                                                            filter,
-                                                            "-F",
-                                                            "%t\t%p"},
+    sub_ = std::make_unique<Child>(subscriber_argv("plumb-test-sub", filter, "%t\t%p", true),
                                    std::map<std::string, std::string>{}, dir_ / "received.txt",
                                    dir_ / "sub.err");
   }

@@ -64,28 +64,8 @@ using UplinkMqtt311 = BrokerTest;
 
 TEST_F(UplinkMqtt311, RefusedThenAcceptedAndTheBacklogKeepsItsRateCap) {
   const std::string timed = broker_.path("timed.txt");
-  Child sub({"/usr/bin/stdbuf",
-             "-oL",
-             "/usr/bin/mosquitto_sub",
-             "-h",
-             "127.0.0.1",
-             "-p",
-             std::to_string(broker_.port()),
-             "--cafile",
-             broker_.ca(),
-             "-u",
-             "sub",
-             "-P",
-             "sub-secret",
-             "-q",
-             "1",
-             "-i",
-             "plumb-timed-sub",
-             "-t",
-             "plumb/v1/#",
-             "-F",
-             "%U\t%t\t%p"},
-            {}, timed, broker_.path("timed.err"));
+  Child sub(broker_.subscriber_argv("plumb-timed-sub", "plumb/v1/#", "%U\t%t\t%p"), {}, timed,
+            broker_.path("timed.err"));
   ASSERT_TRUE(wait_for_text(broker_.path("broker.err"), "Sending SUBACK to plumb-timed-sub", 10s))
       << broker_.log();
   TempDir pw_dir;

@@ -20,74 +20,13 @@ using json = nlohmann::json;
 // second; a burst of readings between snapshots changes only the disagreements).
 constexpr std::int64_t kMinEvalIntervalNs = 200 * kNsPerMs;
 
-storage::EventKind event_kind(alarms::ChangeKind k) {
-  switch (k) {
-    case alarms::ChangeKind::raised:
-      return storage::EventKind::alarm_raised;
-    case alarms::ChangeKind::cleared:
-      return storage::EventKind::alarm_cleared;
-    case alarms::ChangeKind::acknowledged:
-      return storage::EventKind::alarm_acknowledged;
-  }
-  return storage::EventKind::alarm_raised;
-}
-
-std::optional<alarms::AlarmStatus> status_of(const storage::AlarmStateRow& row) {
-  const auto sev = alarms::severity_from_string(row.severity);
-  if (!sev) return std::nullopt;
-  alarms::AlarmStatus s;
-  s.severity = *sev;
-  s.acknowledged = row.acknowledged && *sev != alarms::Severity::ok;
-  s.acknowledged_by = row.acknowledged_by;
-  s.reason = row.reason;
-  s.since_utc_ns = row.since_utc_ns;
-  s.value = row.value;
-  return s;
-}
-
 std::int64_t max_sample_age_ns(const config::Config& cfg) {
   std::int64_t max_interval_ms = 1000;
   for (const auto& s : cfg.sensors) max_interval_ms = std::max(max_interval_ms, s.poll_interval_ms);
   return 3 * max_interval_ms * kNsPerMs;  // as the tower snapshot's freshness (runtime.cpp)
 }
 
-std::string number_text(double v) { return fmt::format("{}", v); }
-
 }  // namespace
-
-std::string alarm_event_detail(const alarms::AlarmSpec& spec, const alarms::Change& change,
-                               const alarms::AlarmStatus& status) {
-  json j = {{"id", spec.id},
-            {"kind", alarms::to_string(spec.kind)},
-            {"state", alarms::to_string(change.state)},
-            {"previous_state", alarms::to_string(change.previous)},
-            {"value", change.value},
-            {"limit", change.limit},
-            {"unit", alarms::unit_of(spec.kind)}};
-  if (!spec.level.empty()) j["level"] = spec.level;
-  if (!spec.from_level.empty()) j["from_level"] = spec.from_level;
-  if (spec.kind == alarms::Kind::silent && !spec.sensors.empty()) j["sensor"] = spec.sensors[0];
-  if (spec.kind == alarms::Kind::disagreement) j["sensors"] = spec.sensors;
-  if (change.kind == alarms::ChangeKind::acknowledged) {
-    j["acknowledged_by"] = status.acknowledged_by;
-    j["reason"] = status.reason;
-  }
-  return j.dump();
-}
-
-HookRun alarm_hook_run(const alarms::AlarmSpec& spec, const alarms::Change& change) {
-  HookRun r;
-  r.alarm_id = spec.id;
-  r.env = {{"PLUMB_ALARM_ID", spec.id},
-           {"PLUMB_ALARM_KIND", alarms::to_string(spec.kind)},
-           {"PLUMB_ALARM_STATE", alarms::to_string(change.state)},
-           {"PLUMB_ALARM_PREVIOUS_STATE", alarms::to_string(change.previous)},
-           {"PLUMB_ALARM_VALUE", number_text(change.value)},
-           {"PLUMB_ALARM_LIMIT", number_text(change.limit)},
-           {"PLUMB_ALARM_UNIT", alarms::unit_of(spec.kind)},
-           {"PLUMB_ALARM_UTC_NS", std::to_string(change.utc_ns)}};
-  return r;
-}
 
 AlarmMonitor::AlarmMonitor(const config::Config& cfg, std::int64_t now_mono_ns,
                            std::function<void(storage::Event)> emit)
@@ -131,7 +70,7 @@ void AlarmMonitor::load(const std::filesystem::path& db_path, const config::Conf
       const auto it = std::find_if(cfg.alarms.begin(), cfg.alarms.end(),
                                    [&](const alarms::AlarmSpec& a) { return a.id == row.id; });
       if (it == cfg.alarms.end() || row.kind != alarms::to_string(it->kind)) continue;
-      if (auto st = status_of(row)) {
+      if (auto st = alarm_status_of(row)) {
         engine_->restore(row.id, *st);
         if (st->severity != alarms::Severity::ok) {
           spdlog::warn("alarm {}: {} since {} (stored state, restored)", row.id,
@@ -194,7 +133,7 @@ void AlarmMonitor::reconfigure(const config::Config& cfg, std::int64_t now_mono_
       const auto it = std::find_if(cfg.alarms.begin(), cfg.alarms.end(),
                                    [&](const alarms::AlarmSpec& a) { return a.id == row.id; });
       if (it == cfg.alarms.end() || row.kind != alarms::to_string(it->kind)) continue;
-      if (auto st = status_of(row)) {
+      if (auto st = alarm_status_of(row)) {
         engine_->restore(row.id, *st);
         spdlog::info("alarm {}: added by the reload, goes on from its stored state {}", row.id,
                      alarms::to_string(st->state()));
@@ -349,24 +288,13 @@ std::future<storage::SqlStatus> AlarmMonitor::record(const alarms::AlarmEvent& e
   spdlog::log(log_level, "alarm {} ({}): {} -> {}, value {:.6g} {} (limit {:.6g})", spec.id,
               alarms::to_string(spec.kind), alarms::to_string(c.previous),
               alarms::to_string(c.state), c.value, alarms::unit_of(spec.kind), c.limit);
-  storage::AlarmStateRow row;
-  row.id = spec.id;
-  row.kind = alarms::to_string(spec.kind);
-  row.severity = alarms::to_string(status.severity);
-  row.acknowledged = status.acknowledged;
-  row.acknowledged_by = status.acknowledged_by;
-  row.reason = status.reason;
-  row.value = c.value;
-  row.limit = limit;
-  row.unit = alarms::unit_of(spec.kind);
-  row.since_utc_ns = status.since_utc_ns;
-  row.updated_utc_ns = c.utc_ns;
   storage::Event e;
   e.time = now();
-  e.kind = event_kind(c.kind);
+  e.kind = alarm_event_kind(c.kind);
   e.sensor_id = spec.kind == alarms::Kind::silent ? spec.sensors.at(0) : std::string();
   e.detail = alarm_event_detail(spec, c, status);
-  auto stored = writer.save_alarm_state(std::move(row), std::move(e));  // committed at once
+  auto stored = writer.save_alarm_state(alarm_state_row(spec, status, c, limit),
+                                        std::move(e));  // committed at once
   if (hook_) hook_->push(alarm_hook_run(spec, c));
   return stored;
 }

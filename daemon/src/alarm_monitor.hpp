@@ -100,5 +100,14 @@ std::string alarm_event_detail(const alarms::AlarmSpec& spec, const alarms::Chan
                                const alarms::AlarmStatus& status);
 // The hook's environment for a change (PLUMB_ALARM_ID, ...).
 HookRun alarm_hook_run(const alarms::AlarmSpec& spec, const alarms::Change& change);
+// The event kind of a change: raised, cleared or acknowledged.
+storage::EventKind alarm_event_kind(alarms::ChangeKind k);
+// The stored state after a change (status: the alarm's status after it; limit: the limit in
+// force), written with the change's event in one transaction.
+storage::AlarmStateRow alarm_state_row(const alarms::AlarmSpec& spec,
+                                       const alarms::AlarmStatus& status,
+                                       const alarms::Change& change, double limit);
+// A stored state read back at start; nullopt for a severity this build does not know.
+std::optional<alarms::AlarmStatus> alarm_status_of(const storage::AlarmStateRow& row);
 
 }  // namespace plumb::daemon

@@ -284,10 +284,10 @@ void UplinkService::pump() {
     any |= pump_events(*r, false);
     any |= pump_samples(*r, false);
     any |= pump_tower(*r, false);
-    if (backlog_rate_.available(monotonic_ns()) > 0) {
+    if (backlog_rate_.available(mono_now()) > 0) {
       any |= pump_events(*r, true);
-      if (backlog_rate_.available(monotonic_ns()) > 0) any |= pump_samples(*r, true);
-      if (backlog_rate_.available(monotonic_ns()) > 0) any |= pump_tower(*r, true);
+      if (backlog_rate_.available(mono_now()) > 0) any |= pump_samples(*r, true);
+      if (backlog_rate_.available(mono_now()) > 0) any |= pump_tower(*r, true);
     }
     if (!any || disconnect_rc_) break;
   }

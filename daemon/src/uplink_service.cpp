@@ -175,13 +175,13 @@ void UplinkService::fail(uplink::Failure why, const std::string& error) {
   abandon_connect();
   session_.reset();
   in_flight_.clear();
-  const std::int64_t now = monotonic_ns();
-  const std::int64_t next = was_connected ? backoff_.lost(now) : backoff_.failed(now, why);
+  const MonoTime now = mono_now();
+  const MonoTime next = was_connected ? backoff_.lost(now) : backoff_.failed(now, why);
   error_ = error;
   status_.last_error = error;
-  status_.next_attempt_utc_ns = utc_ns() + (next - now);
+  status_.next_attempt_utc_ns = utc_ns() + Nanos(next - now).count();
   state_ = why == uplink::Failure::auth ? State::auth_failed : State::backoff;
-  const double wait_s = static_cast<double>(next - now) * 1e-9;
+  const double wait_s = std::chrono::duration<double>(next - now).count();
   if (was_connected) {
     spdlog::warn("uplink {}: connection to {} lost: {}; again in {:.1f} s", cfg_.name,
                  status_.broker, error, wait_s);
@@ -288,7 +288,7 @@ void UplinkService::handle_callbacks() {
     }
     state_ = State::connected;
     auth_streak_ = false;
-    backoff_.connected(monotonic_ns());
+    backoff_.connected(mono_now());
     ++status_.connects;
     status_.last_error.clear();
     status_.next_attempt_utc_ns = 0;
@@ -316,7 +316,7 @@ void UplinkService::on_timer() {
   check_clock_step();
   const std::int64_t now = monotonic_ns();
   if (state_ == State::backoff || state_ == State::auth_failed) {
-    if (now >= backoff_.next_attempt_ns()) attempt();
+    if (mono_time(now) >= backoff_.next_attempt()) attempt();
     return;
   }
   if (connect_job_ && now - connect_started_mono_ns_ > kConnectTimeoutNs) {

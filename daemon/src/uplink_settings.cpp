@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -18,9 +19,9 @@ namespace plumb::daemon {
 
 uplink::BackoffOptions backoff_options(const config::Uplink& u) {
   uplink::BackoffOptions b;
-  b.initial_ns = u.reconnect_initial_s * kNsPerS;
-  b.max_ns = u.reconnect_max_s * kNsPerS;
-  b.auth_initial_ns = u.auth_retry_s * kNsPerS;
+  b.initial = std::chrono::seconds(u.reconnect_initial_s);
+  b.max = std::chrono::seconds(u.reconnect_max_s);
+  b.auth_initial = std::chrono::seconds(u.auth_retry_s);
   b.seed = static_cast<std::uint64_t>(getpid());
   return b;
 }

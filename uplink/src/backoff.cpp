@@ -19,43 +19,44 @@ std::uint64_t mix(std::uint64_t x) noexcept {
 
 }  // namespace
 
-std::int64_t ReconnectBackoff::nominal_delay_ns(int n, Failure why) const noexcept {
-  const std::int64_t first =
-      why == Failure::auth ? std::max(opt_.initial_ns, opt_.auth_initial_ns) : opt_.initial_ns;
-  std::int64_t d = first;
-  for (int i = 1; i < n && d < opt_.max_ns; ++i) d *= 2;
-  return std::min(d, std::max(opt_.max_ns, first));
+Nanos ReconnectBackoff::nominal_delay(int n, Failure why) const noexcept {
+  const Nanos first =
+      why == Failure::auth ? std::max(opt_.initial, opt_.auth_initial) : opt_.initial;
+  Nanos d = first;
+  for (int i = 1; i < n && d < opt_.max; ++i) d *= 2;
+  return std::min(d, std::max(opt_.max, first));
 }
 
-std::int64_t ReconnectBackoff::failed(std::int64_t now_ns, Failure why) {
-  connected_since_ns_ = -1;
+MonoTime ReconnectBackoff::failed(MonoTime now, Failure why) {
+  connected_since_.reset();
   ++failures_;
-  std::int64_t d = nominal_delay_ns(failures_, why);
+  Nanos d = nominal_delay(failures_, why);
   if (opt_.jitter > 0) {
     const double u =
         static_cast<double>(mix(opt_.seed * 1'000'003ULL + draws_++) >> 11) * 0x1.0p-53;
-    d -= static_cast<std::int64_t>(static_cast<double>(d) * opt_.jitter * u);
+    d -= Nanos(static_cast<std::int64_t>(static_cast<double>(d.count()) * opt_.jitter * u));
   }
-  next_attempt_ns_ = now_ns + d;
-  return next_attempt_ns_;
+  next_attempt_ = now + d;
+  return next_attempt_;
 }
 
-std::int64_t ReconnectBackoff::lost(std::int64_t now_ns) {
-  if (connected_since_ns_ >= 0 && now_ns - connected_since_ns_ >= opt_.stable_ns) failures_ = 0;
-  return failed(now_ns, Failure::network);
+MonoTime ReconnectBackoff::lost(MonoTime now) {
+  if (connected_since_ && now - *connected_since_ >= opt_.stable) failures_ = 0;
+  return failed(now, Failure::network);
 }
 
-int RateLimiter::available(std::int64_t now_ns) {
-  if (last_ns_ >= 0 && now_ns > last_ns_) {
-    tokens_ = std::min(burst_, tokens_ + rate_ * static_cast<double>(now_ns - last_ns_) * 1e-9);
+int RateLimiter::available(MonoTime now) {
+  if (last_ && now > *last_) {
+    tokens_ =
+        std::min(burst_, tokens_ + rate_ * std::chrono::duration<double>(now - *last_).count());
   }
-  last_ns_ = std::max(last_ns_, now_ns);
+  last_ = last_ ? std::max(*last_, now) : now;
   return static_cast<int>(std::floor(std::max(0.0, tokens_)));
 }
 
-std::int64_t RateLimiter::next_token_ns(std::int64_t now_ns) const noexcept {
-  if (tokens_ >= 1.0 || rate_ <= 0) return now_ns;
-  return now_ns + static_cast<std::int64_t>(std::ceil((1.0 - tokens_) / rate_ * 1e9));
+MonoTime RateLimiter::next_token(MonoTime now) const noexcept {
+  if (tokens_ >= 1.0 || rate_ <= 0) return now;
+  return now + Nanos(static_cast<std::int64_t>(std::ceil((1.0 - tokens_) / rate_ * 1e9)));
 }
 
 }  // namespace plumb::uplink

@@ -14,8 +14,10 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <set>
+#include <thread>
 
 #include "plumb/time.hpp"
 
@@ -205,7 +207,7 @@ bool SimBus::attach_rig(const std::string& sensor_id, std::shared_ptr<const Cali
 void SimBus::start() {
   if (thread_.joinable()) return;
   stop_ = false;
-  start_mono_ns_ = monotonic_ns();
+  start_mono_ = mono_now();
   start_utc_ns_ = utc_ns();
   thread_ = std::thread([this] { run(); });
 }
@@ -215,31 +217,30 @@ void SimBus::stop() {
   if (thread_.joinable()) thread_.join();
 }
 
-std::int64_t SimBus::char_ns() const noexcept {
+Nanos SimBus::char_time() const noexcept {
   // start + data + parity + stop bits (Modbus over Serial Line v1.02 §2.5.1).
   const int bits = 1 + spec_.data_bits + (spec_.parity == 'N' ? 0 : 1) + spec_.stop_bits;
-  return static_cast<std::int64_t>(bits) * kNsPerS / spec_.baud;
+  return Nanos(static_cast<std::int64_t>(bits) * kNsPerS / spec_.baud);
 }
 
-bool SimBus::sleep_until(std::int64_t mono_ns) {
+bool SimBus::sleep_until(MonoTime until) {
+  using namespace std::chrono_literals;
   while (!stop_) {
-    const std::int64_t left = mono_ns - monotonic_ns();
-    if (left <= 0) return true;
-    const std::int64_t step = std::min<std::int64_t>(left, 20 * kNsPerMs);
-    timespec ts{static_cast<time_t>(step / kNsPerS), static_cast<long>(step % kNsPerS)};
-    ::nanosleep(&ts, nullptr);
+    const Nanos left = until - mono_now();
+    if (left <= 0ns) return true;
+    std::this_thread::sleep_for(std::min<Nanos>(left, 20ms));  // and look at stop_ again
   }
   return false;
 }
 
 void SimBus::run() {
   std::vector<std::uint8_t> buf;
-  std::int64_t last_rx_ns = 0;
+  MonoTime last_rx{};
   // Scripted bus-level disconnects (seconds since start).
   std::vector<bool> done(spec_.faults.size(), false);
   // A partial request is dropped after this much silence (3.5 characters, Serial Line §2.5.1.1,
   // but never less than 5 ms: a pty delivers bytes in scheduler-sized bursts).
-  const std::int64_t gap_ns = std::max<std::int64_t>(char_ns() * 7 / 2, 5 * kNsPerMs);
+  const Nanos gap = std::max<Nanos>(char_time() * 7 / 2, std::chrono::milliseconds(5));
   while (!stop_) {
     double disc_ms = 0.0;
     {
@@ -247,7 +248,7 @@ void SimBus::run() {
       disc_ms = pending_disconnect_ms_;
       pending_disconnect_ms_ = 0.0;
     }
-    const double t_s = static_cast<double>(monotonic_ns() - start_mono_ns_) * 1e-9;
+    const double t_s = std::chrono::duration<double>(mono_now() - start_mono_).count();
     for (std::size_t i = 0; i < spec_.faults.size(); ++i) {
       const auto& f = spec_.faults[i];
       if (!done[i] && f.kind == FaultKind::disconnect && t_s >= f.start_s) {
@@ -258,7 +259,7 @@ void SimBus::run() {
     if (disc_ms > 0.0) {
       spdlog::info("plumbsim {}: disconnect for {} ms", spec_.name, disc_ms);
       close_pty();
-      if (!sleep_until(monotonic_ns() + static_cast<std::int64_t>(disc_ms * 1e6))) return;
+      if (!sleep_until(mono_now() + Nanos(static_cast<std::int64_t>(disc_ms * 1e6)))) return;
       if (auto s = open_pty(); !s) {
         spdlog::error("plumbsim {}: reconnect failed: {}", spec_.name, s.error().message);
         return;
@@ -278,11 +279,12 @@ void SimBus::run() {
       std::uint8_t tmp[512];
       const ssize_t n = ::read(fd, tmp, sizeof tmp);
       if (n > 0) {
-        const std::int64_t now_ns = monotonic_ns();
-        if (!buf.empty() && now_ns - last_rx_ns > gap_ns) buf.clear();  // stale partial frame
+        const MonoTime now = mono_now();
+        if (!buf.empty() && now - last_rx > gap) buf.clear();  // stale partial frame
         buf.insert(buf.end(), tmp, tmp + n);
-        last_rx_ns = now_ns;
-        if (on_bytes_) on_bytes_(now_ns, utc_ns(), false, std::vector<std::uint8_t>(tmp, tmp + n));
+        last_rx = now;
+        if (on_bytes_)
+          on_bytes_(to_mono_ns(now), utc_ns(), false, std::vector<std::uint8_t>(tmp, tmp + n));
       }
     } else if (r > 0) {
       // POLLHUP without data cannot happen while slave_hold_ is open; do not spin if it does.
@@ -292,7 +294,7 @@ void SimBus::run() {
       handle_modbus(buf);
     else
       handle_bcd(buf);
-    if (!buf.empty() && monotonic_ns() - last_rx_ns > gap_ns) buf.clear();
+    if (!buf.empty() && mono_now() - last_rx > gap) buf.clear();
   }
 }
 
@@ -300,7 +302,7 @@ void SimBus::handle_modbus(std::vector<std::uint8_t>& buf) {
   // Every request this simulator understands is 8 bytes: 0x03/0x04 reads and 0x06 writes
   // (MB App Protocol §6.3, §6.4, §6.6).
   while (buf.size() >= 8) {
-    const std::int64_t rx = monotonic_ns();
+    const MonoTime rx = mono_now();
     std::vector<std::uint8_t> req(buf.begin(), buf.begin() + 8);
     const std::uint16_t crc = sim_crc16(std::span(req).first(6));
     if (req[6] != (crc & 0xFF) || req[7] != (crc >> 8)) {
@@ -345,7 +347,7 @@ void SimBus::handle_bcd(std::vector<std::uint8_t>& buf) {
       continue;
     }
     buf.erase(buf.begin(), buf.begin() + static_cast<long>(len));
-    const std::int64_t rx = monotonic_ns();
+    const MonoTime rx = mono_now();
     for (auto& s : sensors_) {
       if (s.profile.header != req[0]) continue;  // the other family's device
       const std::size_t w = s.profile.address_width;
@@ -360,16 +362,16 @@ void SimBus::handle_bcd(std::vector<std::uint8_t>& buf) {
   }
 }
 
-void SimBus::send(std::vector<std::uint8_t> bytes, std::int64_t due_mono_ns) {
-  if (!sleep_until(due_mono_ns)) return;
+void SimBus::send(std::vector<std::uint8_t> bytes, MonoTime due) {
+  if (!sleep_until(due)) return;
   int fd = -1;
   {
     std::lock_guard lock(mu_);
     fd = master_.get();
   }
   std::size_t done = 0;
-  const std::int64_t give_up = monotonic_ns() + 500 * kNsPerMs;
-  while (done < bytes.size() && monotonic_ns() < give_up && !stop_) {
+  const MonoTime give_up = mono_now() + std::chrono::milliseconds(500);
+  while (done < bytes.size() && mono_now() < give_up && !stop_) {
     const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
     if (n > 0)
       done += static_cast<std::size_t>(n);

@@ -39,9 +39,10 @@ FaultKind SimBus::pick_fault(Sensor& s, double t_s) {
 }
 
 void SimBus::answer(Sensor& s, std::size_t request_bytes, std::uint8_t cmd, std::uint16_t start,
-                    std::uint16_t count, bool config_command, std::int64_t rx_mono_ns) {
+                    std::uint16_t count, bool config_command, MonoTime rx) {
   const std::int64_t utc = utc_ns();
-  const double t_s = static_cast<double>(rx_mono_ns - start_mono_ns_) * 1e-9;
+  const std::int64_t rx_mono_ns = to_mono_ns(rx);
+  const double t_s = std::chrono::duration<double>(rx - start_mono_).count();
   const FaultKind fault = pick_fault(s, t_s);
   Exchange ex;
   ex.utc_ns = utc;
@@ -149,15 +150,15 @@ void SimBus::answer(Sensor& s, std::size_t request_bytes, std::uint8_t cmd, std:
   // (Serial Line §2.5.1.1), the device turnaround, the reply's characters, and 3.5 more
   // before the line is free - the physical limit of docs/devices.md §1 at zero turnaround.
   const double turnaround_ms = s.spec.turnaround_ms.value_or(spec_.turnaround_ms);
-  const auto turnaround_ns = static_cast<std::int64_t>(turnaround_ms * 1e6 + extra_ms * 1e6);
-  std::int64_t due = rx_mono_ns + turnaround_ns;
+  const Nanos turnaround(static_cast<std::int64_t>(turnaround_ms * 1e6 + extra_ms * 1e6));
+  MonoTime due = rx + turnaround;
   if (spec_.byte_timing) {
-    const std::int64_t c = char_ns();
-    const std::int64_t begin = std::max(rx_mono_ns, wire_free_ns_);
-    const std::int64_t silence = c * 7 / 2;
-    due = begin + static_cast<std::int64_t>(request_bytes) * c + silence + turnaround_ns +
+    const Nanos c = char_time();
+    const MonoTime begin = std::max(rx, wire_free_);
+    const Nanos silence = c * 7 / 2;
+    due = begin + static_cast<std::int64_t>(request_bytes) * c + silence + turnaround +
           static_cast<std::int64_t>(reply.size()) * c;
-    wire_free_ns_ = due + silence;
+    wire_free_ = due + silence;
   }
   send(std::move(reply), due);
 }

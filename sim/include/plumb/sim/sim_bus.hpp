@@ -18,6 +18,7 @@
 #include "plumb/sim/devices.hpp"
 #include "plumb/sim/scenario.hpp"
 #include "plumb/sim/sim_can_bus.hpp"
+#include "plumb/time.hpp"
 #include "plumb/unique_fd.hpp"
 
 namespace plumb::sim {
@@ -100,11 +101,11 @@ class SimBus {
   void handle_modbus(std::vector<std::uint8_t>& buf);
   void handle_bcd(std::vector<std::uint8_t>& buf);
   void answer(Sensor& s, std::size_t request_bytes, std::uint8_t cmd_or_fn, std::uint16_t start,
-              std::uint16_t count, bool config_command, std::int64_t rx_mono_ns);
+              std::uint16_t count, bool config_command, MonoTime rx);
   FaultKind pick_fault(Sensor& s, double t_s);
-  void send(std::vector<std::uint8_t> bytes, std::int64_t due_mono_ns);
-  [[nodiscard]] std::int64_t char_ns() const noexcept;
-  [[nodiscard]] bool sleep_until(std::int64_t mono_ns);  // false when stopping
+  void send(std::vector<std::uint8_t> bytes, MonoTime due);
+  [[nodiscard]] Nanos char_time() const noexcept;  // one character on the line
+  [[nodiscard]] bool sleep_until(MonoTime until);  // false when stopping
 
   BusSpec spec_;
   Family family_ = Family::modbus;
@@ -123,9 +124,9 @@ class SimBus {
 
   std::function<void(const Exchange&)> on_exchange_;
   std::function<void(std::int64_t, std::int64_t, bool, const std::vector<std::uint8_t>&)> on_bytes_;
-  std::int64_t start_mono_ns_ = 0;
+  MonoTime start_mono_{};
   std::int64_t start_utc_ns_ = 0;
-  std::int64_t wire_free_ns_ = 0;
+  MonoTime wire_free_{};  // the line is silent from here (byte timing)
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };

@@ -14,6 +14,7 @@
 #include "plumb/daemon/runtime.hpp"
 #include "plumb/storage/reader.hpp"
 #include "plumb/time.hpp"
+#include "writer_wait.hpp"
 
 namespace plumb::daemon {
 
@@ -76,14 +77,6 @@ Result<std::vector<storage::Recorrection>> correct_chunk(
     out.push_back(r);
   }
   return out;
-}
-
-template <class T>
-bool wait(std::future<T>& f, const std::atomic<bool>& stop) {
-  while (f.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready) {
-    if (stop.load()) return false;
-  }
-  return true;
 }
 
 }  // namespace
@@ -151,7 +144,7 @@ void Reprocessor::run() {
                 : fmt::format("reprocess job {} failed: {}", job->id, error);
         w.enqueue(std::move(e));
       });
-      if (f.valid()) (void)wait(f, stop_);
+      (void)wait_writer_until(f, std::nullopt, stop_);
       if (state == "done") {
         spdlog::info("reprocess job {} of sensor {} done: {} samples", job->id, job->sensor_id,
                      job->done_rows);
@@ -199,7 +192,7 @@ void Reprocessor::run() {
     if (!runtime_.with_writer(
             [&](storage::Writer& w) { f = w.reprocess_chunk(*job, std::move(*updates)); }))
       return;
-    if (!wait(f, stop_)) return;  // stopping: the job resumes at the next start
+    if (!wait_writer_until(f, std::nullopt, stop_)) return;  // stopping: resumes at next start
     if (auto st = f.get(); !st) {
       spdlog::warn("reprocess job {}: chunk not written ({}); retrying", job->id,
                    st.error().message);

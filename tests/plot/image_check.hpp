@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
-// Test helper: what is inside a PNG or SVG that plumb::plot wrote. PNG: signature, IHDR
+// Test helper: what is inside a PNG or SVG that plumb::plot wrote, and the check that a PNG
+// is a drawn figure of the asked size. PNG: signature, IHDR
 // size, the IDAT stream inflated with zlib and unfiltered (PNG spec, filter types 0-4) to
 // count distinct colours. SVG: well-formed tags (every element closed, in order), the root's
 // width/height/viewBox, polyline/path elements with their point counts, and the text of
 // every <text> element with its character references decoded.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -128,6 +130,26 @@ inline PngInfo inspect_png(const std::string& path) {
   info.non_white_fraction =
       static_cast<double>(non_white) / (static_cast<double>(info.width) * info.height);
   return info;
+}
+
+// A drawn figure: a PNG we can read, of width x height px, with more than 20 distinct colours
+// (antialiased lines, text, legend) and more than 1 % of it not white. `info` (optional)
+// gets what was read, for further checks.
+inline ::testing::AssertionResult drawn_png(const std::string& path, std::uint32_t width,
+                                            std::uint32_t height, PngInfo* info = nullptr) {
+  const PngInfo png = inspect_png(path);
+  if (info != nullptr) *info = png;
+  if (!png.error.empty()) return ::testing::AssertionFailure() << path << ": " << png.error;
+  if (png.width != width || png.height != height)
+    return ::testing::AssertionFailure() << path << ": " << png.width << "x" << png.height
+                                         << " px, expected " << width << "x" << height;
+  if (png.distinct_colours <= 20)
+    return ::testing::AssertionFailure()
+           << path << ": only " << png.distinct_colours << " distinct colours";
+  if (png.non_white_fraction <= 0.01)
+    return ::testing::AssertionFailure()
+           << path << ": " << png.non_white_fraction << " of it not white";
+  return ::testing::AssertionSuccess();
 }
 
 struct SvgInfo {

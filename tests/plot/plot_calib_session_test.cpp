@@ -75,12 +75,7 @@ TEST(PlotCalibSession, RigSessionPlotsAsPngSvgAndText) {
   auto p = ctl(dir, "plot calib --session " + id + " -o '" + png + "' --size 1200x500");
   ASSERT_EQ(p.exit_code, 0) << p.err;
   EXPECT_EQ(p.out, png + ": PNG 1200x500 px\n");
-  const auto pi = plumb::testing::inspect_png(png);
-  ASSERT_EQ(pi.error, "");
-  EXPECT_EQ(pi.width, 1200u);
-  EXPECT_EQ(pi.height, 500u);
-  EXPECT_GT(pi.distinct_colours, 20u);
-  EXPECT_GT(pi.non_white_fraction, 0.01);
+  EXPECT_TRUE(plumb::testing::drawn_png(png, 1200, 500));
 
   // SVG: what the figure says, and the measured tilts on its axes.
   auto s = ctl(dir, "plot calib --session " + id + " -o '" + svg + "'");

@@ -4,10 +4,7 @@
 // reference, PNG and SVG files of the asked size, text charts as wide as $COLUMNS, and
 // `plot calib --file` on the paper's Table 1. plumbctl runs with an empty environment
 // (only PATH): PLplot must find its drivers without any variable, display or network.
-#include <fcntl.h>
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -37,40 +34,24 @@ const std::string kFaultScenario = one_bus_scenario_json(11, R"(
        "tilt": {"x_deg": 0.05, "y_deg": -0.03}, "noise_deg": 0.001,
        "faults": [{"kind": "no_reply", "start_s": 3, "duration_s": 3}]})");
 
-struct CtlRun {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
+using CtlRun = plumb::testing::CliRun;
 
-// plumbctl with only PATH (and COLUMNS when given) in its environment; stdout, stderr kept.
-CtlRun plumbctl(std::vector<std::string> args, const std::string& dir,
+// One shell word: `w` in single quotes.
+std::string quoted(const std::string& w) {
+  std::string q = "'";
+  for (char c : w) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// plumbctl with only PATH (and COLUMNS when given) in its environment (env -i); stdout and
+// stderr kept.
+CtlRun plumbctl(const std::vector<std::string>& args, const std::string& dir,
                 const std::string& columns = "") {
-  args.insert(args.begin(), PLUMBCTL_PATH);
-  const std::string out = dir + "/ctl.out", err = dir + "/ctl.err";
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const int o = open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int e = open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(o, 1);
-    dup2(e, 2);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    std::string path = "PATH=/usr/bin:/bin", cols = "COLUMNS=" + columns;
-    std::vector<char*> env{path.data()};
-    if (!columns.empty()) env.push_back(cols.data());
-    env.push_back(nullptr);
-    execve(argv[0], argv.data(), env.data());
-    _exit(127);
-  }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  CtlRun r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.out = plumb::testing::read_file(out);
-  r.err = plumb::testing::read_file(err);
-  return r;
+  std::string words;
+  for (const auto& a : args) words += quoted(a) + " ";
+  std::string env = "env -i PATH=/usr/bin:/bin ";
+  if (!columns.empty()) env += "COLUMNS=" + quoted(columns) + " ";
+  return plumb::testing::run_plumbctl(words, dir + "/ctl.out", dir + "/ctl.err", env);
 }
 
 // Columns of a UTF-8 line (every code point one column: braille, box drawing, ASCII).
@@ -129,12 +110,7 @@ TEST_F(PlotCli, HistoryPngAndSvg) {
                     dir());
   ASSERT_EQ(a.exit_code, 0) << a.err;
   EXPECT_EQ(a.out, png + ": PNG 900x600 px\n");
-  const auto p = plumb::testing::inspect_png(png);
-  ASSERT_EQ(p.error, "");
-  EXPECT_EQ(p.width, 900u);
-  EXPECT_EQ(p.height, 600u);
-  EXPECT_GT(p.distinct_colours, 20u);
-  EXPECT_GT(p.non_white_fraction, 0.01);
+  EXPECT_TRUE(plumb::testing::drawn_png(png, 900, 600));
 
   auto b =
       plumbctl({"plot", "history", "jy", "--from", "-3m", "-o", svg, "--socket", sock()}, dir());
@@ -243,11 +219,7 @@ TEST_F(PlotCli, TowerProfileWithLimitAndSinceReference) {
       {"plot", "tower", "--since", "reference", "--frame", "tower", "-o", png, "--socket", sock()},
       dir());
   ASSERT_EQ(b.exit_code, 0) << b.err;
-  const auto p = plumb::testing::inspect_png(png);
-  ASSERT_EQ(p.error, "");
-  EXPECT_EQ(p.width, 1000u);
-  EXPECT_EQ(p.height, 700u);
-  EXPECT_GT(p.distinct_colours, 20u);
+  EXPECT_TRUE(plumb::testing::drawn_png(png, 1000, 700));
 
   auto text = plumbctl({"plot", "tower", "--since", "reference", "--socket", sock()}, dir(), "90");
   ASSERT_EQ(text.exit_code, 0) << text.err;

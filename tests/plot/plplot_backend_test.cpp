@@ -74,12 +74,8 @@ TEST_F(PlplotFiles, PngHasTheSizeAndIsNotOneColour) {
   const std::string path = dir_ + "/a.png";
   auto r = render_file(known_figure(), path);
   ASSERT_TRUE(r) << r.error().message;
-  const auto png = plumb::testing::inspect_png(path);
-  ASSERT_EQ(png.error, "");
-  EXPECT_EQ(png.width, 640u);
-  EXPECT_EQ(png.height, 480u);
-  EXPECT_GT(png.distinct_colours, 20u);  // antialiased lines, text, band, palette
-  EXPECT_GT(png.non_white_fraction, 0.01);
+  plumb::testing::PngInfo png;
+  ASSERT_TRUE(plumb::testing::drawn_png(path, 640, 480, &png));  // lines, text, band, palette
   EXPECT_LT(png.non_white_fraction, 0.6);
   EXPECT_FALSE(fs::exists(path + ".tmp-" + std::to_string(getpid())));
 }

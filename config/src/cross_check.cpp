@@ -64,7 +64,11 @@ void cross_check(const Config& c, Problems& problems) {
                    fmt::format("driver '{}' speaks {}, but bus '{}' is {}", s.driver.driver, *proto,
                                bus->name, bus->protocol));
     }
-    if (s.resolved_address >= 0) {
+    // An address key misspelt ("adress") leaves the driver's default address, which is not
+    // what the file meant: no second error about another sensor having it.
+    const bool address_unknown =
+        s.key_lines.count("address") == 0 && problems.misspelt(s.key, "address");
+    if (s.resolved_address >= 0 && !address_unknown) {
       auto [it, fresh] = addresses.try_emplace({s.bus, s.resolved_address}, s.id);
       if (!fresh) {
         problems.add(line_of_key(s, "address"), s.key + ".address",

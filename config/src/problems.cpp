@@ -16,6 +16,14 @@ void Problems::add(int line, std::string_view key, std::string_view what) {
   if (!seen) items_.push_back(std::move(p));
 }
 
+bool Problems::misspelt(std::string_view section, std::string_view name) const {
+  const std::string prefix = std::string(section) + ".";
+  const std::string hint = "did you mean '" + std::string(name) + "'?";
+  return std::any_of(items_.begin(), items_.end(), [&](const ConfigProblem& q) {
+    return q.key.rfind(prefix, 0) == 0 && q.message.find(hint) != std::string::npos;
+  });
+}
+
 ConfigError Problems::take() {
   ConfigError e;
   for (auto& p : items_) e.problems.push_back(p.text());

@@ -18,6 +18,9 @@ class Problems {
   // the same line and key with the same text is not added again.
   void add(int line, std::string_view key, std::string_view what);
   [[nodiscard]] bool empty() const { return items_.empty(); }
+  // Whether an unknown key of `section` ("sensor[0]") was taken for a misspelt `name`
+  // ("did you mean 'address'?"): the value the section meant to give is then unknown.
+  [[nodiscard]] bool misspelt(std::string_view section, std::string_view name) const;
   [[nodiscard]] const std::string& file() const { return file_; }
   ConfigError take();
 

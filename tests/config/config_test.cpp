@@ -134,6 +134,13 @@ address = 1
   EXPECT_EQ(errors_of(kBase + twin),
             "t.toml:29: key 'sensor[1].address': sensors 's1' and 's2' both use address 1 on "
             "bus 'b0'");
+  // The first sensor's address misspelt: it has the driver's default address (1) now, but
+  // that is not what the file meant, so the misspelling is the only error.
+  auto misspelt = parse(base_with("address = 1", "adress = 1") + twin, "t.toml");
+  ASSERT_FALSE(misspelt);
+  ASSERT_EQ(misspelt.error().problems.size(), 1u) << misspelt.error().message();
+  EXPECT_EQ(misspelt.error().problems[0],
+            "t.toml:22: key 'sensor[0].adress': unknown key; did you mean 'address'?");
 
   // A Bewis driver on a Modbus bus.
   std::string bcd = kBase;

@@ -3,6 +3,7 @@
 #include "plumb/alarms/engine.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 
@@ -22,7 +23,7 @@ double tilt_magnitude_deg(const Vec2& xy_deg) {
   return std::asin(std::min(1.0, std::sqrt(sx * sx + sy * sy))) / kRadPerDeg;
 }
 
-std::int64_t ns_of(double s) { return static_cast<std::int64_t>(std::llround(s * 1e9)); }
+Nanos ns_of(double s) { return Nanos(std::llround(s * 1e9)); }
 
 }  // namespace
 
@@ -33,7 +34,7 @@ struct Engine::Item {
   Evaluator eval;
   WindowMean mean;
   RateOverWindow rate;
-  std::int64_t fed_mono_ns = -1;  // disagreement: newest sample time fed
+  std::optional<MonoTime> fed;  // disagreement: newest sample time fed
   bool suspect = false;
 };
 
@@ -66,18 +67,17 @@ void Engine::set_reference(std::optional<TowerValues> reference) {
   }
 }
 
-void Engine::watch_sensor(const std::string& sensor, std::int64_t mono_ns) {
+void Engine::watch_sensor(const std::string& sensor, MonoTime t) {
   auto [it, added] = sensors_.try_emplace(sensor);
-  if (added) it->second.last_mono_ns = mono_ns;
+  if (added) it->second.last = t;
 }
 
-void Engine::on_sample(const std::string& sensor, std::int64_t mono_ns,
-                       std::optional<Vec2> xt_yt_deg) {
+void Engine::on_sample(const std::string& sensor, MonoTime t, std::optional<Vec2> xt_yt_deg) {
   auto& s = sensors_[sensor];
-  s.last_mono_ns = std::max(s.last_mono_ns, mono_ns);
+  s.last = std::max(s.last, t);
   if (xt_yt_deg) {
     s.xt_yt = xt_yt_deg;
-    s.xt_yt_mono_ns = mono_ns;
+    s.xt_yt_at = t;
   }
 }
 
@@ -165,20 +165,19 @@ std::optional<Vec2> Engine::quantity(const Item& item, const TowerValues& t) con
   return std::nullopt;
 }
 
-void Engine::on_tower(std::int64_t mono_ns, const TowerValues& tower) {
+void Engine::on_tower(MonoTime t, const TowerValues& tower) {
   for (auto& i : items_) {
     if (!is_structural(i->spec->kind)) continue;
     auto q = quantity(*i, tower);
     if (!q) continue;
-    i->mean.add(mono_ns, *q);
+    i->mean.add(t, *q);
     if (i->spec->kind == Kind::rate) {
-      if (auto m = i->mean.mean(mono_ns)) i->rate.add(mono_ns, *m);
+      if (auto m = i->mean.mean(t)) i->rate.add(t, *m);
     }
   }
 }
 
-std::vector<AlarmEvent> Engine::evaluate(std::int64_t mono_ns, std::int64_t utc_ns,
-                                         std::int64_t max_sample_age_ns) {
+std::vector<AlarmEvent> Engine::evaluate(MonoTime now, std::int64_t utc_ns, Nanos max_sample_age) {
   std::vector<AlarmEvent> out;
   auto record = [&](Item& i, std::optional<Change> c) {
     if (c) out.push_back({i.spec, *c});
@@ -191,18 +190,17 @@ std::vector<AlarmEvent> Engine::evaluate(std::int64_t mono_ns, std::int64_t utc_
     const auto b = sensors_.find(i->spec->sensors.at(1));
     std::optional<double> value;
     if (a != sensors_.end() && b != sensors_.end() && a->second.xt_yt && b->second.xt_yt &&
-        mono_ns - a->second.xt_yt_mono_ns <= max_sample_age_ns &&
-        mono_ns - b->second.xt_yt_mono_ns <= max_sample_age_ns) {
-      const std::int64_t newest = std::max(a->second.xt_yt_mono_ns, b->second.xt_yt_mono_ns);
-      if (newest > i->fed_mono_ns) {
+        now - a->second.xt_yt_at <= max_sample_age && now - b->second.xt_yt_at <= max_sample_age) {
+      const MonoTime newest = std::max(a->second.xt_yt_at, b->second.xt_yt_at);
+      if (!i->fed || newest > *i->fed) {
         const Vec2& va = *a->second.xt_yt;
         const Vec2& vb = *b->second.xt_yt;
         i->mean.add(newest, {va[0] - vb[0], va[1] - vb[1]});
-        i->fed_mono_ns = newest;
+        i->fed = newest;
       }
-      if (auto m = i->mean.mean(mono_ns)) value = std::hypot((*m)[0], (*m)[1]);
+      if (auto m = i->mean.mean(now)) value = std::hypot((*m)[0], (*m)[1]);
     }
-    record(*i, i->eval.update(mono_ns, utc_ns, value, false));
+    record(*i, i->eval.update(now, utc_ns, value, false));
     if (i->eval.engaged()) suspect_levels.insert(i->spec->level);
   }
   // 2. Structural alarms, held while a level they depend on is suspect.
@@ -211,8 +209,8 @@ std::vector<AlarmEvent> Engine::evaluate(std::int64_t mono_ns, std::int64_t utc_
     if (!is_structural(k)) continue;
     std::optional<double> value;
     if (k == Kind::rate) {
-      value = i->rate.per_hour(mono_ns);
-    } else if (auto m = i->mean.mean(mono_ns)) {
+      value = i->rate.per_hour(now);
+    } else if (auto m = i->mean.mean(now)) {
       if (k == Kind::tilt)
         value = tilt_magnitude_deg(*m);
       else if (k == Kind::displacement)
@@ -222,15 +220,15 @@ std::vector<AlarmEvent> Engine::evaluate(std::int64_t mono_ns, std::int64_t utc_
     }
     i->suspect = false;
     for (const auto& l : levels_of(*i)) i->suspect = i->suspect || suspect_levels.count(l) > 0;
-    record(*i, i->eval.update(mono_ns, utc_ns, value, i->suspect));
+    record(*i, i->eval.update(now, utc_ns, value, i->suspect));
   }
   // 3. Silent sensors.
   for (auto& i : items_) {
     if (i->spec->kind != Kind::silent) continue;
     const auto s = sensors_.find(i->spec->sensors.at(0));
     std::optional<double> value;
-    if (s != sensors_.end()) value = static_cast<double>(mono_ns - s->second.last_mono_ns) * 1e-9;
-    record(*i, i->eval.update(mono_ns, utc_ns, value, false));
+    if (s != sensors_.end()) value = std::chrono::duration<double>(now - s->second.last).count();
+    record(*i, i->eval.update(now, utc_ns, value, false));
   }
   return out;
 }
@@ -278,20 +276,20 @@ Counts Engine::counts() const {
   return c;
 }
 
-std::optional<std::int64_t> Engine::next_deadline_mono_ns(std::int64_t now_mono_ns) const {
-  std::optional<std::int64_t> d;
-  auto consider = [&](std::int64_t t) {
-    if (t > now_mono_ns && (!d || t < *d)) d = t;
+std::optional<MonoTime> Engine::next_deadline(MonoTime now) const {
+  std::optional<MonoTime> d;
+  auto consider = [&](MonoTime t) {
+    if (t > now && (!d || t < *d)) d = t;
   };
   for (const auto& i : items_) {
-    if (auto t = i->eval.deadline_mono_ns()) consider(*t);
+    if (auto t = i->eval.deadline()) consider(*t);
     if (i->spec->kind != Kind::silent) continue;
     // The next limit the age will pass, from the sensor's latest sample.
     const auto s = sensors_.find(i->spec->sensors.at(0));
     if (s == sensors_.end()) continue;
     for (auto lim : {i->eval.limits().warn, i->eval.limits().alarm}) {
       if (!lim) continue;
-      consider(s->second.last_mono_ns + ns_of(*lim));
+      consider(s->second.last + ns_of(*lim));
     }
   }
   return d;

@@ -15,7 +15,7 @@ Limits limits_of(const AlarmSpec& spec) {
   l.warn = spec.warn_limit;
   l.alarm = spec.alarm_limit;
   l.hysteresis = spec.hysteresis;
-  l.persistence_ns = static_cast<std::int64_t>(std::llround(spec.persistence_s * 1e9));
+  l.persistence = Nanos(std::llround(spec.persistence_s * 1e9));
   return l;
 }
 
@@ -38,11 +38,11 @@ bool Evaluator::engaged() const noexcept {
   return *last_value_ >= limits_.hysteresis * lowest;
 }
 
-std::optional<std::int64_t> Evaluator::deadline_mono_ns() const noexcept {
-  std::optional<std::int64_t> d;
-  auto consider = [&](const std::optional<std::int64_t>& since) {
+std::optional<MonoTime> Evaluator::deadline() const noexcept {
+  std::optional<MonoTime> d;
+  auto consider = [&](const std::optional<MonoTime>& since) {
     if (!since) return;
-    const std::int64_t t = *since + limits_.persistence_ns;
+    const MonoTime t = *since + limits_.persistence;
     if (!d || t < *d) d = t;
   };
   for (const auto& s : up_since_) consider(s);
@@ -50,7 +50,7 @@ std::optional<std::int64_t> Evaluator::deadline_mono_ns() const noexcept {
   return d;
 }
 
-std::optional<Change> Evaluator::update(std::int64_t mono_ns, std::int64_t utc_ns,
+std::optional<Change> Evaluator::update(MonoTime now, std::int64_t utc_ns,
                                         std::optional<double> value, bool hold) {
   last_value_ = value;
   if (value) status_.value = value;
@@ -68,13 +68,13 @@ std::optional<Change> Evaluator::update(std::int64_t mono_ns, std::int64_t utc_n
     if (rank(s) <= rank(cur) || !lim || v < *lim) {
       since.reset();
     } else if (!since) {
-      since = mono_ns;
+      since = now;
     }
   }
   Severity next = cur;
   for (Severity s : {Severity::alarm, Severity::warn}) {
     const auto& since = up_since_[rank(s)];
-    if (since && mono_ns - *since >= limits_.persistence_ns) {
+    if (since && now - *since >= limits_.persistence) {
       next = s;
       break;
     }
@@ -85,9 +85,9 @@ std::optional<Change> Evaluator::update(std::int64_t mono_ns, std::int64_t utc_n
     if (v >= keep) {
       down_since_.reset();
     } else if (!down_since_) {
-      down_since_ = mono_ns;
+      down_since_ = now;
     }
-    if (down_since_ && mono_ns - *down_since_ >= limits_.persistence_ns) {
+    if (down_since_ && now - *down_since_ >= limits_.persistence) {
       next = Severity::ok;
       if (cur == Severity::alarm && limits_.warn && v >= limits_.hysteresis * *limits_.warn) {
         next = Severity::warn;

@@ -18,20 +18,20 @@ namespace {
 using json = nlohmann::json;
 // Evaluations at most this often while values stream in (the tower snapshot comes once a
 // second; a burst of readings between snapshots changes only the disagreements).
-constexpr std::int64_t kMinEvalIntervalNs = 200 * kNsPerMs;
+constexpr Nanos kMinEvalInterval = std::chrono::milliseconds(200);
 
-std::int64_t max_sample_age_ns(const config::Config& cfg) {
+Nanos max_sample_age(const config::Config& cfg) {
   std::int64_t max_interval_ms = 1000;
   for (const auto& s : cfg.sensors) max_interval_ms = std::max(max_interval_ms, s.poll_interval_ms);
-  return 3 * max_interval_ms * kNsPerMs;  // as the tower snapshot's freshness (runtime.cpp)
+  return 3 * Millis(max_interval_ms);  // as the tower snapshot's freshness (runtime.cpp)
 }
 
 }  // namespace
 
-AlarmMonitor::AlarmMonitor(const config::Config& cfg, std::int64_t now_mono_ns,
+AlarmMonitor::AlarmMonitor(const config::Config& cfg, MonoTime now,
                            std::function<void(storage::Event)> emit)
     : emit_(std::move(emit)) {
-  build(cfg, now_mono_ns);
+  build(cfg, now);
   hook_ = make_hook(cfg.alarm_hook);
 }
 
@@ -44,12 +44,12 @@ AlarmMonitor::~AlarmMonitor() {
   hook.reset();  // outside the lock: its worker may be reporting through emit_
 }
 
-void AlarmMonitor::build(const config::Config& cfg, std::int64_t now_mono_ns) {
+void AlarmMonitor::build(const config::Config& cfg, MonoTime now) {
   std::vector<std::string> order;
   for (const auto& l : cfg.levels) order.push_back(l.name);  // sorted bottom up (config.cpp)
   engine_ = std::make_unique<alarms::Engine>(cfg.alarms, order);
-  for (const auto& s : cfg.sensors) engine_->watch_sensor(s.id, now_mono_ns);
-  max_age_ns_ = max_sample_age_ns(cfg);
+  for (const auto& s : cfg.sensors) engine_->watch_sensor(s.id, now);
+  max_age_ = max_sample_age(cfg);
 }
 
 void AlarmMonitor::load(const std::filesystem::path& db_path, const config::Config& cfg) {
@@ -87,7 +87,7 @@ void AlarmMonitor::load(const std::filesystem::path& db_path, const config::Conf
   set_reference(*ref, cfg);
 }
 
-void AlarmMonitor::reconfigure(const config::Config& cfg, std::int64_t now_mono_ns) {
+void AlarmMonitor::reconfigure(const config::Config& cfg, MonoTime now) {
   // The stored rows, for alarms the reload adds (docs/alarms.md "Restart"): read before the
   // lock, a small table.
   std::vector<storage::AlarmStateRow> stored;
@@ -115,7 +115,7 @@ void AlarmMonitor::reconfigure(const config::Config& cfg, std::int64_t now_mono_
     std::vector<std::pair<alarms::AlarmSpec, alarms::AlarmStatus>> kept;
     kept.reserve(before.size());
     for (const auto& v : before) kept.emplace_back(*v.spec, v.status);
-    build(cfg, now_mono_ns);
+    build(cfg, now);
     std::vector<std::string> restored;
     for (const auto& k : kept) {
       const auto it = std::find_if(cfg.alarms.begin(), cfg.alarms.end(),
@@ -219,16 +219,16 @@ bool AlarmMonitor::has_reference() const {
   return engine_->has_reference();
 }
 
-void AlarmMonitor::on_sample(const storage::Sample& sample, std::int64_t mono_ns) {
+void AlarmMonitor::on_sample(const storage::Sample& sample, MonoTime t) {
   std::lock_guard lk(mu_);
   if (engine_->specs().empty()) return;
   std::optional<alarms::Vec2> v;
   if (sample.corrected) v = alarms::Vec2{sample.corrected->xt_deg, sample.corrected->yt_deg};
-  engine_->on_sample(sample.sensor_id, mono_ns, v);
+  engine_->on_sample(sample.sensor_id, t, v);
   fresh_values_ = true;
 }
 
-void AlarmMonitor::on_tower(const TowerSnapshot& snap, std::int64_t mono_ns) {
+void AlarmMonitor::on_tower(const TowerSnapshot& snap, MonoTime t) {
   std::lock_guard lk(mu_);
   if (engine_->specs().empty()) return;
   alarms::TowerValues tv;
@@ -243,7 +243,7 @@ void AlarmMonitor::on_tower(const TowerSnapshot& snap, std::int64_t mono_ns) {
   }
   tv.top_dx_t_m = snap.top.dx_t_m;
   tv.top_dy_t_m = snap.top.dy_t_m;
-  engine_->on_tower(mono_ns, tv);
+  engine_->on_tower(t, tv);
   fresh_values_ = true;
 }
 
@@ -254,20 +254,20 @@ bool AlarmMonitor::wants_tower() const {
                      [](const alarms::AlarmSpec& a) { return alarms::is_structural(a.kind); });
 }
 
-std::optional<std::int64_t> AlarmMonitor::deadline_mono_ns(std::int64_t now_mono_ns) const {
+std::optional<MonoTime> AlarmMonitor::deadline(MonoTime now) const {
   std::lock_guard lk(mu_);
-  return engine_->next_deadline_mono_ns(now_mono_ns);
+  return engine_->next_deadline(now);
 }
 
-void AlarmMonitor::evaluate(std::int64_t mono_ns, storage::Writer& writer) {
+void AlarmMonitor::evaluate(MonoTime now, storage::Writer& writer) {
   std::lock_guard lk(mu_);
   if (engine_->specs().empty()) return;
-  const auto deadline = engine_->next_deadline_mono_ns(last_eval_mono_ns_);
-  const bool due = deadline && *deadline <= mono_ns;
-  if (!due && !(fresh_values_ && mono_ns - last_eval_mono_ns_ >= kMinEvalIntervalNs)) return;
+  const auto next = engine_->next_deadline(last_eval_);
+  const bool due = next && *next <= now;
+  if (!due && !(fresh_values_ && now - last_eval_ >= kMinEvalInterval)) return;
   fresh_values_ = false;
-  last_eval_mono_ns_ = mono_ns;
-  for (const auto& ev : engine_->evaluate(mono_ns, utc_ns(), max_age_ns_)) (void)record(ev, writer);
+  last_eval_ = now;
+  for (const auto& ev : engine_->evaluate(now, utc_ns(), max_age_)) (void)record(ev, writer);
 }
 
 std::future<storage::SqlStatus> AlarmMonitor::record(const alarms::AlarmEvent& ev,

@@ -26,6 +26,7 @@
 #include "plumb/result.hpp"
 #include "plumb/storage/types.hpp"
 #include "plumb/storage/writer.hpp"
+#include "plumb/time.hpp"
 
 namespace plumb::daemon {
 
@@ -47,26 +48,27 @@ struct AlarmAck {
 class AlarmMonitor {
  public:
   // emit: stores an event from a thread that does not hold the writer (the hook's worker).
-  AlarmMonitor(const config::Config& cfg, std::int64_t now_mono_ns,
-               std::function<void(storage::Event)> emit);
+  AlarmMonitor(const config::Config& cfg, MonoTime now, std::function<void(storage::Event)> emit);
   ~AlarmMonitor();
 
   // At start: the stored states (a restart goes on from them, no event) and the tower's
   // reference epoch, from a read connection on db_path. Problems are logged.
   void load(const std::filesystem::path& db_path, const config::Config& cfg);
   // A reload: alarms keep their state by id (and kind); the hook takes the new settings.
-  void reconfigure(const config::Config& cfg, std::int64_t now_mono_ns);
+  void reconfigure(const config::Config& cfg, MonoTime now);
   // tower.set_reference stored a reference (or at start): nullopt for none.
   void set_reference(const std::optional<storage::TowerReference>& ref, const config::Config& cfg);
 
-  void on_sample(const storage::Sample& sample, std::int64_t mono_ns);
-  void on_tower(const TowerSnapshot& snap, std::int64_t mono_ns);
+  // t: when the sample was polled / the snapshot's instant.
+  void on_sample(const storage::Sample& sample, MonoTime t);
+  void on_tower(const TowerSnapshot& snap, MonoTime t);
   // True when a structural alarm is configured (the tower snapshot is worth computing).
   [[nodiscard]] bool wants_tower() const;
   // Evaluates when values came since the last evaluation or a deadline passed; every change
   // goes to the writer and the hook.
-  void evaluate(std::int64_t mono_ns, storage::Writer& writer);
-  [[nodiscard]] std::optional<std::int64_t> deadline_mono_ns(std::int64_t now_mono_ns) const;
+  void evaluate(MonoTime now, storage::Writer& writer);
+  // When to evaluate again without new values (strictly after `now`); nullopt: none pending.
+  [[nodiscard]] std::optional<MonoTime> deadline(MonoTime now) const;
 
   // alarms.ack: the change, in memory at once and given to the writer like the others; the
   // error message says why not.
@@ -79,7 +81,7 @@ class AlarmMonitor {
   bool hook_idle_within(std::int64_t timeout_ms);
 
  private:
-  void build(const config::Config& cfg, std::int64_t now_mono_ns);
+  void build(const config::Config& cfg, MonoTime now);
   std::unique_ptr<AlarmHook> make_hook(const alarms::HookSettings& settings);
   std::future<storage::SqlStatus> record(const alarms::AlarmEvent& ev, storage::Writer& writer);
   void apply_reference_locked(const config::Config& cfg);
@@ -89,8 +91,8 @@ class AlarmMonitor {
   std::unique_ptr<alarms::Engine> engine_;
   std::unique_ptr<AlarmHook> hook_;
   std::optional<storage::TowerReference> reference_;
-  std::int64_t max_age_ns_ = 0;
-  std::int64_t last_eval_mono_ns_ = 0;
+  Nanos max_age_{0};
+  MonoTime last_eval_{};
   bool fresh_values_ = false;
 };
 

@@ -89,8 +89,8 @@ Result<std::unique_ptr<Runtime>> Runtime::start(config::Config cfg, RuntimeOptio
   }
   // Alarms before the pollers: their stored states first, so that a restart raises nothing
   // again (docs/alarms.md "Restart").
-  rt->alarms_ = std::make_unique<AlarmMonitor>(
-      rt->cfg_, to_mono_ns(rt->clock_->now()), [r = rt.get()](storage::Event e) {
+  rt->alarms_ =
+      std::make_unique<AlarmMonitor>(rt->cfg_, rt->clock_->now(), [r = rt.get()](storage::Event e) {
         (void)r->with_writer([&](storage::Writer& w) { (void)w.enqueue(std::move(e)); });
       });
   rt->alarms_->load(rt->cfg_.storage.path, rt->cfg_);
@@ -212,9 +212,8 @@ void Runtime::pipeline_loop() {
       // Alarms: after every burst, and at their own deadlines (a persistence completing, a
       // sensor going silent) when no reading comes; no timer when none is pending.
       if (alarms_) {
-        alarms_->evaluate(to_mono_ns(t), *writer_);
-        const auto deadline_ns = alarms_->deadline_mono_ns(to_mono_ns(t));
-        until = deadline_ns ? mono_time(*deadline_ns) : Clock::kForever;
+        alarms_->evaluate(t, *writer_);
+        until = alarms_->deadline(t).value_or(Clock::kForever);
       }
       pipeline_tick_.store(t);
       pipeline_idle_.store(true);
@@ -270,7 +269,7 @@ void Runtime::drain_once() {
       r.time.utc_unsynced = true;
     }
     storage::Sample s = pipeline_->process(r);
-    if (alarms_) alarms_->on_sample(s, r.time.mono_ns);
+    if (alarms_) alarms_->on_sample(s, mono_time(r.time.mono_ns));
     auto& v = views_[s.sensor_id];
     ++v.readings;
     v.latest = s;
@@ -301,7 +300,7 @@ void Runtime::drain_once() {
     // The alarms smooth over their own windows: they get the tower at every burst, so that a
     // sway faster than the live view's period is averaged, not aliased (docs/alarms.md).
     if (alarms_ && alarms_->wants_tower()) {
-      if (auto snap = pipeline_->tower(t_ns, max_age_ns)) alarms_->on_tower(*snap, t_ns);
+      if (auto snap = pipeline_->tower(t_ns, max_age_ns)) alarms_->on_tower(*snap, t);
     }
   } else {
     if (auto snap = pipeline_->tower(t_ns, max_age_ns)) {
@@ -310,7 +309,7 @@ void Runtime::drain_once() {
         for (auto& row : pipeline_->tower_rows(*snap)) writer_->enqueue(std::move(row));
         last_tower_store_ = t;
       }
-      if (alarms_) alarms_->on_tower(*snap, t_ns);
+      if (alarms_) alarms_->on_tower(*snap, t);
       tower_ = std::move(snap);
       last_tower_ = t;
     }

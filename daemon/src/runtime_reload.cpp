@@ -121,7 +121,7 @@ Status Runtime::reload(config::Config cfg) {
   }
   writer_->enqueue(
       make_event(storage::EventKind::reload, "", fmt::format("config {}", cfg_.source)));
-  if (alarms_) alarms_->reconfigure(cfg_, to_mono_ns(clock_->now()));
+  if (alarms_) alarms_->reconfigure(cfg_, clock_->now());
   auto started = start_pollers(carry);
   record_sensor_infos();
   stop_.store(false);

@@ -14,7 +14,9 @@ namespace {
 using namespace plumb::alarms;
 constexpr std::int64_t kS = 1'000'000'000;
 constexpr std::int64_t kUtc0 = 1'800'000'000 * kS;
-constexpr std::int64_t kMaxAge = 3 * kS;
+// A monotonic time `ns` nanoseconds after the clock's zero (the tests count from there).
+constexpr plumb::MonoTime at(std::int64_t ns) { return plumb::mono_time(ns); }
+constexpr plumb::Nanos kMaxAge(3 * kS);
 
 AlarmSpec spec(const char* id, Kind kind, double alarm, double persistence_s = 0,
                double window_s = 0) {
@@ -38,8 +40,8 @@ TowerValues tower(double x1, double x2, double d1_m = 0, double d2_m = 0, double
 }
 
 std::vector<AlarmEvent> step(Engine& e, std::int64_t t, const TowerValues& tv) {
-  e.on_tower(t, tv);
-  return e.evaluate(t, kUtc0 + t, kMaxAge);
+  e.on_tower(at(t), tv);
+  return e.evaluate(at(t), kUtc0 + t, kMaxAge);
 }
 
 TEST(AlarmEngine, SlowLeanRaisesAfterPersistenceAndSwayDoesNot) {
@@ -76,8 +78,8 @@ TEST(AlarmEngine, FaultySensorGivesDisagreementAndHoldsStructural) {
   for (int i = 0; i < 60; ++i) {
     const std::int64_t t = i * kS;
     // Sensor b reads 0.3 deg more than a (an offset fault); the level's mean is 0.15 deg.
-    e.on_sample("a", t, Vec2{0.0, 0.0});
-    e.on_sample("b", t, Vec2{0.3, 0.0});
+    e.on_sample("a", at(t), Vec2{0.0, 0.0});
+    e.on_sample("b", at(t), Vec2{0.3, 0.0});
     for (auto& ev : step(e, t, tower(0, 0.15))) all.push_back(ev);
   }
   ASSERT_EQ(all.size(), 1u);
@@ -94,9 +96,9 @@ TEST(AlarmEngine, StaleSensorsAreNotCompared) {
   AlarmSpec d = spec("L2-sensors", Kind::disagreement, 0.05);
   d.sensors = {"a", "b"};
   Engine e({d}, {"L2"});
-  e.on_sample("a", 0, Vec2{0.0, 0.0});
-  e.on_sample("b", 0, Vec2{0.3, 0.0});
-  EXPECT_TRUE(e.evaluate(10 * kS, kUtc0, kMaxAge).empty());  // both older than 3 s
+  e.on_sample("a", at(0), Vec2{0.0, 0.0});
+  e.on_sample("b", at(0), Vec2{0.3, 0.0});
+  EXPECT_TRUE(e.evaluate(at(10 * kS), kUtc0, kMaxAge).empty());  // both older than 3 s
 }
 
 TEST(AlarmEngine, PlumbnessBaseToLevelAndBetweenLevels) {
@@ -156,21 +158,21 @@ TEST(AlarmEngine, SilentSensorAndDeadlines) {
   s.warn_limit = 10.0;
   s.sensors = {"a"};
   Engine e({s}, {"L1"});
-  e.watch_sensor("a", 0);
-  EXPECT_EQ(e.next_deadline_mono_ns(0), 10 * kS);
-  e.on_sample("a", 5 * kS, std::nullopt);  // a sample without corrected values still counts
-  EXPECT_TRUE(e.evaluate(14 * kS, kUtc0, kMaxAge).empty());
-  EXPECT_EQ(e.next_deadline_mono_ns(14 * kS), 15 * kS);
-  auto w = e.evaluate(15 * kS, kUtc0, kMaxAge);
+  e.watch_sensor("a", at(0));
+  EXPECT_EQ(e.next_deadline(at(0)), at(10 * kS));
+  e.on_sample("a", at(5 * kS), std::nullopt);  // a sample without corrected values still counts
+  EXPECT_TRUE(e.evaluate(at(14 * kS), kUtc0, kMaxAge).empty());
+  EXPECT_EQ(e.next_deadline(at(14 * kS)), at(15 * kS));
+  auto w = e.evaluate(at(15 * kS), kUtc0, kMaxAge);
   ASSERT_EQ(w.size(), 1u);
   EXPECT_EQ(w[0].change.state, State::warn);
-  EXPECT_EQ(e.next_deadline_mono_ns(15 * kS), 35 * kS);
-  auto a = e.evaluate(35 * kS, kUtc0, kMaxAge);
+  EXPECT_EQ(e.next_deadline(at(15 * kS)), at(35 * kS));
+  auto a = e.evaluate(at(35 * kS), kUtc0, kMaxAge);
   ASSERT_EQ(a.size(), 1u);
   EXPECT_EQ(a[0].change.state, State::alarm);
-  EXPECT_FALSE(e.next_deadline_mono_ns(35 * kS));  // nothing more to wait for
-  e.on_sample("a", 36 * kS, Vec2{0, 0});
-  auto c = e.evaluate(36 * kS, kUtc0, kMaxAge);
+  EXPECT_FALSE(e.next_deadline(at(35 * kS)));  // nothing more to wait for
+  e.on_sample("a", at(36 * kS), Vec2{0, 0});
+  auto c = e.evaluate(at(36 * kS), kUtc0, kMaxAge);
   ASSERT_EQ(c.size(), 1u);
   EXPECT_EQ(c[0].change.state, State::ok);
 }

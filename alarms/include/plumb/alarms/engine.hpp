@@ -81,31 +81,30 @@ class Engine {
 
   // A corrected sample of a sensor (axis tilts in the tower frame), or a sample without
   // corrected values (values nullopt): both count as "a sample" for silent.
-  void on_sample(const std::string& sensor, std::int64_t mono_ns, std::optional<Vec2> xt_yt_deg);
-  // A sensor is configured from mono_ns on (start, reload): silent counts from there.
-  void watch_sensor(const std::string& sensor, std::int64_t mono_ns);
-  // A new tower snapshot (mono_ns of its instant).
-  void on_tower(std::int64_t mono_ns, const TowerValues& tower);
-  // Evaluates every alarm at mono_ns / utc_ns; max_sample_age_ns is how old a sensor's
-  // latest sample may be to be compared with another's (disagreement).
-  std::vector<AlarmEvent> evaluate(std::int64_t mono_ns, std::int64_t utc_ns,
-                                   std::int64_t max_sample_age_ns);
+  void on_sample(const std::string& sensor, MonoTime t, std::optional<Vec2> xt_yt_deg);
+  // A sensor is configured from `t` on (start, reload): silent counts from there.
+  void watch_sensor(const std::string& sensor, MonoTime t);
+  // A new tower snapshot (t: its instant).
+  void on_tower(MonoTime t, const TowerValues& tower);
+  // Evaluates every alarm at `now` / utc_ns; max_sample_age is how old a sensor's latest
+  // sample may be to be compared with another's (disagreement).
+  std::vector<AlarmEvent> evaluate(MonoTime now, std::int64_t utc_ns, Nanos max_sample_age);
   Result<AlarmEvent> acknowledge(const std::string& id, std::int64_t utc_ns, const std::string& who,
                                  const std::string& reason);
 
   [[nodiscard]] std::vector<AlarmView> list() const;
   [[nodiscard]] Counts counts() const;
   // When evaluate() should run again without new values (a persistence completing, a
-  // sensor going silent), strictly after now_mono_ns; nullopt: only when values arrive.
-  [[nodiscard]] std::optional<std::int64_t> next_deadline_mono_ns(std::int64_t now_mono_ns) const;
+  // sensor going silent), strictly after `now`; nullopt: only when values arrive.
+  [[nodiscard]] std::optional<MonoTime> next_deadline(MonoTime now) const;
   [[nodiscard]] const std::vector<AlarmSpec>& specs() const noexcept { return specs_; }
 
  private:
   struct Item;
   struct SensorSeen {
-    std::int64_t last_mono_ns = 0;  // latest sample (or watch start)
-    std::optional<Vec2> xt_yt;      // latest corrected values
-    std::int64_t xt_yt_mono_ns = 0;
+    MonoTime last{};            // latest sample (or watch start)
+    std::optional<Vec2> xt_yt;  // latest corrected values
+    MonoTime xt_yt_at{};
   };
   [[nodiscard]] std::optional<Vec2> quantity(const Item& item, const TowerValues& t) const;
   [[nodiscard]] std::set<std::string> levels_of(const Item& item) const;

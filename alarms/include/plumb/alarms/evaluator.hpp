@@ -17,6 +17,7 @@
 
 #include "plumb/alarms/spec.hpp"
 #include "plumb/result.hpp"
+#include "plumb/time.hpp"
 
 namespace plumb::alarms {
 
@@ -24,7 +25,7 @@ struct Limits {
   std::optional<double> warn;
   std::optional<double> alarm;
   double hysteresis = 0.9;
-  std::int64_t persistence_ns = 0;
+  Nanos persistence{0};
 };
 Limits limits_of(const AlarmSpec& spec);
 
@@ -58,10 +59,10 @@ class Evaluator {
  public:
   explicit Evaluator(Limits limits) : limits_(limits) {}
 
-  // One evaluation at monotonic time mono_ns (persistence) and utc_ns (the record). value
+  // One evaluation at monotonic time `now` (persistence) and utc_ns (the record). value
   // nullopt or hold: no change, and every running persistence starts again.
-  std::optional<Change> update(std::int64_t mono_ns, std::int64_t utc_ns,
-                               std::optional<double> value, bool hold);
+  std::optional<Change> update(MonoTime now, std::int64_t utc_ns, std::optional<double> value,
+                               bool hold);
   // Acknowledges an active (warn or alarm) state; fails when ok or already acknowledged.
   Result<Change> acknowledge(std::int64_t utc_ns, const std::string& who,
                              const std::string& reason);
@@ -74,7 +75,7 @@ class Evaluator {
   [[nodiscard]] double current_limit() const noexcept;
   // The earliest monotonic time at which a running persistence could complete (nullopt:
   // none running), so that a caller without new values knows when to evaluate again.
-  [[nodiscard]] std::optional<std::int64_t> deadline_mono_ns() const noexcept;
+  [[nodiscard]] std::optional<MonoTime> deadline() const noexcept;
   // True while the value is at or above hysteresis * the lowest limit, or the state is not
   // ok: used for a disagreement to mark its level's values suspect.
   [[nodiscard]] bool engaged() const noexcept;
@@ -83,10 +84,10 @@ class Evaluator {
   Limits limits_;
   AlarmStatus status_;
   Severity acked_severity_ = Severity::ok;
-  // Onsets (mono_ns) of running conditions: [warn], [alarm] for raising; for clearing the
-  // current severity.
-  std::optional<std::int64_t> up_since_[3];
-  std::optional<std::int64_t> down_since_;
+  // Onsets of running conditions: [warn], [alarm] for raising; for clearing the current
+  // severity.
+  std::optional<MonoTime> up_since_[3];
+  std::optional<MonoTime> down_since_;
   std::optional<double> last_value_;
 };
 

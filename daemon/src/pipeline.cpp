@@ -104,7 +104,7 @@ Result<Pipeline> Pipeline::create(const config::Config& cfg,
       return fail(Errc::invalid_argument,
                   fmt::format("sensor {}: {}", sc.id, plan.error().message));
     }
-    p.sensors_.emplace(sc.id, SensorState{i, *plan, cal.id, std::nullopt, 0, 0});
+    p.sensors_.emplace(sc.id, SensorState{i, *plan, cal.id, std::nullopt, MonoTime{}, 0});
   }
   return p;
 }
@@ -169,13 +169,12 @@ storage::Sample Pipeline::process(const RawReading& r) {
   s.corrected =
       storage::CorrectedTilt{t.xt_deg, t.yt_deg, t.tilt_deg, t.lean_azimuth_deg, st.calibration_id};
   st.last_good = t;
-  st.last_good_mono_ns = r.time.mono_ns;
+  st.last_good_at = mono_time(r.time.mono_ns);
   st.last_good_utc_ns = r.time.utc_ns;
   return s;
 }
 
-std::optional<TowerSnapshot> Pipeline::tower(std::int64_t now_mono_ns,
-                                             std::int64_t max_age_ns) const {
+std::optional<TowerSnapshot> Pipeline::tower(MonoTime now, Nanos max_age) const {
   TowerSnapshot snap;
   snap.bracket_offset_known = true;
   std::vector<model::LevelSlope> slopes;
@@ -185,7 +184,7 @@ std::optional<TowerSnapshot> Pipeline::tower(std::int64_t now_mono_ns,
     lt.height_m = level.height_m;
     for (const auto& [id, st] : sensors_) {
       if (cfg_.sensors[st.config_index].level != level.name || !st.last_good) continue;
-      if (now_mono_ns - st.last_good_mono_ns > max_age_ns) continue;
+      if (now - st.last_good_at > max_age) continue;
       const auto& t = *st.last_good;
       lt.xt_deg += t.xt_deg;
       lt.yt_deg += t.yt_deg;

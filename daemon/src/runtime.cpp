@@ -233,7 +233,6 @@ void Runtime::drain_once() {
   std::lock_guard lock(mu_);
   if (readings.empty() && events.empty()) return;
   const MonoTime t = clock_->now();
-  const std::int64_t t_ns = to_mono_ns(t);  // the alarms' and the tower's time (samples' mono_ns)
   if (sync_checked_ == MonoTime{} || t - sync_checked_ >= Millis(opt_.clock_sync_check_ms)) {
     // adjtimex at most every clock_sync_check_ms, and only when there are readings to stamp.
     const bool was = unsynced_;
@@ -295,15 +294,15 @@ void Runtime::drain_once() {
   std::int64_t max_interval_ms = 1000;
   for (const auto& s : cfg_.sensors)
     max_interval_ms = std::max(max_interval_ms, s.poll_interval_ms);
-  const std::int64_t max_age_ns = Nanos(3 * Millis(max_interval_ms)).count();
+  const Nanos max_age = 3 * Millis(max_interval_ms);
   if (t - last_tower_ < Millis(opt_.tower_period_ms)) {
     // The alarms smooth over their own windows: they get the tower at every burst, so that a
     // sway faster than the live view's period is averaged, not aliased (docs/alarms.md).
     if (alarms_ && alarms_->wants_tower()) {
-      if (auto snap = pipeline_->tower(t_ns, max_age_ns)) alarms_->on_tower(*snap, t);
+      if (auto snap = pipeline_->tower(t, max_age)) alarms_->on_tower(*snap, t);
     }
   } else {
-    if (auto snap = pipeline_->tower(t_ns, max_age_ns)) {
+    if (auto snap = pipeline_->tower(t, max_age)) {
       if (last_tower_store_ == MonoTime{} ||
           t - last_tower_store_ >= Millis(opt_.tower_store_period_ms)) {
         for (auto& row : pipeline_->tower_rows(*snap)) writer_->enqueue(std::move(row));

@@ -63,7 +63,7 @@ TEST(BracketOffset, TowerValuesSayWhetherEveryLevelsOffsetIsKnown) {
   auto feed = [&](Pipeline& p) {
     (void)p.process(reading("s1", 0.0, 0.0, 1 * s));
     (void)p.process(reading("s2", 0.0, 0.0, 1 * s));
-    return p.tower(2 * s, 5 * s);
+    return p.tower(plumb::mono_time(2 * s), plumb::Nanos(5 * s));
   };
   auto none = pipeline("", "");
   auto one = pipeline("", kOffset);

@@ -75,9 +75,10 @@ TEST(Pipeline, TowerValuesNeedEveryLevelFresh) {
   ASSERT_TRUE(p);
   const std::int64_t s = 1'000'000'000;
   (void)p->process(reading("s2", -0.01, 0.0, 1 * s));
-  EXPECT_FALSE(p->tower(2 * s, 5 * s).has_value());  // L1 has no reading yet
+  EXPECT_FALSE(
+      p->tower(plumb::mono_time(2 * s), plumb::Nanos(5 * s)).has_value());  // L1 has no reading yet
   (void)p->process(reading("s1", 0.0, 0.0, 2 * s));
-  auto snap = p->tower(3 * s, 5 * s);
+  auto snap = p->tower(plumb::mono_time(3 * s), plumb::Nanos(5 * s));
   ASSERT_TRUE(snap.has_value());
   ASSERT_EQ(snap->levels.size(), 2u);
   EXPECT_FALSE(snap->bracket_offset_known);
@@ -92,7 +93,7 @@ TEST(Pipeline, TowerValuesNeedEveryLevelFresh) {
   EXPECT_EQ(rows[2].level, 0);
   EXPECT_NEAR(rows[2].dn_m, snap->top.dx_t_m * std::cos(30.0 * M_PI / 180.0), 1e-12);
   // A stale level removes the tower value rather than integrating a gap.
-  EXPECT_FALSE(p->tower(20 * s, 5 * s).has_value());
+  EXPECT_FALSE(p->tower(plumb::mono_time(20 * s), plumb::Nanos(5 * s)).has_value());
 }
 
 TEST(Pipeline, StoredCalibrationConversion) {

@@ -19,6 +19,7 @@
 #include "plumb/reading.hpp"
 #include "plumb/result.hpp"
 #include "plumb/storage/types.hpp"
+#include "plumb/time.hpp"
 
 namespace plumb::daemon {
 
@@ -87,10 +88,9 @@ class Pipeline {
   [[nodiscard]] std::vector<std::string> sensor_ids() const;
 
   // Per-level tilt and top displacement from the latest good reading of every sensor no
-  // older than max_age_ns (monotonic); empty when a level has no fresh reading, since a
-  // missing level cannot be integrated over.
-  [[nodiscard]] std::optional<TowerSnapshot> tower(std::int64_t now_mono_ns,
-                                                   std::int64_t max_age_ns) const;
+  // older than max_age at `now` (monotonic); empty when a level has no fresh reading, since
+  // a missing level cannot be integrated over.
+  [[nodiscard]] std::optional<TowerSnapshot> tower(MonoTime now, Nanos max_age) const;
   // The same snapshot as storage rows: one per level (1..n, bottom up) and 0 for the top.
   [[nodiscard]] std::vector<storage::TowerValue> tower_rows(const TowerSnapshot& snap) const;
 
@@ -100,7 +100,7 @@ class Pipeline {
     model::ApplyPlan plan;
     std::int64_t calibration_id = 0;
     std::optional<model::TowerTilt> last_good;
-    std::int64_t last_good_mono_ns = 0;
+    MonoTime last_good_at{};
     std::int64_t last_good_utc_ns = 0;
   };
   explicit Pipeline(const config::Config& cfg) : cfg_(cfg) {}

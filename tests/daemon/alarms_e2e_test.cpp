@@ -12,6 +12,7 @@
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 
 #include "process_util.hpp"
@@ -141,9 +142,9 @@ TEST(AlarmsE2E, LeanRaisesAfterPersistenceNotSwayClearsWithHysteresisSurvivesKil
   // A full period in the window averages the 0.1 deg sway to ~0; a poll or two late or missed
   // under load (ASan, a busy CI core) leaves up to ~0.04 deg. Either way it is far under the
   // 0.08 deg limit, and the alarm is not raised before the lean (below).
-  EXPECT_LT(sway_max, 0.05) << "the smoothed sway";
+  EXPECT_LT(sway_max, 0.05) << "the smoothed sway, over " << sway_values << " looks";
   // The lean passes the limit at 8.67 s (its smoothed value later): raised after 1.5 s more.
-  EXPECT_GT(raised_s, 8.67 + 1.5 - 0.3);
+  EXPECT_GT(raised_s, 8.67 + 1.5 - 0.3) << "raised at " << a.dump();
   EXPECT_EQ(a["state"], "alarm");
   EXPECT_EQ(a["unit"], "deg");
   EXPECT_DOUBLE_EQ(a["limit"].get<double>(), 0.08);
@@ -179,16 +180,19 @@ TEST(AlarmsE2E, LeanRaisesAfterPersistenceNotSwayClearsWithHysteresisSurvivesKil
   rig.kill_hard();
   rig.start();
   ASSERT_TRUE(rig.ready()) << rig.log();
+  const double restarted_s = rig.scenario_s();
   EXPECT_EQ(rig.alarm("tilt-L1")["state"], "alarm");
   EXPECT_NE(rig.log().find("alarm tilt-L1: alarm since"), std::string::npos) << rig.log();
 
   // Under the limit but over the hysteresis (0.072 deg, 15-19 s): still raised.
   bool seen_in_band = false;
   std::vector<json> cleared;
+  std::ostringstream looks;  // scenario time: value, for a failure's message
   ASSERT_TRUE(eventually([&] {
     const json now = rig.alarm("tilt-L1");
     if (now["value"].is_number()) {
       const double v = now["value"].get<double>();
+      looks << " " << rig.scenario_s() << "s:" << v;
       if (v > 0.066 && v < 0.078) {
         seen_in_band = true;
         EXPECT_EQ(now["state"], "alarm") << v;
@@ -196,11 +200,11 @@ TEST(AlarmsE2E, LeanRaisesAfterPersistenceNotSwayClearsWithHysteresisSurvivesKil
     }
     return now.value("state", "") == "ok";
   })) << rig.log();
-  EXPECT_TRUE(seen_in_band);
+  EXPECT_TRUE(seen_in_band) << "restarted at " << restarted_s << " s; values" << looks.str();
   ASSERT_TRUE(
       eventually([&] { return !(cleared = rig.events("alarm_cleared", "tilt-L1")).empty(); }));
   ASSERT_EQ(cleared.size(), 1u);
-  EXPECT_LT(cleared[0]["value"].get<double>(), 0.064);
+  EXPECT_LT(cleared[0]["value"].get<double>(), 0.064) << "values" << looks.str();
   EXPECT_EQ(cleared[0]["state"], "ok");
   EXPECT_EQ(rig.events("alarm_raised", "tilt-L1").size(), 1u);  // across the restart
   EXPECT_EQ(rig.plumbctl("status").exit_code, 0);

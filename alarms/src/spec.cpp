@@ -4,11 +4,10 @@
 
 #include <array>
 
+#include "plumb/enum_names.hpp"
+
 namespace plumb::alarms {
 namespace {
-
-constexpr std::array<Kind, 6> kKinds{Kind::plumbness, Kind::tilt,         Kind::displacement,
-                                     Kind::rate,      Kind::disagreement, Kind::silent};
 
 // docs/alarms.md "Presets": the figures of the tower standards, as ratios of horizontal
 // offset to vertical distance. Presets for the site engineer to confirm, not advice.
@@ -23,85 +22,49 @@ constexpr std::array<Preset, 4> kPresets{{
 
 }  // namespace
 
-const char* to_string(Kind k) noexcept {
-  switch (k) {
-    case Kind::plumbness:
-      return "plumbness";
-    case Kind::tilt:
-      return "tilt";
-    case Kind::displacement:
-      return "displacement";
-    case Kind::rate:
-      return "rate";
-    case Kind::disagreement:
-      return "disagreement";
-    case Kind::silent:
-      return "silent";
-  }
-  return "?";
-}
+constexpr EnumName<Kind> kKindNames[] = {
+    {Kind::plumbness, "plumbness"},       {Kind::tilt, "tilt"},
+    {Kind::displacement, "displacement"}, {Kind::rate, "rate"},
+    {Kind::disagreement, "disagreement"}, {Kind::silent, "silent"},
+};
+
+const char* to_string(Kind k) noexcept { return name_of(kKindNames, k, "?"); }
 
 std::optional<Kind> kind_from_string(std::string_view s) noexcept {
-  for (Kind k : kKinds) {
-    if (s == to_string(k)) return k;
-  }
-  return std::nullopt;
+  return from_name(kKindNames, s);
 }
 
-const char* unit_of(Kind k) noexcept {
-  switch (k) {
-    case Kind::plumbness:
-      return "m/m";
-    case Kind::tilt:
-      return "deg";
-    case Kind::displacement:
-      return "mm";
-    case Kind::rate:
-      return "deg/h";
-    case Kind::disagreement:
-      return "deg";
-    case Kind::silent:
-      return "s";
-  }
-  return "?";
-}
+constexpr EnumName<Kind> kKindUnits[] = {
+    {Kind::plumbness, "m/m"}, {Kind::tilt, "deg"},         {Kind::displacement, "mm"},
+    {Kind::rate, "deg/h"},    {Kind::disagreement, "deg"}, {Kind::silent, "s"},
+};
+
+const char* unit_of(Kind k) noexcept { return name_of(kKindUnits, k, "?"); }
 
 bool is_structural(Kind k) noexcept {
   return k == Kind::plumbness || k == Kind::tilt || k == Kind::displacement || k == Kind::rate;
 }
 
-const char* to_string(Severity s) noexcept {
-  switch (s) {
-    case Severity::ok:
-      return "ok";
-    case Severity::warn:
-      return "warn";
-    case Severity::alarm:
-      return "alarm";
-  }
-  return "?";
-}
+constexpr EnumName<Severity> kSeverityNames[] = {
+    {Severity::ok, "ok"},
+    {Severity::warn, "warn"},
+    {Severity::alarm, "alarm"},
+};
+
+const char* to_string(Severity s) noexcept { return name_of(kSeverityNames, s, "?"); }
 
 std::optional<Severity> severity_from_string(std::string_view s) noexcept {
-  for (Severity v : {Severity::ok, Severity::warn, Severity::alarm}) {
-    if (s == to_string(v)) return v;
-  }
-  return std::nullopt;
+  return from_name(kSeverityNames, s);
 }
 
-const char* to_string(State s) noexcept {
-  switch (s) {
-    case State::ok:
-      return "ok";
-    case State::warn:
-      return "warn";
-    case State::alarm:
-      return "alarm";
-    case State::acknowledged:
-      return "acknowledged";
-  }
-  return "?";
-}
+constexpr EnumName<State> kStateNames[] = {
+    {State::ok, "ok"},
+    {State::warn, "warn"},
+    {State::alarm, "alarm"},
+    {State::acknowledged, "acknowledged"},
+};
+
+const char* to_string(State s) noexcept { return name_of(kStateNames, s, "?"); }
 
 const char* to_string(Against a) noexcept {
   return a == Against::reference ? "reference" : "absolute";

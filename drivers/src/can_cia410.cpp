@@ -6,21 +6,18 @@
 
 #include <cmath>
 
+#include "plumb/enum_names.hpp"
+
 namespace plumb::drivers::canopen {
 
-const char* to_string(NmtState s) noexcept {
-  switch (s) {
-    case NmtState::boot_up:
-      return "boot-up";
-    case NmtState::stopped:
-      return "stopped";
-    case NmtState::operational:
-      return "operational";
-    case NmtState::pre_operational:
-      return "pre-operational";
-  }
-  return "unknown";
-}
+constexpr EnumName<NmtState> kNmtStateNames[] = {
+    {NmtState::boot_up, "boot-up"},
+    {NmtState::stopped, "stopped"},
+    {NmtState::operational, "operational"},
+    {NmtState::pre_operational, "pre-operational"},
+};
+
+const char* to_string(NmtState s) noexcept { return name_of(kNmtStateNames, s, "unknown"); }
 
 namespace {
 

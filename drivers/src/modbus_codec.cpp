@@ -8,6 +8,8 @@
 #include <bit>
 #include <cmath>
 
+#include "plumb/enum_names.hpp"
+
 namespace plumb::drivers::modbus {
 namespace {
 
@@ -118,13 +120,13 @@ DriverResult<std::vector<std::uint16_t>> decode_read_response(std::span<const st
   return regs;
 }
 
+constexpr EnumName<ValueType> kValueTypeNames[] = {
+    {ValueType::int16, "int16"},   {ValueType::uint16, "uint16"},   {ValueType::int32, "int32"},
+    {ValueType::uint32, "uint32"}, {ValueType::float32, "float32"},
+};
+
 std::optional<ValueType> parse_value_type(std::string_view t) {
-  if (t == "int16") return ValueType::int16;
-  if (t == "uint16") return ValueType::uint16;
-  if (t == "int32") return ValueType::int32;
-  if (t == "uint32") return ValueType::uint32;
-  if (t == "float32") return ValueType::float32;
-  return std::nullopt;
+  return from_name(kValueTypeNames, t);
 }
 
 std::optional<WordOrder> parse_word_order(std::string_view t) {
@@ -135,35 +137,16 @@ std::optional<WordOrder> parse_word_order(std::string_view t) {
   return std::nullopt;
 }
 
-std::string_view to_string(ValueType t) noexcept {
-  switch (t) {
-    case ValueType::int16:
-      return "int16";
-    case ValueType::uint16:
-      return "uint16";
-    case ValueType::int32:
-      return "int32";
-    case ValueType::uint32:
-      return "uint32";
-    case ValueType::float32:
-      return "float32";
-  }
-  return "?";
-}
+std::string_view to_string(ValueType t) noexcept { return name_of(kValueTypeNames, t, "?"); }
 
-std::string_view to_string(WordOrder o) noexcept {
-  switch (o) {
-    case WordOrder::abcd:
-      return "ABCD";
-    case WordOrder::cdab:
-      return "CDAB";
-    case WordOrder::badc:
-      return "BADC";
-    case WordOrder::dcba:
-      return "DCBA";
-  }
-  return "?";
-}
+constexpr EnumName<WordOrder> kWordOrderNames[] = {
+    {WordOrder::abcd, "ABCD"},
+    {WordOrder::cdab, "CDAB"},
+    {WordOrder::badc, "BADC"},
+    {WordOrder::dcba, "DCBA"},
+};
+
+std::string_view to_string(WordOrder o) noexcept { return name_of(kWordOrderNames, o, "?"); }
 
 std::size_t register_width(ValueType t) noexcept {
   return (t == ValueType::int16 || t == ValueType::uint16) ? 1 : 2;

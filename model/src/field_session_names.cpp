@@ -3,63 +3,44 @@
 // grouping rule and position flags, as written in tables, JSON and messages.
 #include <string_view>
 
+#include "plumb/enum_names.hpp"
 #include "plumb/model/field_session.hpp"
 
 namespace plumb::model {
+namespace {
+
+constexpr EnumName<WindowPlacement> kWindowPlacementNames[] = {
+    {WindowPlacement::before, "before"},
+    {WindowPlacement::centered, "centered"},
+    {WindowPlacement::after, "after"},
+};
+
+constexpr EnumName<PositionFlag> kPositionFlagNames[] = {
+    {PositionFlag::sigma_above_limit, "sigma_above_limit"},
+    {PositionFlag::platform_moved, "platform_moved"},
+    {PositionFlag::face_disagreement, "face_disagreement"},
+    {PositionFlag::repeat_disagreement, "repeat_disagreement"},
+    {PositionFlag::missing_prism, "missing_prism"},
+    {PositionFlag::unmatched_group, "unmatched_group"},
+    {PositionFlag::no_attitude, "no_attitude"},
+    {PositionFlag::no_readings, "no_readings"},
+    {PositionFlag::readings_excluded, "readings_excluded"},
+};
+
+}  // namespace
 
 const char* to_string(WindowPlacement p) noexcept {
-  switch (p) {
-    case WindowPlacement::before:
-      return "before";
-    case WindowPlacement::centered:
-      return "centered";
-    case WindowPlacement::after:
-      return "after";
-  }
-  return "before";
+  return name_of(kWindowPlacementNames, p, "before");
 }
 
 const char* to_string(GroupingRule r) noexcept {
   return r == GroupingRule::file_times ? "file_times" : "marks";
 }
 
-namespace {
-constexpr PositionFlag kAllFlags[] = {
-    PositionFlag::sigma_above_limit, PositionFlag::platform_moved,
-    PositionFlag::face_disagreement, PositionFlag::repeat_disagreement,
-    PositionFlag::missing_prism,     PositionFlag::unmatched_group,
-    PositionFlag::no_attitude,       PositionFlag::no_readings,
-    PositionFlag::readings_excluded};
-}  // namespace
-
-const char* to_string(PositionFlag f) noexcept {
-  switch (f) {
-    case PositionFlag::sigma_above_limit:
-      return "sigma_above_limit";
-    case PositionFlag::platform_moved:
-      return "platform_moved";
-    case PositionFlag::face_disagreement:
-      return "face_disagreement";
-    case PositionFlag::repeat_disagreement:
-      return "repeat_disagreement";
-    case PositionFlag::missing_prism:
-      return "missing_prism";
-    case PositionFlag::unmatched_group:
-      return "unmatched_group";
-    case PositionFlag::no_attitude:
-      return "no_attitude";
-    case PositionFlag::no_readings:
-      return "no_readings";
-    case PositionFlag::readings_excluded:
-      return "readings_excluded";
-  }
-  return "unknown";
-}
+const char* to_string(PositionFlag f) noexcept { return name_of(kPositionFlagNames, f, "unknown"); }
 
 std::optional<PositionFlag> position_flag_from_string(std::string_view s) noexcept {
-  for (PositionFlag f : kAllFlags)
-    if (s == to_string(f)) return f;
-  return std::nullopt;
+  return from_name(kPositionFlagNames, s);
 }
 
 }  // namespace plumb::model

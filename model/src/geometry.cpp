@@ -7,45 +7,30 @@
 #include <string_view>
 #include <utility>
 
+#include "plumb/enum_names.hpp"
 #include "plumb/units.hpp"
 
 namespace plumb::model {
 
-const char* to_string(GeometryErrc e) noexcept {
-  switch (e) {
-    case GeometryErrc::invalid_argument:
-      return "invalid_argument";
-    case GeometryErrc::non_finite_value:
-      return "non_finite_value";
-    case GeometryErrc::non_positive_distance:
-      return "non_positive_distance";
-    case GeometryErrc::angle_out_of_range:
-      return "angle_out_of_range";
-    case GeometryErrc::invalid_precision:
-      return "invalid_precision";
-    case GeometryErrc::too_few_prisms:
-      return "too_few_prisms";
-    case GeometryErrc::missing_prism:
-      return "missing_prism";
-    case GeometryErrc::unknown_prism:
-      return "unknown_prism";
-    case GeometryErrc::duplicate_prism:
-      return "duplicate_prism";
-    case GeometryErrc::inconsistent_repeats:
-      return "inconsistent_repeats";
-    case GeometryErrc::coincident_prisms:
-      return "coincident_prisms";
-    case GeometryErrc::collinear_prisms:
-      return "collinear_prisms";
-    case GeometryErrc::spacing_too_small:
-      return "spacing_too_small";
-    case GeometryErrc::wrong_side:
-      return "wrong_side";
-    case GeometryErrc::no_convergence:
-      return "no_convergence";
-  }
-  return "unknown";
-}
+constexpr EnumName<GeometryErrc> kGeometryErrcNames[] = {
+    {GeometryErrc::invalid_argument, "invalid_argument"},
+    {GeometryErrc::non_finite_value, "non_finite_value"},
+    {GeometryErrc::non_positive_distance, "non_positive_distance"},
+    {GeometryErrc::angle_out_of_range, "angle_out_of_range"},
+    {GeometryErrc::invalid_precision, "invalid_precision"},
+    {GeometryErrc::too_few_prisms, "too_few_prisms"},
+    {GeometryErrc::missing_prism, "missing_prism"},
+    {GeometryErrc::unknown_prism, "unknown_prism"},
+    {GeometryErrc::duplicate_prism, "duplicate_prism"},
+    {GeometryErrc::inconsistent_repeats, "inconsistent_repeats"},
+    {GeometryErrc::coincident_prisms, "coincident_prisms"},
+    {GeometryErrc::collinear_prisms, "collinear_prisms"},
+    {GeometryErrc::spacing_too_small, "spacing_too_small"},
+    {GeometryErrc::wrong_side, "wrong_side"},
+    {GeometryErrc::no_convergence, "no_convergence"},
+};
+
+const char* to_string(GeometryErrc e) noexcept { return name_of(kGeometryErrcNames, e, "unknown"); }
 
 double angle_to_deg(double value, AngleUnit unit) {
   switch (unit) {

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "plumb/csv_records.hpp"
+#include "plumb/enum_names.hpp"
 #include "plumb/model/field_session.hpp"
 #include "plumb/model/geometry.hpp"
 #include "plumb/model/gsi.hpp"
@@ -97,23 +98,18 @@ Result<ObservationFile> from_gsi(std::string_view bytes, std::string_view name) 
 
 }  // namespace
 
+constexpr EnumName<ObservationFormat> kObservationFormatNames[] = {
+    {ObservationFormat::auto_detect, "auto"},
+    {ObservationFormat::gsi, "gsi"},
+    {ObservationFormat::csv, "csv"},
+};
+
 const char* to_string(ObservationFormat f) noexcept {
-  switch (f) {
-    case ObservationFormat::auto_detect:
-      return "auto";
-    case ObservationFormat::gsi:
-      return "gsi";
-    case ObservationFormat::csv:
-      return "csv";
-  }
-  return "auto";
+  return name_of(kObservationFormatNames, f, "auto");
 }
 
 std::optional<ObservationFormat> observation_format_from_string(std::string_view s) noexcept {
-  if (s == "auto") return ObservationFormat::auto_detect;
-  if (s == "gsi") return ObservationFormat::gsi;
-  if (s == "csv") return ObservationFormat::csv;
-  return std::nullopt;
+  return from_name(kObservationFormatNames, s);
 }
 
 Result<ObservationFile> parse_observation_csv(std::string_view text, std::string_view name_v) {

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <limits>
 
+#include "plumb/enum_names.hpp"
+
 namespace plumb::plot {
 namespace {
 
@@ -60,29 +62,22 @@ Range padded(const Axis& a, Extent e) {
 
 }  // namespace
 
-const char* to_string(MarkerKind k) noexcept {
-  switch (k) {
-    case MarkerKind::calibration:
-      return "calibration change";
-    case MarkerKind::fault:
-      return "sensor fault";
-    case MarkerKind::recovery:
-      return "sensor recovered";
-  }
-  return "event";
-}
+constexpr EnumName<MarkerKind> kMarkerKindNames[] = {
+    {MarkerKind::calibration, "calibration change"},
+    {MarkerKind::fault, "sensor fault"},
+    {MarkerKind::recovery, "sensor recovered"},
+};
 
-char marker_letter(MarkerKind k) noexcept {
-  switch (k) {
-    case MarkerKind::calibration:
-      return 'C';
-    case MarkerKind::fault:
-      return 'F';
-    case MarkerKind::recovery:
-      return 'R';
-  }
-  return '?';
-}
+const char* to_string(MarkerKind k) noexcept { return name_of(kMarkerKindNames, k, "event"); }
+
+// One letter a kind, as a string (the name tables hold text): its first character.
+constexpr EnumName<MarkerKind> kMarkerKindLetters[] = {
+    {MarkerKind::calibration, "C"},
+    {MarkerKind::fault, "F"},
+    {MarkerKind::recovery, "R"},
+};
+
+char marker_letter(MarkerKind k) noexcept { return name_of(kMarkerKindLetters, k, "?")[0]; }
 
 Range axis_range(const Panel& panel, bool x_axis) {
   const Axis& a = x_axis ? panel.x : panel.y;

@@ -1,35 +1,27 @@
 // SPDX-License-Identifier: Apache-2.0
 // The names of the poller's sensor states and event kinds, as the events and status show them.
+#include "plumb/enum_names.hpp"
 #include "plumb/poller/bus_poller.hpp"
 
 namespace plumb::poller {
+namespace {
 
-const char* to_string(SensorState s) noexcept {
-  switch (s) {
-    case SensorState::ok:
-      return "ok";
-    case SensorState::degraded:
-      return "degraded";
-    case SensorState::faulted:
-      return "faulted";
-  }
-  return "unknown";
-}
+constexpr EnumName<SensorState> kSensorStateNames[] = {
+    {SensorState::ok, "ok"},
+    {SensorState::degraded, "degraded"},
+    {SensorState::faulted, "faulted"},
+};
 
-const char* to_string(EventKind k) noexcept {
-  switch (k) {
-    case EventKind::state_change:
-      return "state_change";
-    case EventKind::power_cycle:
-      return "power_cycle";
-    case EventKind::queue_overflow:
-      return "queue_overflow";
-    case EventKind::rebaseline:
-      return "rebaseline";
-    case EventKind::deadline_overrun:
-      return "deadline_overrun";
-  }
-  return "unknown";
-}
+constexpr EnumName<EventKind> kEventKindNames[] = {
+    {EventKind::state_change, "state_change"},         {EventKind::power_cycle, "power_cycle"},
+    {EventKind::queue_overflow, "queue_overflow"},     {EventKind::rebaseline, "rebaseline"},
+    {EventKind::deadline_overrun, "deadline_overrun"},
+};
+
+}  // namespace
+
+const char* to_string(SensorState s) noexcept { return name_of(kSensorStateNames, s, "unknown"); }
+
+const char* to_string(EventKind k) noexcept { return name_of(kEventKindNames, k, "unknown"); }
 
 }  // namespace plumb::poller

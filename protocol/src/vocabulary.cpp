@@ -4,6 +4,8 @@
 
 #include <array>
 
+#include "plumb/enum_names.hpp"
+
 namespace plumb::protocol {
 namespace {
 
@@ -41,47 +43,29 @@ constexpr std::array<MethodName, 26> kMethods{{
     {Method::export_samples, "export", Access::read},
 }};
 
+constexpr EnumName<ErrorCode> kErrorCodeNames[] = {
+    {ErrorCode::parse_error, "parse_error"},
+    {ErrorCode::invalid_request, "invalid_request"},
+    {ErrorCode::unknown_method, "unknown_method"},
+    {ErrorCode::invalid_params, "invalid_params"},
+    {ErrorCode::request_too_large, "request_too_large"},
+    {ErrorCode::permission_denied, "permission_denied"},
+    {ErrorCode::not_found, "not_found"},
+    {ErrorCode::storage_error, "storage_error"},
+    {ErrorCode::calibration_rejected, "calibration_rejected"},
+    {ErrorCode::too_many_clients, "too_many_clients"},
+    {ErrorCode::internal, "internal"},
+    {ErrorCode::unsupported_version, "unsupported_version"},
+    {ErrorCode::unavailable, "unavailable"},
+    {ErrorCode::busy, "busy"},
+    {ErrorCode::storage_timeout, "storage_timeout"},
+    {ErrorCode::session_rejected, "session_rejected"},
+    {ErrorCode::upload_mismatch, "upload_mismatch"},
+};
+
 }  // namespace
 
-const char* to_string(ErrorCode code) noexcept {
-  switch (code) {
-    case ErrorCode::parse_error:
-      return "parse_error";
-    case ErrorCode::invalid_request:
-      return "invalid_request";
-    case ErrorCode::unknown_method:
-      return "unknown_method";
-    case ErrorCode::invalid_params:
-      return "invalid_params";
-    case ErrorCode::request_too_large:
-      return "request_too_large";
-    case ErrorCode::permission_denied:
-      return "permission_denied";
-    case ErrorCode::not_found:
-      return "not_found";
-    case ErrorCode::storage_error:
-      return "storage_error";
-    case ErrorCode::calibration_rejected:
-      return "calibration_rejected";
-    case ErrorCode::too_many_clients:
-      return "too_many_clients";
-    case ErrorCode::internal:
-      return "internal";
-    case ErrorCode::unsupported_version:
-      return "unsupported_version";
-    case ErrorCode::unavailable:
-      return "unavailable";
-    case ErrorCode::busy:
-      return "busy";
-    case ErrorCode::storage_timeout:
-      return "storage_timeout";
-    case ErrorCode::session_rejected:
-      return "session_rejected";
-    case ErrorCode::upload_mismatch:
-      return "upload_mismatch";
-  }
-  return "unknown";
-}
+const char* to_string(ErrorCode code) noexcept { return name_of(kErrorCodeNames, code, "unknown"); }
 
 const char* to_string(Method m) noexcept {
   for (const auto& e : kMethods) {

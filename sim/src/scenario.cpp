@@ -5,6 +5,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "plumb/enum_names.hpp"
+
 namespace plumb::sim {
 namespace {
 constexpr double kRadPerDeg = std::numbers::pi / 180.0;
@@ -16,29 +18,19 @@ double pick(const std::string& axis, double x, double y) {
 }
 }  // namespace
 
-const char* to_string(FaultKind k) noexcept {
-  switch (k) {
-    case FaultKind::none:
-      return "none";
-    case FaultKind::no_reply:
-      return "no_reply";
-    case FaultKind::late_reply:
-      return "late_reply";
-    case FaultKind::crc_error:
-      return "crc_error";
-    case FaultKind::truncated:
-      return "truncated";
-    case FaultKind::garbage:
-      return "garbage";
-    case FaultKind::wrong_address:
-      return "wrong_address";
-    case FaultKind::stuck_value:
-      return "stuck_value";
-    case FaultKind::disconnect:
-      return "disconnect";
-  }
-  return "?";
-}
+constexpr EnumName<FaultKind> kFaultKindNames[] = {
+    {FaultKind::none, "none"},
+    {FaultKind::no_reply, "no_reply"},
+    {FaultKind::late_reply, "late_reply"},
+    {FaultKind::crc_error, "crc_error"},
+    {FaultKind::truncated, "truncated"},
+    {FaultKind::garbage, "garbage"},
+    {FaultKind::wrong_address, "wrong_address"},
+    {FaultKind::stuck_value, "stuck_value"},
+    {FaultKind::disconnect, "disconnect"},
+};
+
+const char* to_string(FaultKind k) noexcept { return name_of(kFaultKindNames, k, "?"); }
 
 const std::vector<FaultKind>& all_fault_kinds() {
   static const std::vector<FaultKind> kAll{

@@ -1,84 +1,60 @@
 // SPDX-License-Identifier: Apache-2.0
 // The stored names of event kinds and history sources (types.hpp; docs/storage.md): what the
 // events table holds and what `events --kind` and the protocol accept.
+#include <iterator>
 #include <string>
 
+#include "plumb/enum_names.hpp"
 #include "plumb/storage/types.hpp"
 
 namespace plumb::storage {
+namespace {
+
+constexpr EnumName<EventKind> kEventKindNames[] = {
+    {EventKind::sensor_state, "sensor_state"},
+    {EventKind::power_cycle, "power_cycle"},
+    {EventKind::daemon_start, "daemon_start"},
+    {EventKind::daemon_stop, "daemon_stop"},
+    {EventKind::reload, "reload"},
+    {EventKind::calibration_change, "calibration_change"},
+    {EventKind::storage_fault, "storage_fault"},
+    {EventKind::storage_resumed, "storage_resumed"},
+    {EventKind::storage_note, "storage_note"},
+    {EventKind::access_denied, "access_denied"},
+    {EventKind::clock_step, "clock_step"},
+    {EventKind::tower_reference, "tower_reference"},
+    {EventKind::power_fail, "power_fail"},
+    {EventKind::power_restored, "power_restored"},
+    {EventKind::uplink_connected, "uplink_connected"},
+    {EventKind::uplink_disconnected, "uplink_disconnected"},
+    {EventKind::uplink_auth_failed, "uplink_auth_failed"},
+    {EventKind::gap, "gap"},
+    {EventKind::alarm_raised, "alarm_raised"},
+    {EventKind::alarm_cleared, "alarm_cleared"},
+    {EventKind::alarm_acknowledged, "alarm_acknowledged"},
+    {EventKind::alarm_hook_failed, "alarm_hook_failed"},
+    {EventKind::clock_sync, "clock_sync"},
+    {EventKind::boot, "boot"},
+};
+// The events table stores these names: one for each kind, `boot` the last of them.
+static_assert(std::size(kEventKindNames) == static_cast<std::size_t>(EventKind::boot) + 1);
+
+constexpr EnumName<HistorySource> kHistorySourceNames[] = {
+    {HistorySource::raw, "raw"},
+    {HistorySource::minute, "minute"},
+    {HistorySource::hour, "hour"},
+};
+
+}  // namespace
 
 const char* to_string(EventKind kind) noexcept {
-  switch (kind) {
-    case EventKind::sensor_state:
-      return "sensor_state";
-    case EventKind::power_cycle:
-      return "power_cycle";
-    case EventKind::daemon_start:
-      return "daemon_start";
-    case EventKind::daemon_stop:
-      return "daemon_stop";
-    case EventKind::reload:
-      return "reload";
-    case EventKind::calibration_change:
-      return "calibration_change";
-    case EventKind::storage_fault:
-      return "storage_fault";
-    case EventKind::storage_resumed:
-      return "storage_resumed";
-    case EventKind::storage_note:
-      return "storage_note";
-    case EventKind::access_denied:
-      return "access_denied";
-    case EventKind::clock_step:
-      return "clock_step";
-    case EventKind::tower_reference:
-      return "tower_reference";
-    case EventKind::power_fail:
-      return "power_fail";
-    case EventKind::power_restored:
-      return "power_restored";
-    case EventKind::uplink_connected:
-      return "uplink_connected";
-    case EventKind::uplink_disconnected:
-      return "uplink_disconnected";
-    case EventKind::uplink_auth_failed:
-      return "uplink_auth_failed";
-    case EventKind::gap:
-      return "gap";
-    case EventKind::alarm_raised:
-      return "alarm_raised";
-    case EventKind::alarm_cleared:
-      return "alarm_cleared";
-    case EventKind::alarm_acknowledged:
-      return "alarm_acknowledged";
-    case EventKind::alarm_hook_failed:
-      return "alarm_hook_failed";
-    case EventKind::clock_sync:
-      return "clock_sync";
-    case EventKind::boot:
-      return "boot";
-  }
-  return "storage_note";
+  return name_of(kEventKindNames, kind, "storage_note");
 }
 
 std::optional<EventKind> event_kind_from_string(const std::string& s) noexcept {
-  for (int i = 0; i <= static_cast<int>(EventKind::boot); ++i) {
-    const auto k = static_cast<EventKind>(i);
-    if (s == to_string(k)) return k;
-  }
-  return std::nullopt;
+  return from_name(kEventKindNames, s);
 }
 
-const char* to_string(HistorySource s) noexcept {
-  switch (s) {
-    case HistorySource::raw:
-      return "raw";
-    case HistorySource::minute:
-      return "minute";
-    case HistorySource::hour:
-      return "hour";
-  }
-  return "raw";
-}
+const char* to_string(HistorySource s) noexcept { return name_of(kHistorySourceNames, s, "raw"); }
 
 }  // namespace plumb::storage

@@ -1,6 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
-# Tests of plumb::core: the vocabulary, times as text and the CSV record splitter.
+# Tests of plumb::core: the vocabulary, enum name tables, times as text and the CSV record
+# splitter.
 plumb_add_gtest(plumb_core_tests SOURCES result_test.cpp units_test.cpp time_text_test.cpp
+                enum_names_test.cpp
                 csv_records_test.cpp
                 LIBS plumb::core)
 

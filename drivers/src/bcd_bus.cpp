@@ -5,7 +5,6 @@
 // sensor on its own; those frames are built by bcd_codec.hpp for an explicit technician
 // command only.
 #include <fmt/format.h>
-#include <spdlog/spdlog.h>
 
 #include <algorithm>
 
@@ -59,25 +58,14 @@ class BcdBus final : public Bus, public PacedBus {
   MonoTime ready_at() const noexcept override { return next_request_; }
 
   DriverResult<RawReading> poll(std::size_t index, MonoTime deadline) override {
-    if (index >= sensors_.size())
-      return driver_fail(DriverErrc::invalid_config, fmt::format("no sensor {}", index));
-    auto& sensor = sensors_[index];
-    auto r = poll_once(sensor, deadline);
-    line_clean_ = r.has_value();
-    if (!r && port_.valid()) {
-      switch (detail::after_failure(r.error().code)) {
-        case detail::AfterFailure::close:
-          spdlog::warn("{}: port lost, closing it", opt_.serial.device);
-          close();
-          break;
-        case detail::AfterFailure::drain:
-          detail::drain_until_quiet(port_.fd(), detail::frame_quiet(opt_.serial), deadline);
-          break;
-        case detail::AfterFailure::keep:
-          break;
-      }
-    }
-    return detail::note_recovery(sensor.failing, std::move(r));
+    return detail::poll_sensor(sensors_, index, [&](BcdSensor& s) {
+      auto r = poll_once(s, deadline);
+      line_clean_ = r.has_value();
+      if (!r && port_.valid() &&
+          detail::recover_line(r.error().code, port_.fd(), opt_.serial, deadline))
+        close();
+      return r;
+    });
   }
 
  private:

@@ -61,4 +61,9 @@ constexpr AfterFailure after_failure(DriverErrc code) noexcept {
   }
 }
 
+// Does what after_failure(code) says with the port of a failed transaction: drains the line
+// on `fd` until quiet after a bad frame; for a lost port logs "<device>: port lost, closing
+// it" and returns true, and the bus then closes the port (the next poll reopens it).
+bool recover_line(DriverErrc code, int fd, const SerialSettings& serial, MonoTime deadline);
+
 }  // namespace plumb::drivers::detail

@@ -84,10 +84,7 @@ class CanopenBus final : public Bus {
   bool is_open() const noexcept override { return channel_.valid(); }
 
   DriverResult<RawReading> poll(std::size_t index, MonoTime deadline) override {
-    if (index >= nodes_.size())
-      return driver_fail(DriverErrc::invalid_config, fmt::format("no sensor {}", index));
-    Node& n = nodes_[index];
-    return detail::note_recovery(n.failing, poll_once(n, deadline));
+    return detail::poll_sensor(nodes_, index, [&](Node& n) { return poll_once(n, deadline); });
   }
 
  private:

@@ -75,10 +75,7 @@ class J1939Bus final : public Bus {
   bool is_open() const noexcept override { return channel_.valid(); }
 
   DriverResult<RawReading> poll(std::size_t index, MonoTime deadline) override {
-    if (index >= sensors_.size())
-      return driver_fail(DriverErrc::invalid_config, fmt::format("no sensor {}", index));
-    Sensor& s = sensors_[index];
-    return detail::note_recovery(s.failing, poll_once(s, deadline));
+    return detail::poll_sensor(sensors_, index, [&](Sensor& s) { return poll_once(s, deadline); });
   }
 
  private:

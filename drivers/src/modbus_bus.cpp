@@ -144,10 +144,8 @@ class ModbusBus final : public Bus, public PacedBus {
   MonoTime ready_at() const noexcept override { return next_request_; }
 
   DriverResult<RawReading> poll(std::size_t index, MonoTime deadline) override {
-    if (index >= sensors_.size())
-      return driver_fail(DriverErrc::invalid_config, fmt::format("no sensor {}", index));
-    auto& sensor = sensors_[index];
-    return detail::note_recovery(sensor.failing, poll_once(sensor, deadline));
+    return detail::poll_sensor(sensors_, index,
+                               [&](ModbusSensor& s) { return poll_once(s, deadline); });
   }
 
  private:
@@ -287,18 +285,7 @@ class ModbusBus final : public Bus, public PacedBus {
   // After an error: a lost port is closed (reopened by the next poll); after a bad frame the
   // line is drained until quiet so that its tail does not become the next reply.
   void recover(DriverErrc code, MonoTime deadline) {
-    switch (detail::after_failure(code)) {
-      case detail::AfterFailure::close:
-        spdlog::warn("{}: port lost, closing it", opt_.serial.device);
-        close();
-        break;
-      case detail::AfterFailure::drain:
-        detail::drain_until_quiet(modbus_get_socket(ctx_.get()), detail::frame_quiet(opt_.serial),
-                                  deadline);
-        break;
-      case detail::AfterFailure::keep:
-        break;
-    }
+    if (detail::recover_line(code, modbus_get_socket(ctx_.get()), opt_.serial, deadline)) close();
   }
 
   BusOptions opt_;

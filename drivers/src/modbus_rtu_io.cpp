@@ -1,12 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
-// Serial reads of the RTU buses: draining a line until it is quiet (Modbus and BCD), one
-// Modbus reply read with an overall bound, and libmodbus's errno as a DriverError
-// (modbus_rtu_io.hpp, bus_common.hpp).
+// Serial reads of the RTU buses: draining a line until it is quiet and tidying it after a
+// failed transaction (Modbus and BCD), one Modbus reply read with an overall bound, and
+// libmodbus's errno as a DriverError (modbus_rtu_io.hpp, bus_common.hpp).
 #include "modbus_rtu_io.hpp"
 
 #include <fmt/format.h>
 #include <modbus/modbus.h>
 #include <poll.h>
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -34,6 +35,20 @@ void drain_until_quiet(int fd, Nanos quiet, MonoTime deadline) {
     if (n <= 0) return;
     quiet_until = mono_now() + quiet;
   }
+}
+
+bool recover_line(DriverErrc code, int fd, const SerialSettings& serial, MonoTime deadline) {
+  switch (after_failure(code)) {
+    case AfterFailure::close:
+      spdlog::warn("{}: port lost, closing it", serial.device);
+      return true;
+    case AfterFailure::drain:
+      drain_until_quiet(fd, frame_quiet(serial), deadline);
+      return false;
+    case AfterFailure::keep:
+      return false;
+  }
+  return false;
 }
 
 ReplyRead read_reply(int fd, std::uint8_t function, std::uint16_t count, Nanos response_timeout,

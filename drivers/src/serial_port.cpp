@@ -43,32 +43,26 @@ void set_exclusive(int fd, bool on) noexcept {
   if (fd >= 0) (void)::ioctl(fd, on ? TIOCEXCL : TIOCNXCL);
 }
 
+namespace {
+
+// The rates termios(3) has a constant for, in the order of the error message below.
+struct BaudRate {
+  int baud;
+  unsigned constant;
+};
+constexpr BaudRate kBaudRates[] = {{1200, B1200},   {2400, B2400},     {4800, B4800},
+                                   {9600, B9600},   {19200, B19200},   {38400, B38400},
+                                   {57600, B57600}, {115200, B115200}, {230400, B230400}};
+
+}  // namespace
+
 DriverResult<unsigned> baud_constant(int baud) {
-  switch (baud) {
-    case 1200:
-      return unsigned{B1200};
-    case 2400:
-      return unsigned{B2400};
-    case 4800:
-      return unsigned{B4800};
-    case 9600:
-      return unsigned{B9600};
-    case 19200:
-      return unsigned{B19200};
-    case 38400:
-      return unsigned{B38400};
-    case 57600:
-      return unsigned{B57600};
-    case 115200:
-      return unsigned{B115200};
-    case 230400:
-      return unsigned{B230400};
-    default:
-      return driver_fail(DriverErrc::invalid_config,
-                         fmt::format("baud {} is not one of 1200, 2400, 4800, 9600, 19200, 38400, "
-                                     "57600, 115200, 230400",
-                                     baud));
-  }
+  for (const auto& rate : kBaudRates)
+    if (rate.baud == baud) return rate.constant;
+  return driver_fail(DriverErrc::invalid_config,
+                     fmt::format("baud {} is not one of 1200, 2400, 4800, 9600, 19200, 38400, "
+                                 "57600, 115200, 230400",
+                                 baud));
 }
 
 DriverStatus check_serial(const SerialSettings& s) {

@@ -5,8 +5,12 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
+#include <vector>
+
 #include "plumb/drivers/can_bus.hpp"
 #include "plumb/drivers/presets.hpp"
+#include "plumb/time.hpp"
 
 namespace pd = plumb::drivers;
 
@@ -51,5 +55,30 @@ TEST(ProtocolTable, CanFactoryRefusesASerialProtocolAndNamesTheValidOnes) {
     ASSERT_TRUE(made) << proto;
     EXPECT_EQ((*made)->protocol(), proto);
     EXPECT_FALSE((*made)->is_open());  // made closed: nothing opened yet
+  }
+}
+
+// Every bus's poll() checks the index first (drivers/src/recovery.hpp, poll_sensor): a bad
+// index is invalid_config naming it, and nothing is opened.
+TEST(ProtocolTable, EveryBusRefusesAPollOfASensorItDoesNotHave) {
+  std::vector<std::unique_ptr<pd::Bus>> buses;
+  for (auto proto : {pd::kProtocolModbus, pd::kProtocolBcd}) {
+    pd::BusOptions o;
+    o.serial.device = "/nonexistent/tty";
+    o.protocol = std::string(proto);
+    buses.push_back(pd::make_bus(o).value());
+  }
+  for (auto proto : {pd::kProtocolCanopen, pd::kProtocolJ1939}) {
+    pd::CanBusOptions o;
+    o.interface = "unix:/nonexistent";
+    o.protocol = std::string(proto);
+    buses.push_back(pd::make_can_bus(o).value());
+  }
+  for (auto& bus : buses) {
+    auto r = bus->poll(3, plumb::mono_now());
+    ASSERT_FALSE(r) << bus->protocol();
+    EXPECT_EQ(r.error().code, pd::DriverErrc::invalid_config) << bus->protocol();
+    EXPECT_EQ(r.error().message, "no sensor 3") << bus->protocol();
+    EXPECT_FALSE(bus->is_open()) << bus->protocol();
   }
 }

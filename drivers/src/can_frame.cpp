@@ -17,6 +17,7 @@
 #include <cstring>
 
 #include "plumb/time.hpp"
+#include "poll_timeout.hpp"
 
 namespace plumb::drivers {
 
@@ -186,14 +187,6 @@ void CanChannel::set_filters(std::vector<CanFilter> filters) {
     kernel_filters_ = false;  // the software filter below still applies
 }
 
-namespace {
-int wait_ms(MonoTime deadline) {
-  const Nanos left = deadline - mono_now();
-  if (left <= Nanos(0)) return 0;
-  return static_cast<int>(ceil_ms(left));
-}
-}  // namespace
-
 DriverStatus CanChannel::write(const CanFrame& f, MonoTime deadline) {
   if (!fd_.valid()) return driver_fail(DriverErrc::port_unavailable, "CAN channel closed");
   const auto rec = to_record(f);
@@ -207,7 +200,7 @@ DriverStatus CanChannel::write(const CanFrame& f, MonoTime deadline) {
                          fmt::format("CAN write: {}", std::strerror(errno)));
     if (errno != EAGAIN && errno != ENOBUFS)
       return driver_fail(DriverErrc::io_error, fmt::format("CAN write: {}", std::strerror(errno)));
-    const int t = wait_ms(deadline);
+    const int t = detail::poll_timeout_ms(deadline);
     if (t == 0)
       return driver_fail(DriverErrc::timeout, "CAN write: transmit queue full until the deadline");
     pollfd p{fd_.get(), POLLOUT, 0};
@@ -231,7 +224,7 @@ DriverResult<std::optional<CanFrame>> CanChannel::read(MonoTime deadline) {
     if (errno != EAGAIN)
       return driver_fail(errno == ENETDOWN ? DriverErrc::port_unavailable : DriverErrc::io_error,
                          fmt::format("CAN read: {}", std::strerror(errno)));
-    const int t = wait_ms(deadline);
+    const int t = detail::poll_timeout_ms(deadline);
     if (t == 0) return std::optional<CanFrame>{};
     pollfd p{fd_.get(), POLLIN, 0};
     const int r = ::poll(&p, 1, t);

@@ -14,6 +14,7 @@
 #include <cstring>
 
 #include "plumb/time.hpp"
+#include "poll_timeout.hpp"
 
 namespace plumb::drivers {
 
@@ -139,14 +140,6 @@ void SerialPort::flush_input() noexcept {
   if (fd_.valid()) ::tcflush(fd_.get(), TCIFLUSH);
 }
 
-namespace {
-int poll_timeout_ms(MonoTime deadline) {
-  const Nanos left = deadline - mono_now();
-  if (left <= Nanos(0)) return 0;
-  return static_cast<int>(ceil_ms(left));
-}
-}  // namespace
-
 DriverStatus SerialPort::write_all(std::span<const std::uint8_t> bytes, MonoTime deadline) {
   std::size_t done = 0;
   while (done < bytes.size()) {
@@ -160,7 +153,7 @@ DriverStatus SerialPort::write_all(std::span<const std::uint8_t> bytes, MonoTime
       return driver_fail(errno == EIO ? DriverErrc::port_unavailable : DriverErrc::io_error,
                          fmt::format("write: {}", std::strerror(errno)));
     pollfd p{fd_.get(), POLLOUT, 0};
-    const int t = poll_timeout_ms(deadline);
+    const int t = detail::poll_timeout_ms(deadline);
     if (t == 0) return driver_fail(DriverErrc::timeout, "write did not finish before the deadline");
     if (::poll(&p, 1, t) < 0 && errno != EINTR)
       return driver_fail(DriverErrc::io_error, fmt::format("poll: {}", std::strerror(errno)));
@@ -177,7 +170,7 @@ DriverResult<std::size_t> SerialPort::read_some(std::span<std::uint8_t> buf, Mon
       return driver_fail(DriverErrc::port_unavailable, "port hung up (EIO)");
     if (n < 0 && errno != EAGAIN)
       return driver_fail(DriverErrc::io_error, fmt::format("read: {}", std::strerror(errno)));
-    const int t = poll_timeout_ms(deadline);
+    const int t = detail::poll_timeout_ms(deadline);
     if (t == 0) return std::size_t{0};
     pollfd p{fd_.get(), POLLIN, 0};
     const int r = ::poll(&p, 1, t);

@@ -14,28 +14,15 @@ namespace plumb::storage {
 namespace {
 
 SqlStatus upsert_state(Db& db, const AlarmStateRow& r) {
-  auto st = db.prepare(
+  return db.exec_bound(
       "INSERT OR REPLACE INTO alarm_states(id, kind, severity, acknowledged, acknowledged_by, "
       "reason, value, limit_value, unit, since_utc_ns, updated_utc_ns) "
       "VALUES(?1,?2,?3,?4,?5,?6,?7,?8,?9,?10,?11)",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, std::string_view(r.id));
-  st->bind(2, std::string_view(r.kind));
-  st->bind(3, std::string_view(r.severity));
-  st->bind(4, r.acknowledged ? 1 : 0);
-  st->bind(5, std::string_view(r.acknowledged_by));
-  st->bind(6, std::string_view(r.reason));
-  if (r.value) {
-    st->bind(7, *r.value);
-  } else {
-    st->bind_null(7);
-  }
-  st->bind(8, r.limit);
-  st->bind(9, std::string_view(r.unit));
-  st->bind(10, r.since_utc_ns);
-  st->bind(11, r.updated_utc_ns);
-  return db.run(*st, "store alarm state");
+      std::tuple{std::string_view(r.id), std::string_view(r.kind), std::string_view(r.severity),
+                 r.acknowledged ? 1 : 0, std::string_view(r.acknowledged_by),
+                 std::string_view(r.reason), r.value, r.limit, std::string_view(r.unit),
+                 r.since_utc_ns, r.updated_utc_ns},
+      "store alarm state");
 }
 
 }  // namespace
@@ -57,37 +44,29 @@ std::future<SqlStatus> Writer::save_alarm_state(AlarmStateRow row,
 }
 
 SqlResult<std::vector<AlarmStateRow>> Reader::alarm_states() {
-  std::vector<AlarmStateRow> out;
   // A database no writer has opened since alarms came (the table is made at open) has none.
-  auto has =
-      db_.prepare("SELECT 1 FROM sqlite_master WHERE type='table' AND name='alarm_states'", false);
+  auto has = db_.first_row("SELECT 1 FROM sqlite_master WHERE type='table' AND name='alarm_states'",
+                           std::tuple{}, "alarm states", [](const Stmt&) { return true; });
   if (!has) return unexpected(std::move(has).error());
-  const int hrc = has->step();
-  if (hrc == SQLITE_DONE) return out;
-  if (hrc != SQLITE_ROW) return unexpected(db_.error("alarm states"));
-  auto st = db_.prepare(
+  if (!*has) return std::vector<AlarmStateRow>();
+  return db_.all_rows(
       "SELECT id, kind, severity, acknowledged, acknowledged_by, reason, value, limit_value, "
       "unit, since_utc_ns, updated_utc_ns FROM alarm_states ORDER BY id",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  int rc;
-  while ((rc = st->step()) == SQLITE_ROW) {
-    AlarmStateRow r;
-    r.id = st->col_text(0);
-    r.kind = st->col_text(1);
-    r.severity = st->col_text(2);
-    r.acknowledged = st->col_int(3) != 0;
-    r.acknowledged_by = st->col_text(4);
-    r.reason = st->col_text(5);
-    if (!st->is_null(6)) r.value = st->col_double(6);
-    r.limit = st->col_double(7);
-    r.unit = st->col_text(8);
-    r.since_utc_ns = st->col_int(9);
-    r.updated_utc_ns = st->col_int(10);
-    out.push_back(std::move(r));
-  }
-  if (rc != SQLITE_DONE) return unexpected(db_.error("alarm states"));
-  return out;
+      std::tuple{}, "alarm states", [](const Stmt& row) {
+        AlarmStateRow r;
+        r.id = row.col_text(0);
+        r.kind = row.col_text(1);
+        r.severity = row.col_text(2);
+        r.acknowledged = row.col_int(3) != 0;
+        r.acknowledged_by = row.col_text(4);
+        r.reason = row.col_text(5);
+        if (!row.is_null(6)) r.value = row.col_double(6);
+        r.limit = row.col_double(7);
+        r.unit = row.col_text(8);
+        r.since_utc_ns = row.col_int(9);
+        r.updated_utc_ns = row.col_int(10);
+        return r;
+      });
 }
 
 }  // namespace plumb::storage

@@ -319,35 +319,29 @@ void Writer::Impl::restore_calibrations(const std::filesystem::path& json_path,
 }
 
 SqlResult<std::vector<Calibration>> Writer::Impl::active_calibrations() {
-  std::vector<Calibration> out;
-  auto st = db.prepare(
+  return db.all_rows(
       "SELECT c.id, s.name, c.model, c.parameters_json, c.provenance_json, c.applied_by, "
       "c.applied_utc_ns FROM sensors s JOIN calibration_activations a ON a.id = (SELECT MAX(id) "
       "FROM calibration_activations WHERE sensor = s.id) JOIN calibrations c ON c.id = "
       "a.calibration ORDER BY s.name",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  int rc;
-  while ((rc = st->step()) == SQLITE_ROW) {
-    Calibration c;
-    c.id = st->col_int(0);
-    c.sensor_id = st->col_text(1);
-    c.model = st->col_text(2);
-    const json params = json::parse(st->col_text(3), nullptr, false);
-    if (params.is_array()) {
-      for (const auto& p : params) {
-        if (!p.is_object()) continue;
-        c.parameters.push_back(
-            {p.value("name", ""), p.value("value", 0.0), p.value("std_error", 0.0)});
-      }
-    }
-    c.provenance_json = st->col_text(4);
-    c.applied_by = st->col_text(5);
-    c.applied_utc_ns = st->col_int(6);
-    out.push_back(std::move(c));
-  }
-  if (rc != SQLITE_DONE) return unexpected(db.error("active calibrations"));
-  return out;
+      std::tuple{}, "active calibrations", [](const Stmt& row) {
+        Calibration c;
+        c.id = row.col_int(0);
+        c.sensor_id = row.col_text(1);
+        c.model = row.col_text(2);
+        const json params = json::parse(row.col_text(3), nullptr, false);
+        if (params.is_array()) {
+          for (const auto& p : params) {
+            if (!p.is_object()) continue;
+            c.parameters.push_back(
+                {p.value("name", ""), p.value("value", 0.0), p.value("std_error", 0.0)});
+          }
+        }
+        c.provenance_json = row.col_text(4);
+        c.applied_by = row.col_text(5);
+        c.applied_utc_ns = row.col_int(6);
+        return c;
+      });
 }
 
 }  // namespace plumb::storage

@@ -152,27 +152,19 @@ std::future<SqlResult<std::int64_t>> Writer::open_session(const std::string& sen
                                                  std::to_string(o->second.first) +
                                                  " open; stop it first");
         }
-        auto st = db.db.prepare(
+        auto opened = db.db.exec_bound(
             "INSERT INTO calibration_sessions(sensor, start_utc_ns, label) VALUES(?1,?2,?3)",
-            false);
-        if (!st) return unexpected(std::move(st).error());
-        st->bind(1, *key);
-        st->bind(2, start_utc_ns);
-        st->bind(3, std::string_view(label));
-        if (auto r = db.db.run(*st, "open session"); !r) return r;
+            std::tuple{*key, start_utc_ns, std::string_view(label)}, "open session");
+        if (!opened) return opened;
         *id = sqlite3_last_insert_rowid(db.db.get());
         // Samples of the window already stored (a session may start in the past).
-        auto copy = db.db.prepare(
+        auto copied = db.db.exec_bound(
             "INSERT OR IGNORE INTO session_readings(session, utc_ns, mono_ns, x_udeg, y_udeg, "
             "temp_cc, quality) SELECT ?1, s.utc_ns, s.utc_ns - b.utc_minus_mono_ns - s.mono_d_ns, "
             "s.x_udeg, s.y_udeg, s.temp_cc, s.quality FROM samples s JOIN boots b ON b.id = s.boot "
             "WHERE s.sensor=?2 AND s.utc_ns >= ?3",
-            false);
-        if (!copy) return unexpected(std::move(copy).error());
-        copy->bind(1, *id);
-        copy->bind(2, *key);
-        copy->bind(3, start_utc_ns);
-        if (auto r = db.db.run(*copy, "copy session readings"); !r) return r;
+            std::tuple{*id, *key, start_utc_ns}, "copy session readings");
+        if (!copied) return copied;
         db.open_sessions[*key] = {*id, start_utc_ns};
         return {};
       },
@@ -183,23 +175,19 @@ std::future<SqlResult<std::int64_t>> Writer::open_session(const std::string& sen
 std::future<SqlStatus> Writer::close_session(std::int64_t session_id, std::int64_t end_utc_ns) {
   return submit(
       [=](Impl& db) -> SqlStatus {
-        auto st = db.db.prepare(
-            "UPDATE calibration_sessions SET end_utc_ns=?2 WHERE id=?1 AND end_utc_ns=0", false);
-        if (!st) return unexpected(std::move(st).error());
-        st->bind(1, session_id);
-        st->bind(2, end_utc_ns);
-        if (auto r = db.db.run(*st, "close session"); !r) return r;
+        auto closed = db.db.exec_bound(
+            "UPDATE calibration_sessions SET end_utc_ns=?2 WHERE id=?1 AND end_utc_ns=0",
+            std::tuple{session_id, end_utc_ns}, "close session");
+        if (!closed) return closed;
         if (sqlite3_changes(db.db.get()) == 0) {
           return sql_fail(SQLITE_NOTFOUND, "no open session " + std::to_string(session_id) +
                                                " (unknown or stopped)");
         }
         // Readings copied while the close was queued behind later samples.
-        auto trim =
-            db.db.prepare("DELETE FROM session_readings WHERE session=?1 AND utc_ns >= ?2", false);
-        if (!trim) return unexpected(std::move(trim).error());
-        trim->bind(1, session_id);
-        trim->bind(2, end_utc_ns);
-        if (auto r = db.db.run(*trim, "trim session readings"); !r) return r;
+        auto trimmed =
+            db.db.exec_bound("DELETE FROM session_readings WHERE session=?1 AND utc_ns >= ?2",
+                             std::tuple{session_id, end_utc_ns}, "trim session readings");
+        if (!trimmed) return trimmed;
         return db.load_open_sessions();
       },
       false);
@@ -225,14 +213,9 @@ std::future<SqlResult<std::int64_t>> Writer::mark_session(std::int64_t session_i
         next->bind(1, session_id);
         if (next->step() != SQLITE_ROW) return unexpected(db.db.error("next mark"));
         *seq = next->col_int(0);
-        auto st = db.db.prepare(
-            "INSERT INTO session_marks(session, seq, utc_ns, note) VALUES(?1,?2,?3,?4)", false);
-        if (!st) return unexpected(std::move(st).error());
-        st->bind(1, session_id);
-        st->bind(2, *seq);
-        st->bind(3, utc_ns);
-        st->bind(4, std::string_view(note));
-        return db.db.run(*st, "mark session");
+        return db.db.exec_bound(
+            "INSERT INTO session_marks(session, seq, utc_ns, note) VALUES(?1,?2,?3,?4)",
+            std::tuple{session_id, *seq, utc_ns, std::string_view(note)}, "mark session");
       },
       false, std::move(answer.then));
   return std::move(answer.future);
@@ -243,21 +226,15 @@ std::future<SqlResult<std::int64_t>> Writer::add_session_file(SessionFile file) 
   auto answer = with_value(id);
   (void)submit(
       [file = std::move(file), id](Impl& db) -> SqlStatus {
-        auto st = db.db.prepare(
+        auto added = db.db.exec_bound(
             "INSERT INTO session_files(session, name, format, options_json, sha256, content, "
             "added_by, added_utc_ns, result_json) VALUES(?1,?2,?3,?4,?5,?6,?7,?8,?9)",
-            false);
-        if (!st) return unexpected(std::move(st).error());
-        st->bind(1, file.session_id);
-        st->bind(2, std::string_view(file.name));
-        st->bind(3, std::string_view(file.format));
-        st->bind(4, std::string_view(file.options_json));
-        st->bind(5, std::string_view(file.sha256));
-        st->bind_blob(6, file.content);
-        st->bind(7, std::string_view(file.added_by));
-        st->bind(8, file.added_utc_ns);
-        st->bind(9, std::string_view(file.result_json));
-        if (auto r = db.db.run(*st, "add session file"); !r) return r;
+            std::tuple{file.session_id, std::string_view(file.name), std::string_view(file.format),
+                       std::string_view(file.options_json), std::string_view(file.sha256),
+                       Blob{file.content}, std::string_view(file.added_by), file.added_utc_ns,
+                       std::string_view(file.result_json)},
+            "add session file");
+        if (!added) return added;
         *id = sqlite3_last_insert_rowid(db.db.get());
         return {};
       },

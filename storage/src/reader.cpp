@@ -33,13 +33,9 @@ SqlResult<Reader> Reader::open(const std::filesystem::path& db_path, const std::
 }
 
 SqlResult<std::optional<std::int64_t>> Reader::sensor_key(const std::string& sensor_id) {
-  auto st = db_.prepare("SELECT id FROM sensors WHERE name=?1", false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, std::string_view(sensor_id));
-  const int rc = st->step();
-  if (rc == SQLITE_ROW) return std::optional<std::int64_t>(st->col_int(0));
-  if (rc == SQLITE_DONE) return std::optional<std::int64_t>();
-  return unexpected(db_.error("select sensor"));
+  return db_.first_row("SELECT id FROM sensors WHERE name=?1",
+                       std::tuple{std::string_view(sensor_id)}, "select sensor",
+                       [](const Stmt& row) { return row.col_int(0); });
 }
 
 SqlResult<std::optional<StoredSample>> Reader::latest(const std::string& sensor_id) {
@@ -83,150 +79,100 @@ SqlResult<std::optional<StoredSample>> Reader::latest(const std::string& sensor_
       if (!step->is_null(0)) tail_from = std::max(mark, std::min(tail_from, step->col_int(0)));
     }
   }
-  auto tail = db_.prepare(std::string(kSampleSelect) +
-                              "WHERE s.utc_ns >= ?2 AND s.sensor=?1 ORDER BY s.utc_ns DESC LIMIT 1",
-                          false);
-  if (!tail) return unexpected(std::move(tail).error());
-  tail->bind(1, **key);
-  tail->bind(2, tail_from);
-  int rc = tail->step();
-  if (rc == SQLITE_ROW) return std::optional<StoredSample>(decode_sample_row(*tail, sensor_id));
-  if (rc != SQLITE_DONE) return unexpected(db_.error("latest (tail)"));
+  const auto sample = [&](const Stmt& row) { return decode_sample_row(row, sensor_id); };
+  auto tail =
+      db_.first_row(std::string(kSampleSelect) +
+                        "WHERE s.utc_ns >= ?2 AND s.sensor=?1 ORDER BY s.utc_ns DESC LIMIT 1",
+                    std::tuple{**key, tail_from}, "latest (tail)", sample);
+  if (!tail || *tail) return tail;
   if (mark - 1 >= tail_from) return std::optional<StoredSample>();  // the probe was scanned
   // Not in the tail: its newest sample is the one its mark was set from. No row there means
   // retention removed it, and with it every older one (oldest first).
-  auto probe =
-      db_.prepare(std::string(kSampleSelect) + "WHERE s.utc_ns = ?2 AND s.sensor=?1", false);
-  if (!probe) return unexpected(std::move(probe).error());
-  probe->bind(1, **key);
-  probe->bind(2, mark - 1);
-  rc = probe->step();
-  if (rc == SQLITE_ROW) return std::optional<StoredSample>(decode_sample_row(*probe, sensor_id));
-  if (rc == SQLITE_DONE) return std::optional<StoredSample>();
-  return unexpected(db_.error("latest (mark)"));
+  return db_.first_row(std::string(kSampleSelect) + "WHERE s.utc_ns = ?2 AND s.sensor=?1",
+                       std::tuple{**key, mark - 1}, "latest (mark)", sample);
 }
 
 SqlResult<std::vector<StoredSample>> Reader::samples(const std::string& sensor_id,
                                                      std::int64_t from, std::int64_t to,
                                                      std::int64_t limit) {
-  std::vector<StoredSample> out;
   auto key = sensor_key(sensor_id);
   if (!key) return unexpected(std::move(key).error());
-  if (!*key) return out;
-  auto st = db_.prepare(
+  if (!*key) return std::vector<StoredSample>();
+  return db_.all_rows(
       std::string(kSampleSelect) +
           "WHERE s.sensor=?1 AND s.utc_ns >= ?2 AND s.utc_ns < ?3 ORDER BY s.utc_ns LIMIT ?4",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, **key);
-  st->bind(2, from);
-  st->bind(3, to);
-  st->bind(4, limit);
-  int rc;
-  while ((rc = st->step()) == SQLITE_ROW) out.push_back(decode_sample_row(*st, sensor_id));
-  if (rc != SQLITE_DONE) return unexpected(db_.error("samples"));
-  return out;
+      std::tuple{**key, from, to, limit}, "samples",
+      [&](const Stmt& row) { return decode_sample_row(row, sensor_id); });
 }
 
 SqlResult<std::vector<RollupRow>> Reader::rollups(const std::string& sensor_id,
                                                   std::int64_t period_s, std::int64_t from,
                                                   std::int64_t to) {
-  std::vector<RollupRow> out;
   auto key = sensor_key(sensor_id);
   if (!key) return unexpected(std::move(key).error());
-  if (!*key) return out;
-  auto st = db_.prepare(kRollupSelect, false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, **key);
-  st->bind(2, period_s);
-  st->bind(3, ceil_s(from));
-  st->bind(4, ceil_s(to));
-  int rc;
-  while ((rc = st->step()) == SQLITE_ROW)
-    out.push_back(to_row(read_bucket(*st), sensor_id, period_s, st->col_int(0)));
-  if (rc != SQLITE_DONE) return unexpected(db_.error("rollups"));
-  return out;
+  if (!*key) return std::vector<RollupRow>();
+  return db_.all_rows(kRollupSelect, std::tuple{**key, period_s, ceil_s(from), ceil_s(to)},
+                      "rollups", [&](const Stmt& row) {
+                        return to_row(read_bucket(row), sensor_id, period_s, row.col_int(0));
+                      });
 }
 
 SqlResult<std::vector<StoredEvent>> Reader::events(std::int64_t from, std::int64_t to,
                                                    std::int64_t limit) {
-  std::vector<StoredEvent> out;
-  auto st = db_.prepare(
+  return db_.all_rows(
       "SELECT id, utc_ns, mono_ns, kind, sensor, detail FROM events WHERE utc_ns >= ?1 AND utc_ns "
       "< ?2 "
       "ORDER BY utc_ns, id LIMIT ?3",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, from);
-  st->bind(2, to);
-  st->bind(3, limit);
-  int rc;
-  while ((rc = st->step()) == SQLITE_ROW) {
-    StoredEvent e;
-    e.id = st->col_int(0);
-    e.event.time.utc_ns = st->col_int(1);
-    e.event.time.mono_ns = st->col_int(2);
-    e.event.kind = event_kind_from_string(st->col_text(3)).value_or(EventKind::storage_note);
-    e.event.sensor_id = st->col_text(4);
-    e.event.detail = st->col_text(5);
-    // Before issue 13 the writer stored the gateway's boot record as power_cycle, with no
-    // sensor and the detail "boot ID" (docs/storage.md, "Event kinds").
-    if (e.event.kind == EventKind::power_cycle && e.event.sensor_id.empty() &&
-        e.event.detail.rfind("boot ", 0) == 0) {
-      e.event.kind = EventKind::boot;
-    }
-    out.push_back(std::move(e));
-  }
-  if (rc != SQLITE_DONE) return unexpected(db_.error("events"));
-  return out;
+      std::tuple{from, to, limit}, "events", [](const Stmt& row) {
+        StoredEvent e;
+        e.id = row.col_int(0);
+        e.event.time.utc_ns = row.col_int(1);
+        e.event.time.mono_ns = row.col_int(2);
+        e.event.kind = event_kind_from_string(row.col_text(3)).value_or(EventKind::storage_note);
+        e.event.sensor_id = row.col_text(4);
+        e.event.detail = row.col_text(5);
+        // Before issue 13 the writer stored the gateway's boot record as power_cycle, with no
+        // sensor and the detail "boot ID" (docs/storage.md, "Event kinds").
+        if (e.event.kind == EventKind::power_cycle && e.event.sensor_id.empty() &&
+            e.event.detail.rfind("boot ", 0) == 0) {
+          e.event.kind = EventKind::boot;
+        }
+        return e;
+      });
 }
 
 SqlResult<std::vector<Calibration>> Reader::calibrations(const std::string& sensor_id) {
-  std::vector<Calibration> out;
-  auto st = db_.prepare(
+  return db_.all_rows(
       "SELECT c.id, c.model, c.parameters_json, c.provenance_json, c.applied_by, c.applied_utc_ns "
       "FROM calibrations c JOIN sensors s ON s.id = c.sensor WHERE s.name=?1 ORDER BY c.id",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, std::string_view(sensor_id));
-  int rc;
-  while ((rc = st->step()) == SQLITE_ROW) {
-    Calibration c;
-    c.id = st->col_int(0);
-    c.sensor_id = sensor_id;
-    c.model = st->col_text(1);
-    const auto params = nlohmann::json::parse(st->col_text(2), nullptr, false);
-    if (params.is_array()) {
-      for (const auto& p : params) {
-        c.parameters.push_back(
-            {p.value("name", ""), p.value("value", 0.0), p.value("std_error", 0.0)});
-      }
-    }
-    c.provenance_json = st->col_text(3);
-    c.applied_by = st->col_text(4);
-    c.applied_utc_ns = st->col_int(5);
-    out.push_back(std::move(c));
-  }
-  if (rc != SQLITE_DONE) return unexpected(db_.error("calibrations"));
-  return out;
+      std::tuple{std::string_view(sensor_id)}, "calibrations", [&](const Stmt& row) {
+        Calibration c;
+        c.id = row.col_int(0);
+        c.sensor_id = sensor_id;
+        c.model = row.col_text(1);
+        const auto params = nlohmann::json::parse(row.col_text(2), nullptr, false);
+        if (params.is_array()) {
+          for (const auto& p : params) {
+            c.parameters.push_back(
+                {p.value("name", ""), p.value("value", 0.0), p.value("std_error", 0.0)});
+          }
+        }
+        c.provenance_json = row.col_text(3);
+        c.applied_by = row.col_text(4);
+        c.applied_utc_ns = row.col_int(5);
+        return c;
+      });
 }
 
 SqlResult<std::vector<CalibrationActivation>> Reader::activations(const std::string& sensor_id) {
-  std::vector<CalibrationActivation> out;
-  auto st = db_.prepare(
+  return db_.all_rows(
       "SELECT a.id, a.calibration, a.activated_by, a.utc_ns, a.reason FROM calibration_activations "
       "a "
       "JOIN sensors s ON s.id = a.sensor WHERE s.name=?1 ORDER BY a.id",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, std::string_view(sensor_id));
-  int rc;
-  while ((rc = st->step()) == SQLITE_ROW) {
-    out.push_back({st->col_int(0), sensor_id, st->col_int(1), st->col_text(2), st->col_int(3),
-                   st->col_text(4)});
-  }
-  if (rc != SQLITE_DONE) return unexpected(db_.error("activations"));
-  return out;
+      std::tuple{std::string_view(sensor_id)}, "activations", [&](const Stmt& row) {
+        return CalibrationActivation{row.col_int(0),  sensor_id,      row.col_int(1),
+                                     row.col_text(2), row.col_int(3), row.col_text(4)};
+      });
 }
 
 SqlResult<std::int64_t> Reader::active_calibration(const std::string& sensor_id) {
@@ -236,46 +182,20 @@ SqlResult<std::int64_t> Reader::active_calibration(const std::string& sensor_id)
 }
 
 SqlResult<std::vector<SensorInfo>> Reader::sensors() {
-  std::vector<SensorInfo> out;
-  auto st = db_.prepare(
-      "SELECT name, config_json, state, updated_utc_ns FROM sensors ORDER BY name", false);
-  if (!st) return unexpected(std::move(st).error());
-  int rc;
-  while ((rc = st->step()) == SQLITE_ROW) {
-    out.push_back({st->col_text(0), st->col_text(1), st->col_text(2), st->col_int(3)});
-  }
-  if (rc != SQLITE_DONE) return unexpected(db_.error("sensors"));
-  return out;
+  return db_.all_rows(
+      "SELECT name, config_json, state, updated_utc_ns FROM sensors ORDER BY name", std::tuple{},
+      "sensors", [](const Stmt& row) {
+        return SensorInfo{row.col_text(0), row.col_text(1), row.col_text(2), row.col_int(3)};
+      });
 }
 
 SqlResult<std::vector<TowerValue>> Reader::tower_values(const std::string& tower_id,
                                                         std::int64_t from, std::int64_t to) {
-  using namespace codec;
-  std::vector<TowerValue> out;
-  auto st = db_.prepare(
+  return db_.all_rows(
       "SELECT utc_ns, level, xt_udeg, yt_udeg, dx_t_um, dy_t_um, dn_um, de_um FROM tower_values "
       "WHERE tower=?1 AND utc_ns >= ?2 AND utc_ns < ?3 ORDER BY utc_ns, level",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, std::string_view(tower_id));
-  st->bind(2, from);
-  st->bind(3, to);
-  int rc;
-  while ((rc = st->step()) == SQLITE_ROW) {
-    TowerValue t;
-    t.tower_id = tower_id;
-    t.utc_ns = st->col_int(0);
-    t.level = static_cast<int>(st->col_int(1));
-    t.xt_deg = decode_or_nan(st->col_opt_int(2), kAngleUnitsPerDeg);
-    t.yt_deg = decode_or_nan(st->col_opt_int(3), kAngleUnitsPerDeg);
-    t.dx_t_m = decode_or_nan(st->col_opt_int(4), kLengthUnitsPerM);
-    t.dy_t_m = decode_or_nan(st->col_opt_int(5), kLengthUnitsPerM);
-    t.dn_m = decode_or_nan(st->col_opt_int(6), kLengthUnitsPerM);
-    t.de_m = decode_or_nan(st->col_opt_int(7), kLengthUnitsPerM);
-    out.push_back(std::move(t));
-  }
-  if (rc != SQLITE_DONE) return unexpected(db_.error("tower values"));
-  return out;
+      std::tuple{std::string_view(tower_id), from, to}, "tower values",
+      [&](const Stmt& row) { return decode_tower_value_row(row, tower_id); });
 }
 
 SqlStatus Reader::export_csv(const std::string& sensor_id, std::int64_t from, std::int64_t to,
@@ -285,31 +205,23 @@ SqlStatus Reader::export_csv(const std::string& sensor_id, std::int64_t from, st
   auto key = sensor_key(sensor_id);
   if (!key) return unexpected(std::move(key).error());
   if (!*key) return {};
-  auto st =
-      db_.prepare(std::string(kSampleSelect) +
-                      "WHERE s.sensor=?1 AND s.utc_ns >= ?2 AND s.utc_ns < ?3 ORDER BY s.utc_ns",
-                  false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, **key);
-  st->bind(2, from);
-  st->bind(3, to);
   auto num = [](double v, int decimals) {
     return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : std::string();
   };
-  int rc;
-  while ((rc = st->step()) == SQLITE_ROW) {
-    const StoredSample row = decode_sample_row(*st, sensor_id);
-    const Sample& s = row.sample;
-    const auto& c = s.corrected;
-    out << format_utc_ns(s.time.utc_ns) << ',' << s.time.utc_ns << ',' << s.time.mono_ns << ','
-        << row.boot_id << ',' << sensor_id << ',' << num(s.x_deg, 6) << ',' << num(s.y_deg, 6)
-        << ',' << (c ? num(c->xt_deg, 6) : "") << ',' << (c ? num(c->yt_deg, 6) : "") << ','
-        << (c ? num(c->tilt_deg, 6) : "") << ',' << (c ? num(c->lean_azimuth_deg, 2) : "") << ','
-        << (s.temperature_c ? num(*s.temperature_c, 2) : "") << ',' << s.quality << ','
-        << (c ? std::to_string(c->calibration_id) : "") << '\n';
-  }
-  if (rc != SQLITE_DONE) return unexpected(db_.error("export csv"));
-  return {};
+  return db_.for_each_row(
+      std::string(kSampleSelect) +
+          "WHERE s.sensor=?1 AND s.utc_ns >= ?2 AND s.utc_ns < ?3 ORDER BY s.utc_ns",
+      std::tuple{**key, from, to}, "export csv", [&](const Stmt& st) {
+        const StoredSample row = decode_sample_row(st, sensor_id);
+        const Sample& s = row.sample;
+        const auto& c = s.corrected;
+        out << format_utc_ns(s.time.utc_ns) << ',' << s.time.utc_ns << ',' << s.time.mono_ns << ','
+            << row.boot_id << ',' << sensor_id << ',' << num(s.x_deg, 6) << ',' << num(s.y_deg, 6)
+            << ',' << (c ? num(c->xt_deg, 6) : "") << ',' << (c ? num(c->yt_deg, 6) : "") << ','
+            << (c ? num(c->tilt_deg, 6) : "") << ',' << (c ? num(c->lean_azimuth_deg, 2) : "")
+            << ',' << (s.temperature_c ? num(*s.temperature_c, 2) : "") << ',' << s.quality << ','
+            << (c ? std::to_string(c->calibration_id) : "") << '\n';
+      });
 }
 
 }  // namespace plumb::storage

@@ -70,18 +70,11 @@ SqlResult<History> Reader::history(const std::string& sensor_id, std::int64_t fr
 
   // The first raw sample in [lo, hi) (samples are clustered by time: the scan stops at it).
   auto first_raw = [&](std::int64_t lo, std::int64_t hi) -> SqlResult<std::optional<std::int64_t>> {
-    auto st = db_.prepare(
+    return db_.first_row(
         "SELECT utc_ns FROM samples WHERE sensor=?1 AND utc_ns >= ?2 AND utc_ns < ?3 "
         "ORDER BY utc_ns LIMIT 1",
-        false);
-    if (!st) return unexpected(std::move(st).error());
-    st->bind(1, **key);
-    st->bind(2, lo);
-    st->bind(3, hi);
-    const int rc = st->step();
-    if (rc == SQLITE_ROW) return std::optional<std::int64_t>(st->col_int(0));
-    if (rc != SQLITE_DONE) return unexpected(db_.error("history (first sample)"));
-    return std::optional<std::int64_t>();
+        std::tuple{**key, lo, hi}, "history (first sample)",
+        [](const Stmt& row) { return row.col_int(0); });
   };
   // The buckets start at the first sample of the span, not at `from`: a history asked from
   // before the daemon started (or before the sensor's first sample) does not begin with an
@@ -90,21 +83,17 @@ SqlResult<History> Reader::history(const std::string& sensor_id, std::int64_t fr
   // start is the best bound there is.
   std::optional<std::int64_t> first;
   if (h.source != HistorySource::raw) {
-    auto st = db_.prepare(std::string(kRollupSelect) + " LIMIT 1", false);
-    if (!st) return unexpected(std::move(st).error());
-    st->bind(1, **key);
-    st->bind(2, period);
-    st->bind(3, ceil_s(from) - period + 1);
-    st->bind(4, ceil_s(to));
-    const int rc = st->step();
-    if (rc == SQLITE_ROW) {
-      const std::int64_t b0 = std::max(from, st->col_int(0) * kNsPerSecond);
-      const std::int64_t b1 = std::min(to, (st->col_int(0) + period) * kNsPerSecond);
+    auto bucket_s =
+        db_.first_row(std::string(kRollupSelect) + " LIMIT 1",
+                      std::tuple{**key, period, ceil_s(from) - period + 1, ceil_s(to)},
+                      "history (first rollup)", [](const Stmt& row) { return row.col_int(0); });
+    if (!bucket_s) return unexpected(std::move(bucket_s).error());
+    if (*bucket_s) {
+      const std::int64_t b0 = std::max(from, **bucket_s * kNsPerSecond);
+      const std::int64_t b1 = std::min(to, (**bucket_s + period) * kNsPerSecond);
       auto f = first_raw(b0, b1);
       if (!f) return unexpected(std::move(f).error());
       first = f->value_or(b0);
-    } else if (rc != SQLITE_DONE) {
-      return unexpected(db_.error("history (first rollup)"));
     }
   }
   if (!first) {  // raw source, or no rollups (yet): the unflushed tail holds every sample
@@ -132,52 +121,39 @@ SqlResult<History> Reader::history(const std::string& sensor_id, std::int64_t fr
   // Raw samples of [lo, hi) into the buckets; bad quality and non-finite axes are skipped
   // like the rollups skip them. Their calibration is the one stored with each sample.
   auto add_raw = [&](std::int64_t lo, std::int64_t hi) -> SqlStatus {
-    auto st = db_.prepare(
+    return db_.for_each_row(
         "SELECT utc_ns, x_udeg, y_udeg, xt_udeg, yt_udeg, quality, cal FROM samples WHERE "
         "sensor=?1 AND utc_ns >= ?2 AND utc_ns < ?3",
-        false);
-    if (!st) return unexpected(std::move(st).error());
-    st->bind(1, **key);
-    st->bind(2, lo);
-    st->bind(3, hi);
-    int rc;
-    while ((rc = st->step()) == SQLITE_ROW) {
-      if (st->is_null(1) || st->is_null(2)) continue;
-      if ((static_cast<std::uint32_t>(st->col_int(5)) & kQualityBadMask) != 0) continue;
-      const auto i = index(st->col_int(0));
-      if (!i) continue;
-      BucketAcc& b = buckets[*i];
-      b.x.add(codec::decode_angle(st->col_int(1)));
-      b.y.add(codec::decode_angle(st->col_int(2)));
-      if (!st->is_null(3) && !st->is_null(4)) {
-        b.xt.add(codec::decode_angle(st->col_int(3)));
-        b.yt.add(codec::decode_angle(st->col_int(4)));
-        add_id(cals[*i], st->is_null(6) ? 0 : st->col_int(6));
-      }
-    }
-    if (rc != SQLITE_DONE) return unexpected(db_.error("history (raw)"));
-    return {};
+        std::tuple{**key, lo, hi}, "history (raw)", [&](const Stmt& row) {
+          if (row.is_null(1) || row.is_null(2)) return;
+          if ((static_cast<std::uint32_t>(row.col_int(5)) & kQualityBadMask) != 0) return;
+          const auto i = index(row.col_int(0));
+          if (!i) return;
+          BucketAcc& b = buckets[*i];
+          b.x.add(codec::decode_angle(row.col_int(1)));
+          b.y.add(codec::decode_angle(row.col_int(2)));
+          if (!row.is_null(3) && !row.is_null(4)) {
+            b.xt.add(codec::decode_angle(row.col_int(3)));
+            b.yt.add(codec::decode_angle(row.col_int(4)));
+            add_id(cals[*i], row.is_null(6) ? 0 : row.col_int(6));
+          }
+        });
   };
   if (h.source == HistorySource::raw) {
     if (auto st = add_raw(start, to); !st) return unexpected(std::move(st).error());
   } else {
-    auto st = db_.prepare(kRollupSelect, false);
-    if (!st) return unexpected(std::move(st).error());
-    st->bind(1, **key);
-    st->bind(2, period);
     // Buckets overlapping [start, to): one that began before `start` goes to the first point.
-    st->bind(3, ceil_s(start) - period + 1);
-    st->bind(4, ceil_s(to));
-    int rc;
-    while ((rc = st->step()) == SQLITE_ROW) {
-      const std::int64_t b0 = st->col_int(0) * kNsPerSecond;
-      const auto i = index(std::max(b0, start));
-      if (!i) continue;
-      const BucketAcc b = read_bucket(*st);
-      buckets[*i].merge(b);
-      if (b.xt.n > 0) act.over(std::max(b0, start), b0 + period * kNsPerSecond, cals[*i]);
-    }
-    if (rc != SQLITE_DONE) return unexpected(db_.error("history (rollups)"));
+    auto rolled = db_.for_each_row(
+        kRollupSelect, std::tuple{**key, period, ceil_s(start) - period + 1, ceil_s(to)},
+        "history (rollups)", [&](const Stmt& row) {
+          const std::int64_t b0 = row.col_int(0) * kNsPerSecond;
+          const auto i = index(std::max(b0, start));
+          if (!i) return;
+          const BucketAcc b = read_bucket(row);
+          buckets[*i].merge(b);
+          if (b.xt.n > 0) act.over(std::max(b0, start), b0 + period * kNsPerSecond, cals[*i]);
+        });
+    if (!rolled) return unexpected(std::move(rolled).error());
     // The rollups hold exactly the samples before the sensor's rollup mark (docs/storage.md
     // §3); the later ones wait in the writer's memory for the next rollup flush, so they are
     // read raw here: a history is never behind the committed samples. Without a mark the

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// How samples and rollups rows are selected and decoded (shared by the writer and readers).
+// How samples, rollups and tower values rows are selected and decoded (shared by the writer
+// and readers).
 #pragma once
 
 #include "plumb/storage/codec.hpp"
@@ -37,6 +38,23 @@ inline StoredSample decode_sample_row(const Stmt& st, const std::string& sensor_
   if (!st.is_null(9)) s.temperature_c = decode(st.col_int(9), kTempUnitsPerC);
   s.quality = static_cast<std::uint32_t>(st.col_int(10));
   return out;
+}
+
+// A row of "SELECT utc_ns, level, xt_udeg, yt_udeg, dx_t_um, dy_t_um, dn_um, de_um FROM
+// tower_values" (the tower's reads and the outbox).
+inline TowerValue decode_tower_value_row(const Stmt& st, const std::string& tower_id) {
+  using namespace codec;
+  TowerValue t;
+  t.tower_id = tower_id;
+  t.utc_ns = st.col_int(0);
+  t.level = static_cast<int>(st.col_int(1));
+  t.xt_deg = decode_or_nan(st.col_opt_int(2), kAngleUnitsPerDeg);
+  t.yt_deg = decode_or_nan(st.col_opt_int(3), kAngleUnitsPerDeg);
+  t.dx_t_m = decode_or_nan(st.col_opt_int(4), kLengthUnitsPerM);
+  t.dy_t_m = decode_or_nan(st.col_opt_int(5), kLengthUnitsPerM);
+  t.dn_m = decode_or_nan(st.col_opt_int(6), kLengthUnitsPerM);
+  t.de_m = decode_or_nan(st.col_opt_int(7), kLengthUnitsPerM);
+  return t;
 }
 
 // One axis accumulator of a rollups row: n in n_col, then mean, m2, min, max from `first`.

@@ -19,61 +19,45 @@ namespace {
 SqlResult<std::optional<TowerReference>> nearest_values(Db& db, const std::string& tower_id,
                                                         std::int64_t utc_ns,
                                                         std::int64_t tolerance_ns) {
-  auto t = db.prepare(
+  auto nearest = db.first_row(
       "SELECT utc_ns FROM tower_values WHERE tower=?1 AND level>0 AND utc_ns>=?2 AND utc_ns<=?3 "
       "ORDER BY abs(utc_ns - ?4), utc_ns LIMIT 1",
-      false);
-  if (!t) return unexpected(std::move(t).error());
-  t->bind(1, std::string_view(tower_id));
-  t->bind(2, utc_ns - tolerance_ns);
-  t->bind(3, utc_ns + tolerance_ns);
-  t->bind(4, utc_ns);
-  const int rc = t->step();
-  if (rc == SQLITE_DONE) return std::optional<TowerReference>{};
-  if (rc != SQLITE_ROW) return unexpected(db.error("nearest tower values"));
+      std::tuple{std::string_view(tower_id), utc_ns - tolerance_ns, utc_ns + tolerance_ns, utc_ns},
+      "nearest tower values", [](const Stmt& row) { return row.col_int(0); });
+  if (!nearest) return unexpected(std::move(nearest).error());
+  if (!*nearest) return std::optional<TowerReference>{};
   TowerReference r;
   r.tower_id = tower_id;
   r.epoch_utc_ns = utc_ns;
-  r.values_utc_ns = t->col_int(0);
-  auto st = db.prepare(
+  r.values_utc_ns = **nearest;
+  auto levels = db.all_rows(
       "SELECT level, xt_udeg, yt_udeg FROM tower_values WHERE tower=?1 AND utc_ns=?2 AND "
       "level>0 AND xt_udeg IS NOT NULL AND yt_udeg IS NOT NULL ORDER BY level",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, std::string_view(tower_id));
-  st->bind(2, r.values_utc_ns);
-  int s;
-  while ((s = st->step()) == SQLITE_ROW) {
-    r.levels.push_back({static_cast<int>(st->col_int(0)), codec::decode_angle(st->col_int(1)),
-                        codec::decode_angle(st->col_int(2))});
-  }
-  if (s != SQLITE_DONE) return unexpected(db.error("tower values"));
-  if (r.levels.empty()) return std::optional<TowerReference>{};
+      std::tuple{std::string_view(tower_id), r.values_utc_ns}, "tower values", [](const Stmt& row) {
+        return TowerLevelTilt{static_cast<int>(row.col_int(0)), codec::decode_angle(row.col_int(1)),
+                              codec::decode_angle(row.col_int(2))};
+      });
+  if (!levels) return unexpected(std::move(levels).error());
+  if (levels->empty()) return std::optional<TowerReference>{};
+  r.levels = std::move(*levels);
   return std::optional<TowerReference>{std::move(r)};
 }
 
 SqlStatus insert_reference(Db& db, TowerReference& r) {
-  auto st = db.prepare(
+  auto inserted = db.exec_bound(
       "INSERT INTO tower_references(tower, epoch_utc_ns, values_utc_ns, set_utc_ns, set_by) "
       "VALUES(?1,?2,?3,?4,?5)",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, std::string_view(r.tower_id));
-  st->bind(2, r.epoch_utc_ns);
-  st->bind(3, r.values_utc_ns);
-  st->bind(4, r.set_utc_ns);
-  st->bind(5, std::string_view(r.set_by));
-  if (auto ok = db.run(*st, "insert tower reference"); !ok) return ok;
+      std::tuple{std::string_view(r.tower_id), r.epoch_utc_ns, r.values_utc_ns, r.set_utc_ns,
+                 std::string_view(r.set_by)},
+      "insert tower reference");
+  if (!inserted) return inserted;
   r.id = sqlite3_last_insert_rowid(db.get());
   auto lv = db.prepare(
       "INSERT INTO tower_reference_levels(reference, level, xt_udeg, yt_udeg) VALUES(?1,?2,?3,?4)",
       false);
   if (!lv) return unexpected(std::move(lv).error());
   for (const auto& l : r.levels) {
-    lv->bind(1, r.id);
-    lv->bind(2, l.level);
-    lv->bind(3, codec::encode_angle(l.xt_deg));
-    lv->bind(4, codec::encode_angle(l.yt_deg));
+    lv->bind_all(r.id, l.level, codec::encode_angle(l.xt_deg), codec::encode_angle(l.yt_deg));
     if (auto ok = db.run(*lv, "insert tower reference level"); !ok) return ok;
   }
   return {};
@@ -127,31 +111,27 @@ std::future<SqlResult<TowerReference>> Writer::set_tower_reference(const std::st
 
 SqlResult<std::vector<TowerReference>> Reader::tower_references(const std::string& tower_id) {
   std::vector<TowerReference> out;
-  auto st = db_.prepare(
+  auto done = db_.for_each_row(
       "SELECT r.id, r.epoch_utc_ns, r.values_utc_ns, r.set_utc_ns, r.set_by, l.level, l.xt_udeg, "
       "l.yt_udeg FROM tower_references r JOIN tower_reference_levels l ON l.reference = r.id "
       "WHERE r.tower=?1 ORDER BY r.id, l.level",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, std::string_view(tower_id));
-  int rc;
-  while ((rc = st->step()) == SQLITE_ROW) {
-    const std::int64_t id = st->col_int(0);
-    if (out.empty() || out.back().id != id) {
-      TowerReference r;
-      r.id = id;
-      r.tower_id = tower_id;
-      r.epoch_utc_ns = st->col_int(1);
-      r.values_utc_ns = st->col_int(2);
-      r.set_utc_ns = st->col_int(3);
-      r.set_by = st->col_text(4);
-      out.push_back(std::move(r));
-    }
-    out.back().levels.push_back({static_cast<int>(st->col_int(5)),
-                                 codec::decode_angle(st->col_int(6)),
-                                 codec::decode_angle(st->col_int(7))});
-  }
-  if (rc != SQLITE_DONE) return unexpected(db_.error("tower references"));
+      std::tuple{std::string_view(tower_id)}, "tower references", [&](const Stmt& row) {
+        const std::int64_t id = row.col_int(0);
+        if (out.empty() || out.back().id != id) {
+          TowerReference r;
+          r.id = id;
+          r.tower_id = tower_id;
+          r.epoch_utc_ns = row.col_int(1);
+          r.values_utc_ns = row.col_int(2);
+          r.set_utc_ns = row.col_int(3);
+          r.set_by = row.col_text(4);
+          out.push_back(std::move(r));
+        }
+        out.back().levels.push_back({static_cast<int>(row.col_int(5)),
+                                     codec::decode_angle(row.col_int(6)),
+                                     codec::decode_angle(row.col_int(7))});
+      });
+  if (!done) return unexpected(std::move(done).error());
   return out;
 }
 
@@ -174,30 +154,24 @@ SqlResult<std::vector<TowerBucket>> Reader::tower_buckets(const std::string& tow
   std::vector<TowerBucket> out;
   if (step_ns <= 0 || to <= from) return out;
   // Grouped in SQLite: a year of minutes is half a million instants per level.
-  auto st = db_.prepare(
+  auto done = db_.for_each_row(
       "SELECT (utc_ns - ?2) / ?4 AS b, level, COUNT(*), AVG(xt_udeg), AVG(yt_udeg) "
       "FROM tower_values WHERE tower=?1 AND level>0 AND utc_ns>=?2 AND utc_ns<?3 AND "
       "xt_udeg IS NOT NULL AND yt_udeg IS NOT NULL GROUP BY b, level ORDER BY b, level",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, std::string_view(tower_id));
-  st->bind(2, from);
-  st->bind(3, to);
-  st->bind(4, step_ns);
-  int rc;
-  while ((rc = st->step()) == SQLITE_ROW) {
-    const std::int64_t start = from + st->col_int(0) * step_ns;
-    if (out.empty() || out.back().start_utc_ns != start) {
-      TowerBucket b;
-      b.start_utc_ns = start;
-      b.count = st->col_int(2);
-      out.push_back(std::move(b));
-    }
-    out.back().levels.push_back({static_cast<int>(st->col_int(1)),
-                                 st->col_double(3) / codec::kAngleUnitsPerDeg,
-                                 st->col_double(4) / codec::kAngleUnitsPerDeg});
-  }
-  if (rc != SQLITE_DONE) return unexpected(db_.error("tower buckets"));
+      std::tuple{std::string_view(tower_id), from, to, step_ns}, "tower buckets",
+      [&](const Stmt& row) {
+        const std::int64_t start = from + row.col_int(0) * step_ns;
+        if (out.empty() || out.back().start_utc_ns != start) {
+          TowerBucket b;
+          b.start_utc_ns = start;
+          b.count = row.col_int(2);
+          out.push_back(std::move(b));
+        }
+        out.back().levels.push_back({static_cast<int>(row.col_int(1)),
+                                     row.col_double(3) / codec::kAngleUnitsPerDeg,
+                                     row.col_double(4) / codec::kAngleUnitsPerDeg});
+      });
+  if (!done) return unexpected(std::move(done).error());
   return out;
 }
 

@@ -122,14 +122,11 @@ SqlStatus Writer::Impl::follow_clock(const Timestamp& t) {
 
 SqlStatus Writer::Impl::load_open_sessions() {
   open_sessions.clear();
-  auto st = db.prepare(
-      "SELECT id, sensor, start_utc_ns FROM calibration_sessions WHERE end_utc_ns=0", false);
-  if (!st) return unexpected(std::move(st).error());
-  int rc;
-  while ((rc = st->step()) == SQLITE_ROW)
-    open_sessions[st->col_int(1)] = {st->col_int(0), st->col_int(2)};
-  if (rc != SQLITE_DONE) return unexpected(db.error("load sessions"));
-  return {};
+  return db.for_each_row(
+      "SELECT id, sensor, start_utc_ns FROM calibration_sessions WHERE end_utc_ns=0", std::tuple{},
+      "load sessions", [&](const Stmt& row) {
+        open_sessions[row.col_int(1)] = {row.col_int(0), row.col_int(2)};
+      });
 }
 
 SqlResult<std::int64_t> Writer::Impl::sensor_key(const std::string& name) {

@@ -20,19 +20,17 @@ SqlResult<std::int64_t> Writer::Impl::add_calibration(const Calibration& c) {
   for (const auto& p : c.parameters) {
     params.push_back({{"name", p.name}, {"value", p.value}, {"std_error", p.std_error}});
   }
-  auto st = db.prepare(
+  const std::string pj = params.dump();
+  const std::string_view provenance =
+      c.provenance_json.empty() ? std::string_view("{}") : std::string_view(c.provenance_json);
+  auto r = db.exec_bound(
       "INSERT INTO calibrations(sensor, model, parameters_json, provenance_json, applied_by, "
       "applied_utc_ns) VALUES(?1,?2,?3,?4,?5,?6)",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, *sensor);
-  st->bind(2, std::string_view(c.model));
-  const std::string pj = params.dump();
-  st->bind(3, std::string_view(pj));
-  st->bind(4, std::string_view(c.provenance_json.empty() ? std::string("{}") : c.provenance_json));
-  st->bind(5, std::string_view(c.applied_by));
-  st->bind(6, c.applied_utc_ns != 0 ? c.applied_utc_ns : plumb::utc_ns());
-  if (auto r = db.run(*st, "insert calibration"); !r) return unexpected(std::move(r).error());
+      std::tuple{*sensor, std::string_view(c.model), std::string_view(pj), provenance,
+                 std::string_view(c.applied_by),
+                 c.applied_utc_ns != 0 ? c.applied_utc_ns : plumb::utc_ns()},
+      "insert calibration");
+  if (!r) return unexpected(std::move(r).error());
   return sqlite3_last_insert_rowid(db.get());
 }
 
@@ -48,17 +46,11 @@ SqlStatus Writer::Impl::activate(std::int64_t sensor, std::int64_t calibration,
                                              " does not exist for this sensor");
     }
   }
-  auto st = db.prepare(
+  return db.exec_bound(
       "INSERT INTO calibration_activations(sensor, calibration, activated_by, utc_ns, reason) "
       "VALUES(?1,?2,?3,?4,?5)",
-      false);
-  if (!st) return unexpected(std::move(st).error());
-  st->bind(1, sensor);
-  st->bind(2, calibration);
-  st->bind(3, std::string_view(who));
-  st->bind(4, utc_ns);
-  st->bind(5, std::string_view(reason));
-  return db.run(*st, "insert activation");
+      std::tuple{sensor, calibration, std::string_view(who), utc_ns, std::string_view(reason)},
+      "insert activation");
 }
 
 SqlStatus Writer::Impl::recorrect(std::int64_t sensor, const std::vector<Recorrection>& updates) {

@@ -94,27 +94,23 @@ SqlResult<std::int64_t> Writer::Impl::prune_step(const RetentionOptions& r, std:
     }
   }
   if (r.events_keep_s > 0) {
-    auto st = db.prepare(
+    auto e = db.exec_bound(
         "DELETE FROM events WHERE id IN (SELECT id FROM events WHERE utc_ns < ?1 "
         "ORDER BY utc_ns LIMIT ?2)",
-        false);
-    if (!st) return unexpected(std::move(st).error());
-    st->bind(1, now_utc_ns - r.events_keep_s * 1'000'000'000);
-    st->bind(2, r.prune_rows_per_step);
-    if (auto e = db.run(*st, "prune events"); !e) return unexpected(std::move(e).error());
+        std::tuple{now_utc_ns - r.events_keep_s * 1'000'000'000, r.prune_rows_per_step},
+        "prune events");
+    if (!e) return unexpected(std::move(e).error());
     deleted += sqlite3_changes(db.get());
   }
   if (volume_rows > 0) {
     // Short of space on the volume: the oldest rows of all sensors. Samples are clustered by
     // time (schema v2), so these rows fill whole leaf pages, which go to the free list and
     // are reused by the next commits; deleting one sensor's rows would free hardly a page.
-    auto st = db.prepare(
+    auto e = db.exec_bound(
         "DELETE FROM samples WHERE utc_ns < COALESCE((SELECT utc_ns FROM samples ORDER BY "
         "utc_ns LIMIT 1 OFFSET ?1), (SELECT MAX(utc_ns) FROM samples))",
-        false);
-    if (!st) return unexpected(std::move(st).error());
-    st->bind(1, volume_rows);
-    if (auto e = db.run(*st, "prune for the volume"); !e) return unexpected(std::move(e).error());
+        std::tuple{volume_rows}, "prune for the volume");
+    if (!e) return unexpected(std::move(e).error());
     deleted += sqlite3_changes(db.get());
   }
   if (r.max_db_bytes > 0) {

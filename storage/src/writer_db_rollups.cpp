@@ -35,35 +35,29 @@ SqlStatus Writer::Impl::load_rollup_state() {
   pending_upto.clear();
   pending_samples = 0;
   std::int64_t lowest = std::numeric_limits<std::int64_t>::max();
-  {
-    auto st = db.prepare("SELECT sensor, upto_utc_ns FROM rollup_marks", false);
-    if (!st) return unexpected(std::move(st).error());
-    int rc;
-    while ((rc = st->step()) == SQLITE_ROW) {
-      marks[st->col_int(0)] = st->col_int(1);
-      lowest = std::min(lowest, st->col_int(1));
-    }
-    if (rc != SQLITE_DONE) return unexpected(db.error("load rollup marks"));
-  }
+  auto loaded = db.for_each_row("SELECT sensor, upto_utc_ns FROM rollup_marks", std::tuple{},
+                                "load rollup marks", [&](const Stmt& row) {
+                                  marks[row.col_int(0)] = row.col_int(1);
+                                  lowest = std::min(lowest, row.col_int(1));
+                                });
+  if (!loaded) return loaded;
   if (marks.empty()) return {};
   // Samples committed after the last rollup flush (a crash or power cut): back into memory.
-  auto sel = db.prepare(std::string(kSampleSelect) + "WHERE s.utc_ns >= ?1", false);
-  if (!sel) return unexpected(std::move(sel).error());
-  sel->bind(1, lowest);
-  int rc;
-  while ((rc = sel->step()) == SQLITE_ROW) {
-    const std::int64_t sensor = sel->col_int(13);
-    const auto m = marks.find(sensor);
-    const std::int64_t utc = sel->col_int(0);
-    if (m == marks.end() || utc < m->second) continue;
-    const StoredSample s = decode_sample_row(*sel, {});
-    accumulate(pending_rollups[{sensor, kMinuteS, bucket_start_s(utc, kMinuteS)}], s.sample);
-    accumulate(pending_rollups[{sensor, kHourS, bucket_start_s(utc, kHourS)}], s.sample);
-    auto& up = pending_upto[sensor];
-    up = std::max(up, utc + 1);
-    ++pending_samples;
-  }
-  if (rc != SQLITE_DONE) return unexpected(db.error("recover pending rollups"));
+  auto recovered = db.for_each_row(
+      std::string(kSampleSelect) + "WHERE s.utc_ns >= ?1", std::tuple{lowest},
+      "recover pending rollups", [&](const Stmt& row) {
+        const std::int64_t sensor = row.col_int(13);
+        const auto m = marks.find(sensor);
+        const std::int64_t utc = row.col_int(0);
+        if (m == marks.end() || utc < m->second) return;
+        const StoredSample s = decode_sample_row(row, {});
+        accumulate(pending_rollups[{sensor, kMinuteS, bucket_start_s(utc, kMinuteS)}], s.sample);
+        accumulate(pending_rollups[{sensor, kHourS, bucket_start_s(utc, kHourS)}], s.sample);
+        auto& up = pending_upto[sensor];
+        up = std::max(up, utc + 1);
+        ++pending_samples;
+      });
+  if (!recovered) return recovered;
   if (pending_samples > 0) {
     spdlog::info("storage: {} samples after the last rollup flush taken back into the rollups",
                  pending_samples);
@@ -148,30 +142,23 @@ SqlStatus Writer::Impl::merge_rollup(const BucketKey& key, const BucketAcc& acc)
 
 SqlStatus Writer::Impl::rebuild_rollups(std::int64_t sensor, std::int64_t from_s,
                                         std::int64_t to_s) {
-  auto del = db.prepare(
+  auto deleted = db.exec_bound(
       "DELETE FROM rollups WHERE sensor=?1 AND period_s IN (60, 3600) AND bucket_s >= ?2 AND "
       "bucket_s < ?3",
-      false);
-  if (!del) return unexpected(std::move(del).error());
-  del->bind(1, sensor);
-  del->bind(2, from_s);
-  del->bind(3, to_s);
-  if (auto st = db.run(*del, "delete rollups"); !st) return st;
-  auto sel = db.prepare(
-      std::string(kSampleSelect) + "WHERE s.sensor=?1 AND s.utc_ns >= ?2 AND s.utc_ns < ?3", false);
-  if (!sel) return unexpected(std::move(sel).error());
-  sel->bind(1, sensor);
-  sel->bind(2, from_s * 1'000'000'000);
-  sel->bind(3, to_s * 1'000'000'000);
+      std::tuple{sensor, from_s, to_s}, "delete rollups");
+  if (!deleted) return deleted;
   BucketMap buckets;
-  int rc;
-  while ((rc = sel->step()) == SQLITE_ROW) {
-    const StoredSample s = decode_sample_row(*sel, {});
-    accumulate(buckets[{sensor, kMinuteS, bucket_start_s(s.sample.time.utc_ns, kMinuteS)}],
-               s.sample);
-    accumulate(buckets[{sensor, kHourS, bucket_start_s(s.sample.time.utc_ns, kHourS)}], s.sample);
-  }
-  if (rc != SQLITE_DONE) return unexpected(db.error("scan samples for rollups"));
+  auto scanned = db.for_each_row(
+      std::string(kSampleSelect) + "WHERE s.sensor=?1 AND s.utc_ns >= ?2 AND s.utc_ns < ?3",
+      std::tuple{sensor, from_s * 1'000'000'000, to_s * 1'000'000'000}, "scan samples for rollups",
+      [&](const Stmt& row) {
+        const StoredSample s = decode_sample_row(row, {});
+        accumulate(buckets[{sensor, kMinuteS, bucket_start_s(s.sample.time.utc_ns, kMinuteS)}],
+                   s.sample);
+        accumulate(buckets[{sensor, kHourS, bucket_start_s(s.sample.time.utc_ns, kHourS)}],
+                   s.sample);
+      });
+  if (!scanned) return scanned;
   for (const auto& [key, acc] : buckets) {
     if (acc.x.n == 0) continue;
     if (auto st = merge_rollup(key, acc); !st) return st;

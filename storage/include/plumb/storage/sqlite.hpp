@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// Thin RAII seam over the sqlite3 C API: move-only connection and statement handles.
+// Thin RAII seam over the sqlite3 C API: move-only connection and statement handles, and
+// one-call helpers that prepare, bind and step a one-off statement (Db::all_rows, ...).
 #pragma once
 
 #include <sqlite3.h>
@@ -9,6 +10,10 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <tuple>
+#include <type_traits>
+#include <utility>
+#include <vector>
 
 #include "plumb/result.hpp"
 
@@ -27,6 +32,11 @@ inline Unexpected<SqlError> sql_fail(int code, std::string message) {
 // True for errors that describe the medium or the file rather than our SQL: the writer
 // keeps the data in memory and retries after these.
 bool is_storage_fault(int code) noexcept;
+
+// Bytes bound as a BLOB by Stmt::bind (a std::string_view binds as TEXT).
+struct Blob {
+  std::string_view bytes;
+};
 
 class Stmt {
  public:
@@ -53,9 +63,22 @@ class Stmt {
     else
       bind_null(i);
   }
+  void bind(int i, std::optional<double> v) noexcept {
+    if (v)
+      bind(i, *v);
+    else
+      bind_null(i);
+  }
   void bind_null(int i) noexcept { sqlite3_bind_null(s_.get(), i); }
   void bind_blob(int i, std::string_view v) noexcept {
     sqlite3_bind_blob(s_.get(), i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+  }
+  void bind(int i, Blob v) noexcept { bind_blob(i, v.bytes); }
+  // Binds values to ?1, ?2, ... in order, each as bind(i, value) does.
+  template <class... T>
+  void bind_all(const T&... values) noexcept {
+    [[maybe_unused]] int i = 0;
+    (bind(++i, values), ...);
   }
 
   // SQLITE_ROW, SQLITE_DONE or an error code.
@@ -106,12 +129,88 @@ class Db {
   // Step a statement that returns no rows; resets it afterwards.
   SqlStatus run(Stmt& st, std::string_view what);
 
+  // One-off statements (not kept prepared). Each prepares sql, binds the values of `binds`
+  // (a std::tuple, std::tuple{} for none) to ?1, ?2, ... in order and steps it. A failed
+  // prepare returns prepare()'s error, a failed step error(what). For example:
+  //   db.all_rows("SELECT name FROM sensors WHERE state=?1", std::tuple{std::string_view(s)},
+  //               "sensors", [](const Stmt& row) { return row.col_text(0); });
+  //
+  // exec_bound: a statement that returns no rows (INSERT, UPDATE, DELETE).
+  template <class... T>
+  SqlStatus exec_bound(std::string_view sql, const std::tuple<T...>& binds, std::string_view what);
+  // for_each_row: calls on_row(const Stmt&) for every row, reading its columns.
+  template <class... T, class OnRow>
+  SqlStatus for_each_row(std::string_view sql, const std::tuple<T...>& binds, std::string_view what,
+                         OnRow&& on_row);
+  // all_rows: every row made a value by to_value(const Stmt&), in the order of the query.
+  template <class... T, class ToValue>
+  auto all_rows(std::string_view sql, const std::tuple<T...>& binds, std::string_view what,
+                ToValue&& to_value)
+      -> SqlResult<std::vector<std::invoke_result_t<ToValue&, const Stmt&>>>;
+  // first_row: the first row made a value by to_value(const Stmt&), or nullopt when the
+  // query returns no row.
+  template <class... T, class ToValue>
+  auto first_row(std::string_view sql, const std::tuple<T...>& binds, std::string_view what,
+                 ToValue&& to_value)
+      -> SqlResult<std::optional<std::invoke_result_t<ToValue&, const Stmt&>>>;
+
  private:
   struct Closer {
     void operator()(sqlite3* db) const noexcept { sqlite3_close_v2(db); }
   };
   std::unique_ptr<sqlite3, Closer> db_;
+
+  // prepare(sql, false) with binds bound; the helpers above start with it.
+  template <class... T>
+  SqlResult<Stmt> prepare_bound(std::string_view sql, const std::tuple<T...>& binds) {
+    auto st = prepare(sql, false);
+    if (st) std::apply([&](const auto&... v) { st->bind_all(v...); }, binds);
+    return st;
+  }
 };
+
+template <class... T>
+SqlStatus Db::exec_bound(std::string_view sql, const std::tuple<T...>& binds,
+                         std::string_view what) {
+  auto st = prepare_bound(sql, binds);
+  if (!st) return unexpected(std::move(st).error());
+  return run(*st, what);
+}
+
+template <class... T, class OnRow>
+SqlStatus Db::for_each_row(std::string_view sql, const std::tuple<T...>& binds,
+                           std::string_view what, OnRow&& on_row) {
+  auto st = prepare_bound(sql, binds);
+  if (!st) return unexpected(std::move(st).error());
+  int rc;
+  while ((rc = st->step()) == SQLITE_ROW) on_row(std::as_const(*st));
+  if (rc != SQLITE_DONE) return unexpected(error(what));
+  return {};
+}
+
+template <class... T, class ToValue>
+auto Db::all_rows(std::string_view sql, const std::tuple<T...>& binds, std::string_view what,
+                  ToValue&& to_value)
+    -> SqlResult<std::vector<std::invoke_result_t<ToValue&, const Stmt&>>> {
+  std::vector<std::invoke_result_t<ToValue&, const Stmt&>> out;
+  auto done =
+      for_each_row(sql, binds, what, [&](const Stmt& row) { out.push_back(to_value(row)); });
+  if (!done) return unexpected(std::move(done).error());
+  return out;
+}
+
+template <class... T, class ToValue>
+auto Db::first_row(std::string_view sql, const std::tuple<T...>& binds, std::string_view what,
+                   ToValue&& to_value)
+    -> SqlResult<std::optional<std::invoke_result_t<ToValue&, const Stmt&>>> {
+  using Value = std::invoke_result_t<ToValue&, const Stmt&>;
+  auto st = prepare_bound(sql, binds);
+  if (!st) return unexpected(std::move(st).error());
+  const int rc = st->step();
+  if (rc == SQLITE_ROW) return std::optional<Value>(to_value(std::as_const(*st)));
+  if (rc != SQLITE_DONE) return unexpected(error(what));
+  return std::optional<Value>();
+}
 
 // A transaction that rolls back unless commit() succeeded.
 class Transaction {

@@ -47,43 +47,25 @@ SqlResult<bool> Writer::Impl::insert(const Sample& s, std::int64_t sensor) {
   return inserted;
 }
 
+// Db::run resets the kept statements (and clears their bindings) after each step.
 SqlStatus Writer::Impl::insert(const Event& e) {
-  Stmt& st = insert_event;
-  st.bind(1, e.time.utc_ns);
-  st.bind(2, e.time.mono_ns);
-  st.bind(3, std::string_view(to_string(e.kind)));
-  st.bind(4, std::string_view(e.sensor_id));
-  st.bind(5, std::string_view(e.detail));
-  auto r = db.run(st, "insert event");
-  st.reset();
-  return r;
+  insert_event.bind_all(e.time.utc_ns, e.time.mono_ns, std::string_view(to_string(e.kind)),
+                        std::string_view(e.sensor_id), std::string_view(e.detail));
+  return db.run(insert_event, "insert event");
 }
 
 SqlStatus Writer::Impl::insert(const SensorInfo& s) {
-  Stmt& st = upsert_sensor;
-  st.bind(1, std::string_view(s.sensor_id));
-  st.bind(2, std::string_view(s.config_json));
-  st.bind(3, std::string_view(s.state));
-  st.bind(4, s.updated_utc_ns);
-  auto r = db.run(st, "upsert sensor");
-  st.reset();
-  return r;
+  upsert_sensor.bind_all(std::string_view(s.sensor_id), std::string_view(s.config_json),
+                         std::string_view(s.state), s.updated_utc_ns);
+  return db.run(upsert_sensor, "upsert sensor");
 }
 
 SqlStatus Writer::Impl::insert(const TowerValue& t) {
-  Stmt& st = insert_tower;
-  st.bind(1, std::string_view(t.tower_id));
-  st.bind(2, t.utc_ns);
-  st.bind(3, t.level);
-  st.bind(4, encode_angle(t.xt_deg));
-  st.bind(5, encode_angle(t.yt_deg));
-  st.bind(6, encode(t.dx_t_m, kLengthUnitsPerM));
-  st.bind(7, encode(t.dy_t_m, kLengthUnitsPerM));
-  st.bind(8, encode(t.dn_m, kLengthUnitsPerM));
-  st.bind(9, encode(t.de_m, kLengthUnitsPerM));
-  auto r = db.run(st, "insert tower value");
-  st.reset();
-  return r;
+  insert_tower.bind_all(std::string_view(t.tower_id), t.utc_ns, t.level, encode_angle(t.xt_deg),
+                        encode_angle(t.yt_deg), encode(t.dx_t_m, kLengthUnitsPerM),
+                        encode(t.dy_t_m, kLengthUnitsPerM), encode(t.dn_m, kLengthUnitsPerM),
+                        encode(t.de_m, kLengthUnitsPerM));
+  return db.run(insert_tower, "insert tower value");
 }
 
 }  // namespace plumb::storage

@@ -11,29 +11,6 @@
 namespace plumb::storage {
 namespace {
 
-// A command's value future, completed on the writer thread when the command is answered,
-// so that callers can wait_for() it (a deferred future cannot be waited on with a timeout).
-template <class T>
-struct ValueAnswer {
-  std::function<void(const SqlStatus&)> then;
-  std::future<SqlResult<T>> future;
-};
-
-template <class T>
-ValueAnswer<T> with_value(std::shared_ptr<T> out) {
-  auto promise = std::make_shared<std::promise<SqlResult<T>>>();
-  ValueAnswer<T> a;
-  a.future = promise->get_future();
-  a.then = [promise, out](const SqlStatus& st) {
-    if (st) {
-      promise->set_value(*out);
-    } else {
-      promise->set_value(unexpected(st.error()));
-    }
-  };
-  return a;
-}
-
 std::string calibration_event_detail(const std::string& what, std::int64_t id,
                                      const std::string& who, const std::string& reason) {
   return what + " calibration " + std::to_string(id) + " by " + who +
@@ -54,13 +31,12 @@ SqlStatus insert_event(Writer::Impl& db, EventKind kind, const std::string& sens
 
 std::future<SqlResult<std::int64_t>> Writer::add_calibration(Calibration c, bool activate,
                                                              std::string reason) {
-  auto id = std::make_shared<std::int64_t>(0);
-  auto answer = with_value(id);
-  (void)submit(
-      [c = std::move(c), activate, reason = std::move(reason), id](Impl& db) -> SqlStatus {
+  return submit_for_value<std::int64_t>(
+      [c = std::move(c), activate, reason = std::move(reason)](Impl& db,
+                                                               std::int64_t& id) -> SqlStatus {
         auto r = db.add_calibration(c);
         if (!r) return unexpected(std::move(r).error());
-        *id = *r;
+        id = *r;
         auto e = insert_event(db, EventKind::calibration_change, c.sensor_id,
                               calibration_event_detail("added", *r, c.applied_by, reason));
         if (!e) return e;
@@ -71,8 +47,7 @@ std::future<SqlResult<std::int64_t>> Writer::add_calibration(Calibration c, bool
         return insert_event(db, EventKind::calibration_change, c.sensor_id,
                             calibration_event_detail("activated", *r, c.applied_by, reason));
       },
-      true, std::move(answer.then));
-  return std::move(answer.future);
+      true);
 }
 
 std::future<SqlStatus> Writer::activate_calibration(const std::string& sensor_id,
@@ -94,10 +69,8 @@ std::future<SqlStatus> Writer::activate_calibration(const std::string& sensor_id
 std::future<SqlResult<std::int64_t>> Writer::rollback_calibration(const std::string& sensor_id,
                                                                   const std::string& who,
                                                                   std::optional<std::int64_t> to) {
-  auto id = std::make_shared<std::int64_t>(0);
-  auto answer = with_value(id);
-  (void)submit(
-      [=](Impl& db) -> SqlStatus {
+  return submit_for_value<std::int64_t>(
+      [=](Impl& db, std::int64_t& id) -> SqlStatus {
         auto key = db.sensor_key(sensor_id);
         if (!key) return unexpected(std::move(key).error());
         // The sensor's activations, oldest first, replayed as its undo stack (rollback.hpp).
@@ -127,23 +100,20 @@ std::future<SqlResult<std::int64_t>> Writer::rollback_calibration(const std::str
         auto plan = plan_rollback(rows, to);
         if (!plan)
           return sql_fail(SQLITE_NOTFOUND, "sensor " + sensor_id + ": " + plan.error().message);
-        *id = plan->target_id;
+        id = plan->target_id;
         if (auto a = db.activate(*key, plan->target_id, who, plan->reason, plumb::utc_ns()); !a)
           return a;
         return insert_event(db, EventKind::calibration_change, sensor_id,
                             calibration_event_detail("rolled back to", plan->target_id, who, {}));
       },
-      true, std::move(answer.then));
-  return std::move(answer.future);
+      true);
 }
 
 std::future<SqlResult<std::int64_t>> Writer::open_session(const std::string& sensor_id,
                                                           const std::string& label,
                                                           std::int64_t start_utc_ns) {
-  auto id = std::make_shared<std::int64_t>(0);
-  auto answer = with_value(id);
-  (void)submit(
-      [=](Impl& db) -> SqlStatus {
+  return submit_for_value<std::int64_t>(
+      [=](Impl& db, std::int64_t& id) -> SqlStatus {
         auto key = db.sensor_key(sensor_id);
         if (!key) return unexpected(std::move(key).error());
         // One open session per sensor: its readings are copied to exactly one session.
@@ -156,20 +126,19 @@ std::future<SqlResult<std::int64_t>> Writer::open_session(const std::string& sen
             "INSERT INTO calibration_sessions(sensor, start_utc_ns, label) VALUES(?1,?2,?3)",
             std::tuple{*key, start_utc_ns, std::string_view(label)}, "open session");
         if (!opened) return opened;
-        *id = sqlite3_last_insert_rowid(db.db.get());
+        id = sqlite3_last_insert_rowid(db.db.get());
         // Samples of the window already stored (a session may start in the past).
         auto copied = db.db.exec_bound(
             "INSERT OR IGNORE INTO session_readings(session, utc_ns, mono_ns, x_udeg, y_udeg, "
             "temp_cc, quality) SELECT ?1, s.utc_ns, s.utc_ns - b.utc_minus_mono_ns - s.mono_d_ns, "
             "s.x_udeg, s.y_udeg, s.temp_cc, s.quality FROM samples s JOIN boots b ON b.id = s.boot "
             "WHERE s.sensor=?2 AND s.utc_ns >= ?3",
-            std::tuple{*id, *key, start_utc_ns}, "copy session readings");
+            std::tuple{id, *key, start_utc_ns}, "copy session readings");
         if (!copied) return copied;
-        db.open_sessions[*key] = {*id, start_utc_ns};
+        db.open_sessions[*key] = {id, start_utc_ns};
         return {};
       },
-      false, std::move(answer.then));
-  return std::move(answer.future);
+      false);
 }
 
 std::future<SqlStatus> Writer::close_session(std::int64_t session_id, std::int64_t end_utc_ns) {
@@ -196,10 +165,8 @@ std::future<SqlStatus> Writer::close_session(std::int64_t session_id, std::int64
 std::future<SqlResult<std::int64_t>> Writer::mark_session(std::int64_t session_id,
                                                           std::int64_t utc_ns,
                                                           const std::string& note) {
-  auto seq = std::make_shared<std::int64_t>(0);
-  auto answer = with_value(seq);
-  (void)submit(
-      [=](Impl& db) -> SqlStatus {
+  return submit_for_value<std::int64_t>(
+      [=](Impl& db, std::int64_t& seq) -> SqlStatus {
         auto open = db.db.prepare("SELECT end_utc_ns FROM calibration_sessions WHERE id=?1", false);
         if (!open) return unexpected(std::move(open).error());
         open->bind(1, session_id);
@@ -212,20 +179,17 @@ std::future<SqlResult<std::int64_t>> Writer::mark_session(std::int64_t session_i
         if (!next) return unexpected(std::move(next).error());
         next->bind(1, session_id);
         if (next->step() != SQLITE_ROW) return unexpected(db.db.error("next mark"));
-        *seq = next->col_int(0);
+        seq = next->col_int(0);
         return db.db.exec_bound(
             "INSERT INTO session_marks(session, seq, utc_ns, note) VALUES(?1,?2,?3,?4)",
-            std::tuple{session_id, *seq, utc_ns, std::string_view(note)}, "mark session");
+            std::tuple{session_id, seq, utc_ns, std::string_view(note)}, "mark session");
       },
-      false, std::move(answer.then));
-  return std::move(answer.future);
+      false);
 }
 
 std::future<SqlResult<std::int64_t>> Writer::add_session_file(SessionFile file) {
-  auto id = std::make_shared<std::int64_t>(0);
-  auto answer = with_value(id);
-  (void)submit(
-      [file = std::move(file), id](Impl& db) -> SqlStatus {
+  return submit_for_value<std::int64_t>(
+      [file = std::move(file)](Impl& db, std::int64_t& id) -> SqlStatus {
         auto added = db.db.exec_bound(
             "INSERT INTO session_files(session, name, format, options_json, sha256, content, "
             "added_by, added_utc_ns, result_json) VALUES(?1,?2,?3,?4,?5,?6,?7,?8,?9)",
@@ -235,11 +199,10 @@ std::future<SqlResult<std::int64_t>> Writer::add_session_file(SessionFile file) 
                        std::string_view(file.result_json)},
             "add session file");
         if (!added) return added;
-        *id = sqlite3_last_insert_rowid(db.db.get());
+        id = sqlite3_last_insert_rowid(db.db.get());
         return {};
       },
-      false, std::move(answer.then));
-  return std::move(answer.future);
+      false);
 }
 
 namespace {
@@ -272,12 +235,11 @@ SqlStatus write_job(Writer::Impl& db, const ReprocessJob& j, std::int64_t* id) {
 }  // namespace
 
 std::future<SqlResult<std::int64_t>> Writer::save_reprocess_job(ReprocessJob job) {
-  auto id = std::make_shared<std::int64_t>(0);
-  auto answer = with_value(id);
-  (void)submit(
-      [job = std::move(job), id](Impl& db) -> SqlStatus { return write_job(db, job, id.get()); },
-      false, std::move(answer.then));
-  return std::move(answer.future);
+  return submit_for_value<std::int64_t>(
+      [job = std::move(job)](Impl& db, std::int64_t& id) -> SqlStatus {
+        return write_job(db, job, &id);
+      },
+      false);
 }
 
 std::future<SqlStatus> Writer::reprocess_chunk(ReprocessJob progress,

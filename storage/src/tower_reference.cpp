@@ -69,19 +69,8 @@ std::future<SqlResult<TowerReference>> Writer::set_tower_reference(const std::st
                                                                    std::int64_t epoch_utc_ns,
                                                                    std::int64_t tolerance_ns,
                                                                    const std::string& set_by) {
-  auto out = std::make_shared<TowerReference>();
-  auto promise = std::make_shared<std::promise<SqlResult<TowerReference>>>();
-  auto future = promise->get_future();
-  // Answered on the writer thread when the command is (as commands.cpp's with_value).
-  auto then = [promise, out](const SqlStatus& st) {
-    if (st) {
-      promise->set_value(*out);
-    } else {
-      promise->set_value(unexpected(st.error()));
-    }
-  };
-  (void)submit(
-      [=](Impl& db) -> SqlStatus {
+  return submit_for_value<TowerReference>(
+      [=](Impl& db, TowerReference& out) -> SqlStatus {
         auto near = nearest_values(db.db, tower_id, epoch_utc_ns, tolerance_ns);
         if (!near) return unexpected(std::move(near).error());
         if (!*near) {
@@ -102,11 +91,10 @@ std::future<SqlResult<TowerReference>> Writer::set_tower_reference(const std::st
                    format_utc_ns(r.values_utc_ns) + ", " + std::to_string(r.levels.size()) +
                    " levels";
         if (auto st = db.insert(e); !st) return st;
-        *out = std::move(r);
+        out = std::move(r);
         return {};
       },
-      false, std::move(then));
-  return future;
+      false);
 }
 
 SqlResult<std::vector<TowerReference>> Reader::tower_references(const std::string& tower_id) {

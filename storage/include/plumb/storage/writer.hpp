@@ -248,6 +248,12 @@ class Writer {
   bool push(Item item, bool bounded) noexcept;
   std::future<SqlStatus> submit(std::function<SqlStatus(Impl&)> run, bool exports_calibrations,
                                 std::function<void(const SqlStatus&)> then = {});
+  // submit() for a command with a value: run fills in its T&, and the future holds that value
+  // when the command succeeded, else its error. The future is completed on the writer thread
+  // when the command is answered, so callers can wait_for() it (a deferred one cannot be).
+  template <class T>
+  std::future<SqlResult<T>> submit_for_value(std::function<SqlStatus(Impl&, T&)> run,
+                                             bool exports_calibrations);
   void run();
   bool ensure_open();
   SqlStatus commit_batch(std::size_t& taken, bool flush_rollups);
@@ -323,5 +329,23 @@ class Writer {
   MonoTime next_sample_measure_{};     // count(*) scans the table
   int last_error_code_ = 0;            // primary SQLite code of the last fault
 };
+
+template <class T>
+std::future<SqlResult<T>> Writer::submit_for_value(std::function<SqlStatus(Impl&, T&)> run,
+                                                   bool exports_calibrations) {
+  auto out = std::make_shared<T>();
+  auto promise = std::make_shared<std::promise<SqlResult<T>>>();
+  auto future = promise->get_future();
+  (void)submit([run = std::move(run), out](Impl& db) { return run(db, *out); },
+               exports_calibrations,
+               [promise, out](const SqlStatus& st) {
+                 if (st) {
+                   promise->set_value(*out);
+                 } else {
+                   promise->set_value(unexpected(st.error()));
+                 }
+               });
+  return future;
+}
 
 }  // namespace plumb::storage

@@ -289,15 +289,16 @@ void Writer::run() {
       power_sync_since = std::exchange(power_sync_since_, MonoTime{});
     }
     first_pass = false;
+    // The power-fail commit asked for did not happen: say so, and ask again next pass.
+    const auto power_sync_failed = [&](const char* why) {
+      if (power_sync_since == MonoTime{}) return;
+      spdlog::error("storage: power failing, and {}: {} items are only in memory", why,
+                    buffered_.load());
+      std::lock_guard lk(mu_);
+      if (power_sync_since_ == MonoTime{}) power_sync_since_ = power_sync_since;
+    };
     if (!ensure_open()) {
-      if (power_sync_since != MonoTime{}) {
-        spdlog::error(
-            "storage: power failing, and the database cannot be opened: {} items are "
-            "only in memory",
-            buffered_.load());
-        std::lock_guard lk(mu_);
-        if (power_sync_since_ == MonoTime{}) power_sync_since_ = power_sync_since;
-      }
+      power_sync_failed("the database cannot be opened");
       if (stopping) break;
       wait_retry();
       continue;
@@ -335,14 +336,7 @@ void Writer::run() {
       backoff_.reset();
     }
     if (failed) {
-      if (power_sync_since != MonoTime{}) {
-        spdlog::error(
-            "storage: power failing, and the commit failed: {} items are only in "
-            "memory",
-            buffered_.load());
-        std::lock_guard lk(mu_);
-        if (power_sync_since_ == MonoTime{}) power_sync_since_ = power_sync_since;
-      }
+      power_sync_failed("the commit failed");
     } else if (power_sync_since != MonoTime{}) {
       spdlog::warn(
           "storage: power failing: everything accepted (up to sample {}) is committed "

@@ -16,6 +16,7 @@
 #include <set>
 #include <sstream>
 
+#include "calibration_parameters.hpp"
 #include "plumb/result.hpp"
 #include "plumb/time.hpp"
 #include "plumb/time_text.hpp"
@@ -329,14 +330,7 @@ SqlResult<std::vector<Calibration>> Writer::Impl::active_calibrations() {
         c.id = row.col_int(0);
         c.sensor_id = row.col_text(1);
         c.model = row.col_text(2);
-        const json params = json::parse(row.col_text(3), nullptr, false);
-        if (params.is_array()) {
-          for (const auto& p : params) {
-            if (!p.is_object()) continue;
-            c.parameters.push_back(
-                {p.value("name", ""), p.value("value", 0.0), p.value("std_error", 0.0)});
-          }
-        }
+        c.parameters = detail::parse_calibration_parameters(row.col_text(3));
         c.provenance_json = row.col_text(4);
         c.applied_by = row.col_text(5);
         c.applied_utc_ns = row.col_int(6);

@@ -9,6 +9,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "calibration_parameters.hpp"
 #include "plumb/reading.hpp"
 #include "plumb/storage/codec.hpp"
 #include "plumb/storage/rollup.hpp"
@@ -150,13 +151,7 @@ SqlResult<std::vector<Calibration>> Reader::calibrations(const std::string& sens
         c.id = row.col_int(0);
         c.sensor_id = sensor_id;
         c.model = row.col_text(1);
-        const auto params = nlohmann::json::parse(row.col_text(2), nullptr, false);
-        if (params.is_array()) {
-          for (const auto& p : params) {
-            c.parameters.push_back(
-                {p.value("name", ""), p.value("value", 0.0), p.value("std_error", 0.0)});
-          }
-        }
+        c.parameters = detail::parse_calibration_parameters(row.col_text(2));
         c.provenance_json = row.col_text(3);
         c.applied_by = row.col_text(4);
         c.applied_utc_ns = row.col_int(5);

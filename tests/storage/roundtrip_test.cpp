@@ -151,6 +151,39 @@ TEST(StorageRoundTrip, EventsSensorsTowerValues) {
   EXPECT_NEAR((*tv)[0].de_m, 0.003, 1e-6);
 }
 
+// A calibration row added by hand with damaged parameters (not a list entry object, a
+// value of the wrong type): the reader gives the well-formed entries and does not throw.
+TEST(StorageRoundTrip, ADamagedParametersRowGivesItsWellFormedEntries) {
+  test::ScratchDir dir;
+  auto w = Writer::start(fast_options(dir.db()));
+  Calibration c;
+  c.sensor_id = "s1";
+  c.model = "additive";
+  c.parameters = {{"k_x_deg", -0.0978, 0.0012}};
+  c.provenance_json = "{}";
+  c.applied_by = "alice";
+  ASSERT_TRUE(w->add_calibration(c, true, "first").get());
+  auto rw = Db::open(dir.db().string(), SQLITE_OPEN_READWRITE);
+  ASSERT_TRUE(rw);
+  ASSERT_TRUE(rw->exec(
+      "INSERT INTO calibrations(sensor, model, parameters_json, provenance_json, applied_by, "
+      "applied_utc_ns) SELECT id, 'additive', '[1, \"k\", {\"name\": \"k_x_deg\", \"value\": "
+      "\"x\"}, {\"name\": 7}, {\"name\": \"k_y_deg\", \"value\": 0.5, \"std_error\": "
+      "0.1}, {\"name\": \"k_z\"}]', '{}', 'mallory', 1 FROM sensors WHERE name = 's1'"));
+  auto r = Reader::open(dir.db());
+  ASSERT_TRUE(r);
+  auto cals = r->calibrations("s1");
+  ASSERT_TRUE(cals) << cals.error().message;
+  ASSERT_EQ(cals->size(), 2u);
+  const auto& params = (*cals)[1].parameters;
+  ASSERT_EQ(params.size(), 2u);
+  EXPECT_EQ(params[0].name, "k_y_deg");
+  EXPECT_DOUBLE_EQ(params[0].value, 0.5);
+  EXPECT_DOUBLE_EQ(params[0].std_error, 0.1);
+  EXPECT_EQ(params[1].name, "k_z");  // no value given: 0, as the writer's defaults
+  EXPECT_DOUBLE_EQ(params[1].value, 0.0);
+}
+
 TEST(StorageRoundTrip, CalibrationsAreVersionedActivatedRolledBackAndExported) {
   test::ScratchDir dir;
   auto w = Writer::start(fast_options(dir.db()));

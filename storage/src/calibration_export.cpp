@@ -16,7 +16,7 @@
 #include <set>
 #include <sstream>
 
-#include "calibration_parameters.hpp"
+#include "calibration_row.hpp"
 #include "plumb/result.hpp"
 #include "plumb/time.hpp"
 #include "plumb/time_text.hpp"
@@ -321,21 +321,11 @@ void Writer::Impl::restore_calibrations(const std::filesystem::path& json_path,
 
 SqlResult<std::vector<Calibration>> Writer::Impl::active_calibrations() {
   return db.all_rows(
-      "SELECT c.id, s.name, c.model, c.parameters_json, c.provenance_json, c.applied_by, "
-      "c.applied_utc_ns FROM sensors s JOIN calibration_activations a ON a.id = (SELECT MAX(id) "
-      "FROM calibration_activations WHERE sensor = s.id) JOIN calibrations c ON c.id = "
-      "a.calibration ORDER BY s.name",
-      std::tuple{}, "active calibrations", [](const Stmt& row) {
-        Calibration c;
-        c.id = row.col_int(0);
-        c.sensor_id = row.col_text(1);
-        c.model = row.col_text(2);
-        c.parameters = detail::parse_calibration_parameters(row.col_text(3));
-        c.provenance_json = row.col_text(4);
-        c.applied_by = row.col_text(5);
-        c.applied_utc_ns = row.col_int(6);
-        return c;
-      });
+      std::string("SELECT ") + detail::kCalibrationColumns +
+          " FROM sensors s JOIN calibration_activations a ON a.id = (SELECT MAX(id) FROM "
+          "calibration_activations WHERE sensor = s.id) JOIN calibrations c ON c.id = "
+          "a.calibration ORDER BY s.name",
+      std::tuple{}, "active calibrations", detail::decode_calibration_row);
 }
 
 }  // namespace plumb::storage

@@ -9,7 +9,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
-#include "calibration_parameters.hpp"
+#include "calibration_row.hpp"
 #include "plumb/reading.hpp"
 #include "plumb/storage/codec.hpp"
 #include "plumb/storage/rollup.hpp"
@@ -144,19 +144,9 @@ SqlResult<std::vector<StoredEvent>> Reader::events(std::int64_t from, std::int64
 
 SqlResult<std::vector<Calibration>> Reader::calibrations(const std::string& sensor_id) {
   return db_.all_rows(
-      "SELECT c.id, c.model, c.parameters_json, c.provenance_json, c.applied_by, c.applied_utc_ns "
-      "FROM calibrations c JOIN sensors s ON s.id = c.sensor WHERE s.name=?1 ORDER BY c.id",
-      std::tuple{std::string_view(sensor_id)}, "calibrations", [&](const Stmt& row) {
-        Calibration c;
-        c.id = row.col_int(0);
-        c.sensor_id = sensor_id;
-        c.model = row.col_text(1);
-        c.parameters = detail::parse_calibration_parameters(row.col_text(2));
-        c.provenance_json = row.col_text(3);
-        c.applied_by = row.col_text(4);
-        c.applied_utc_ns = row.col_int(5);
-        return c;
-      });
+      std::string("SELECT ") + detail::kCalibrationColumns +
+          " FROM calibrations c JOIN sensors s ON s.id = c.sensor WHERE s.name=?1 ORDER BY c.id",
+      std::tuple{std::string_view(sensor_id)}, "calibrations", detail::decode_calibration_row);
 }
 
 SqlResult<std::vector<CalibrationActivation>> Reader::activations(const std::string& sensor_id) {

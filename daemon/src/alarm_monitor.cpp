@@ -2,7 +2,6 @@
 // The daemon's side of the alarms: feeding, storing, announcing (alarm_monitor.hpp).
 #include "alarm_monitor.hpp"
 
-#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
